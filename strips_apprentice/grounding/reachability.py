@@ -112,12 +112,8 @@ def reachable_mdp(task: GroundTask, max_states: int = DEFAULT_MAX_STATES) -> Gro
             applicable = np.flatnonzero(action.applicable(rows))
             if not len(applicable):
                 continue
-            before = rows[applicable]
-            nexts, rewards = zip(*(o.apply(before) for o in action.outcomes), strict=True)
-            probs = np.broadcast_to(np.array([o.probability for o in action.outcomes]),
-                                    (len(applicable), len(action.outcomes)))
-            layer.append((sources[applicable], action_id, np.stack(nexts, axis=1),
-                          probs, np.stack(rewards, axis=1)))
+            nexts, probs, rewards = action.successors(rows[applicable])
+            layer.append((sources[applicable], action_id, nexts, probs, rewards))
         if not layer:
             break
         all_next = np.concatenate([n.reshape(-1, task.n_words) for _, _, n, _, _ in layer])

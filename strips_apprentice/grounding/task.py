@@ -121,6 +121,15 @@ class GroundAction:
             return np.full(len(states), self.precondition)
         return self.precondition.holds(states)
 
+    def successors(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The action's outcome distribution in each row of ``states`` (where it applies):
+        next rows ``(n, K, W)``, probabilities ``(n, K)`` and reward effects ``(n, K)``. ``K`` is
+        the same for every row of one call; entries of probability 0 are padding."""
+        nexts, rewards = zip(*(o.apply(states) for o in self.outcomes), strict=True)
+        probs = np.broadcast_to(np.array([o.probability for o in self.outcomes]),
+                                (len(states), len(self.outcomes)))
+        return np.stack(nexts, axis=1), probs, np.stack(rewards, axis=1)
+
 
 @dataclass(frozen=True, eq=False)
 class GroundTask:
