@@ -130,8 +130,80 @@ def gridworld(size: int, rng: np.random.Generator, horizon: int | None = None,
     return "\n".join(lines) + ")\n"
 
 
+def kill_probability(size: int, agent: int, wumpus: int) -> float:
+    """P(an arrow kills the wumpus) with the agent at location ``agent`` and the wumpus at
+    ``wumpus`` (1-based, on a chain of ``size``): 0.8 from a neighbour, 0.4 from two cells away,
+    0 otherwise (nor from the wumpus's own cell), scaled by the shooter's line of sight, which is
+    best from the middle of the chain (1) and worst at its ends (1/2). The exact locations matter,
+    not only their distance."""
+    distance = abs(agent - wumpus)
+    base = {1: 0.8, 2: 0.4}.get(distance, 0.0)
+    middle = (size + 1) / 2
+    sight = 1.0 - 0.5 * abs(agent - middle) / max(middle - 1, 1)
+    return round(base * sight, 2)
+
+
+def wumpus(size: int, rng: np.random.Generator, horizon: int | None = 20) -> str:
+    """The paper's Wumpus world (section 4.2) on a chain of ``size`` locations, domain and
+    problem in one file: moves (0.9 success), an arrow whose kill probability depends on the
+    exact locations of agent and wumpus (:func:`kill_probability`), berries, a wumpus that
+    wanders (1/3 each way, else stays) while alive; -5 per step while it lives, +2 per berry
+    picked. Written out as one ``when`` part per parent configuration: a factored (DBN) domain
+    whose joint outcome distributions are too large to enumerate."""
+    if size < 3:
+        raise StripsApprenticeError(f"the Wumpus chain needs at least 3 locations, not {size}")
+    locs = [f"l{i}" for i in range(1, size + 1)]
+
+    def moved(what: str, a: int, b: int) -> str:
+        return f"(and (not ({what} {locs[a]})) ({what} {locs[b]}))"
+
+    wander = []
+    for i in range(size):
+        steps = " ".join(f"1/3 {moved('wumpus-at', i, j)}" for j in (i - 1, i + 1)
+                         if 0 <= j < size)
+        wander.append(f"      (when (and (alive) (wumpus-at {locs[i]})) (probabilistic {steps}))")
+    alive = "      (when (alive) (decrease (reward) 5))"
+
+    def action(name: str, parts: list[str], comment: str) -> list[str]:
+        return [f"  ; {comment}", f"  (:action {name}", "    :effect (and",
+                *parts, alive, *wander, "    ))"]
+
+    right = [f"      (when (at {locs[i]}) (probabilistic 0.9 {moved('at', i, i + 1)}))"
+             for i in range(size - 1)]
+    left = [f"      (when (at {locs[i]}) (probabilistic 0.9 {moved('at', i, i - 1)}))"
+            for i in range(1, size)]
+    shoot = [f"      (when (and (alive) (at {locs[a]}) (wumpus-at {locs[w]})) "
+             f"(probabilistic {kill_probability(size, a + 1, w + 1)} (not (alive))))"
+             for a in range(size) for w in range(size) if kill_probability(size, a + 1, w + 1)]
+    lines = [
+        f"; The Wumpus world of Walsh, Hewlett and Morrison (section 4.2) on {size} locations,",
+        "; written by `python -m strips_apprentice generate wumpus --size N`. Every action lets",
+        "; the wumpus wander while it lives and costs 5 while it lives; the kill probability of",
+        "; an arrow has one `when` part per (agent, wumpus) location pair (see",
+        "; strips_apprentice.generators.kill_probability).",
+        "(define (domain wumpus)",
+        "  (:requirements :strips :typing :conditional-effects :probabilistic-effects :rewards)",
+        "  (:types location)",
+        f"  (:constants {' '.join(locs)} - location)",
+        "  (:predicates (at ?l - location) (wumpus-at ?l - location) (alive))",
+        *action("left", left, "move one location left (0.9), else stay"),
+        *action("right", right, "move one location right (0.9), else stay"),
+        *action("shoot", shoot, "fire an arrow (unlimited): it may kill the wumpus"),
+        *action("pick", ["      (increase (reward) 2)"], "pick berries (unlimited): +2"),
+        ")",
+        "",
+        f"(define (problem wumpus-{size})",
+        "  (:domain wumpus)",
+        f"  (:init (at {locs[0]}) (wumpus-at {locs[-1]}) (alive))",
+        *([f"  (:horizon {horizon})"] if horizon is not None else []),
+        ")",
+    ]
+    return "\n".join(lines) + "\n"
+
+
 GENERATORS: dict[str, Callable[..., str]] = {
     "blocksworld": blocksworld,
     "combination-lock": combination_lock,
     "gridworld": gridworld,
+    "wumpus": wumpus,
 }

@@ -22,6 +22,7 @@ from strips_apprentice.model import Domain, Problem
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN_FILES = sorted((ROOT / "domains").glob("*/domain.pddl"))
 SLOW = {"blocksworld/p8"}
+REWARD_MDPS = {"wumpus"}  # domains without a goal
 EVALUATE_UP_TO = 100_000  # states; past this the exact re-evaluation is left to tests/planning
 
 
@@ -43,7 +44,7 @@ PROBLEMS = problem_params()
 
 def test_the_glob_finds_the_shipped_files() -> None:
     assert {p.parent.name for p in DOMAIN_FILES} == {"blocksworld", "combination-lock",
-                                                      "gridworld"}
+                                                      "gridworld", "wumpus"}
     assert len(PROBLEMS) >= 10
 
 
@@ -88,12 +89,16 @@ def test_problem_loads_round_trips_grounds_and_solves(domain_file: Path, problem
     report = solve_problem(domain_file, problem_file)
     g = report.ground_mdp
     mdp = g.mdp
-    assert mdp.n_states >= 2 and mdp.goal is not None and mdp.goal.any()
-    assert not mdp.goal[mdp.initial_state]
-    # every shipped domain charges -1 per step and pays nothing for the goal
-    assert (g.task.goal_reward, g.task.step_reward) == (0.0, -1.0)
-    assert np.all(mdp.reward == -1.0)
-    assert math.isfinite(report.value) and -report.horizon <= report.value < 0
+    assert mdp.n_states >= 2 and mdp.goal is not None
+    if loaded.domain.name in REWARD_MDPS:
+        # no goal: rewards are the reward effects alone (tested in tests/grounding)
+        assert not mdp.goal.any() and g.task.step_reward == 0.0
+    else:
+        assert mdp.goal.any() and not mdp.goal[mdp.initial_state]
+        # the goal domains charge -1 per step and pay nothing for the goal
+        assert (g.task.goal_reward, g.task.step_reward) == (0.0, -1.0)
+        assert np.all(mdp.reward == -1.0)
+        assert math.isfinite(report.value) and -report.horizon <= report.value < 0
     assert report.first_action is not None
     # a row's probabilities sum to one
     assert np.allclose(np.add.reduceat(mdp.probability, mdp.row_ptr[:-1]), 1.0)

@@ -53,7 +53,14 @@ from strips_apprentice.model import (
 from strips_apprentice.model.effects import walk_effect
 
 MAX_OUTCOMES = 4096
-"""Outcomes one ground action may have after expanding nested probabilistic effects."""
+"""Outcomes one ground action may have in one state after expanding nested probabilistic
+effects."""
+
+MAX_JOINT_OUTCOMES = 64
+"""Past this many joint outcomes (the product of an action's parts, the same in every state), an
+action keeps only its parts and builds its distribution per state from the parts active there:
+guarded parts (a DBN's conditional probability tables) make the joint product exponential where
+few parts are active in any one state."""
 
 MAX_GROUND_ACTIONS = 2_000_000
 
@@ -68,6 +75,9 @@ class Change:
     reward: float
     add_bits: frozenset[int] = frozenset()
     delete_bits: frozenset[int] = frozenset()
+    terms: tuple[int, ...] = ()
+    """The reward terms (indices into ``GroundTask.reward_terms``) whose amounts sum to
+    ``reward``, one entry per firing."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,13 +114,79 @@ class Outcome:
             reward[holds] += change.reward
         return (states & ~delete) | add, reward
 
+    def term_counts(self, states: np.ndarray, n_terms: int) -> np.ndarray:
+        """(N, n_terms): how often each reward term fires in this outcome, per state row."""
+        counts = np.zeros((len(states), n_terms), dtype=np.int16)
+        for change in self.changes:
+            if not change.terms:
+                continue
+            holds = (np.ones(len(states), dtype=bool) if change.condition is None
+                     else change.condition.holds(states))
+            for term in change.terms:
+                counts[holds, term] += 1
+        return counts
+
+
+def product(parts: Sequence[tuple[Outcome, ...]], n_words: int) -> tuple[Outcome, ...]:
+    """The joint distribution of independent parts: probabilities multiply, changes add up.
+    The first change of each joint outcome merges the parts' unconditional changes."""
+    joint: list[tuple[float, list[Change]]] = [(1.0, [])]
+    for outcomes in parts:
+        joint = [(p * o.probability, changes + list(o.changes)) for p, changes in joint
+                 for o in outcomes]
+        if len(joint) > MAX_OUTCOMES:
+            raise GroundingError(f"more than {MAX_OUTCOMES} joint outcomes in one state")
+    result = []
+    for probability, changes in joint:
+        base = [c for c in changes if c.condition is None]
+        add = np.bitwise_or.reduce([c.add for c in base] + [np.zeros(n_words, np.uint64)])
+        delete = np.bitwise_or.reduce([c.delete for c in base] + [np.zeros(n_words, np.uint64)])
+        merged = Change(None, add, delete, sum(c.reward for c in base),
+                        frozenset().union(*(c.add_bits for c in base)),
+                        frozenset().union(*(c.delete_bits for c in base)),
+                        tuple(t for c in base for t in c.terms))
+        result.append(Outcome(probability, (merged, *(c for c in changes
+                                                      if c.condition is not None))))
+    return tuple(result)
+
+
+@dataclass(frozen=True, eq=False)
+class EffectPart:
+    """One independent part of a ground action's effect (a factor of its dynamic Bayes net).
+
+    A ground effect is the ``and`` of its parts (top-level ``and`` and ``forall`` flattened);
+    ``guard`` is the conjunction of the ``when`` conditions a part sits under (``True`` when it
+    has none) and ``outcomes`` the part's own distribution (its branches, the leftover mass of a
+    ``probabilistic`` an explicit no-change branch). In a state, the action's outcome
+    distribution is the product of the distributions of the parts whose guard holds there; a
+    part whose guard fails changes nothing. ``lifted`` numbers the part's leaf in the lifted
+    effect, so that the ground parts of one lifted ``forall`` share it.
+    """
+
+    guard: GroundCondition | bool
+    outcomes: tuple[Outcome, ...]
+    lifted: int
+
+    def active(self, states: np.ndarray) -> np.ndarray:
+        if isinstance(self.guard, bool):
+            return np.full(len(states), self.guard)
+        return self.guard.holds(states)
+
 
 @dataclass(frozen=True, eq=False)
 class GroundAction:
+    """A ground action. ``outcomes`` is its joint outcome distribution, the product of its
+    ``parts`` with the guards as conditions on the changes (the same in every state), or
+    ``None`` where that product has more than :data:`MAX_OUTCOMES` outcomes; then only the
+    per-state distribution (:meth:`successors`, the product of the active parts) exists."""
+
     schema: str
     args: tuple[str, ...]
     precondition: GroundCondition | bool  # a constant where no fluent decides it
-    outcomes: tuple[Outcome, ...]
+    outcomes: tuple[Outcome, ...] | None
+    parts: tuple[EffectPart, ...] = ()
+    _products: dict[bytes, tuple[Outcome, ...]] = field(default_factory=dict, compare=False,
+                                                        repr=False)
 
     @property
     def name(self) -> str:
@@ -121,14 +197,46 @@ class GroundAction:
             return np.full(len(states), self.precondition)
         return self.precondition.holds(states)
 
+    def active_parts(self, states: np.ndarray) -> np.ndarray:
+        """(N, len(parts)) bool: which parts' guards hold in each state row."""
+        if not self.parts:
+            return np.zeros((len(states), 0), dtype=bool)
+        return np.stack([p.active(states) for p in self.parts], axis=1)
+
+    def outcomes_when(self, active: np.ndarray) -> tuple[Outcome, ...]:
+        """The outcome distribution in a state where exactly the ``active`` parts' guards hold
+        (computed once per pattern)."""
+        key = np.packbits(active).tobytes()
+        if key not in self._products:
+            n_words = len(self.parts[0].outcomes[0].unconditional.add)
+            self._products[key] = product([p.outcomes for p, on in zip(self.parts, active,
+                                                                        strict=True) if on],
+                                          n_words)
+        return self._products[key]
+
     def successors(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The action's outcome distribution in each row of ``states`` (where it applies):
         next rows ``(n, K, W)``, probabilities ``(n, K)`` and reward effects ``(n, K)``. ``K`` is
-        the same for every row of one call; entries of probability 0 are padding."""
-        nexts, rewards = zip(*(o.apply(states) for o in self.outcomes), strict=True)
-        probs = np.broadcast_to(np.array([o.probability for o in self.outcomes]),
-                                (len(states), len(self.outcomes)))
-        return np.stack(nexts, axis=1), probs, np.stack(rewards, axis=1)
+        the same for every row of one call; entries of probability 0 are padding (the state
+        itself, reward 0)."""
+        if self.outcomes is not None:
+            nexts, rewards = zip(*(o.apply(states) for o in self.outcomes), strict=True)
+            probs = np.broadcast_to(np.array([o.probability for o in self.outcomes]),
+                                    (len(states), len(self.outcomes)))
+            return np.stack(nexts, axis=1), probs, np.stack(rewards, axis=1)
+        patterns, inverse = np.unique(self.active_parts(states), axis=0, return_inverse=True)
+        inverse = np.asarray(inverse).reshape(-1)
+        groups = [self.outcomes_when(p) for p in patterns]
+        k = max(len(g) for g in groups)
+        nexts = np.repeat(states[:, None, :], k, axis=1)
+        probs = np.zeros((len(states), k))
+        rewards = np.zeros((len(states), k))
+        for i, outcomes in enumerate(groups):
+            rows = np.flatnonzero(inverse == i)
+            for o, outcome in enumerate(outcomes):
+                nexts[rows, o], rewards[rows, o] = outcome.apply(states[rows])
+                probs[rows, o] = outcome.probability
+        return nexts, probs, rewards
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,6 +253,7 @@ class GroundTask:
     goal_reward: float
     step_reward: float
     bit_of: dict[Atom, int] = field(repr=False)
+    reward_terms: tuple[RewardTerm, ...] = ()
 
     @property
     def n_words(self) -> int:
@@ -168,6 +277,23 @@ class GroundTask:
                 raise GroundingError(f"{atom} is not a fluent atom of this task")
             bits.add(self.bit_of[atom])
         return mask(bits, self.n_words)
+
+
+@dataclass(frozen=True)
+class RewardTerm:
+    """One reward effect of the lifted domain (``(increase (reward) r)`` or ``decrease``) with
+    the conditions it sits under: ``position`` is its place among the schema's reward effects
+    in the order of :func:`~strips_apprentice.model.effects.walk_effect`. Every ground firing
+    of it pays ``amount``; a learner told the structure but not the amounts learns one weight
+    per term."""
+
+    schema: str
+    position: int
+    amount: float
+
+    @property
+    def name(self) -> str:
+        return f"{self.schema}#{self.position}"
 
 
 def reward_semantics(domain: Domain, problem: Problem) -> tuple[float, float]:
@@ -207,6 +333,7 @@ class _Grounder:
                     changed.add(e.atom.predicate)
         self.fluent_predicates = frozenset(changed)
         self.init = frozenset(problem.init)
+        self.term_of: dict[int, int] = {}  # id of a lifted reward effect -> its term
 
     def objects_of(self, type_: str) -> tuple[str, ...]:
         if type_ not in self.objects_of_cache:
@@ -266,7 +393,8 @@ class _Grounder:
             adds, deletes = ({atom}, set()) if effect.positive else (set(), {atom})
             return [(Fraction(1), [RawChange((), adds, deletes, 0.0)])]
         if isinstance(effect, RewardEffect):
-            return [(Fraction(1), [RawChange((), set(), set(), effect.amount)])]
+            return [(Fraction(1), [RawChange((), set(), set(), effect.amount,
+                                             (self.term_of[id(effect)],))])]
         if isinstance(effect, AndEffect | UniversalEffect):
             if isinstance(effect, AndEffect):
                 parts = [self.expand(p, binding, where) for p in effect.parts]
@@ -288,10 +416,49 @@ class _Grounder:
             return [(p, b) for p, b in out if p > 0]
         if isinstance(effect, ConditionalEffect):
             guard = (effect.condition, dict(binding))
-            return [(p, [RawChange((guard, *c.conditions), c.adds, c.deletes, c.reward)
-                         for c in changes])
+            return [(p, [_guarded(c, (guard,)) for c in changes])
                     for p, changes in self.expand(effect.effect, binding, where)]
         raise TypeError(f"not an effect: {effect!r}")
+
+    def parts(self, effect: Effect, binding: dict[str, str], where: str,
+              guards: tuple[tuple[Condition, dict[str, str]], ...] = ()) -> list[RawPart]:
+        """The independent parts of an effect (see :class:`EffectPart`): top-level ``and`` and
+        ``forall`` are flattened, ``when`` conditions become the guards of what they hold."""
+        if isinstance(effect, AndEffect):
+            return [q for p in effect.parts for q in self.parts(p, binding, where, guards)]
+        if isinstance(effect, UniversalEffect):
+            return [q for inst in typed_bindings(effect.parameters, self.objects_of)
+                    for q in self.parts(effect.effect, {**binding, **inst}, where, guards)]
+        if isinstance(effect, ConditionalEffect):
+            return self.parts(effect.effect, binding, where,
+                              (*guards, (effect.condition, dict(binding))))
+        return [(guards, id(effect), self.expand(effect, binding, where))]
+
+    def number_terms(self, action: Action, terms: list[RewardTerm]) -> None:
+        """Give each reward effect of ``action`` its index in ``terms`` (appended)."""
+        rewards = [e for e in walk_effect(action.effect) if isinstance(e, RewardEffect)]
+        for position, effect in enumerate(rewards):
+            self.term_of[id(effect)] = len(terms)
+            terms.append(RewardTerm(action.name, position, effect.amount))
+
+
+def _guarded(change: RawChange, guards: tuple[tuple[Condition, dict[str, str]], ...]
+             ) -> RawChange:
+    return RawChange((*guards, *change.conditions), change.adds, change.deletes, change.reward,
+                     change.terms)
+
+
+def joint(parts: Sequence[RawPart], where: str) -> list[RawOutcome] | None:
+    """The parts' product with the guards moved onto the changes (the joint outcome
+    distribution, the same in every state), or None past :data:`MAX_OUTCOMES` outcomes."""
+    out: list[RawOutcome] = [(Fraction(1), [])]
+    for guards, _, outcomes in parts:
+        guarded = [(q, [_guarded(c, guards) for c in b]) for q, b in outcomes] if guards \
+            else outcomes
+        out = [(p * q, a + b) for p, a in out for q, b in guarded]
+        if len(out) > MAX_JOINT_OUTCOMES:
+            return None
+    return out
 
 
 
@@ -303,9 +470,12 @@ class RawChange:
     adds: set[Atom]
     deletes: set[Atom]
     reward: float
+    terms: tuple[int, ...] = ()
 
 
 RawOutcome = tuple[Fraction, list[RawChange]]
+RawPart = tuple[tuple[tuple[Condition, dict[str, str]], ...], int, list[RawOutcome]]
+"""(guards, id of the lifted leaf effect, the leaf's outcomes)"""
 
 
 def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) -> GroundTask:
@@ -316,17 +486,20 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) ->
     preconditions and may attempt any of them.
     """
     g = _Grounder(domain, problem, prune=not keep_inapplicable)
-    raw: list[tuple[Action, dict[str, str], list[RawOutcome]]] = []
+    raw: list[tuple[Action, dict[str, str], list[RawPart], list[RawOutcome] | None]] = []
     effect_atoms: set[Atom] = set()
+    terms: list[RewardTerm] = []
     for action in domain.actions:
+        g.number_terms(action, terms)
         for binding in g.bindings(action):
             args = tuple(binding[p.name] for p in action.parameters)
             where = f"action ({' '.join((action.name, *args))})"
-            outcomes = g.expand(action.effect, binding, where)
-            for _, changes in outcomes:
-                for change in changes:
-                    effect_atoms |= change.adds | change.deletes
-            raw.append((action, binding, outcomes))
+            parts = g.parts(action.effect, binding, where)
+            for _, _, outcomes in parts:
+                for _, changes in outcomes:
+                    for change in changes:
+                        effect_atoms |= change.adds | change.deletes
+            raw.append((action, binding, parts, joint(parts, where)))
             if len(raw) > MAX_GROUND_ACTIONS:
                 raise GroundingError(f"more than {MAX_GROUND_ACTIONS} ground actions")
     atoms = tuple(sorted(effect_atoms, key=lambda a: (a.predicate, a.args)))
@@ -336,13 +509,22 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) ->
     compiler = ConditionCompiler(bit_of, static_true, g.objects_of, n_words)
 
     actions: list[GroundAction] = []
-    for action, binding, outcomes in raw:
+    for action, binding, parts, outcomes in raw:
         pre = compiler.compile(action.precondition, binding)
         if pre is False and not keep_inapplicable:
             continue
-        compiled = _compile_outcomes(outcomes, compiler, bit_of, n_words)
+        compiled = (None if outcomes is None
+                    else _compile_outcomes(outcomes, compiler, bit_of, n_words))
+        leaves: dict[int, int] = {}
+        ground_parts = []
+        for guards, leaf, part_outcomes in parts:
+            guard = compiler.conjoin([compiler.compile(c, b) for c, b in guards])
+            lifted = leaves.setdefault(leaf, len(leaves))
+            if guard is not False:
+                ground_parts.append(EffectPart(guard, _compile_outcomes(
+                    part_outcomes, compiler, bit_of, n_words), lifted))
         args = tuple(binding[p.name] for p in action.parameters)
-        actions.append(GroundAction(action.name, args, pre, compiled))
+        actions.append(GroundAction(action.name, args, pre, compiled, tuple(ground_parts)))
 
     goal_reward, step_reward = reward_semantics(domain, problem)
     initial = mask({bit_of[a] for a in g.init if a in bit_of}, n_words)
@@ -359,6 +541,7 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) ->
         goal_reward=goal_reward,
         step_reward=step_reward,
         bit_of=bit_of,
+        reward_terms=tuple(terms),
     )
 
 
@@ -369,6 +552,7 @@ def _compile_outcomes(outcomes: Sequence[RawOutcome], compiler: ConditionCompile
         base_add: set[int] = set()
         base_del: set[int] = set()
         base_reward = 0.0
+        base_terms: list[int] = []
         conditional: list[Change] = []
         for change in changes:
             add_bits = frozenset(bit_of[a] for a in change.adds)
@@ -380,10 +564,11 @@ def _compile_outcomes(outcomes: Sequence[RawOutcome], compiler: ConditionCompile
                 base_add |= add_bits
                 base_del |= del_bits
                 base_reward += change.reward
+                base_terms.extend(change.terms)
             else:
                 conditional.append(Change(guard, mask(add_bits, n_words), mask(del_bits, n_words),
-                                          change.reward, add_bits, del_bits))
+                                          change.reward, add_bits, del_bits, change.terms))
         base = Change(None, mask(base_add, n_words), mask(base_del, n_words), base_reward,
-                      frozenset(base_add), frozenset(base_del))
+                      frozenset(base_add), frozenset(base_del), tuple(base_terms))
         result.append(Outcome(float(probability), (base, *conditional)))
     return tuple(result)

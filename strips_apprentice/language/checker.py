@@ -17,6 +17,7 @@ from strips_apprentice.language.requirements import closure
 from strips_apprentice.language.source import Source
 from strips_apprentice.language.suggest import suggest
 from strips_apprentice.model import (
+    FALSE,
     OBJECT_TYPE,
     And,
     AndEffect,
@@ -250,7 +251,8 @@ class _Checker:
                 warnings.warn(LanguageWarning(f"initial atom {atom} is listed twice",
                                               self.source.location(atom.span)), stacklevel=3)
             seen.add(atom)
-        self.check_condition(problem.goal, {}, names)
+        if problem.goal != FALSE:  # FALSE: the problem declares no goal
+            self.check_condition(problem.goal, {}, names)
         if problem.goal_reward is not None:
             self.use("rewards", problem.span)
 

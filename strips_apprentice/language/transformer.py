@@ -18,6 +18,7 @@ from strips_apprentice.language.requirements import REQUIREMENTS
 from strips_apprentice.language.source import Source
 from strips_apprentice.language.suggest import suggest
 from strips_apprentice.model import (
+    FALSE,
     OBJECT_TYPE,
     TEACHER_POLICIES,
     Action,
@@ -347,7 +348,7 @@ class ModelBuilder(Transformer):
             requirements=value("requirements", ()),
             objects=value("objects", ()),
             init=value("init", ()),
-            goal=value("goal", And(())),
+            goal=value("goal", FALSE),
             goal_reward=value("goal-reward", None),
             metric=value("metric", None),
             horizon=value("horizon", None),

@@ -5,6 +5,7 @@ from __future__ import annotations
 from fractions import Fraction
 
 from strips_apprentice.model import (
+    FALSE,
     OBJECT_TYPE,
     And,
     AndEffect,
@@ -127,7 +128,8 @@ def write_problem(problem: Problem) -> str:
     if problem.objects:
         lines.append(f"  (:objects {_typed(problem.objects)})")
     lines.append("  (:init " + " ".join(map(_atom, problem.init)) + ")")
-    lines.append(f"  (:goal {write_condition(problem.goal)})")
+    if problem.goal != FALSE:  # no :goal section: no state is a goal
+        lines.append(f"  (:goal {write_condition(problem.goal)})")
     if problem.goal_reward is not None:
         lines.append(f"  (:goal-reward {_number(problem.goal_reward)})")
     if problem.metric is not None:

@@ -6,6 +6,7 @@ same model parsed from its written-out text.
 """
 
 from strips_apprentice.model.conditions import (
+    FALSE,
     TRUE,
     And,
     Atom,
@@ -42,6 +43,7 @@ from strips_apprentice.model.teacher import TEACHER_POLICIES, Rule, TeacherSpec
 
 __all__ = [
     "OBJECT_TYPE",
+    "FALSE",
     "TRUE",
     "Action",
     "And",

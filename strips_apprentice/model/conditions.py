@@ -79,6 +79,8 @@ class Forall:
 Condition = Atom | Equals | Not | And | Or | Imply | Exists | Forall
 
 TRUE: Condition = And(())
+FALSE: Condition = Or(())
+"""The empty disjunction: the goal of a problem that declares none (no state is a goal)."""
 
 
 def conjuncts(condition: Condition) -> tuple[Condition, ...]:

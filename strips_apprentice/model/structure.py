@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from strips_apprentice.model.conditions import TRUE, Atom, Condition
+from strips_apprentice.model.conditions import FALSE, TRUE, Atom, Condition
 from strips_apprentice.model.effects import AndEffect, Effect
 from strips_apprentice.model.span import Span
 
@@ -107,7 +107,7 @@ class Problem:
     requirements: tuple[str, ...] = ()
     objects: tuple[TypedName, ...] = ()
     init: tuple[Atom, ...] = ()
-    goal: Condition = TRUE
+    goal: Condition = FALSE
     goal_reward: float | None = None
     metric: tuple[str, str] | None = None
     horizon: int | None = None
