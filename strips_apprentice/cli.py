@@ -32,14 +32,14 @@ from strips_apprentice.agent import (
     Teacher,
     run,
 )
-from strips_apprentice.agent.agents import OUTCOME_LEARNERS, PRECONDITION_LEARNERS
+from strips_apprentice.agent.agents import PRECONDITION_LEARNERS
 from strips_apprentice.agent.export import export_text
 from strips_apprentice.errors import InputFileError, LanguageWarning, StripsApprenticeError
 from strips_apprentice.generators import GENERATORS
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
 from strips_apprentice.grounding.graph import state_graph
 from strips_apprentice.language import load, load_teacher
-from strips_apprentice.learning import GRANULARITIES
+from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
 from strips_apprentice.resources import shipped_domains
 from strips_apprentice.solving import (
     DEFAULT_EPSILON,
@@ -128,16 +128,23 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("domain", metavar="DOMAIN")
     learn.add_argument("problem", metavar="PROBLEM", nargs="?")
     learn.add_argument("--agent", choices=sorted(AGENTS), default="kwik-mbp",
-                       help="kwik, mbp or kwik-mbp (default), the three agents of Figure 2")
+                       help="kwik, mbp, kwik-mbp (default; the blocks-world mix of Figure 2) or "
+                            "kwik-mbp-dbn (MBP factored transitions with KWIK rewards; the "
+                            "Wumpus mix)")
     learn.add_argument("--preconditions", choices=PRECONDITION_LEARNERS,
                        help="override the agent's precondition learner")
     learn.add_argument("--outcomes", choices=OUTCOME_LEARNERS,
                        help="override the agent's outcome-probability learner")
-    learn.add_argument("--granularity", choices=GRANULARITIES, default="schema",
-                       help="outcome parameters per action schema (default) or per state and "
-                            "ground action (tabular)")
+    learn.add_argument("--rewards", choices=REWARD_LEARNERS,
+                       help="override the agent's reward learner (used with --hidden rewards)")
+    learn.add_argument("--granularity", choices=GRANULARITIES,
+                       help="outcome parameters per action schema (default), per state and "
+                            "ground action (tabular), or per part of an effect, a factor of "
+                            "its DBN (factored; the default of kwik-mbp-dbn)")
     learn.add_argument("--hidden", default="preconditions,probabilities",
-                       help="what the agent must learn (comma separated; default both)")
+                       help="what the agent must learn, comma separated, of preconditions, "
+                            "probabilities and rewards (the amounts; their structure is told) "
+                            "(default preconditions,probabilities)")
     learn.add_argument("--teacher", help="teacher file, or the name of a teacher beside the "
                                          "domain (default: the domain's only teacher)")
     learn.add_argument("--protocol", choices=PROTOCOLS, default="value")
@@ -286,11 +293,14 @@ def cmd_learn(args: argparse.Namespace) -> int:
     if loaded.problem is None:
         raise InputFileError(f"{loaded.domain_source.path} holds no problem: name one")
     gamma, horizon = planning_settings(loaded.problem, args.gamma, args.horizon)
-    pre, out = AGENTS[args.agent]
+    overrides = {name: value for name, value in (
+        ("preconditions", args.preconditions), ("outcomes", args.outcomes),
+        ("rewards", args.rewards), ("granularity", args.granularity)) if value is not None}
     k = args.k if args.k is not None else (4.0 if args.protocol == "observation" else 2.0)
     protocol = ProtocolSettings(args.protocol, args.epsilon, k, args.observe_episodes)
+    granularity = overrides.get("granularity", AGENTS[args.agent].get("granularity", "schema"))
     env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon, hidden,
-                              args.max_states, args.rmax)
+                              args.max_states, args.rmax, factored=granularity == "factored")
     epsilon_t, samples = args.epsilon_t, args.samples
     if args.accuracy == "theory":
         if not 0 < gamma < 1:
@@ -300,9 +310,8 @@ def cmd_learn(args: argparse.Namespace) -> int:
         theory = AgentSettings.theory(args.epsilon, args.delta, gamma, k, v_max,
                                       env.max_outcomes)
         epsilon_t, samples = theory["epsilon_t"], int(theory["samples"])
-    settings = AgentSettings(
-        preconditions=args.preconditions or pre, outcomes=args.outcomes or out,
-        granularity=args.granularity, samples=samples, delta=args.delta,
+    settings = AgentSettings.preset(
+        args.agent, **overrides, samples=samples, delta=args.delta,
         min_effect_probability=args.min_effect_probability, epsilon_t=epsilon_t,
         kwik_size=args.kwik_size)
     teacher = None
@@ -316,7 +325,8 @@ def cmd_learn(args: argparse.Namespace) -> int:
         print(f"domain {loaded.domain.name}, problem {loaded.problem.name}: "
               f"{len(env.states):,} states, {env.n_actions} ground actions; agent "
               f"{args.agent} ({settings.preconditions} preconditions, {settings.outcomes} "
-              f"probabilities, m = {agent.samples}); protocol {args.protocol}, epsilon "
+              f"{settings.granularity} probabilities, {settings.rewards} rewards, m = "
+              f"{agent.samples}); hidden {','.join(env.hidden)}; protocol {args.protocol}, epsilon "
               f"{protocol.epsilon:g}, k {protocol.k:g}; gamma {gamma:g}, horizon "
               f"{_format_horizon(horizon)}")
         if teacher is not None:
@@ -348,6 +358,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
         "domain": loaded.domain.name, "problem": loaded.problem.name,
         "settings": {"agent": args.agent, "preconditions": settings.preconditions,
                      "outcomes": settings.outcomes, "granularity": settings.granularity,
+                     "rewards": settings.rewards,
                      "hidden": list(env.hidden), "protocol": args.protocol,
                      "teacher": teacher.spec.name if teacher else None,
                      "epsilon": protocol.epsilon, "k": protocol.k, "samples": agent.samples,

@@ -127,8 +127,8 @@ def test_export_model_writes_a_domain_that_solve_loads(capsys: pytest.CaptureFix
                          "--export-model", str(model))
     assert code == 0, err
     text = model.read_text()
-    assert text.startswith("; learned by strips_apprentice (mbp preconditions, mbp "
-                           "probabilities)")
+    assert text.startswith("; learned by strips_apprentice (mbp preconditions, mbp schema "
+                           "probabilities, mbp rewards; hidden: preconditions, probabilities)")
     assert load(model, BLOCKS / "p4.pddl").domain.name == "blocksworld"
     code = main(["solve", str(model), str(BLOCKS / "p4.pddl"), "--format", "json"])
     out, err = capsys.readouterr()
@@ -163,6 +163,6 @@ def test_a_protocol_the_settings_cannot_run_is_an_error(capsys: pytest.CaptureFi
     code, _, err = learn(capsys, "blocksworld", "p4", "--protocol", "observation", "--k", "2")
     assert code == 2
     assert "needs --k 4 or more" in err and "Traceback" not in err
-    code, _, err = learn(capsys, "blocksworld", "p4", "--hidden", "rewards")
+    code, _, err = learn(capsys, "blocksworld", "p4", "--hidden", "rewards,costs")
     assert code == 2
-    assert "--hidden takes preconditions, probabilities, not 'rewards'" in err
+    assert "--hidden takes preconditions, probabilities, rewards, not 'costs'" in err

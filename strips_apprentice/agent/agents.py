@@ -1,19 +1,23 @@
-"""Learning agents: (precondition learner, outcome learner) pairs planning on the mixed model.
+"""Learning agents: a precondition learner, an outcome learner and a reward learner planning on
+the mixed model.
 
-The mixed model of section 3.2: every "don't know" (a precondition or an outcome distribution)
-becomes a transition to the absorbing trap state S_max paying R_max per step (so its value is
-R_max times the remaining horizon, or R_max/(1-gamma)); predictions that may be mistakes are
-trusted. The agent replans only when a prediction changed.
+The mixed model of section 3.2: every "don't know" (a precondition, an outcome distribution, or
+a reward) becomes a transition to the absorbing trap state S_max paying R_max per step (so its
+value is R_max times the remaining horizon, or R_max/(1-gamma)); predictions that may be
+mistakes are trusted. The agent replans only when a prediction changed.
 
-The three agents of Figure 2: ``kwik`` (KWIK preconditions, KWIK probabilities), ``mbp`` (MBP
-both) and ``kwik-mbp`` (MBP preconditions with KWIK probabilities, as in section 3.2). Any pair can
-be configured.
+The agents of Figure 2 (:data:`AGENTS`): ``kwik`` (KWIK everywhere), ``mbp`` (MBP everywhere),
+``kwik-mbp`` (MBP preconditions with KWIK probabilities and rewards: the blocks-world mix of
+section 4.2) and ``kwik-mbp-dbn`` (MBP factored transitions, given the DBN structure, with KWIK
+linear-regression rewards: the Wumpus mix of section 4.2). Any combination can be configured;
+adding a learner is one class and one line in its registry.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -21,72 +25,103 @@ from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import ArrayMDP
 from strips_apprentice.learning import (
-    FALSE,
     GRANULARITIES,
-    TRUE,
-    UNKNOWN,
-    KnownOutcomes,
+    OUTCOME_LEARNERS,
+    REWARD_LEARNERS,
     KWIKConjunction,
     KWIKMBDisjunction,
-    KWIKOutcomes,
     MBPConjunction,
-    MBPOutcomes,
     OutcomeLearner,
     PreconditionLearner,
+    RewardLearner,
     Tally,
     hoeffding_samples,
+    ridge_for,
 )
-from strips_apprentice.learning.features import SchemaFeatures, extended_states, schema_features
+from strips_apprentice.learning.features import extended_states, schema_features
 from strips_apprentice.planning import Solution, backward_induction, value_iteration
 
-PRECONDITION_LEARNERS = ("mbp", "kwik", "kwik-mb")
-OUTCOME_LEARNERS = ("mbp", "kwik")
-AGENTS: dict[str, tuple[str, str]] = {
-    "kwik": ("kwik", "kwik"),
-    "mbp": ("mbp", "mbp"),
-    "kwik-mbp": ("mbp", "kwik"),
+
+def _mbp(name: str, names: list[str], settings: AgentSettings, inputs: int
+         ) -> PreconditionLearner:
+    return MBPConjunction(name, names)
+
+
+def _kwik(name: str, names: list[str], settings: AgentSettings, inputs: int
+          ) -> PreconditionLearner:
+    return KWIKConjunction(name, names, size=settings.kwik_size, delta=settings.delta,
+                           min_effect_probability=settings.min_effect_probability, inputs=inputs)
+
+
+def _kwik_mb(name: str, names: list[str], settings: AgentSettings, inputs: int
+             ) -> PreconditionLearner:
+    return KWIKMBDisjunction(name, names, delta=settings.delta,
+                             min_effect_probability=settings.min_effect_probability)
+
+
+PRECONDITION_LEARNERS: dict[str, Callable[[str, list[str], AgentSettings, int],
+                                          PreconditionLearner]] = {
+    "mbp": _mbp, "kwik": _kwik, "kwik-mb": _kwik_mb}
+"""Precondition learners by name: a factory of (schema, literal names, settings, inputs)."""
+
+AGENTS: dict[str, dict[str, str]] = {
+    "kwik": {"preconditions": "kwik", "outcomes": "kwik", "rewards": "kwik"},
+    "mbp": {"preconditions": "mbp", "outcomes": "mbp", "rewards": "mbp"},
+    "kwik-mbp": {"preconditions": "mbp", "outcomes": "kwik", "rewards": "kwik"},
+    "kwik-mbp-dbn": {"preconditions": "mbp", "outcomes": "mbp", "rewards": "kwik",
+                     "granularity": "factored"},
 }
+"""The agents by name: the learners (and granularity) each one fixes."""
 
 
 @dataclass(frozen=True)
 class AgentSettings:
-    """Accuracy settings (section 3.2), practical defaults.
+    """Learners and accuracy settings (section 3.2), practical defaults.
 
     ``epsilon_t`` is the accuracy of the outcome probabilities: a prediction further than that
     from the truth is a mistake (Definition 2). ``samples`` is m, the observations per outcome
     parameter before its distribution is trusted (None: :func:`hoeffding_samples` of epsilon_t
     and delta, 55 for the defaults). ``delta`` and ``min_effect_probability`` fix how many
     failures make a KWIK negative. ``kwik_size`` bounds the KWIK conjunctions (None: the largest
-    size whose version space has at most 200,000 hypotheses).
+    size whose version space has at most 200,000 hypotheses). ``epsilon_r`` is the accuracy of
+    learned rewards (a mistake past it) and ``reward_threshold`` the KWIK linear regression's
+    bound tau on ``x^T A^{-1} x``.
     """
 
     preconditions: str = "mbp"
     outcomes: str = "kwik"
+    rewards: str = "kwik"
     granularity: str = "schema"
     samples: int | None = None
     delta: float = 0.05
     min_effect_probability: float = 0.1
     epsilon_t: float = 0.2
+    epsilon_r: float = 0.1
+    reward_threshold: float = 0.5
     kwik_size: int | None = None
     replan_every_step: bool = False
 
     def __post_init__(self) -> None:
-        if self.preconditions not in PRECONDITION_LEARNERS:
-            raise ProtocolError(f"unknown precondition learner '{self.preconditions}' "
-                                f"(one of {', '.join(PRECONDITION_LEARNERS)})")
-        if self.outcomes not in OUTCOME_LEARNERS:
-            raise ProtocolError(f"unknown outcome learner '{self.outcomes}' "
-                                f"(one of {', '.join(OUTCOME_LEARNERS)})")
-        if self.granularity not in GRANULARITIES:
-            raise ProtocolError(f"unknown granularity '{self.granularity}' "
-                                f"(one of {', '.join(GRANULARITIES)})")
+        for what, registry in (("precondition", PRECONDITION_LEARNERS),
+                               ("outcome", OUTCOME_LEARNERS), ("reward", REWARD_LEARNERS),
+                               ("granularity", GRANULARITIES)):
+            name = {"precondition": self.preconditions, "outcome": self.outcomes,
+                    "reward": self.rewards, "granularity": self.granularity}[what]
+            if name not in registry:
+                kind = what if what == "granularity" else f"{what} learner"
+                raise ProtocolError(f"unknown {kind} '{name}' (one of {', '.join(registry)})")
+        if self.epsilon_r <= 0 or self.reward_threshold <= 0:
+            raise ProtocolError("epsilon_r and the reward threshold must be positive")
 
     @classmethod
     def preset(cls, name: str, **overrides: object) -> AgentSettings:
         if name not in AGENTS:
             raise ProtocolError(f"unknown agent '{name}' (one of {', '.join(AGENTS)})")
-        pre, out = AGENTS[name]
-        return cls(preconditions=pre, outcomes=out, **overrides)  # type: ignore[arg-type]
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(overrides) - known)
+        if unknown:
+            raise ProtocolError(f"unknown agent setting '{unknown[0]}'")
+        return cls(**{**AGENTS[name], **overrides})  # type: ignore[arg-type]
 
     @staticmethod
     def theory(epsilon: float, delta: float, gamma: float, k: float, v_max: float,
@@ -108,23 +143,32 @@ class AgentCounts:
     replans: int = 0
     steps: int = 0
     unknown_successors: int = 0
+    ambiguous_rewards: int = 0
     precondition: Tally = field(default_factory=Tally)
     outcome: Tally = field(default_factory=Tally)
+    reward: Tally = field(default_factory=Tally)
 
     @property
     def total(self) -> Tally:
-        return self.precondition.add(self.outcome)
+        return self.precondition.add(self.outcome).add(self.reward)
 
 
 class Agent:
     """A model-based learner on a :class:`LearningEnvironment`."""
 
     def __init__(self, env: LearningEnvironment, settings: AgentSettings) -> None:
+        if (settings.granularity == "factored") != env.factored:
+            raise ProtocolError(
+                "factored outcome learning needs an environment built with factored=True, and "
+                "only it" if settings.granularity == "factored" else
+                f"the environment is factored: learn with granularity 'factored', not "
+                f"'{settings.granularity}'")
         self.env = env
         self.settings = settings
         self.counts = AgentCounts()
         self.learn_preconditions = "preconditions" in env.hidden
         self.learn_probabilities = "probabilities" in env.hidden
+        self.learn_rewards = "rewards" in env.hidden
         self.features = schema_features(env.task)
         self.extended = extended_states(env.task, env.states)
         lay = env.layout
@@ -136,28 +180,26 @@ class Agent:
             self.schema_of_action[feats.actions] = i
             self.local_of_action[feats.actions] = np.arange(len(feats.actions))
         # told the preconditions, the agent reads them off the true model and learns none
+        inputs = len(lay.row_states)
         self.precondition_learners = {
-            name: self._precondition_learner(name, feats) for name, feats in self.features.items()
-        } if self.learn_preconditions else {}
-        n_keys = (len(self.schemas) if settings.granularity == "schema"
-                  else len(env.states) * env.n_actions)
-        learner_class = {"kwik": KWIKOutcomes, "mbp": MBPOutcomes}[settings.outcomes]
-        if not self.learn_probabilities:
-            learner_class = KnownOutcomes
-        self.samples = settings.samples or hoeffding_samples(settings.epsilon_t, settings.delta)
-        self.outcome_learner: OutcomeLearner = learner_class(n_keys, env.max_outcomes,
-                                                             self.samples)
-        # per row of the layout (trap row excluded): state, action, parameter key
+            name: PRECONDITION_LEARNERS[settings.preconditions](
+                name, feats.literal_names(), settings, len(feats.actions) * inputs)
+            for name, feats in self.features.items()} if self.learn_preconditions else {}
+        # per row of the layout (trap row excluded): state, action
         self.row_state = np.repeat(lay.row_states, env.n_actions)
         self.row_action = np.tile(np.arange(env.n_actions), len(lay.row_states))
-        self.row_key = self._key(self.row_state, self.row_action)
+        self.samples = settings.samples or hoeffding_samples(settings.epsilon_t, settings.delta)
+        self.outcome_learner = self._outcome_learner() if self.learn_probabilities else None
+        self.reward_learner = self._reward_learner() if self.learn_rewards else None
         # attempts that look the same whether or not the action applies (every outcome keeps
-        # the state and pays the step reward): the agent knows their value without learning
+        # the state and pays only the step reward): the agent knows their value without learning
         self.row_noop = env.no_op[self.row_state, self.row_action]
+        self.slot_valid = env.slot_exists[self.row_state, self.row_action]
         row_schema = self.schema_of_action[self.row_action]
         self.schema_rows = {name: np.flatnonzero(row_schema == i)
                             for i, name in enumerate(self.schemas)}
-        self.pre_codes = np.zeros(len(self.row_state), dtype=np.int8)
+        self.pre_holds = np.zeros(len(self.row_state), dtype=bool)
+        self.pre_known = np.ones(len(self.row_state), dtype=bool)
         for name in self.schemas:
             self._predict_preconditions(name)
         self.solution: Solution | None = None
@@ -166,23 +208,39 @@ class Agent:
         self._dirty = True
 
     # ------------------------------------------------------------------ learners
-    def _precondition_learner(self, name: str, feats: SchemaFeatures) -> PreconditionLearner:
-        names = feats.literal_names()
-        s = self.settings
-        if s.preconditions == "mbp":
-            return MBPConjunction(name, names)
-        if s.preconditions == "kwik":
-            inputs = len(feats.actions) * len(self.env.layout.row_states)
-            return KWIKConjunction(name, names, size=s.kwik_size, delta=s.delta,
-                                   min_effect_probability=s.min_effect_probability,
-                                   inputs=inputs)
-        return KWIKMBDisjunction(name, names, delta=s.delta,
-                                 min_effect_probability=s.min_effect_probability)
+    def _outcome_learner(self) -> OutcomeLearner:
+        """Keys: the parts (one per schema jointly, one per lifted part when factored), or,
+        tabular, one per (state, ground action)."""
+        env, parts = self.env, self.env.parts
+        self.row_keys = parts.part[self.row_state, self.row_action]  # (R, J)
+        part_of_key = np.arange(parts.n_parts)
+        if self.settings.granularity == "tabular":
+            part_of_key = parts.part[:, :, 0].reshape(-1)
+            self.row_keys = np.where(self.row_keys >= 0, (self.row_state * env.n_actions
+                                                          + self.row_action)[:, None], -1)
+        self.row_branch = (parts.branch[self.row_state, self.row_action] if env.factored
+                           else None)
+        safe = np.maximum(part_of_key, 0)
+        return OUTCOME_LEARNERS[self.settings.outcomes](
+            np.where(part_of_key >= 0, parts.n_branches[safe], 1), parts.no_change[safe],
+            np.where(part_of_key >= 0, parts.deterministic[safe], True), self.samples)
 
-    def _key(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        if self.settings.granularity == "schema":
-            return self.schema_of_action[actions]
-        return states * self.env.n_actions + actions
+    def _reward_learner(self) -> RewardLearner:
+        env, s = self.env, self.settings
+        n = len(env.reward_names)
+        self.row_features = env.reward_features[self.row_state, self.row_action]  # (R, K, F)
+        # the per-step reward bound is told (as R-max is): it bounds each weight's size
+        bound = max(float(np.abs(env.outcome_reward).max(initial=0.0)), abs(env.rmax), 1.0)
+        ridge = ridge_for(s.epsilon_r, s.reward_threshold, bound * math.sqrt(max(n, 1)))
+        learner = REWARD_LEARNERS[s.rewards]
+        if learner.kind == "kwik":
+            return learner(n, ridge, s.reward_threshold)  # type: ignore[call-arg]
+        return learner(n)
+
+    def _key(self, state: int, action: int, j: int) -> int:
+        if self.settings.granularity == "tabular":
+            return state * self.env.n_actions + action
+        return int(self.env.parts.part[state, action, j])
 
     def _literals(self, name: str, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
         feats = self.features[name]
@@ -191,41 +249,77 @@ class Agent:
     def _predict_preconditions(self, name: str) -> None:
         rows = self.schema_rows[name]
         if not self.learn_preconditions:
-            truth = self.env.applicable[self.row_state[rows], self.row_action[rows]]
-            self.pre_codes[rows] = np.where(truth, TRUE, FALSE)
+            self.pre_holds[rows] = self.env.applicable[self.row_state[rows], self.row_action[rows]]
             return
         literals = self._literals(name, self.row_state[rows], self.row_action[rows])
-        self.pre_codes[rows] = self.precondition_learners[name].predict(literals)
+        predicted = self.precondition_learners[name].predict(literals)
+        self.pre_holds[rows], self.pre_known[rows] = predicted.value, predicted.known
 
     # ------------------------------------------------------------------ the mixed model
+    def slot_probabilities(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(probabilities (n, K), unknown (n,)) of the outcome slots of these rows, where the
+        precondition holds: the product of the predicted distributions of the active parts."""
+        env = self.env
+        if self.outcome_learner is None:
+            return (env.probability[self.row_state[rows], self.row_action[rows]],
+                    np.zeros(len(rows), dtype=bool))
+        predicted = self.outcome_learner.predict(np.arange(self.outcome_learner.n_keys))
+        keys = self.row_keys[rows]
+        valid = keys >= 0
+        safe = np.where(valid, keys, 0)
+        if self.row_branch is None:  # jointly, slot o is branch o of the one part
+            branch = np.arange(env.max_outcomes)[None, :, None]
+        else:
+            branch = self.row_branch[rows]
+        theta = np.where(valid[:, None, :], predicted.value[safe[:, None, :], branch], 1.0)
+        probs = theta.prod(axis=2) * self.slot_valid[rows]
+        unknown = np.any(valid & ~predicted.known[safe], axis=1)
+        return probs, unknown
+
     def mixed_probabilities(self) -> np.ndarray:
         """(rows, slots) probabilities of the mixed model (section 3.2)."""
+        return self.mixed_arrays()[0]
+
+    def mixed_model(self) -> ArrayMDP:
+        """The mixed model (section 3.2) as an MDP."""
+        return self.env.layout.mdp(*self.mixed_arrays())
+
+    def mixed_arrays(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """(rows, slots) probabilities and, where rewards are learned, rewards of the mixed model
+        (section 3.2): trusted predictions as they are, every don't-know a transition to the
+        trap S_max."""
         env, lay = self.env, self.env.layout
         k = env.max_outcomes
-        prob = np.zeros((len(self.row_state) + 1, lay.slots))
-        actions = self.row_action
-        if self.learn_probabilities:
-            deterministic = env.n_outcomes[actions] == 1
-            probs, none, unknown = self.outcome_learner.predict(
-                self.row_key, deterministic, env.no_change[actions])
-        else:
-            probs = env.probability[actions]
-            none = 1.0 - probs.sum(axis=1)
-            unknown = np.zeros(len(actions), dtype=bool)
-        pre = np.where(self.row_noop, FALSE, self.pre_codes)
-        trusted = (pre == TRUE) & ~unknown
+        n = len(self.row_state)
+        prob = np.zeros((n + 1, lay.slots))
+        probs, unknown = self.slot_probabilities(np.arange(n))
+        known_false = self.row_noop | (self.pre_known & ~self.pre_holds)
+        trusted = ~known_false & self.pre_known & ~unknown
         prob[:-1, :k] = np.where(trusted[:, None], probs, 0.0)
-        prob[:-1, k] = np.where(pre == FALSE, 1.0, 0.0) + np.where(trusted, none, 0.0)
-        prob[:-1, k + 1] = np.where((pre == UNKNOWN) | ((pre == TRUE) & unknown), 1.0, 0.0)
+        prob[:-1, k] = np.where(known_false, 1.0, 0.0) + np.where(
+            trusted, np.clip(1.0 - probs.sum(axis=1), 0.0, 1.0), 0.0)
+        to_trap = ~known_false & ~trusted
+        reward = None
+        if self.reward_learner is not None:
+            reward = lay.reward.copy()
+            slots = self.reward_learner.predict(self.row_features)
+            failure = self.reward_learner.predict(env.failure_features[None, :])
+            reward[:-1, :k] = slots.value
+            reward[:-1, k] = failure.value[0]
+            to_trap |= np.any(~slots.known & (prob[:-1, :k] > 0), axis=1)
+            if not failure.known[0]:
+                to_trap |= prob[:-1, k] > 0
+        prob[:-1][to_trap] = 0.0
+        prob[:-1, k + 1] = np.where(to_trap, 1.0, 0.0)
         prob[-1, k + 1] = 1.0
-        return np.clip(prob, 0.0, 1.0)
+        return np.clip(prob, 0.0, 1.0), reward
 
     def plan(self) -> Solution:
         """Solve the current mixed model (only when a prediction changed since the last plan)."""
         if not self._dirty and self.solution is not None:
             return self.solution
         env = self.env
-        self.model = env.layout.mdp(self.mixed_probabilities())
+        self.model = self.mixed_model()
         if math.isinf(env.horizon):
             self.solution = value_iteration(self.model, env.gamma, initial_values=self.values)
             self.values = self.solution.values
@@ -243,19 +337,22 @@ class Agent:
     def act(self, state: int, steps_to_go: int) -> int:
         """The ground action the agent's plan takes in ``state``."""
         solution = self.plan()
+        assert self.model is not None  # plan() made it
         row = int(solution.policy_at(max(steps_to_go, 1))[state])
         if row < 0:
             raise ProtocolError(f"the agent has no action in state {state}")
-        return int(self.model.row_action[row]) if self.model is not None else 0
+        return int(self.model.row_action[row])
 
     # ------------------------------------------------------------------ observation
-    def observe(self, state: int, action: int, next_state: int) -> None:
+    def observe(self, state: int, action: int, next_state: int, reward: float = 0.0) -> None:
         """Update the learners with one transition (the agent's own or a teacher's), counting
-        the predictions made on it first (K, M and P, Definitions 1, 2 and 5)."""
+        the predictions made on it first (K, M and P, Definitions 1, 2 and 5). ``reward`` is
+        the observed reward (used only where rewards are learned)."""
         env = self.env
         self.counts.steps += 1
         changed = next_state != state
         truth = bool(env.applicable[state, action])
+        row = int(env.layout.row_of(np.array([state]), np.array([action]))[0])
         name = self.schemas[self.schema_of_action[action]]
         # "no change" says something about the precondition only where an outcome of the
         # action would change this state or its reward (the agent knows the effects)
@@ -263,62 +360,99 @@ class Agent:
         learner = self.precondition_learners.get(name)
         if learner is not None:
             literals = self._literals(name, np.array([state]), np.array([action]))[0]
-            prediction = learner.predict(literals[None, :])[0]
+            prediction = learner.predict_one(literals)
             _score(learner.tally, prediction, truth)
             _score(self.counts.precondition, prediction, truth)
             if informative and learner.observe(literals, changed):
                 self._predict_preconditions(name)
                 self._dirty = True
-        held = truth if learner is None else changed or (
-            learner.sure_when_true and self._precondition_code(state, action) == TRUE)
-        if self.learn_probabilities and truth:
-            self._score_outcomes(state, action)
+        sure = bool(self.pre_known[row] and self.pre_holds[row])
+        held = truth if learner is None else changed or (learner.sure_when_true and sure)
         consistent = env.consistent_outcomes(state, action, next_state)
-        if self.settings.granularity == "tabular" and consistent.any():
-            # per state and action, outcomes with the same successor are one parameter: the
-            # first of them carries it, so no observation is ambiguous
-            consistent = np.arange(len(consistent)) == int(np.argmax(consistent))
-        if self.learn_probabilities and held and consistent.any():
-            key = int(self._key(np.array([state]), np.array([action]))[0])
-            if self.outcome_learner.observe(key, consistent):
-                self._dirty = True
+        if self.outcome_learner is not None:
+            if truth:
+                self._score_outcomes(row, state, action)
+            if held and consistent.any():
+                self._observe_outcomes(row, state, action, consistent)
+        if self.reward_learner is not None:
+            applied = truth if learner is None else (True if changed else None)
+            self._observe_reward(row, state, action, consistent, applied, reward)
         if self.settings.replan_every_step:
             self._dirty = True
 
-    def _precondition_code(self, state: int, action: int) -> int:
-        row = int(self.env.layout.row_of(np.array([state]), np.array([action]))[0])
-        return int(self.pre_codes[row])
+    def _observe_outcomes(self, row: int, state: int, action: int,
+                          consistent: np.ndarray) -> None:
+        learner = self.outcome_learner
+        assert learner is not None
+        if self.settings.granularity == "tabular":
+            # per state and action, outcomes with the same successor are one parameter: the
+            # first of them carries it, so no observation is ambiguous
+            consistent = np.arange(len(consistent)) == int(np.argmax(consistent))
+        slots = np.flatnonzero(consistent)
+        for j, part in enumerate(self.env.parts.part[state, action]):
+            if part < 0:
+                break
+            branches = slots if self.row_branch is None else self.row_branch[row, slots, j]
+            mask = np.zeros(learner.counts.shape[1], dtype=bool)
+            mask[branches] = True
+            if learner.observe(self._key(state, action, j), mask):
+                self._dirty = True
 
-    def _score_outcomes(self, state: int, action: int) -> None:
+    def _observe_reward(self, row: int, state: int, action: int, consistent: np.ndarray,
+                        applied: bool | None, reward: float) -> None:
+        """Learn the reward where the observation tells which features it had: the slots
+        consistent with the successor (if the action applied) or a failed attempt (if it may
+        not have), all with the same features; else it is ambiguous and skipped."""
+        learner, env = self.reward_learner, self.env
+        assert learner is not None
+        candidates = []
+        if applied is not False:
+            candidates.extend(self.row_features[row, np.flatnonzero(consistent)])
+        if applied is not True:  # a failed attempt changes nothing
+            candidates.append(env.failure_features)
+        if not candidates or any(not np.array_equal(c, candidates[0]) for c in candidates):
+            self.counts.ambiguous_rewards += 1
+            return
+        x = np.asarray(candidates[0], dtype=np.float64)
+        predicted = learner.predict(x[None, :])
+        for tally in (learner.tally, self.counts.reward):
+            tally.predictions += 1
+            if not predicted.known[0]:
+                tally.dont_knows += 1
+            elif abs(float(predicted.value[0]) - reward) > self.settings.epsilon_r:
+                tally.mistakes += 1
+                if predicted.value[0] < reward:  # an underestimate can only lower values
+                    tally.pessimistic += 1
+        if learner.observe(x, reward):
+            self._dirty = True
+
+    def _score_outcomes(self, row: int, state: int, action: int) -> None:
+        """Score the predicted distribution over next states against the truth."""
         env = self.env
-        key = self._key(np.array([state]), np.array([action]))
-        deterministic = env.n_outcomes[[action]] == 1
-        probs, none, unknown = self.outcome_learner.predict(key, deterministic,
-                                                            env.no_change[[action]])
-        tally = self.outcome_learner.tally
+        probs, unknown = self.slot_probabilities(np.array([row]))
+        tally = self.outcome_learner.tally if self.outcome_learner is not None else Tally()
         for t in (tally, self.counts.outcome):
             t.predictions += 1
         if unknown[0]:
             tally.dont_knows += 1
             self.counts.outcome.dont_knows += 1
             return
-        # compare the distributions over next states (outcomes with one successor here are one)
-        k = int(env.n_outcomes[action])
-        successors = env.successor[state, action, :k]
-        index = {int(s): i for i, s in enumerate(dict.fromkeys(successors.tolist()))}
-        slots = np.array([index[int(s)] for s in successors])
-        size = len(index) + 1  # the last: "nothing happens" beyond the listed outcomes
-        predicted = np.bincount(slots, weights=probs[0, :k], minlength=size)
-        predicted[-1] += none[0]
-        truth = np.bincount(slots, weights=env.probability[action, :k], minlength=size)
-        truth[-1] += max(0.0, 1.0 - env.probability[action, :k].sum())
+        successors = env.successor[state, action]
+        valid = successors >= 0
+        # one entry per distinct next state; mass outside the slots stays in the state
+        targets = np.append(successors[valid], state)
+        index, slot = np.unique(targets, return_inverse=True)
+        predicted = np.bincount(slot, weights=np.append(probs[0][valid],
+                                                        1.0 - probs[0][valid].sum()),
+                                minlength=len(index))
+        true = env.probability[state, action][valid]
+        truth = np.bincount(slot, weights=np.append(true, 1.0 - true.sum()),
+                            minlength=len(index))
         if float(np.max(np.abs(predicted - truth))) > self.settings.epsilon_t:
             tally.mistakes += 1
             self.counts.outcome.mistakes += 1
-            stay = index.get(state)
-            predicted_nothing = predicted[-1] + (predicted[stay] if stay is not None else 0.0)
-            true_nothing = truth[-1] + (truth[stay] if stay is not None else 0.0)
-            if predicted_nothing > true_nothing:  # the error lowers the action's value
+            stay = int(np.searchsorted(index, state))
+            if predicted[stay] > truth[stay]:  # the error lowers the action's value
                 tally.pessimistic += 1
                 self.counts.outcome.pessimistic += 1
 
@@ -326,44 +460,43 @@ class Agent:
     def learned_preconditions(self) -> dict[str, list[str] | None]:
         return {n: lr.conjunction() for n, lr in self.precondition_learners.items()}
 
-    def learned_counts(self) -> dict[str, np.ndarray]:
-        """Per schema (schema granularity): the outcome counts behind the estimates."""
-        if self.settings.granularity != "schema":
-            return {}
-        env = self.env
-        return {name: self.outcome_learner.snapshot[i, : env.n_outcomes[
-            int(self.features[name].actions[0])]] for i, name in enumerate(self.schemas)
-            if len(self.features[name].actions)}
-
     def learned_probabilities(self) -> dict[str, np.ndarray | None]:
-        """Per schema (schema granularity): the predicted distribution, None while unknown."""
-        out: dict[str, np.ndarray | None] = {}
-        if self.settings.granularity != "schema":
-            return out
-        env = self.env
-        for i, name in enumerate(self.schemas):
-            action = int(self.features[name].actions[0]) if len(self.features[name].actions) \
-                else 0
-            if not self.learn_probabilities:
-                out[name] = env.probability[action, : env.n_outcomes[action]]
-                continue
-            counts = self.outcome_learner.snapshot[i, : env.n_outcomes[action]]
-            total = counts.sum()
-            deterministic = env.n_outcomes[action] == 1
-            if deterministic:
-                out[name] = np.ones(1)
-            elif total >= self.samples:
-                out[name] = counts / total
-            else:
-                out[name] = None
+        """Per part (``env.parts.names``: the schemas, jointly): its learned distribution."""
+        return {name: self.learned_distribution(i)
+                for i, name in enumerate(self.env.parts.names)}
+
+    def learned_distribution(self, part: int) -> np.ndarray | None:
+        """The distribution over the branches of a part (an index into ``env.parts``) that the
+        agent's estimates give, None while unknown (schema and factored granularities)."""
+        parts = self.env.parts
+        n = int(parts.n_branches[part])
+        if parts.deterministic[part]:
+            return np.ones(1)
+        if self.outcome_learner is None:
+            return parts.probability[part, :n]
+        if self.settings.granularity == "tabular":
+            return None
+        learned = self.outcome_learner.learned(part)
+        return None if learned is None else learned[:n]
+
+    def learned_reward_weights(self) -> dict[str, float | None]:
+        """Per reward feature (``env.reward_names``): the learned amount, None while unknown."""
+        if self.reward_learner is None:
+            return dict(zip(self.env.reward_names, self.env.reward_weights, strict=True))
+        out: dict[str, float | None] = {}
+        for i, name in enumerate(self.env.reward_names):
+            unit = np.zeros(len(self.env.reward_names))
+            unit[i] = 1.0
+            answer = self.reward_learner.predict(unit[None, :])
+            out[name] = float(answer.value[0]) if answer.known[0] else None
         return out
 
 
-def _score(tally: Tally, prediction: np.int8, truth: bool) -> None:
+def _score(tally: Tally, prediction: object, truth: bool) -> None:
     tally.predictions += 1
-    if prediction == UNKNOWN:
+    if not isinstance(prediction, bool):  # DONT_KNOW
         tally.dont_knows += 1
-    elif bool(prediction == TRUE) != truth:
+    elif prediction != truth:
         tally.mistakes += 1
-        if prediction == FALSE:  # predicting "not applicable" can only lower values
+        if not prediction:  # predicting "not applicable" can only lower values
             tally.pessimistic += 1

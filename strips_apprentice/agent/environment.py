@@ -1,18 +1,38 @@
 """The learning task: the true model that only the simulator and the teacher see.
 
 From a domain and problem the agent is told the objects, the predicates, every action schema with
-its outcomes (add and delete lists) and the rewards; what is *hidden* (by default the
-preconditions and the outcome probabilities) it must learn. Attempting an action whose true
-precondition is false changes nothing and costs the step reward.
+its outcomes (add and delete lists) and the structure of the rewards; what is *hidden* (by default
+the preconditions and the outcome probabilities; optionally the reward amounts) it must learn.
+Attempting an action whose true precondition is false changes nothing and costs the step reward.
 
 States are the ones reachable from s0 under the true model, indexed once; when preconditions are
 hidden, actions are all typed bindings of every schema (:func:`~strips_apprentice.grounding.ground`
 with ``keep_inapplicable``), since the agent does not know which ones can ever apply; when they
 are told, the bindings that static facts rule out are dropped.
+
+**Slots.** Every (state, action) pair has up to ``max_outcomes`` outcome *slots*, and each slot
+is a combination of *branches* of the action's *parts* (``EffectPart`` of the grounder):
+
+- jointly (the default): one part per action whose branches are its joint outcomes, the same in
+  every state (slot ``o`` is outcome ``o``);
+- factored (``factored=True``, a dynamic Bayes net): the parts whose guards hold in the state,
+  each with its own branches; a slot picks one branch of each, and its true probability is the
+  product of theirs.
+
+A part with several branches but none that changes nothing gets one more, *virtual* branch
+"nothing happens" (true probability 0): the pessimistic prediction of an MBP learner ("no change
+for this factor", section 4.2) needs a slot to put its mass on.
+
+**Reward features.** Each slot's reward is linear in its features (:attr:`reward_features`): the
+firings of each lifted reward term (``increase``/``decrease (reward)`` effect,
+:class:`~strips_apprentice.grounding.task.RewardTerm`), then the step reward (every attempt) and
+the goal reward (entering the goal), those two where the task has them. The agent told the
+rewards' structure but not their amounts sees these features and learns the weights.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -21,9 +41,17 @@ import numpy as np
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import DEFAULT_MAX_STATES, ArrayMDP, ground, reachable_mdp
 from strips_apprentice.grounding.reachability import StateIndex, state_keys
+from strips_apprentice.grounding.task import (
+    MAX_JOINT_OUTCOMES,
+    Change,
+    GroundAction,
+    Outcome,
+    product,
+)
 from strips_apprentice.model import Domain, Problem
 
-HIDDEN = ("preconditions", "probabilities")
+HIDDEN = ("preconditions", "probabilities", "rewards")
+DEFAULT_HIDDEN = ("preconditions", "probabilities")
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,9 +59,10 @@ class SlotLayout:
     """Fixed array layout of every model the agent plans on (true or learned).
 
     One row per (non-goal state, ground action) plus one row for the trap state ``S_max`` (index
-    ``n_states``); each row has ``max_outcomes + 2`` entry slots: the outcomes' successors, a
-    self-loop (an attempt that changes nothing), and the trap. Only the probabilities change from
-    one model to the next, so building a model is filling one array.
+    ``n_states``); each row has ``max_outcomes + 2`` entry slots: the outcome slots, a self-loop
+    (an attempt that changes nothing), and the trap. Only the probabilities (and, when rewards are
+    learned, the rewards) change from one model to the next, so building a model is filling an
+    array.
     """
 
     n_states: int
@@ -66,12 +95,62 @@ class SlotLayout:
                         self.action_names, 0)
 
 
+@dataclass(frozen=True, eq=False)
+class PartStructure:
+    """How the slots of every (state, action) decompose into parts' branches.
+
+    ``part[s, a, j]``: the id (an index into ``part_schema``) of the j-th active part, -1 past the
+    last; ``branch[s, a, o, j]``: the branch of that part in slot ``o``. Jointly there is one part
+    per schema (its outcomes are the branches), and ``branch`` is a broadcast view. Each part id
+    has ``n_branches`` branches (virtual ones included) with true ``probability``, ``no_change``
+    the index of its branch that changes nothing, and ``deterministic`` parts (one real branch)
+    need no learning. ``lifted`` is the part's leaf in its schema's lifted effect (0 jointly).
+    """
+
+    part: np.ndarray
+    branch: np.ndarray
+    part_schema: np.ndarray
+    lifted: np.ndarray
+    n_branches: np.ndarray
+    no_change: np.ndarray
+    deterministic: np.ndarray
+    probability: np.ndarray
+    names: tuple[str, ...]
+
+    @property
+    def n_parts(self) -> int:
+        return len(self.part_schema)
+
+
+def _changes_nothing(outcome: Outcome) -> bool:
+    base = outcome.unconditional
+    return (not outcome.is_conditional and not base.add_bits and not base.delete_bits
+            and base.reward == 0 and not base.terms)
+
+
+def _nothing(n_words: int) -> Outcome:
+    """The virtual branch "nothing happens" (true probability 0)."""
+    zero = np.zeros(n_words, dtype=np.uint64)
+    return Outcome(0.0, (Change(None, zero, zero, 0.0),))
+
+
+def _branches(outcomes: tuple[Outcome, ...]) -> tuple[tuple[Outcome, ...], int]:
+    """A part's branches with the virtual "nothing happens" added where needed, and the index of
+    the branch that changes nothing."""
+    for i, outcome in enumerate(outcomes):
+        if _changes_nothing(outcome):
+            return outcomes, i
+    if len(outcomes) == 1:
+        return outcomes, -1
+    return (*outcomes, _nothing(len(outcomes[0].unconditional.add))), len(outcomes)
+
+
 class LearningEnvironment:
     """The true model, its simulator, and the truth an evaluator needs to count mistakes."""
 
     def __init__(self, domain: Domain, problem: Problem, gamma: float, horizon: float,
-                 hidden: tuple[str, ...] = HIDDEN, max_states: int = DEFAULT_MAX_STATES,
-                 rmax: float | None = None) -> None:
+                 hidden: tuple[str, ...] = DEFAULT_HIDDEN, max_states: int = DEFAULT_MAX_STATES,
+                 rmax: float | None = None, factored: bool = False) -> None:
         unknown = set(hidden) - set(HIDDEN)
         if unknown:
             raise ProtocolError(f"cannot hide {sorted(unknown)}: hidden parts are "
@@ -81,6 +160,7 @@ class LearningEnvironment:
         self.domain, self.problem = domain, problem
         self.gamma, self.horizon = gamma, horizon
         self.hidden = tuple(h for h in HIDDEN if h in hidden)
+        self.factored = factored
         # told the preconditions, the agent knows which bindings can ever apply
         self.task = ground(domain, problem,
                            keep_inapplicable="preconditions" in self.hidden)
@@ -91,45 +171,146 @@ class LearningEnvironment:
             len(self.states), dtype=bool)
         self.initial_state = 0
         actions = self.task.actions
-        n_s, n_a = len(self.states), len(actions)
-        self.max_outcomes = max((len(a.outcomes) for a in actions), default=1)
-        k = self.max_outcomes
+        n_s = len(self.states)
         self.applicable = np.stack([a.applicable(self.states) for a in actions], axis=1) \
-            if n_a else np.zeros((n_s, 0), dtype=bool)
-        index = StateIndex.of_rows(self.states)
-        self.successor = np.full((n_s, n_a, k), -1, dtype=np.int64)
-        self.outcome_reward = np.zeros((n_s, n_a, k))
-        self.probability = np.zeros((n_a, k))
-        self.n_outcomes = np.array([len(a.outcomes) for a in actions], dtype=np.int64)
-        self.no_change = np.full(n_a, -1, dtype=np.int64)
-        for j, action in enumerate(actions):
-            for o, outcome in enumerate(action.outcomes):
-                nxt, rew = outcome.apply(self.states)
-                self.successor[:, j, o] = index.lookup(state_keys(nxt))
-                self.outcome_reward[:, j, o] = rew
-                self.probability[j, o] = outcome.probability
-                base = outcome.unconditional
-                if not outcome.is_conditional and not base.add_bits and not base.delete_bits \
-                        and base.reward == 0 and self.no_change[j] < 0:
-                    self.no_change[j] = o
-        step, goal_reward = self.task.step_reward, self.task.goal_reward
-        known = self.successor >= 0
-        reaches_goal = np.zeros_like(known)
-        reaches_goal[known] = self.goal[self.successor[known]]
-        self.effect_reward = self.outcome_reward  # the reward effects alone
-        self.reaches_goal = reaches_goal
-        self.outcome_reward = self.outcome_reward + step + goal_reward * reaches_goal
-        self.step_reward = step
-        self.rmax = rmax if rmax is not None else max(0.0, float(self.outcome_reward.max(
-            initial=0.0)), step)
-        k_valid = np.arange(k)[None, None, :] < self.n_outcomes[None, :, None]
-        same = (self.successor == np.arange(n_s)[:, None, None]) & (
-            self.outcome_reward == step)
-        self.no_op = np.all(same | ~k_valid, axis=2)
-        """(S, A): every outcome of the action keeps the state and pays only the step reward, so
-        an attempt there looks the same whether or not the action applies."""
+            if actions else np.zeros((n_s, 0), dtype=bool)
+        self._index = StateIndex.of_rows(self.states)
+        self._build_slots()
+        self._build_rewards(rmax)
+        same = self.successor == np.arange(n_s)[:, None, None]
+        self.no_op = np.all((same & ~self._fires) | ~self.slot_exists, axis=2)
+        """(S, A): every outcome of the action keeps the state and no reward term fires (it pays
+        only the step reward), so an attempt there looks the same whether or not the action
+        applies."""
         self.layout = self._layout()
         self.true_mdp = self.layout.mdp(self.true_probabilities())
+
+    # ------------------------------------------------------------------ slots
+    def _build_slots(self) -> None:
+        """successor, probability, effect reward and term firings per (state, action, slot),
+        and the part structure of the slots."""
+        actions = self.task.actions
+        n_s, n_a, n_t = len(self.states), len(actions), len(self.task.reward_terms)
+        schema_index = {a.name: i for i, a in enumerate(self.task.domain.actions)}
+        per_action = [self._factored_slots(a) if self.factored else self._joint_slots(a)
+                      for a in actions]
+        k = max((len(slots) for groups in per_action for _, slots, _ in groups), default=1)
+        j_max = max((len(active) for groups in per_action for _, _, active in groups), default=1)
+        self.max_outcomes = k
+        self.successor = np.full((n_s, n_a, k), -1, dtype=np.int64)
+        """-1 where the slot does not exist, or where its successor is not reachable under the
+        true model (the action does not apply there): the layout sends those to the trap."""
+        self.slot_exists = np.zeros((n_s, n_a, k), dtype=bool)
+        self.probability = np.zeros((n_s, n_a, k))
+        self.effect_reward = np.zeros((n_s, n_a, k))
+        self.term_counts = np.zeros((n_s, n_a, k, n_t), dtype=np.int16)
+        part = np.full((n_s, n_a, max(j_max, 1)), -1, dtype=np.int32)
+        branch = None if not self.factored else np.zeros((n_s, n_a, k, max(j_max, 1)),
+                                                          dtype=np.int16)
+        part_ids: dict[tuple[int, int], int] = {}
+        part_info: list[tuple[int, int, int, int, bool, tuple[float, ...], str]] = []
+        for j, (action, groups) in enumerate(zip(actions, per_action, strict=True)):
+            schema = schema_index[action.schema]
+            for rows, slots, active in groups:
+                ids = []
+                for lifted, probabilities, no_change, deterministic in active:
+                    key = (schema, lifted)
+                    if key not in part_ids:
+                        part_ids[key] = len(part_info)
+                        part_info.append((schema, lifted, len(probabilities), no_change,
+                                          deterministic, probabilities,
+                                          f"{action.schema}#{lifted}" if self.factored
+                                          else action.schema))
+                    ids.append(part_ids[key])
+                part[rows[:, None], j, np.arange(len(ids))[None, :]] = ids
+                states = self.states[rows]
+                for o, (probability, outcome, branches) in enumerate(slots):
+                    nxt, rew = outcome.apply(states)
+                    self.successor[rows, j, o] = self._index.lookup(state_keys(nxt))
+                    self.slot_exists[rows, j, o] = True
+                    self.probability[rows, j, o] = probability
+                    self.effect_reward[rows, j, o] = rew
+                    self.term_counts[rows, j, o] = outcome.term_counts(states, n_t)
+                    if branch is not None:
+                        branch[rows[:, None], j, o, np.arange(len(branches))[None, :]] = branches
+        if branch is None:  # jointly, the branch of slot o is o
+            branch = np.broadcast_to(np.arange(k, dtype=np.int16)[None, None, :, None],
+                                     (n_s, n_a, k, 1))
+        info = list(zip(*part_info, strict=True)) if part_info else [()] * 7
+        width = max((len(p) for p in info[5]), default=1)
+        probability = np.zeros((len(part_info), width))
+        for i, p in enumerate(info[5]):
+            probability[i, : len(p)] = p
+        self.parts = PartStructure(part, branch, *(np.array(c, dtype=np.int64)
+                                                   for c in info[:4]),
+                                   np.array(info[4], dtype=bool), probability, tuple(info[6]))
+
+    def _joint_slots(self, action: GroundAction) -> list[tuple[np.ndarray, list, list]]:
+        """One group of all states: the action's joint outcomes as one part."""
+        if action.outcomes is None:
+            raise ProtocolError(
+                f"{action.name} has more than {MAX_JOINT_OUTCOMES} joint outcomes (a factored "
+                "effect): learn its probabilities per part with --granularity factored")
+        branches, no_change = _branches(action.outcomes)
+        slots = [(o.probability, o, (i,)) for i, o in enumerate(branches)]
+        return [(np.arange(len(self.states)), slots,
+                 [(0, tuple(o.probability for o in branches), no_change,
+                   len(action.outcomes) == 1)])]
+
+    def _factored_slots(self, action: GroundAction) -> list[tuple[np.ndarray, list, list]]:
+        """Per pattern of active parts, the states showing it and the product of the parts'
+        branches (the slots)."""
+        n_words = self.states.shape[1]
+        if not action.parts:
+            return [(np.arange(len(self.states)), [(1.0, _nothing(n_words), ())], [])]
+        patterns, inverse = np.unique(action.active_parts(self.states), axis=0,
+                                      return_inverse=True)
+        inverse = np.asarray(inverse).reshape(-1)
+        groups = []
+        for i, pattern in enumerate(patterns):
+            parts = [p for p, on in zip(action.parts, pattern, strict=True) if on]
+            options = [_branches(p.outcomes) for p in parts]
+            slots = []
+            for choice in itertools.product(*(range(len(b)) for b, _ in options)):
+                chosen = [branches[c] for (branches, _), c in zip(options, choice, strict=True)]
+                joint = product([(o,) for o in chosen], n_words)[0]
+                slots.append((math.prod(o.probability for o in chosen), joint, choice))
+            active = [(p.lifted, tuple(o.probability for o in b), nc, len(p.outcomes) == 1)
+                      for p, (b, nc) in zip(parts, options, strict=True)]
+            groups.append((np.flatnonzero(inverse == i), slots, active))
+        return groups
+
+    def _build_rewards(self, rmax: float | None) -> None:
+        n_s = len(self.states)
+        step, goal_reward = self.task.step_reward, self.task.goal_reward
+        known = self.successor >= 0
+        reaches_goal = np.zeros_like(known, dtype=bool)
+        reaches_goal[known] = self.goal[self.successor[known]]
+        self.reaches_goal = reaches_goal
+        self.step_reward = step
+        self._fires = self.term_counts.any(axis=3)
+        self.outcome_reward = self.effect_reward + step + goal_reward * reaches_goal
+        # reward features: term firings, then step and goal where the task has them
+        columns = [self.term_counts.astype(np.float64)]
+        self.reward_names = [t.name for t in self.task.reward_terms]
+        self.reward_weights = [t.amount for t in self.task.reward_terms]
+        self.failure_features = np.zeros(len(self.task.reward_terms))
+        if step:
+            columns.append(np.ones((*self.successor.shape, 1)))
+            self.reward_names.append("step")
+            self.reward_weights.append(step)
+            self.failure_features = np.append(self.failure_features, 1.0)
+        if goal_reward:
+            columns.append(reaches_goal[..., None].astype(np.float64))
+            self.reward_names.append("goal")
+            self.reward_weights.append(goal_reward)
+            self.failure_features = np.append(self.failure_features, 0.0)
+        self.reward_features = (np.concatenate(columns, axis=3) if "rewards" in self.hidden
+                                else np.zeros((n_s, 0, 0, len(self.reward_names))))
+        """(S, A, K, F) per slot (only when rewards are hidden): the slot's reward is
+        ``reward_features @ reward_weights``; a failed attempt has ``failure_features``."""
+        self.rmax = rmax if rmax is not None else max(0.0, float(self.outcome_reward.max(
+            initial=0.0)), step)
 
     # ------------------------------------------------------------------ the layout
     def _layout(self) -> SlotLayout:
@@ -161,7 +342,7 @@ class LearningEnvironment:
         k = self.max_outcomes
         prob = np.zeros((lay.row_ptr.size - 1, lay.slots))
         app = self.applicable[lay.row_states].reshape(-1)
-        outcome_probs = np.tile(self.probability, (len(lay.row_states), 1))
+        outcome_probs = self.probability[lay.row_states].reshape(-1, k)
         prob[:-1, :k] = np.where(app[:, None], outcome_probs, 0.0)
         prob[:-1, k] = np.where(app, 1.0 - outcome_probs.sum(axis=1), 1.0)
         prob[-1, k + 1] = 1.0
@@ -180,15 +361,13 @@ class LearningEnvironment:
         """Execute ``action`` in ``state`` under the true model: (reward, next state)."""
         if not self.applicable[state, action]:
             return self.step_reward, state
-        probs = self.probability[action, : self.n_outcomes[action]]
-        u = rng.random()
-        cumulative = np.cumsum(probs)
-        o = int(np.searchsorted(cumulative, u, side="right"))
-        if o >= len(probs):  # the leftover mass: nothing happens
-            return self.step_reward, state
+        cumulative = np.cumsum(self.probability[state, action])
+        o = int(np.searchsorted(cumulative, rng.random(), side="right"))
+        if o >= len(cumulative) or self.successor[state, action, o] < 0:
+            return self.step_reward, state  # the leftover mass: nothing happens
         return float(self.outcome_reward[state, action, o]), int(self.successor[state, action, o])
 
     def consistent_outcomes(self, state: int, action: int, next_state: int) -> np.ndarray:
-        """Which of the action's known outcomes turn ``state`` into ``next_state``."""
-        k = self.n_outcomes[action]
-        return self.successor[state, action, :k] == next_state
+        """(K,) bool: which slots of the action in ``state`` lead to ``next_state``."""
+        return self.successor[state, action] == next_state
+

@@ -10,13 +10,10 @@ from __future__ import annotations
 from dataclasses import replace
 from fractions import Fraction
 
-import numpy as np
-
 from strips_apprentice.agent.agents import Agent
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.language.requirements import closure
 from strips_apprentice.language.writer import write_domain
-from strips_apprentice.learning import KWIKConjunction
 from strips_apprentice.model import (
     And,
     AndEffect,
@@ -28,10 +25,11 @@ from strips_apprentice.model import (
     Equals,
     Not,
     ProbabilisticEffect,
+    RewardEffect,
     UniversalEffect,
 )
 from strips_apprentice.model.conditions import walk
-from strips_apprentice.model.effects import walk_effect
+from strips_apprentice.model.effects import effect_parts, map_effect, walk_effect
 
 
 def lifted_outcomes(effect: Effect) -> list[tuple[Fraction, Effect]]:
@@ -74,53 +72,87 @@ def _literal(agent: Agent, schema: str, index: int) -> Condition:
     return template if index < n else Not(template)
 
 
+def _learned_effect(agent: Agent, leaf: Effect, part: int | None, notes: list[str],
+                    what: str) -> Effect:
+    """``leaf`` (one part of an effect, or a whole effect) with the learned distribution of
+    ``part`` over its outcomes; a placeholder, with a note, while it is unknown."""
+    outcomes = lifted_outcomes(leaf)
+    if len(outcomes) < 2:
+        return leaf
+    learned = None if part is None else agent.learned_distribution(part)
+    if learned is None or len(learned) < len(outcomes):
+        learner = agent.outcome_learner
+        seen = 0 if part is None or learner is None or agent.settings.granularity == "tabular" \
+            else int(learner.counts[part].sum())
+        notes.append(f"{what}probabilities unknown ({seen} of {agent.samples} samples): "
+                     "uniform placeholder")
+        probs = [Fraction(1, len(outcomes))] * len(outcomes)
+    else:
+        # the learned mass of a virtual "nothing happens" branch is the written leftover
+        probs = [Fraction(float(p)).limit_denominator(10**6) for p in learned[:len(outcomes)]]
+    return ProbabilisticEffect(tuple(zip(probs, (e for _, e in outcomes), strict=True)))
+
+
 def learned_domain(agent: Agent) -> tuple[Domain, dict[str, list[str]]]:
-    """The domain with the learned preconditions and probabilities, and comments per schema."""
-    domain = agent.env.domain
-    probabilities = agent.learned_probabilities()
+    """The domain with the learned preconditions, probabilities and reward amounts, and comments
+    per schema."""
+    env = agent.env
+    domain = env.domain
+    parts = env.parts
+    part_of = {(int(s), int(lifted)): i for i, (s, lifted) in enumerate(
+        zip(parts.part_schema, parts.lifted, strict=True))}
+    weights = agent.learned_reward_weights()
     notes: dict[str, list[str]] = {}
     actions = []
-    for action in domain.actions:
+    for schema, action in enumerate(domain.actions):
         name = action.name
         notes[name] = []
         precondition = action.precondition
         if agent.learn_preconditions:
-            learner = agent.precondition_learners[name]
-            indices: list[int]
-            if isinstance(learner, KWIKConjunction):
-                live = learner.live
-                if learner.conjunction() is None:
-                    common = int(np.bitwise_and.reduce(live)) if len(live) else 0
-                    indices = [i for i in range(len(learner.literal_names)) if common >> i & 1]
-                    notes[name].append(f"precondition unknown: {learner.surviving} hypotheses "
-                                       "remain; written: the literals they all require")
-                else:
-                    mask = int(live[0])
-                    indices = [i for i in range(len(learner.literal_names)) if mask >> i & 1]
-            elif hasattr(learner, "hypothesis"):
-                indices = list(np.flatnonzero(learner.hypothesis))
-            else:
-                indices = []
-                notes[name].append("precondition not learned by this learner; written: true")
-            precondition = And(tuple(_literal(agent, name, i) for i in indices))
+            indices, note = agent.precondition_learners[name].written()
+            if note:
+                notes[name].append(note)
+            precondition = And(tuple(_literal(agent, name, i) for i in indices or ()))
         effect = action.effect
-        outcomes = lifted_outcomes(action.effect)
-        learned = probabilities.get(name)
-        counts = agent.learned_counts().get(name)
-        if agent.learn_probabilities and len(outcomes) > 1:
-            if learned is None or counts is None or len(counts) != len(outcomes):
-                probs = [Fraction(1, len(outcomes))] * len(outcomes)
-                seen = int(counts.sum()) if counts is not None else 0
-                notes[name].append(f"probabilities unknown ({seen} of {agent.samples} samples):"
-                                   " uniform placeholder")
-            else:
-                total = int(counts.sum())
-                probs = [Fraction(int(c), total) for c in counts]
-            effect = ProbabilisticEffect(tuple(zip(probs, (e for _, e in outcomes),
-                                                   strict=True)))
+        if agent.learn_probabilities and env.factored:
+            leaves = {id(leaf): i for i, leaf in enumerate(effect_parts(effect))}
+
+            def learned_leaf(e: Effect, leaves: dict[int, int] = leaves,
+                             schema: int = schema, name: str = name) -> Effect | None:
+                if id(e) not in leaves:
+                    return None
+                return _learned_effect(agent, e, part_of.get((schema, leaves[id(e)])),
+                                       notes[name], f"part {leaves[id(e)]}: ")
+            effect = map_effect(effect, learned_leaf)
+        elif agent.learn_probabilities:
+            effect = _learned_effect(agent, effect, part_of.get((schema, 0)), notes[name], "")
+        if agent.learn_rewards:
+            effect = _learned_rewards(effect, name, weights, notes[name])
         actions.append(replace(action, precondition=precondition, effect=effect))
-    return replace(domain, actions=tuple(actions),
+    step = domain.step_reward
+    if agent.learn_rewards and "step" in weights:
+        step = weights["step"] if weights["step"] is not None else step
+        if weights["step"] is None:
+            notes.setdefault("step reward", []).append("amount unknown: written as given")
+    return replace(domain, actions=tuple(actions), step_reward=step,
                    requirements=_requirements(domain, actions)), notes
+
+
+def _learned_rewards(effect: Effect, schema: str, weights: dict[str, float | None],
+                     notes: list[str]) -> Effect:
+    """The effect with each reward term's learned amount (terms numbered in walk order)."""
+    terms = {id(e): i for i, e in enumerate(e for e in walk_effect(effect)
+                                            if isinstance(e, RewardEffect))}
+
+    def learned(e: Effect) -> Effect | None:
+        if not isinstance(e, RewardEffect):
+            return None
+        amount = weights.get(f"{schema}#{terms[id(e)]}")
+        if amount is None:
+            notes.append(f"reward term {terms[id(e)]}: amount unknown, written as 0")
+            amount = 0.0
+        return RewardEffect(round(amount, 9), e.span)
+    return map_effect(effect, learned)
 
 
 def _requirements(domain: Domain, actions: list) -> tuple[str, ...]:  # type: ignore[type-arg]
@@ -139,9 +171,10 @@ def _requirements(domain: Domain, actions: list) -> tuple[str, ...]:  # type: ig
 
 def export_text(agent: Agent) -> str:
     domain, notes = learned_domain(agent)
-    header = [f"; learned by strips_apprentice ({agent.settings.preconditions} preconditions, "
-              f"{agent.settings.outcomes} probabilities) from {agent.counts.steps} observed "
-              "steps"]
+    s = agent.settings
+    header = [f"; learned by strips_apprentice ({s.preconditions} preconditions, {s.outcomes} "
+              f"{s.granularity} probabilities, {s.rewards} rewards; hidden: "
+              f"{', '.join(agent.env.hidden)}) from {agent.counts.steps} observed steps"]
     for name, lines in notes.items():
         header.extend(f"; {name}: {line}" for line in lines)
     return "\n".join(header) + "\n" + write_domain(domain)

@@ -98,7 +98,7 @@ def _rollout(agent: Agent, rng: np.random.Generator,
             break
         action = choose(state, horizon - t)
         reward, nxt = env.step(state, action, rng)
-        agent.observe(state, action, nxt)
+        agent.observe(state, action, nxt, reward)
         total += discount * reward
         discount *= env.gamma
         state = nxt

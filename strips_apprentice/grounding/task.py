@@ -50,7 +50,7 @@ from strips_apprentice.model import (
     is_subtype,
     is_variable,
 )
-from strips_apprentice.model.effects import walk_effect
+from strips_apprentice.model.effects import effect_parts, walk_effect
 
 MAX_OUTCOMES = 4096
 """Outcomes one ground action may have in one state after expanding nested probabilistic
@@ -515,11 +515,11 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) ->
             continue
         compiled = (None if outcomes is None
                     else _compile_outcomes(outcomes, compiler, bit_of, n_words))
-        leaves: dict[int, int] = {}
+        leaves = {id(leaf): i for i, leaf in enumerate(effect_parts(action.effect))}
         ground_parts = []
         for guards, leaf, part_outcomes in parts:
             guard = compiler.conjoin([compiler.compile(c, b) for c, b in guards])
-            lifted = leaves.setdefault(leaf, len(leaves))
+            lifted = leaves[leaf]
             if guard is not False:
                 ground_parts.append(EffectPart(guard, _compile_outcomes(
                     part_outcomes, compiler, bit_of, n_words), lifted))

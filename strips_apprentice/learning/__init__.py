@@ -2,24 +2,29 @@
 
 from strips_apprentice.learning.outcomes import (
     GRANULARITIES,
-    KnownOutcomes,
+    OUTCOME_LEARNERS,
     KWIKOutcomes,
     MBPOutcomes,
     OutcomeLearner,
     hoeffding_samples,
 )
 from strips_apprentice.learning.preconditions import (
-    FALSE,
-    TRUE,
-    UNKNOWN,
     KWIKConjunction,
     KWIKMBDisjunction,
     MBPConjunction,
     PreconditionLearner,
 )
-from strips_apprentice.learning.protocol import DONT_KNOW, Tally
+from strips_apprentice.learning.protocol import DONT_KNOW, Predictions, Tally
+from strips_apprentice.learning.rewards import (
+    REWARD_LEARNERS,
+    KWIKLinearRegression,
+    LeastSquaresRewards,
+    RewardLearner,
+    ridge_for,
+)
 
-__all__ = ["DONT_KNOW", "FALSE", "GRANULARITIES", "TRUE", "UNKNOWN", "KWIKConjunction",
-           "KWIKMBDisjunction", "KWIKOutcomes", "KnownOutcomes",
-           "MBPConjunction", "MBPOutcomes", "OutcomeLearner", "PreconditionLearner", "Tally",
-           "hoeffding_samples"]
+__all__ = ["DONT_KNOW", "GRANULARITIES", "OUTCOME_LEARNERS", "REWARD_LEARNERS",
+           "KWIKConjunction", "KWIKLinearRegression", "KWIKMBDisjunction", "KWIKOutcomes",
+           "LeastSquaresRewards", "MBPConjunction", "MBPOutcomes", "OutcomeLearner",
+           "PreconditionLearner", "Predictions", "RewardLearner", "Tally", "hoeffding_samples",
+           "ridge_for"]

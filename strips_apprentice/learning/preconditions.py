@@ -5,8 +5,10 @@ action, the truth of each of the schema's 2n literals. Labels come from executin
 observed effect proves the precondition held (a positive example); "no change" proves nothing by
 itself, since outcomes can fail.
 
-Vectorised predictions use the codes ``FALSE``, ``TRUE`` and ``UNKNOWN`` (the last one is the
-paper's bottom symbol); :meth:`predict_one` answers ``True``, ``False`` or ``DONT_KNOW``.
+Predictions are :class:`~strips_apprentice.learning.protocol.Predictions`: ``value`` is "the
+precondition holds", ``known`` is false for a don't-know; :meth:`predict_one` answers ``True``,
+``False`` or ``DONT_KNOW``. :meth:`PreconditionLearner.written` gives the conjunction an exporter
+writes back, with a note where the learner is unsure.
 """
 
 from __future__ import annotations
@@ -18,13 +20,15 @@ from collections.abc import Hashable
 import numpy as np
 
 from strips_apprentice.errors import ProtocolError
-from strips_apprentice.learning.protocol import DONT_KNOW, Tally
-
-FALSE, TRUE, UNKNOWN = np.int8(0), np.int8(1), np.int8(2)
+from strips_apprentice.learning.protocol import DONT_KNOW, Predictions, Tally
 
 
-def _decode(code: np.int8) -> bool | object:
-    return DONT_KNOW if code == UNKNOWN else bool(code == TRUE)
+def _answers(unique: list[object], inverse: np.ndarray) -> Predictions:
+    """Predictions from one answer (True, False or DONT_KNOW) per distinct input."""
+    known = np.array([a is not DONT_KNOW for a in unique], dtype=bool)
+    value = np.array([a is True for a in unique], dtype=bool)
+    index = np.asarray(inverse).reshape(-1)
+    return Predictions(value[index], known[index])
 
 
 class PreconditionLearner:
@@ -42,7 +46,8 @@ class PreconditionLearner:
         self.literal_names = literal_names
         self.tally = Tally()
 
-    def predict(self, literals: np.ndarray) -> np.ndarray:
+    def predict(self, literals: np.ndarray) -> Predictions:
+        """For (N, 2n) literal rows: does the precondition hold, where known."""
         raise NotImplementedError
 
     def observe(self, literals: np.ndarray, effect_observed: bool) -> bool:
@@ -50,11 +55,16 @@ class PreconditionLearner:
         raise NotImplementedError
 
     def predict_one(self, literals: np.ndarray) -> bool | object:
-        return _decode(self.predict(literals[None, :])[0])
+        return self.predict(literals[None, :]).at(0)
 
     def conjunction(self) -> list[str] | None:
         """The learned precondition as literal names, when the learner has one to show."""
         return None
+
+    def written(self) -> tuple[list[int] | None, str | None]:
+        """What an exported domain states as the precondition: literal indices (None: true,
+        nothing to show) and a note on what is still uncertain."""
+        return None, "precondition not learned by this learner; written: true"
 
 
 class MBPConjunction(PreconditionLearner):
@@ -71,9 +81,9 @@ class MBPConjunction(PreconditionLearner):
         super().__init__(schema, literal_names)
         self.hypothesis = np.ones(len(literal_names), dtype=bool)
 
-    def predict(self, literals: np.ndarray) -> np.ndarray:
+    def predict(self, literals: np.ndarray) -> Predictions:
         holds = ~np.any(~literals & self.hypothesis, axis=1)
-        return np.where(holds, TRUE, FALSE).astype(np.int8)
+        return Predictions(holds, np.ones(len(holds), dtype=bool))
 
     def observe(self, literals: np.ndarray, effect_observed: bool) -> bool:
         if not effect_observed:
@@ -85,6 +95,9 @@ class MBPConjunction(PreconditionLearner):
 
     def conjunction(self) -> list[str]:
         return [n for n, keep in zip(self.literal_names, self.hypothesis, strict=True) if keep]
+
+    def written(self) -> tuple[list[int] | None, str | None]:
+        return [int(i) for i in np.flatnonzero(self.hypothesis)], None
 
 
 def hypothesis_count(n_features: int, size: int) -> int:
@@ -155,18 +168,17 @@ class KWIKConjunction(PreconditionLearner):
     def pack(self, literals: np.ndarray) -> np.ndarray:
         return (literals.astype(np.uint64) * self._weights).sum(axis=1, dtype=np.uint64)
 
-    def _code(self, code: np.uint64) -> np.int8:
+    def _answer(self, code: np.uint64) -> object:
         satisfied = (self.live & ~code) == 0
         if not satisfied.any():
-            return FALSE
+            return False
         if not self.never_alive and satisfied.all():
-            return TRUE
-        return UNKNOWN
+            return True
+        return DONT_KNOW
 
-    def predict(self, literals: np.ndarray) -> np.ndarray:
+    def predict(self, literals: np.ndarray) -> Predictions:
         codes, inverse = np.unique(self.pack(literals), return_inverse=True)
-        out = np.array([self._code(c) for c in codes], dtype=np.int8)
-        return out[np.asarray(inverse).reshape(-1)]
+        return _answers([self._answer(c) for c in codes], inverse)
 
     def observe(self, literals: np.ndarray, effect_observed: bool) -> bool:
         code = self.pack(literals[None, :])[0]
@@ -204,6 +216,17 @@ class KWIKConjunction(PreconditionLearner):
             return None
         mask = int(self.live[0])
         return [n for i, n in enumerate(self.literal_names) if mask >> i & 1]
+
+    def written(self) -> tuple[list[int] | None, str | None]:
+        """The one surviving conjunction, or, while several survive, the literals they all
+        require (a necessary condition)."""
+        if self.conjunction() is not None:
+            mask, note = int(self.live[0]), None
+        else:
+            mask = int(np.bitwise_and.reduce(self.live)) if len(self.live) else 0
+            note = (f"precondition unknown: {self.surviving} hypotheses remain; written: the "
+                    "literals they all require")
+        return [i for i in range(len(self.literal_names)) if mask >> i & 1], note
 
 
 def _enumerate(n: int, size: int) -> np.ndarray:
@@ -262,23 +285,22 @@ class KWIKMBDisjunction(PreconditionLearner):
                 out.add(a)
         return out
 
-    def _predict_row(self, positive: np.ndarray) -> np.int8:
+    def _answer(self, positive: np.ndarray) -> object:
         true_vars = np.flatnonzero(positive)
         if np.any(self.state[true_vars] == 1):
-            return TRUE
+            return True
         unknown = {int(v) for v in true_vars if self.state[v] == 0}
         if not unknown:
-            return FALSE
+            return False
         if any(a in unknown and b in unknown for a, b in self.pairs):
-            return TRUE
+            return True
         resolved_by_mistake = len(unknown) + len(self._partners(unknown))
-        return TRUE if resolved_by_mistake >= 3 else UNKNOWN
+        return True if resolved_by_mistake >= 3 else DONT_KNOW
 
-    def predict(self, literals: np.ndarray) -> np.ndarray:
+    def predict(self, literals: np.ndarray) -> Predictions:
         positive = literals[:, : self.n]
         codes, inverse = np.unique(positive, axis=0, return_inverse=True)
-        out = np.array([self._predict_row(c) for c in codes], dtype=np.int8)
-        return out[np.asarray(inverse).reshape(-1)]
+        return _answers([self._answer(c) for c in codes], inverse)
 
     def _settle(self) -> None:
         """Propagate: a pair with one irrelevant member has a relevant other; resolved pairs go."""

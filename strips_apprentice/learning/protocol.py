@@ -1,6 +1,9 @@
 """The one protocol of model learners: ``predict`` a value or "don't know", ``observe`` a label.
 
-``DONT_KNOW`` is the paper's bottom symbol (Definition 1): a named sentinel, never ``None``.
+"Don't know" is the paper's bottom symbol (Definition 1). It has one encoding per shape: a
+vectorised prediction is a :class:`Predictions` (values and a ``known`` mask: an entry whose
+``known`` is false is a don't-know, whatever its value); a single answer (:meth:`Predictions.at`)
+is the value or the named sentinel ``DONT_KNOW``, never ``None``.
 Every learner keeps :class:`Tally` counts over the inputs it was asked about online: K (don't-know
 answers, Definition 1), M (mistakes, Definition 2) and P (pessimistic mistakes, Definition 5),
 the last two when an evaluator holding the true model is attached.
@@ -10,6 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Final
+
+import numpy as np
 
 
 class _DontKnow:
@@ -33,6 +38,24 @@ class _DontKnow:
 
 
 DONT_KNOW: Final = _DontKnow()
+
+
+@dataclass(frozen=True, eq=False)
+class Predictions:
+    """Predictions for N inputs: ``value[i]`` is meaningful only where ``known[i]``."""
+
+    value: np.ndarray
+    known: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.known)
+
+    def at(self, i: int) -> object:
+        """Input i's answer: its value, or DONT_KNOW."""
+        if not self.known[i]:
+            return DONT_KNOW
+        value = self.value[i]
+        return value.item() if isinstance(value, np.generic) else value
 
 
 @dataclass

@@ -10,8 +10,8 @@ added stays true), and the rewards of the changes whose conditions hold are summ
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 
 from strips_apprentice.model.conditions import Atom, Condition
@@ -87,3 +87,30 @@ def walk_effect(effect: Effect) -> Iterator[Effect]:
             yield from walk_effect(branch)
     elif isinstance(effect, ConditionalEffect | UniversalEffect):
         yield from walk_effect(effect.effect)
+
+
+def effect_parts(effect: Effect) -> list[Effect]:
+    """The leaves of an effect's independent parts, in order: the effect with its top-level
+    ``and`` and ``forall`` flattened and its ``when`` conditions taken off (the grounder numbers
+    an action's parts by their place here)."""
+    if isinstance(effect, AndEffect):
+        return [leaf for part in effect.parts for leaf in effect_parts(part)]
+    if isinstance(effect, UniversalEffect | ConditionalEffect):
+        return effect_parts(effect.effect)
+    return [effect]
+
+
+def map_effect(effect: Effect, change: Callable[[Effect], Effect | None]) -> Effect:
+    """The effect with every sub-effect for which ``change`` returns a replacement replaced
+    (outermost first; a replaced sub-effect is not entered)."""
+    replaced = change(effect)
+    if replaced is not None:
+        return replaced
+    if isinstance(effect, AndEffect):
+        return replace(effect, parts=tuple(map_effect(p, change) for p in effect.parts))
+    if isinstance(effect, ProbabilisticEffect):
+        return replace(effect, branches=tuple((p, map_effect(b, change))
+                                              for p, b in effect.branches))
+    if isinstance(effect, ConditionalEffect | UniversalEffect):
+        return replace(effect, effect=map_effect(effect.effect, change))
+    return effect

@@ -54,9 +54,9 @@ def learner_state(agent: Agent) -> dict[str, tuple[object, ...]]:
     for name, learner in agent.precondition_learners.items():
         assert isinstance(learner, KWIKMBDisjunction)
         feats = agent.features[name]
-        codes = [learner.predict(feats.literals(agent.extended, np.full(len(states), local),
-                                                states)).tobytes()
-                 for local in range(len(feats.actions))]
+        predicted = [learner.predict(feats.literals(agent.extended, np.full(len(states), local),
+                                                    states)) for local in range(len(feats.actions))]
+        codes = [(p.value.tobytes(), p.known.tobytes()) for p in predicted]
         out[name] = (learner.state.tobytes(), tuple(learner.pairs), tuple(codes))
     return out
 
@@ -74,13 +74,13 @@ def run_watching_traces(env: LearningEnvironment, teacher: Teacher, settings: Pr
         teacher_acting.append(True)
         return act(state, steps_to_go, rng)
 
-    def agent_observe(state: int, action: int, next_state: int) -> None:
+    def agent_observe(state: int, action: int, next_state: int, reward: float = 0.0) -> None:
         if not teacher_acting:
-            observe(state, action, next_state)
+            observe(state, action, next_state, reward)
             return
         teacher_acting.clear()
         before = learner_state(agent)
-        observe(state, action, next_state)
+        observe(state, action, next_state, reward)
         taught.append(learner_state(agent) != before)
 
     monkeypatch.setattr(teacher, "act", teacher_act)

@@ -98,8 +98,8 @@ def test_kwik_mbp_export_after_one_trace(blocksworld: tuple[LearningEnvironment,
     records = run(agent, teacher, VALUE, 10, np.random.default_rng(0))
     assert_trace_rule(records, VALUE, teacher.value())
     text = export_text(agent)
-    assert text.startswith("; learned by strips_apprentice (mbp preconditions, kwik "
-                           "probabilities)")
+    assert text.startswith("; learned by strips_apprentice (mbp preconditions, kwik schema "
+                           "probabilities, kwik rewards; hidden: preconditions, probabilities)")
     domain, problem = export(agent, tmp_path / "learned.pddl", BLOCKS / "p4.pddl")
     exported = applicability(env, domain, problem)
     # one trace is not enough to learn every precondition, but MBP's most specific conjunction
@@ -107,13 +107,15 @@ def test_kwik_mbp_export_after_one_trace(blocksworld: tuple[LearningEnvironment,
     assert not np.any(exported & ~env.applicable)
     assert np.any(exported & env.applicable)
     # the probabilities written are the learned estimates, as fractions of the m samples
-    counts = agent.learned_counts()
+    assert agent.outcome_learner is not None
     for action in domain.actions:
         probabilities = [p for p, _ in lifted_outcomes(action.effect)]
+        part = env.parts.names.index(action.name)
         learned = agent.learned_probabilities()[action.name]
         if learned is not None:
-            total = int(counts[action.name].sum())
-            assert probabilities == [Fraction(int(c), total) for c in counts[action.name]]
+            counts = agent.outcome_learner.snapshot[part, : len(probabilities)]
+            total = int(counts.sum())
+            assert probabilities == [Fraction(int(c), total) for c in counts]
         else:
             assert f"; {action.name}: probabilities unknown" in text
     assert solve_problem(tmp_path / "learned.pddl", BLOCKS / "p4.pddl").value > -100

@@ -11,7 +11,7 @@ import pytest
 from strips_apprentice import load, solve_problem
 from strips_apprentice.agent import (
     AGENTS,
-    HIDDEN,
+    DEFAULT_HIDDEN,
     Agent,
     AgentSettings,
     LearningEnvironment,
@@ -29,7 +29,10 @@ def loaded() -> Loaded:
     return load("blocksworld", "p4")
 
 
-def environment(loaded: Loaded, hidden: tuple[str, ...] = HIDDEN, horizon: float = 100,
+JOINT = [n for n, s in AGENTS.items() if s.get("granularity") != "factored"]
+
+
+def environment(loaded: Loaded, hidden: tuple[str, ...] = DEFAULT_HIDDEN, horizon: float = 100,
                 rmax: float | None = None) -> LearningEnvironment:
     assert loaded.problem is not None
     return LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=horizon,
@@ -38,7 +41,7 @@ def environment(loaded: Loaded, hidden: tuple[str, ...] = HIDDEN, horizon: float
 
 def test_environment_settings_are_checked(loaded: Loaded) -> None:
     with pytest.raises(ProtocolError, match="cannot hide"):
-        environment(loaded, hidden=("rewards",))
+        environment(loaded, hidden=("costs",))
     with pytest.raises(ProtocolError, match="finite horizon or a discount"):
         environment(loaded, horizon=math.inf)
     env = environment(loaded, hidden=("probabilities", "preconditions"))
@@ -69,7 +72,7 @@ def test_initial_expected_utilities(loaded: Loaded) -> None:
     assert Agent(env, AgentSettings.preset("kwik-mbp")).expected_utility() == -100.0
     rich = environment(loaded, rmax=2.0)
     assert Agent(rich, AgentSettings.preset("kwik")).expected_utility() == 200.0
-    for name in AGENTS:
+    for name in JOINT:
         prob = Agent(env, AgentSettings.preset(name)).mixed_probabilities()
         assert np.allclose(prob.sum(axis=1), 1.0) and prob.min() >= 0
 
@@ -77,7 +80,7 @@ def test_initial_expected_utilities(loaded: Loaded) -> None:
 def test_nothing_hidden_is_the_true_model(loaded: Loaded) -> None:
     env = environment(loaded, hidden=())
     optimum = solve_problem("blocksworld", "p4").value
-    for name in AGENTS:
+    for name in JOINT:
         agent = Agent(env, AgentSettings.preset(name))
         assert agent.expected_utility() == pytest.approx(optimum)
         assert np.allclose(agent.mixed_probabilities(), env.true_probabilities())
@@ -98,15 +101,20 @@ def test_one_trace_makes_kwik_mbp_optimistic_about_probabilities(loaded: Loaded)
 
 def test_agent_settings_are_checked() -> None:
     for field, value in (("preconditions", "perceptron"), ("outcomes", "bayes"),
-                         ("granularity", "lifted")):
+                         ("rewards", "gp"), ("granularity", "lifted")):
         with pytest.raises(ProtocolError, match="unknown"):
             AgentSettings(**{field: value})  # type: ignore[arg-type]
     with pytest.raises(ProtocolError, match="unknown agent"):
         AgentSettings.preset("kwk")
     assert AgentSettings.preset("kwik", samples=3).samples == 3
-    assert {n: (AgentSettings.preset(n).preconditions, AgentSettings.preset(n).outcomes)
-            for n in AGENTS} == {"kwik": ("kwik", "kwik"), "mbp": ("mbp", "mbp"),
-                                 "kwik-mbp": ("mbp", "kwik")}
+    presets = {n: AgentSettings.preset(n) for n in AGENTS}
+    assert {n: (s.preconditions, s.outcomes, s.rewards, s.granularity)
+            for n, s in presets.items()} == {
+        "kwik": ("kwik", "kwik", "kwik", "schema"), "mbp": ("mbp", "mbp", "mbp", "schema"),
+        "kwik-mbp": ("mbp", "kwik", "kwik", "schema"),
+        "kwik-mbp-dbn": ("mbp", "mbp", "kwik", "factored")}
+    with pytest.raises(ProtocolError, match="unknown agent setting"):
+        AgentSettings.preset("kwik", sample=3)
 
 
 def test_theory_settings_follow_section_3_2() -> None:

@@ -11,17 +11,22 @@ import pytest
 
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.learning import (
-    KnownOutcomes,
+    OUTCOME_LEARNERS,
     KWIKOutcomes,
     MBPOutcomes,
     hoeffding_samples,
 )
 
-# three keys, at most three outcomes; key 0 has a no-change outcome at index 2, key 1 has none,
-# key 2 is deterministic (one outcome)
+# three keys: key 0 has three branches, the third changing nothing; key 1 has two real branches
+# and the virtual "nothing happens" the environment adds (index 2); key 2 is deterministic
 KEYS = np.array([0, 1, 2])
+BRANCHES = np.array([3, 3, 1])
+NO_CHANGE = np.array([2, 2, -1])
 DETERMINISTIC = np.array([False, False, True])
-NO_CHANGE = np.array([2, -1, -1])
+
+
+def learner_of(kind: type[KWIKOutcomes] | type[MBPOutcomes], m: int) -> KWIKOutcomes:
+    return kind(BRANCHES, NO_CHANGE, DETERMINISTIC, samples=m)
 
 
 def one_hot(i: int, size: int = 3) -> np.ndarray:
@@ -36,62 +41,60 @@ def feed(learner: KWIKOutcomes | MBPOutcomes, key: int, outcomes: list[int]) -> 
 
 def test_kwik_says_dont_know_until_m_then_refreshes_its_estimate_at_doublings() -> None:
     m = 5
-    learner = KWIKOutcomes(3, 3, samples=m)
-    probs, none, unknown = learner.predict(KEYS, DETERMINISTIC, NO_CHANGE)
-    assert unknown.tolist() == [True, True, False]
-    assert probs[2].tolist() == [1.0, 0.0, 0.0]  # a single outcome: nothing to learn
-    assert none.tolist() == [0.0, 0.0, 0.0]
+    learner = learner_of(KWIKOutcomes, m)
+    predicted = learner.predict(KEYS)
+    assert predicted.known.tolist() == [False, False, True]
+    assert predicted.value[2].tolist() == [1.0, 0.0, 0.0]  # one branch: nothing to learn
     changed = feed(learner, 0, [0, 0, 2, 0, 1])
     assert changed == [False, False, False, False, True]  # the prediction changes at the m-th
-    probs, _, unknown = learner.predict(KEYS, DETERMINISTIC, NO_CHANGE)
-    assert unknown.tolist() == [False, True, False]
-    assert probs[0] == pytest.approx([3 / 5, 1 / 5, 1 / 5])
+    predicted = learner.predict(KEYS)
+    assert predicted.known.tolist() == [True, False, True]
+    assert predicted.value[0] == pytest.approx([3 / 5, 1 / 5, 1 / 5])
     # later observations are counted, but the estimate changes only at 2m, 4m, ... samples
     changed = feed(learner, 0, [1] * 15)
     assert changed == [i + 1 + m in (2 * m, 4 * m) for i in range(15)]
     assert learner.counts[0].sum() == 4 * m
-    assert learner.predict(KEYS, DETERMINISTIC, NO_CHANGE)[0][0] == pytest.approx(
-        [3 / 20, 16 / 20, 1 / 20])
+    assert learner.predict(KEYS).value[0] == pytest.approx([3 / 20, 16 / 20, 1 / 20])
     feed(learner, 0, [0] * 5)  # 25 samples: between 4m and 8m, nothing predicted changes
-    assert learner.predict(KEYS, DETERMINISTIC, NO_CHANGE)[0][0] == pytest.approx(
-        [3 / 20, 16 / 20, 1 / 20])
+    assert learner.predict(KEYS).value[0] == pytest.approx([3 / 20, 16 / 20, 1 / 20])
+    assert learner.learned(0) == pytest.approx([3 / 20, 16 / 20, 1 / 20])
+    assert learner.learned(1) is None
 
 
 def test_mbp_is_pessimistic_until_m_then_empirical() -> None:
     m = 4
-    learner = MBPOutcomes(3, 3, samples=m)
-    probs, none, unknown = learner.predict(KEYS, DETERMINISTIC, NO_CHANGE)
-    assert not unknown.any()  # MBP always predicts
-    assert probs[0].tolist() == [0.0, 0.0, 1.0]  # all mass on the no-change outcome
-    assert probs[1].tolist() == [0.0, 0.0, 0.0] and none[1] == 1.0  # no such outcome: "none"
-    assert probs[2].tolist() == [1.0, 0.0, 0.0] and none[2] == 0.0
+    learner = learner_of(MBPOutcomes, m)
+    predicted = learner.predict(KEYS)
+    assert predicted.known.all()  # MBP always predicts
+    assert predicted.value[0].tolist() == [0.0, 0.0, 1.0]  # all mass on "no change"
+    assert predicted.value[1].tolist() == [0.0, 0.0, 1.0]  # on the virtual one
+    assert predicted.value[2].tolist() == [1.0, 0.0, 0.0]
     assert feed(learner, 1, [0, 1, 0]) == [False] * 3
-    probs, none, _ = learner.predict(KEYS, DETERMINISTIC, NO_CHANGE)
-    assert none[1] == 1.0  # still pessimistic with m - 1 samples
+    assert learner.predict(KEYS).value[1].tolist() == [0.0, 0.0, 1.0]  # still with m - 1
     assert feed(learner, 1, [0]) == [True]
-    probs, none, _ = learner.predict(KEYS, DETERMINISTIC, NO_CHANGE)
-    assert probs[1] == pytest.approx([3 / 4, 1 / 4, 0.0]) and none[1] == 0.0
+    assert learner.predict(KEYS).value[1] == pytest.approx([3 / 4, 1 / 4, 0.0])
 
 
 def test_ambiguous_observations_are_counted_apart() -> None:
-    learner = KWIKOutcomes(2, 3, samples=3)
-    both = np.array([True, True, False])  # two outcomes produce the observed successor
+    learner = learner_of(KWIKOutcomes, 3)
+    both = np.array([True, True, False])  # two branches produce the observed successor
     for _ in range(10):
         assert learner.observe(0, both) is False
     assert learner.ambiguous == 10
     assert learner.counts.sum() == 0
-    assert learner.predict(np.array([0]), np.array([False]), np.array([-1]))[2].tolist() == [True]
+    assert learner.predict(np.array([0])).known.tolist() == [False]
 
 
 def test_an_observation_matching_no_outcome_is_an_error() -> None:
     with pytest.raises(ProtocolError, match="matches none"):
-        KWIKOutcomes(1, 2, samples=3).observe(0, np.array([False, False]))
+        learner_of(KWIKOutcomes, 3).observe(0, np.array([False, False, False]))
 
 
 def test_the_sample_size_must_be_positive() -> None:
     with pytest.raises(ProtocolError, match="at least 1"):
-        MBPOutcomes(1, 2, samples=0)
-    assert KnownOutcomes(1, 2, samples=1).kind == "known"
+        learner_of(MBPOutcomes, 0)
+    assert set(OUTCOME_LEARNERS) == {"kwik", "mbp"}
+    assert all(cls.kind == name for name, cls in OUTCOME_LEARNERS.items())
 
 
 @pytest.mark.parametrize(("epsilon", "delta", "n"), [

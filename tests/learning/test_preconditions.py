@@ -27,14 +27,19 @@ import pytest
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.learning import (
     DONT_KNOW,
-    FALSE,
-    TRUE,
-    UNKNOWN,
     KWIKConjunction,
     KWIKMBDisjunction,
     MBPConjunction,
+    Predictions,
 )
 from strips_apprentice.learning.preconditions import auto_size, failures_needed, hypothesis_count
+
+FALSE, TRUE, UNKNOWN = 0, 1, 2  # the three answers, as codes for compact comparisons
+
+
+def codes(predicted: Predictions) -> np.ndarray:
+    """0 (false), 1 (true) or 2 (don't know) per input."""
+    return np.where(predicted.known, predicted.value.astype(int), UNKNOWN)
 
 
 def names(n: int) -> list[str]:
@@ -83,7 +88,7 @@ def random_inputs(n: int, target: tuple[np.ndarray, np.ndarray], count: int,
 def test_mbp_starts_predicting_false_everywhere(n: int) -> None:
     learner = MBPConjunction("s", names(n))
     every_input = np.array(list(itertools.product((False, True), repeat=n)))
-    assert np.all(learner.predict(literals(every_input)) == FALSE)
+    assert np.all(codes(learner.predict(literals(every_input))) == FALSE)
     assert learner.conjunction() == names(n)  # every literal, positive and negated
 
 
@@ -133,7 +138,7 @@ def test_mbp_equals_the_target_after_every_positive_input() -> None:
         for x in every_input:
             learner.observe(literals(x), satisfies(x, target))
         truth = np.array([satisfies(x, target) for x in every_input])
-        assert np.array_equal(learner.predict(literals(every_input)) == TRUE, truth)
+        assert np.array_equal(codes(learner.predict(literals(every_input))) == TRUE, truth)
 
 
 # ---------------------------------------------------------------------- KWIK conjunction
@@ -208,7 +213,7 @@ def test_kwik_conjunction_pins_down_the_target() -> None:
         every_input = np.array(list(itertools.product((False, True), repeat=n)))
         for x in every_input:
             learner.observe(literals(x), satisfies(x, target))
-        predictions = learner.predict(literals(every_input))
+        predictions = codes(learner.predict(literals(every_input)))
         assert UNKNOWN not in predictions
         truth = np.array([satisfies(x, target) for x in every_input])
         assert np.array_equal(predictions == TRUE, truth)
@@ -281,7 +286,7 @@ def play(learner: KWIKMBDisjunction, target: np.ndarray, xs: list[np.ndarray] | 
     dont_knows = mistakes = 0
     for x in xs:
         label = bool(np.any(x & target))
-        code = learner.predict(literals(x)[None, :])[0]
+        code = codes(learner.predict(literals(x)[None, :]))[0]
         changed = learner.observe(literals(x), label)
         if code == UNKNOWN:
             dont_knows += 1
@@ -348,9 +353,9 @@ def test_kwik_mb_against_greedy_adversaries() -> None:
             negative, positives = 0, frozenset[int]()
             k = m = 0
             while True:
-                codes = learner.predict(literals(every))
+                answers = codes(learner.predict(literals(every)))
                 moves = []
-                for x, code in zip(range(1, 1 << n), codes, strict=True):
+                for x, code in zip(range(1, 1 << n), answers, strict=True):
                     labels = consistent_labels(x, negative, positives)
                     if code == TRUE and False in labels:
                         moves.append((0, x, False))
@@ -386,7 +391,7 @@ def pareto_front(n: int) -> set[tuple[int, int]]:
             return memo[key]
         results = {(0, 0)}
         for x in range(1, 1 << n):
-            code = learner.predict(every[x][None, :])[0]
+            code = codes(learner.predict(every[x][None, :]))[0]
             for label in consistent_labels(x, negative, positives):
                 if code == UNKNOWN:
                     gain = (1, 0)
