@@ -60,6 +60,7 @@ class Case:
     transition_depth: int = 3
 
 
+WUMPUS = SHIPPED.parent / "wumpus"
 BW06 = IPPC / "ippc2006" / "blocksworld"
 ZENO = IPPC / "ippc2006" / "zenotravel"
 TIRE = IPPC / "ippc2008" / "triangle-tireworld"
@@ -95,6 +96,11 @@ CASES = {case.id: case for case in [
          22, None, (5, 10, 20, 100)),
     Case("shipped-blocksworld-p4", SHIPPED / "domain.pddl", SHIPPED / "p4.pddl", 0.0, -1.0,
          125, None, (5, 10, 20, 100)),
+    # A factored (DBN) domain without a goal: its joint outcome distributions are too large to
+    # enumerate, so the toolkit builds each state's from the effect parts active there; the
+    # reference takes the full product in every state.
+    Case("shipped-wumpus-p5", WUMPUS / "domain.pddl", WUMPUS / "p5.pddl", 0.0, 0.0,
+         50, None, (5, 10, 20)),
 ]}
 
 SOLVABLE = [c for c in CASES.values() if c.states is not None]

@@ -97,7 +97,7 @@ class AgentSettings:
     min_effect_probability: float = 0.1
     epsilon_t: float = 0.2
     epsilon_r: float = 0.1
-    reward_threshold: float = 0.5
+    reward_threshold: float = 4.0
     kwik_size: int | None = None
     replan_every_step: bool = False
 
@@ -206,6 +206,7 @@ class Agent:
         self.model: ArrayMDP | None = None
         self.values: np.ndarray | None = None
         self._dirty = True
+        self._groups: dict[tuple[int, int], tuple[np.ndarray, int, int]] = {}
 
     # ------------------------------------------------------------------ learners
     def _outcome_learner(self) -> OutcomeLearner:
@@ -263,10 +264,15 @@ class Agent:
         if self.outcome_learner is None:
             return (env.probability[self.row_state[rows], self.row_action[rows]],
                     np.zeros(len(rows), dtype=bool))
-        predicted = self.outcome_learner.predict(np.arange(self.outcome_learner.n_keys))
         keys = self.row_keys[rows]
         valid = keys >= 0
         safe = np.where(valid, keys, 0)
+        if len(rows) < self.outcome_learner.n_keys:  # only the keys these rows use
+            used = safe.reshape(-1)
+            safe = np.arange(len(used)).reshape(keys.shape)
+            predicted = self.outcome_learner.predict(used)
+        else:
+            predicted = self.outcome_learner.predict(np.arange(self.outcome_learner.n_keys))
         if self.row_branch is None:  # jointly, slot o is branch o of the one part
             branch = np.arange(env.max_outcomes)[None, :, None]
         else:
@@ -437,24 +443,29 @@ class Agent:
             tally.dont_knows += 1
             self.counts.outcome.dont_knows += 1
             return
-        successors = env.successor[state, action]
-        valid = successors >= 0
+        group, size, stay = self._successor_groups(state, action)
         # one entry per distinct next state; mass outside the slots stays in the state
-        targets = np.append(successors[valid], state)
-        index, slot = np.unique(targets, return_inverse=True)
-        predicted = np.bincount(slot, weights=np.append(probs[0][valid],
-                                                        1.0 - probs[0][valid].sum()),
-                                minlength=len(index))
-        true = env.probability[state, action][valid]
-        truth = np.bincount(slot, weights=np.append(true, 1.0 - true.sum()),
-                            minlength=len(index))
+        predicted = np.bincount(group, weights=probs[0], minlength=size)
+        truth = np.bincount(group, weights=env.probability[state, action], minlength=size)
+        predicted[stay] += 1.0 - probs[0].sum()
+        truth[stay] += 1.0 - env.probability[state, action].sum()
         if float(np.max(np.abs(predicted - truth))) > self.settings.epsilon_t:
             tally.mistakes += 1
             self.counts.outcome.mistakes += 1
-            stay = int(np.searchsorted(index, state))
             if predicted[stay] > truth[stay]:  # the error lowers the action's value
                 tally.pessimistic += 1
                 self.counts.outcome.pessimistic += 1
+
+    def _successor_groups(self, state: int, action: int) -> tuple[np.ndarray, int, int]:
+        """Per slot of (state, action), the index of its next state among the distinct ones
+        (the state itself included), their number, and the state's own index."""
+        key = (state, action)
+        if key not in self._groups:
+            successors = np.where(self.env.slot_exists[state, action],
+                                  self.env.successor[state, action], state)
+            index, group = np.unique(np.append(successors, state), return_inverse=True)
+            self._groups[key] = (group[:-1], len(index), int(group[-1]))
+        return self._groups[key]
 
     # ------------------------------------------------------------------ the learned model
     def learned_preconditions(self) -> dict[str, list[str] | None]:

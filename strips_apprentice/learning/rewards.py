@@ -19,13 +19,18 @@ keep ``A = lambda I + sum x x^T`` and ``b = sum r x``.
 
   *Accuracy.* With noise-free rewards, ``A^{-1} b = w - lambda A^{-1} w``, so an answer's error is
   ``lambda |x^T A^{-1} w| <= sqrt(lambda tau) |w|``; the learner sets ``lambda`` to make this at
-  most ``epsilon`` for weights with ``|w| <= w_bound`` (:func:`ridge_for`).
+  most ``epsilon`` for weights with ``|w| <= w_bound`` (:func:`ridge_for`). PPDDL rewards are
+  noise-free (a transition's reward is fixed by its outcome and the state), so tau may be
+  large without hurting accuracy; the default tau = 4 answers after one observation of a
+  direction (``x^T A^{-1} x = |x|^2 / (lambda + |x|^2) < 1``) and for sums of up to four
+  separately observed orthogonal directions.
 - :class:`LeastSquaresRewards`, the MBP counterpart: always answers, with the minimum-norm least
   squares weights (0 along any direction of the features never observed, e.g. a term never
   seen alone).
 
-Both update their answers on every observation (d is small), but report a change, which makes
-the agent replan, only when a don't-know input was observed or the observation count reaches a
+KWIK regression updates its answers on every observation (``A^{-1}`` by the Sherman-Morrison
+formula), least squares at observation counts that are powers of two; both report a change,
+which makes the agent replan, only when a don't-know input was observed or the count reaches a
 power of two: the answers in between move by less than their accuracy.
 """
 
@@ -72,12 +77,15 @@ class RewardLearner:
         self.covariance += np.outer(x, x)
         self.target += reward * x
         self.observations += 1
-        self._refresh()
         n = self.observations
-        return unknown or not n & (n - 1)
+        changed = unknown or not n & (n - 1)
+        self._update(x, changed)
+        return changed
 
-    def _refresh(self) -> None:
-        self._inverse = np.linalg.inv(self.covariance)
+    def _update(self, x: np.ndarray, changed: bool) -> None:
+        """Bring the answers up to date after observing ``x``."""
+        u = self._inverse @ x
+        self._inverse -= np.outer(u, u) / (1.0 + x @ u)  # Sherman-Morrison
         self.weights = self._inverse @ self.target
 
 
@@ -86,7 +94,7 @@ class KWIKLinearRegression(RewardLearner):
 
     kind = "kwik"
 
-    def __init__(self, n_features: int, ridge: float, threshold: float = 0.5) -> None:
+    def __init__(self, n_features: int, ridge: float, threshold: float = 4.0) -> None:
         super().__init__(n_features, ridge)
         self.threshold = threshold
 
@@ -115,8 +123,9 @@ class LeastSquaresRewards(RewardLearner):
         super().__init__(n_features, 1.0)  # the identity only keeps the first inverse defined
         self.covariance = np.zeros((n_features, n_features))
 
-    def _refresh(self) -> None:
-        self.weights = np.linalg.pinv(self.covariance, hermitian=True) @ self.target
+    def _update(self, x: np.ndarray, changed: bool) -> None:
+        if changed:
+            self.weights = np.linalg.pinv(self.covariance, hermitian=True) @ self.target
 
     def predict(self, features: np.ndarray) -> Predictions:
         return Predictions(features @ self.weights, np.ones(features.shape[:-1], dtype=bool))
