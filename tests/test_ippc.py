@@ -61,6 +61,7 @@ class Case:
 
 
 WUMPUS = SHIPPED.parent / "wumpus"
+SYSADMIN = SHIPPED.parent / "sysadmin"
 BW06 = IPPC / "ippc2006" / "blocksworld"
 ZENO = IPPC / "ippc2006" / "zenotravel"
 TIRE = IPPC / "ippc2008" / "triangle-tireworld"
@@ -101,6 +102,8 @@ CASES = {case.id: case for case in [
     # reference takes the full product in every state.
     Case("shipped-wumpus-p5", WUMPUS / "domain.pddl", WUMPUS / "p5.pddl", 0.0, 0.0,
          50, None, (5, 10, 20)),
+    Case("shipped-sysadmin-p4", SYSADMIN / "domain.pddl", SYSADMIN / "p4.pddl", 0.0, 0.0,
+         16, None, (5, 10, 20)),
 ]}
 
 SOLVABLE = [c for c in CASES.values() if c.states is not None]

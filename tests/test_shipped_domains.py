@@ -22,7 +22,7 @@ from strips_apprentice.model import Domain, Problem
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN_FILES = sorted((ROOT / "domains").glob("*/domain.pddl"))
 SLOW = {"blocksworld/p8"}
-REWARD_MDPS = {"wumpus"}  # domains without a goal
+REWARD_MDPS = {"wumpus", "sysadmin"}  # domains without a goal
 EVALUATE_UP_TO = 100_000  # states; past this the exact re-evaluation is left to tests/planning
 
 
@@ -44,7 +44,7 @@ PROBLEMS = problem_params()
 
 def test_the_glob_finds_the_shipped_files() -> None:
     assert {p.parent.name for p in DOMAIN_FILES} == {"blocksworld", "combination-lock",
-                                                      "gridworld", "wumpus"}
+                                                      "gridworld", "sysadmin", "wumpus"}
     assert len(PROBLEMS) >= 10
 
 
