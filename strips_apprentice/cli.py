@@ -10,8 +10,10 @@ import argparse
 import json
 import math
 import os
+import shutil
 import sys
 import tempfile
+import textwrap
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -29,16 +31,18 @@ from strips_apprentice.agent import (
     EpisodeRecord,
     LearningEnvironment,
     ProtocolSettings,
-    Teacher,
     run,
 )
 from strips_apprentice.agent.agents import OUTCOME_LEARNERS, PRECONDITION_LEARNERS
 from strips_apprentice.agent.export import export_text
+from strips_apprentice.agent.interactive import PERSON, TeachingSession
+from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_teacher
 from strips_apprentice.errors import InputFileError, LanguageWarning, StripsApprenticeError
 from strips_apprentice.generators import GENERATORS
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
 from strips_apprentice.grounding.graph import state_graph
 from strips_apprentice.language import load, load_teacher
+from strips_apprentice.language.writer import write_condition
 from strips_apprentice.learning import GRANULARITIES
 from strips_apprentice.resources import shipped_domains
 from strips_apprentice.solving import (
@@ -138,8 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
                             "ground action (tabular)")
     learn.add_argument("--hidden", default="preconditions,probabilities",
                        help="what the agent must learn (comma separated; default both)")
-    learn.add_argument("--teacher", help="teacher file, or the name of a teacher beside the "
-                                         "domain (default: the domain's only teacher)")
+    learn.add_argument("--teacher", help="teacher file, the name of a teacher beside the "
+                                         "domain (default: the domain's only teacher), or a "
+                                         "recording FILE.trace to replay")
     learn.add_argument("--protocol", choices=PROTOCOLS, default="value")
     learn.add_argument("--episodes", type=_positive(int), default=20)
     learn.add_argument("--seed", type=int, default=0)
@@ -171,6 +176,37 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--format", choices=("text", "json"), default="text")
     learn.add_argument("--export-model", type=Path, metavar="FILE",
                        help="write what the agent learned as a domain file")
+    learn.add_argument("--record-traces", type=Path, metavar="FILE",
+                       help="write every trace the teacher gives to a trace file (replay it "
+                            "later with --teacher FILE)")
+
+    teach = commands.add_parser(
+        "teach", help="be the teacher: demonstrate to a learning agent, recorded",
+        description="Teach a learning agent yourself. Before each episode the student reports "
+                    "what it expects and what it does not know; you decide whether to "
+                    "demonstrate, picking actions from a numbered list. Every demonstration is "
+                    "recorded to a trace file as it happens (replay it with learn --teacher "
+                    "FILE). End of input, Ctrl-C and 'q' end the session, keeping the "
+                    "recording.")
+    teach.add_argument("domain", metavar="DOMAIN")
+    teach.add_argument("problem", metavar="PROBLEM", nargs="?")
+    teach.add_argument("--agent", choices=sorted(AGENTS), default="kwik-mbp")
+    teach.add_argument("--preconditions", choices=PRECONDITION_LEARNERS)
+    teach.add_argument("--outcomes", choices=OUTCOME_LEARNERS)
+    teach.add_argument("--granularity", choices=GRANULARITIES, default="schema")
+    teach.add_argument("--hidden", default="preconditions,probabilities")
+    teach.add_argument("--samples", type=_positive(int),
+                       help="m, samples per outcome parameter (default: Hoeffding's)")
+    teach.add_argument("--rmax", type=float)
+    teach.add_argument("--gamma", type=_fraction)
+    teach.add_argument("--horizon", type=_horizon)
+    teach.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES)
+    teach.add_argument("--episodes", type=_positive(int),
+                       help="stop after N episodes (default: when you quit)")
+    teach.add_argument("--seed", type=int, default=0)
+    teach.add_argument("--record", type=Path, metavar="FILE",
+                       help="trace file to write (default: PROBLEM.trace here, never "
+                            "overwriting one)")
 
     check = commands.add_parser("check", help="validate a domain (and problem) without solving")
     check.add_argument("domain", metavar="DOMAIN")
@@ -272,12 +308,17 @@ def _print_solve(report: SolveReport, rollouts: Any, rng: np.random.Generator) -
               f"{rollouts.return_std / math.sqrt(n):.3g}), goal rate {rollouts.goal_rate:.3f}")
 
 
-def cmd_learn(args: argparse.Namespace) -> int:
-    _check_horizon(args)
-    hidden = tuple(h.strip() for h in args.hidden.split(",") if h.strip())
+def _hidden(text: str) -> tuple[str, ...]:
+    hidden = tuple(h.strip() for h in text.split(",") if h.strip())
     unknown = [h for h in hidden if h not in HIDDEN]
     if unknown:
         raise UsageError(f"--hidden takes {', '.join(HIDDEN)}, not '{unknown[0]}'")
+    return hidden
+
+
+def cmd_learn(args: argparse.Namespace) -> int:
+    _check_horizon(args)
+    hidden = _hidden(args.hidden)
     if args.protocol == "observation" and args.k is not None and args.k < 4:
         raise UsageError("the observation protocol needs --k 4 or more (section 5)")
     if args.protocol == "autonomous" and args.teacher is not None:
@@ -307,7 +348,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
         kwik_size=args.kwik_size)
     teacher = None
     if args.protocol != "autonomous":
-        teacher = Teacher(env, load_teacher(args.teacher, loaded))
+        teacher = make_teacher(env, load_teacher(args.teacher, loaded))
     agent = Agent(env, settings)
     rng = np.random.default_rng(args.seed)
     text = args.format == "text"
@@ -334,9 +375,23 @@ def cmd_learn(args: argparse.Namespace) -> int:
                   f"{record.steps:>6} {record.dont_knows:>6} {record.mistakes:>6} "
                   f"{record.pessimistic:>6}")
 
-    records = run(agent, teacher, protocol, args.episodes, rng, show)
+    recorder = None
+    if args.record_traces is not None and teacher is not None:
+        recorder = TraceRecorder(args.record_traces, env, teacher.spec.name)
+    try:
+        records = run(agent, teacher, protocol, args.episodes, rng, show,
+                      recorder.demonstration if recorder is not None else None)
+    finally:
+        if recorder is not None:
+            recorder.close()
     if bar is not None:
         print(file=sys.stderr)
+    if recorder is not None:
+        print(f"{recorder.demonstrations} traces ({recorder.steps} steps) recorded in "
+              f"{args.record_traces}", file=sys.stderr)
+    if isinstance(teacher, ReplayTeacher):
+        print(f"{teacher.replayed} of {len(teacher.demonstrations)} recorded demonstrations "
+              "replayed", file=sys.stderr)
     if args.export_model is not None:
         _write_atomically(args.export_model, export_text(agent))
     if text:
@@ -368,6 +423,76 @@ def _progress_bar(total: int) -> Any:
         print(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} episodes",
               end="", file=sys.stderr, flush=True)
     return update
+
+
+class _Terminal:
+    """The console of a ``teach`` session: stdout and line input (with line editing on a
+    terminal)."""
+
+    def __init__(self) -> None:
+        if sys.stdin.isatty():
+            import readline  # noqa: F401  (arrow keys and history for input())
+
+    def show(self, text: str) -> None:
+        width = shutil.get_terminal_size().columns - 1
+        if len(text) > width and sys.stdout.isatty():  # wrap under the line's indent
+            indent = " " * (len(text) - len(text.lstrip()) + 4)
+            text = textwrap.fill(text, width, subsequent_indent=indent)
+        print(text, flush=True)
+
+    def ask(self, prompt: str) -> str:
+        return input(prompt)
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
+def _free_path(name: str) -> Path:
+    path = Path(f"{name}.trace")
+    number = 2
+    while path.exists():
+        path = Path(f"{name}-{number}.trace")
+        number += 1
+    return path
+
+
+def cmd_teach(args: argparse.Namespace) -> int:
+    _check_horizon(args)
+    hidden = _hidden(args.hidden)
+    loaded = load(args.domain, args.problem)
+    if loaded.problem is None:
+        raise InputFileError(f"{loaded.domain_source.path} holds no problem: name one")
+    gamma, horizon = planning_settings(loaded.problem, args.gamma, args.horizon)
+    env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon, hidden,
+                              args.max_states, args.rmax)
+    pre, out = AGENTS[args.agent]
+    agent = Agent(env, AgentSettings(preconditions=args.preconditions or pre,
+                                     outcomes=args.outcomes or out,
+                                     granularity=args.granularity, samples=args.samples))
+    path = args.record if args.record is not None else _free_path(loaded.problem.name)
+    console = _Terminal()
+    console.show(f"domain {loaded.domain.name}, problem {loaded.problem.name}: "
+                 f"{len(env.states):,} states, {env.n_actions} ground actions; student "
+                 f"{args.agent} ({agent.settings.preconditions} preconditions, "
+                 f"{agent.settings.outcomes} probabilities, m = {agent.samples}); gamma "
+                 f"{gamma:g}, horizon {_format_horizon(horizon)}")
+    console.show(f"goal: {write_condition(loaded.problem.goal)}")
+    console.show(f"recording to {path}")
+    with TraceRecorder(path, env, PERSON) as recorder:
+        summary = TeachingSession(agent, console, recorder, args.seed, args.episodes).run()
+    if summary.ended_by == "interrupt":
+        console.show("")
+    console.show(f"Session over ({summary.ended_by}) after "
+                 f"{_count(len(summary.episodes), 'episode')}: "
+                 f"{_count(recorder.demonstrations, 'demonstration')} "
+                 f"({_count(recorder.steps, 'step')}) recorded in {path}.")
+    if recorder.demonstrations:
+        replay = " ".join(["python -m strips_apprentice learn", args.domain,
+                           *([args.problem] if args.problem else []), "--agent", args.agent,
+                           "--teacher", str(path), "--seed", str(args.seed)])
+        console.show(f"Replay them: {replay}")
+    return 130 if summary.ended_by == "interrupt" else 0
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -414,7 +539,7 @@ def _write_atomically(path: Path, text: str) -> None:
 
 
 COMMANDS = {"solve": cmd_solve, "learn": cmd_learn, "check": cmd_check,
-            "generate": cmd_generate}
+            "generate": cmd_generate, "teach": cmd_teach}
 
 
 def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -85,10 +86,26 @@ def _steps(horizon: float) -> int:
     return MAX_EPISODE_STEPS if math.isinf(horizon) else int(horizon)
 
 
+StepObserver = Callable[[int, int, float, int], None]
+"""Sees each step of a run: (state, action, reward, next state)."""
+
+
+class Demonstrator(Protocol):
+    """Anything that gives traces: a :class:`Teacher`, a replayed recording, a person."""
+
+    def demonstrator(self, rng: np.random.Generator
+                     ) -> tuple[Callable[[int, int], int | None],
+                                Callable[[int, int], tuple[float, int]] | None]: ...
+
+
 def _rollout(agent: Agent, rng: np.random.Generator,
-             choose: Callable[[int, int], int]) -> tuple[float, int]:
+             choose: Callable[[int, int], int | None],
+             step: Callable[[int, int], tuple[float, int]] | None = None,
+             observer: StepObserver | None = None) -> tuple[float, int]:
     """From s0 until the horizon or a terminal state, ``choose(state, steps_to_go)`` picking
-    each action; the agent observes every step. Returns (return, steps)."""
+    each action (None ends the run: a teacher ending its trace) and ``step(state, action)``
+    giving (reward, next state) (default: the simulator); the agent observes every step, then
+    ``observer``. Returns (return, steps)."""
     env = agent.env
     state, total, discount = env.initial_state, 0.0, 1.0
     horizon = _steps(env.horizon)
@@ -97,8 +114,12 @@ def _rollout(agent: Agent, rng: np.random.Generator,
         if env.is_terminal(state):
             break
         action = choose(state, horizon - t)
-        reward, nxt = env.step(state, action, rng)
+        if action is None:
+            break
+        reward, nxt = env.step(state, action, rng) if step is None else step(state, action)
         agent.observe(state, action, nxt)
+        if observer is not None:
+            observer(state, action, reward, nxt)
         total += discount * reward
         discount *= env.gamma
         state = nxt
@@ -106,20 +127,28 @@ def _rollout(agent: Agent, rng: np.random.Generator,
     return total, steps
 
 
-def run_episode(agent: Agent, rng: np.random.Generator) -> tuple[float, int]:
+def run_episode(agent: Agent, rng: np.random.Generator,
+                observer: StepObserver | None = None) -> tuple[float, int]:
     """One episode of the agent from s0 (lines 11-16 of Algorithm 1): (return, steps)."""
-    return _rollout(agent, rng, agent.act)
+    return _rollout(agent, rng, agent.act, observer=observer)
 
 
-def give_trace(teacher: Teacher, agent: Agent, rng: np.random.Generator) -> int:
-    """The teacher runs its policy from s0; the agent observes every step. Returns its length."""
-    return _rollout(agent, rng, lambda state, to_go: teacher.act(state, to_go, rng))[1]
+def give_trace(teacher: Demonstrator, agent: Agent, rng: np.random.Generator,
+               observer: StepObserver | None = None) -> int:
+    """The teacher gives one trace from s0 (its policy, or a replayed recording:
+    :meth:`Teacher.demonstrator`); the agent observes every step, then ``observer`` (a
+    recorder). Returns its length."""
+    choose, step = teacher.demonstrator(rng)
+    return _rollout(agent, rng, choose, step, observer)[1]
 
 
 def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episodes: int,
         rng: np.random.Generator,
-        progress: Callable[[EpisodeRecord], None] | None = None) -> list[EpisodeRecord]:
-    """Run ``episodes`` episodes of the protocol; one record per episode."""
+        progress: Callable[[EpisodeRecord], None] | None = None,
+        traces: Callable[[int], StepObserver] | None = None) -> list[EpisodeRecord]:
+    """Run ``episodes`` episodes of the protocol; one record per episode. ``traces(episode)``
+    is called as each trace starts and returns the observer of its steps (a recorder,
+    :class:`strips_apprentice.agent.traces.TraceRecorder`)."""
     if settings.protocol != "autonomous" and teacher is None:
         raise ProtocolError(f"the {settings.protocol} protocol needs a teacher")
     v_t = teacher.value() if teacher is not None and settings.protocol != "autonomous" else None
@@ -134,21 +163,21 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
         trace = False
         if settings.protocol == "value" and threshold is not None and u_a < threshold:
             assert teacher is not None
-            give_trace(teacher, agent, rng)
+            give_trace(teacher, agent, rng, traces(episode) if traces else None)
             trace = True
         ret, steps = run_episode(agent, rng)
         if settings.protocol == "no-communication" and v_t is not None:
             threshold = v_t - settings.epsilon
             if ret < threshold:
                 assert teacher is not None
-                give_trace(teacher, agent, rng)
+                give_trace(teacher, agent, rng, traces(episode) if traces else None)
                 trace = True
         if settings.protocol == "observation" and threshold is not None:
             phase_returns.append(ret)
             if len(phase_returns) == settings.observe_episodes:
                 if float(np.mean(phase_returns)) < threshold:
                     assert teacher is not None
-                    give_trace(teacher, agent, rng)
+                    give_trace(teacher, agent, rng, traces(episode) if traces else None)
                     trace = True
                 phase_returns = []
         total = agent.counts.total

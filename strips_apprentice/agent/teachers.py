@@ -11,6 +11,7 @@ blocks-world teacher uses the unreliable actions half the time). Teachers are wr
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -169,6 +170,14 @@ class Teacher:
             rows, w = self._sparse_weights(min(steps_to_go, len(self.stages)))
             values = np.bincount(row_state[rows], weights=w * q[rows], minlength=mdp.n_states)
         return values
+
+    def demonstrator(self, rng: np.random.Generator
+                     ) -> tuple[Callable[[int, int], int | None],
+                                Callable[[int, int], tuple[float, int]] | None]:
+        """How the next trace is given: the action per (state, steps to go), and the step
+        function (None: the simulator). A replaying teacher
+        (:class:`strips_apprentice.agent.traces.ReplayTeacher`) overrides this."""
+        return (lambda state, steps_to_go: self.act(state, steps_to_go, rng)), None
 
     def act(self, state: int, steps_to_go: int, rng: np.random.Generator) -> int:
         lay = self.env.layout

@@ -8,7 +8,7 @@ from lark import Lark
 
 from strips_apprentice.resources import grammar_path
 
-START_SYMBOLS = ("domain_file", "problem_file", "pddl_file", "teacher_file")
+START_SYMBOLS = ("domain_file", "problem_file", "pddl_file", "teacher_file", "trace_file")
 
 
 @cache

@@ -4,7 +4,7 @@ become the toolkit's own (:class:`~strips_apprentice.errors.ParseError`)."""
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from lark import Token
@@ -18,6 +18,7 @@ from lark.exceptions import (
 
 from strips_apprentice.errors import (
     InputFileError,
+    ModelError,
     ParseError,
     StripsApprenticeError,
     display_path,
@@ -27,7 +28,7 @@ from strips_apprentice.language.grammar import parser
 from strips_apprentice.language.source import Source
 from strips_apprentice.language.suggest import suggest
 from strips_apprentice.language.transformer import ModelBuilder
-from strips_apprentice.model import Domain, Problem, Span, TeacherSpec
+from strips_apprentice.model import Domain, Problem, Recording, Span, TeacherSpec
 from strips_apprentice.resources import shipped_domains
 
 # readable names of the grammar's regular-expression terminals
@@ -157,9 +158,10 @@ def _check_nesting(source: Source) -> None:
 
 
 def parse_text(text: str, path: str = "<string>",
-               start: str = "pddl_file") -> list[Domain | Problem | TeacherSpec]:
-    """Parse ``text`` into the definitions it holds (domains and problems, or teachers with
-    ``start="teacher_file"``), in order, without semantic checks."""
+               start: str = "pddl_file") -> list[Domain | Problem | TeacherSpec | Recording]:
+    """Parse ``text`` into the definitions it holds (domains and problems, teachers with
+    ``start="teacher_file"``, one recording with ``start="trace_file"``), in order, without
+    semantic checks."""
     source = Source(path, text)
     _check_nesting(source)
     try:
@@ -201,7 +203,7 @@ class Loaded:
 
 
 def _definitions(source: Source) -> list[Domain | Problem]:
-    return [d for d in parse_text(source.text, source.path) if not isinstance(d, TeacherSpec)]
+    return [d for d in parse_text(source.text, source.path) if isinstance(d, Domain | Problem)]
 
 
 def resolve_domain(arg: str | Path) -> Path:
@@ -334,6 +336,10 @@ def load_teacher(arg: str | Path | None, loaded: Loaded) -> TeacherSpec:
                                  f"{display_path(domain_file)}: {', '.join(names)})")
         arg = names[0] if names else BUILT_IN_TEACHER
     path = Path(arg)
+    if path.suffix == TRACE_SUFFIX:
+        # a bare recording: the built-in optimal teacher, replaying the recording first
+        load_recording(path, loaded.domain, loaded.problem)
+        return TeacherSpec(path.stem.lower(), loaded.domain.name, recording=str(path))
     if not path.is_file():
         candidate = domain_file.parent / f"{arg}{TEACHER_SUFFIX}"
         if str(arg) == BUILT_IN_TEACHER and not candidate.is_file():
@@ -353,4 +359,43 @@ def load_teacher(arg: str | Path | None, loaded: Loaded) -> TeacherSpec:
                          "one", source.location(teachers[1].span))
     teacher = teachers[0]
     check_teacher(teacher, loaded.domain, loaded.problem, source)
+    if teacher.recording is not None:
+        recording = path.parent / teacher.recording
+        span = _find_string(source, teacher.recording)
+        if not recording.is_file():
+            raise InputFileError(f"teacher '{teacher.name}' names the recording "
+                                 f"'{teacher.recording}', which is no file beside it",
+                                 source.location(span))
+        load_recording(recording, loaded.domain, loaded.problem)
+        teacher = replace(teacher, recording=str(recording))
     return teacher
+
+
+def _find_string(source: Source, text: str) -> Span | None:
+    for number, line in enumerate(source.lines, 1):
+        column = line.find(f'"{text}"')
+        if column >= 0:
+            return Span(number, column + 1, len(text) + 2)
+    return None
+
+
+TRACE_SUFFIX = ".trace"
+
+
+def load_recording(path: str | Path, domain: Domain, problem: Problem | None
+                   ) -> tuple[Recording, Source]:
+    """A trace file, checked to be for this domain and problem (each step's action and atoms
+    are checked against the ground task by the replaying teacher)."""
+    source = read_source(Path(path))
+    (recording,) = [r for r in parse_text(source.text, source.path, start="trace_file")
+                    if isinstance(r, Recording)]
+    if recording.domain_name != domain.name:
+        raise ModelError(f"the recording is for domain '{recording.domain_name}', but the domain "
+                         f"is '{domain.name}'",
+                         source.location(source.after(recording.span, ":domain")))
+    if recording.problem_name is not None and problem is not None \
+            and recording.problem_name != problem.name:
+        raise ModelError(f"the recording is for problem '{recording.problem_name}', but the "
+                         f"problem is '{problem.name}'",
+                         source.location(source.after(recording.span, ":problem")))
+    return recording, source

@@ -26,6 +26,7 @@ from strips_apprentice.model import (
     Atom,
     AtomEffect,
     ConditionalEffect,
+    Demonstration,
     Domain,
     Equals,
     Exists,
@@ -36,6 +37,8 @@ from strips_apprentice.model import (
     PredicateSignature,
     ProbabilisticEffect,
     Problem,
+    RecordedStep,
+    Recording,
     RewardEffect,
     Rule,
     Span,
@@ -403,7 +406,7 @@ class ModelBuilder(Transformer):
         sections = self._sections(
             children[2:],
             {"domain": False, "policy": False, "ignore-rewards": False, "actions": False,
-             "noise": False, "rule": True},
+             "noise": False, "rule": True, "recording": False},
             what,
         )
         if "domain" not in sections:
@@ -426,6 +429,7 @@ class ModelBuilder(Transformer):
             noise=noise,
             twins=twins,
             rules=rules,
+            recording=sections["recording"].value if "recording" in sections else None,
             span=token_span(name),
         )
 
@@ -456,6 +460,12 @@ class ModelBuilder(Transformer):
                               token_span(children[0]))
         return _Section("noise", (float(value), tuple(children[1:])), meta_span(meta))
 
+    def teacher_recording(self, meta: Meta, children: list[Token]) -> _Section:
+        path = str(children[0])[1:-1]
+        if not path:
+            raise self._error("the recording needs a file name", token_span(children[0]))
+        return _Section("recording", path, token_span(children[0]))
+
     def twin(self, meta: Meta, children: list[Token]) -> tuple[str, str]:
         self.name_spans.update({str(t).lower(): token_span(t) for t in children})
         return (str(children[0]).lower(), str(children[1]).lower())
@@ -479,3 +489,84 @@ class ModelBuilder(Transformer):
 
     def rule_action(self, meta: Meta, children: list[Any]) -> _Section:
         return _Section("action", children[0], meta_span(meta))
+
+    # ------------------------------------------------------------------ traces
+    def _whole(self, token: Token, what: str) -> int:
+        value = self._number(token)
+        if value.denominator != 1 or value < 1:
+            raise self._error(f"{what} must be a positive whole number, not {token}",
+                              token_span(token))
+        return int(value)
+
+    def trace_file(self, meta: Meta, children: list[Any]) -> list[Recording]:
+        header, lines = children[0], children[1:]
+        demonstrations: list[Demonstration] = []
+        steps: list[RecordedStep] = []
+        current: Demonstration | None = None
+        for line in lines:
+            if isinstance(line, RecordedStep):
+                if current is None:
+                    raise self._error("a step before any (demonstration N): every step "
+                                      "belongs to the demonstration above it", line.span)
+                steps.append(line)
+                continue
+            if current is not None:
+                demonstrations.append(_with_steps(current, steps))
+            current, steps = line, []
+        if current is not None:
+            demonstrations.append(_with_steps(current, steps))
+        return [Recording(header.domain_name, header.problem_name, tuple(demonstrations),
+                          header.span)]
+
+    def trace_header(self, meta: Meta, children: list[Any]) -> Recording:
+        span = meta_span(meta)
+        parts = self._sections(children, {"domain": False, "problem": False}, "a trace header")
+        if "domain" not in parts:
+            raise self._error("the trace header names no domain: add :domain NAME", span)
+        problem = parts["problem"].value if "problem" in parts else None
+        return Recording(parts["domain"].value, problem, (), span)
+
+    def trace_domain(self, meta: Meta, children: list[Token]) -> _Section:
+        return _Section("domain", str(children[0]).lower(), token_span(children[0]))
+
+    def trace_problem(self, meta: Meta, children: list[Token]) -> _Section:
+        return _Section("problem", str(children[0]).lower(), token_span(children[0]))
+
+    def trace_demonstration(self, meta: Meta, children: list[Any]) -> Demonstration:
+        span = meta_span(meta)
+        parts = self._sections(children[1:], {"episode": False, "teacher": False},
+                               "a demonstration")
+        return Demonstration(
+            self._whole(children[0], "a demonstration's number"), (),
+            parts["episode"].value if "episode" in parts else None,
+            parts["teacher"].value if "teacher" in parts else None, span)
+
+    def demonstration_episode(self, meta: Meta, children: list[Token]) -> _Section:
+        return _Section("episode", self._whole(children[0], "an episode"), meta_span(meta))
+
+    def demonstration_teacher(self, meta: Meta, children: list[Token]) -> _Section:
+        return _Section("teacher", str(children[0]).lower(), meta_span(meta))
+
+    def trace_step(self, meta: Meta, children: list[Any]) -> RecordedStep:
+        span = meta_span(meta)
+        parts = self._sections(children[1:], {"reward": False, "add": False, "delete": False},
+                               "a step")
+        if "reward" not in parts:
+            raise self._error("a step needs its :reward", span)
+        return RecordedStep(children[0], parts["reward"].value,
+                            parts["add"].value if "add" in parts else (),
+                            parts["delete"].value if "delete" in parts else (), span)
+
+    def step_reward_part(self, meta: Meta, children: list[Token]) -> _Section:
+        return _Section("reward", self._real(children[0]), meta_span(meta))
+
+    def step_add(self, meta: Meta, children: list[Atom]) -> _Section:
+        return _Section("add", tuple(children), meta_span(meta))
+
+    def step_delete(self, meta: Meta, children: list[Atom]) -> _Section:
+        return _Section("delete", tuple(children), meta_span(meta))
+
+
+def _with_steps(demonstration: Demonstration, steps: list[RecordedStep]) -> Demonstration:
+    return Demonstration(demonstration.number, tuple(steps), demonstration.episode,
+                         demonstration.teacher, demonstration.span)

@@ -39,6 +39,7 @@ from strips_apprentice.model.structure import (
     is_variable,
 )
 from strips_apprentice.model.teacher import TEACHER_POLICIES, Rule, TeacherSpec
+from strips_apprentice.model.trace import Demonstration, RecordedStep, Recording
 
 __all__ = [
     "OBJECT_TYPE",
@@ -50,6 +51,7 @@ __all__ = [
     "AtomEffect",
     "Condition",
     "ConditionalEffect",
+    "Demonstration",
     "Domain",
     "Effect",
     "Equals",
@@ -64,6 +66,8 @@ __all__ = [
     "TeacherSpec",
     "ProbabilisticEffect",
     "Problem",
+    "RecordedStep",
+    "Recording",
     "RewardEffect",
     "Span",
     "TypedName",

@@ -27,7 +27,9 @@ class TeacherSpec:
     """A teacher: ``policy`` is ``optimal`` (on the true model, under the reward without the
     ``ignore_rewards`` terms, over the ``actions`` schemas only) or ``rules`` (the first rule that
     fires, else the optimal action); ``noise`` is the probability of replacing the chosen action
-    by its twin (``twins`` pairs schema names)."""
+    by its twin (``twins`` pairs schema names). ``recording`` names a trace file (relative to the
+    teacher file) whose demonstrations are replayed first, one per trace asked for; the policy
+    gives V_T(s0) and the traces after the recording is used up."""
 
     name: str
     domain_name: str
@@ -37,4 +39,5 @@ class TeacherSpec:
     noise: float = 0.0
     twins: tuple[tuple[str, str], ...] = ()
     rules: tuple[Rule, ...] = ()
+    recording: str | None = None
     span: Span | None = field(default=None, compare=False, repr=False)

@@ -1,0 +1,236 @@
+"""Recorded demonstrations: writing every trace to a trace file, and replaying one as a teacher.
+
+A trace file is flat, one form per line (grammar ``trace_file``; the example wraps a step that
+the writer keeps on one line)::
+
+    (trace :domain blocksworld :problem blocksworld-4)
+    (demonstration 1 :episode 1 :teacher person)
+    (step (pickup b1 b4) :reward -1 :add (clear b4) (holding b1)
+          :delete (clear b1) (emptyhand) (on b1 b4))
+    (step (pickup b3 b2) :reward -1)
+
+A step is the ground action taken, the fluent atoms it made true (``:add``) and false
+(``:delete``), and the reward paid; a step without changes is an attempt that changed nothing.
+
+**Recording** appends each line and flushes it at once (and syncs it to disk at the end of each
+demonstration). Every line is a whole form, so the file is valid after any line: end of input,
+Ctrl-C, a closed terminal or a killed process keep every step completed so far. An atomic write
+at the end would lose a whole teaching session to a kill, and rewriting the file atomically after
+every step would cost time quadratic in the length of long ``learn`` runs.
+
+**Replaying** gives the recorded transitions themselves, not the recorded actions to a fresh
+simulation: each step must be possible (positive probability under the true model, with the
+recorded reward) in the state the run has reached, else the replay stops with an error naming
+the step's line. So a replayed demonstration has exactly the effect on the learners that the
+original had, whatever the seed.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO
+
+import numpy as np
+
+from strips_apprentice.agent.environment import LearningEnvironment
+from strips_apprentice.agent.protocols import StepObserver
+from strips_apprentice.agent.teachers import Teacher
+from strips_apprentice.errors import InputFileError, ModelError, display_path
+from strips_apprentice.grounding.conditions import mask
+from strips_apprentice.grounding.reachability import StateIndex, state_keys
+from strips_apprentice.language.loader import load_recording
+from strips_apprentice.language.suggest import suggest
+from strips_apprentice.model import Atom, RecordedStep, Span, TeacherSpec
+
+
+def format_number(value: float) -> str:
+    """A reward as the language writes numbers (no exponent), exact for the float's repr."""
+    text = repr(float(value))
+    if "e" in text or "E" in text:
+        text = f"{value:.20f}".rstrip("0").rstrip(".")
+    return text.removesuffix(".0")
+
+
+# ---------------------------------------------------------------------- recording
+class TraceRecorder:
+    """Writes every trace given in a run to a trace file, one flushed line per step."""
+
+    def __init__(self, path: Path, env: LearningEnvironment, teacher: str = "teacher") -> None:
+        self.path, self.env, self.teacher = path, env, teacher
+        self.demonstrations = 0
+        self.steps = 0
+        self._atoms = env.task.atoms
+        try:
+            self._file: IO[str] | None = path.open("w", encoding="utf-8")
+        except OSError as error:
+            raise InputFileError(f"{display_path(path)}: cannot write: {error.strerror}") from None
+        problem = env.problem.name
+        self._write(f"; demonstrations recorded by strips_apprentice; replay them with "
+                    f"--teacher {path.name}\n(trace :domain {env.domain.name} :problem "
+                    f"{problem})\n")
+
+    def _write(self, text: str) -> None:
+        if self._file is None:
+            return
+        self._file.write(text)
+        self._file.flush()
+
+    def _sync(self) -> None:
+        if self._file is not None:
+            os.fsync(self._file.fileno())
+
+    def demonstration(self, episode: int | None = None, teacher: str | None = None
+                      ) -> StepObserver:
+        """Start the next demonstration; returns the observer that records its steps."""
+        if self.demonstrations:
+            self._sync()
+        self.demonstrations += 1
+        parts = [f"(demonstration {self.demonstrations}"]
+        if episode is not None:
+            parts.append(f":episode {episode}")
+        parts.append(f":teacher {teacher or self.teacher})")
+        self._write(" ".join(parts) + "\n")
+        return self.step
+
+    def step(self, state: int, action: int, reward: float, next_state: int) -> None:
+        env = self.env
+        before = set(env.task.true_atoms(env.states[state]))
+        after = set(env.task.true_atoms(env.states[next_state]))
+        line = f"(step {env.task.actions[action].name} :reward {format_number(reward)}"
+        order = {a: i for i, a in enumerate(self._atoms)}
+        added = sorted(after - before, key=order.__getitem__)
+        deleted = sorted(before - after, key=order.__getitem__)
+        if added:
+            line += " :add " + " ".join(map(str, added))
+        if deleted:
+            line += " :delete " + " ".join(map(str, deleted))
+        self._write(line + ")\n")
+        self.steps += 1
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._sync()
+            self._file.close()
+            self._file = None
+
+    def __enter__(self) -> TraceRecorder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+# ---------------------------------------------------------------------- replaying
+class _Step:
+    """A recorded step resolved against the ground task: action index, masks, reward."""
+
+    __slots__ = ("action", "add", "delete", "reward", "span", "text")
+
+    def __init__(self, action: int, add: np.ndarray, delete: np.ndarray, reward: float,
+                 span: Span | None, text: str) -> None:
+        self.action, self.add, self.delete = action, add, delete
+        self.reward, self.span, self.text = reward, span, text
+
+
+class ReplayTeacher(Teacher):
+    """A teacher whose traces are first the demonstrations of a recording, in order, one per
+    trace asked for; then its policy's. V_T(s0) is the policy's (``spec``: for a bare
+    ``--teacher FILE.trace``, the built-in optimal teacher)."""
+
+    def __init__(self, env: LearningEnvironment, spec: TeacherSpec) -> None:
+        super().__init__(env, spec)
+        if spec.recording is None:
+            raise ModelError(f"teacher '{spec.name}' names no recording")
+        recording, self.source = load_recording(spec.recording, env.domain, env.problem)
+        self.recording = recording
+        names = {a.name: i for i, a in enumerate(env.task.actions)}
+        self.demonstrations = [[self._resolve(step, names) for step in d.steps]
+                               for d in recording.demonstrations]
+        self.replayed = 0
+        self._index = StateIndex.of_rows(env.states)
+
+    @property
+    def remaining(self) -> int:
+        """Recorded demonstrations not replayed yet."""
+        return len(self.demonstrations) - self.replayed
+
+    def _error(self, message: str, span: Span | None) -> ModelError:
+        return ModelError(message, self.source.location(span))
+
+    def _atoms(self, atoms: tuple[Atom, ...], step: RecordedStep) -> np.ndarray:
+        task = self.env.task
+        bits = set()
+        for atom in atoms:
+            if atom not in task.bit_of:
+                raise self._error(f"{atom} is no fluent atom of problem '{task.problem.name}'"
+                                  f"{suggest(str(atom), [str(a) for a in task.atoms])}",
+                                  atom.span)
+            bits.add(task.bit_of[atom])
+        return mask(bits, task.n_words)
+
+    def _resolve(self, step: RecordedStep, names: dict[str, int]) -> _Step:
+        name = f"({' '.join((step.action.predicate, *step.action.args))})"
+        if name not in names:
+            raise self._error(f"{name} is no ground action of problem "
+                              f"'{self.env.problem.name}'{suggest(name, names)}",
+                              step.action.span)
+        return _Step(names[name], self._atoms(step.add, step), self._atoms(step.delete, step),
+                     step.reward, step.span, name)
+
+    def demonstrator(self, rng: np.random.Generator
+                     ) -> tuple[Callable[[int, int], int | None],
+                                Callable[[int, int], tuple[float, int]] | None]:
+        if not self.remaining:
+            return super().demonstrator(rng)
+        steps = iter(self.demonstrations[self.replayed])
+        self.replayed += 1
+        current: list[_Step] = []
+
+        def choose(state: int, steps_to_go: int) -> int | None:
+            recorded = next(steps, None)
+            if recorded is None:
+                return None
+            current[:] = [recorded]
+            return recorded.action
+
+        def step(state: int, action: int) -> tuple[float, int]:
+            return self._replay(state, current[0])
+
+        return choose, step
+
+    def _replay(self, state: int, recorded: _Step) -> tuple[float, int]:
+        """(reward, next state) of a recorded step, checked to be possible in ``state``."""
+        env = self.env
+        row = env.states[state]
+        where = f"{recorded.text} does not apply in the state the run reached"
+        if np.any((row & recorded.delete) != recorded.delete):
+            missing = env.task.true_atoms(recorded.delete & ~row)
+            raise self._error(f"{where}: it deletes {missing[0]}, which is false there",
+                              recorded.span)
+        if np.any(row & recorded.add):
+            present = env.task.true_atoms(recorded.add & row)
+            raise self._error(f"{where}: it adds {present[0]}, which is already true there",
+                              recorded.span)
+        nxt = int(self._index.lookup(state_keys(((row & ~recorded.delete) | recorded.add
+                                                 )[None, :]))[0])
+        lay, mdp = env.layout, env.true_mdp
+        r = int(lay.row_of(np.array([state]), np.array([recorded.action]))[0])
+        entries = np.arange(mdp.row_ptr[r], mdp.row_ptr[r + 1])
+        possible = (mdp.next_state[entries] == nxt) & (mdp.probability[entries] > 0) & (
+            np.abs(mdp.reward[entries] - recorded.reward) <= 1e-9 * max(1.0, abs(
+                recorded.reward)))
+        if nxt < 0 or not possible.any():
+            applies = bool(env.applicable[state, recorded.action])
+            why = ("its precondition is false there, so nothing can change" if not applies
+                   and nxt != state else "no outcome of it makes that change with reward "
+                   f"{format_number(recorded.reward)} there")
+            raise self._error(f"{where}: {why}", recorded.span)
+        return recorded.reward, nxt
+
+
+def make_teacher(env: LearningEnvironment, spec: TeacherSpec) -> Teacher:
+    """The teacher a spec describes: replaying first when it names a recording."""
+    return ReplayTeacher(env, spec) if spec.recording is not None else Teacher(env, spec)
+
