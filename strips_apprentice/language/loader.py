@@ -164,6 +164,9 @@ def parse_text(text: str, path: str = "<string>",
     semantic checks."""
     source = Source(path, text)
     _check_nesting(source)
+    if start == "trace_file" and _end_of_input(source) is None:
+        raise ParseError("the file is empty: expected '(trace :domain NAME :problem NAME)'",
+                         source.location(None, 1, 1))
     try:
         tree = parser().parse(text, start=start)
         return list(ModelBuilder(source).transform(tree))
