@@ -341,7 +341,8 @@ class TeachingSession:
             if name in self._names:
                 show(f"{name} does not apply here; pick one of the listed actions.")
             else:
-                show(f"No action {name}{suggest(name, by_name)}; type a number from the list.")
+                hint = suggest(name, by_name)
+                show(f"No action {name}{hint or '.'} Type a number from the list.")
 
     def _list(self, applicable: list[int]) -> None:
         names = [self.env.task.actions[a].name for a in applicable]

@@ -8,6 +8,7 @@ blocksworld p4; errors found while replaying (a step that does not apply) are ra
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -176,3 +177,24 @@ def test_bad_recordings_fail_with_located_errors(blocks: LearningEnvironment, pa
                                                             int(expect.group(2))), str(error)
     assert expect.group(3) in error.message, str(error)
     assert str(error).startswith(f"{path.name}:{expect.group(1)}:{expect.group(2)}: error: ")
+
+
+def test_learn_records_its_traces_and_replays_them(capsys: pytest.CaptureFixture[str],
+                                                   tmp_path: Path) -> None:
+    from strips_apprentice.cli import main
+
+    path = tmp_path / "learn.trace"
+    common = ["learn", "blocksworld", "p3", "--episodes", "4", "--format", "json"]
+    assert main([*common, "--record-traces", str(path)]) == 0
+    captured = capsys.readouterr()
+    given = sum(e["trace"] for e in json.loads(captured.out)["episodes"])
+    assert given >= 1
+    assert f"{given} traces" in captured.err
+    recording = parse_text(path.read_text(encoding="utf-8"), str(path), start="trace_file")[0]
+    assert isinstance(recording, Recording) and len(recording.demonstrations) == given
+    assert main([*common, "--agent", "mbp", "--teacher", str(path)]) == 0
+    assert "recorded demonstrations replayed" in capsys.readouterr().err
+    bad = BAD / "unknown-action.trace"
+    assert main(["learn", "blocksworld", "p4", "--teacher", str(bad)]) == 1
+    err = capsys.readouterr().err
+    assert "unknown-action.trace:5:8: error: (pickup b1 b9) is no ground action" in err
