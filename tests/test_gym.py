@@ -4,6 +4,8 @@ rewards, termination, truncation and masks, and the optimal policy's return thro
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -151,3 +153,12 @@ def test_dead_ends_without_a_step_reward_terminate() -> None:
             dead += 1
             assert reward == 0.0 and not info["action_mask"].any()
     assert dead > 10 and goal > 10
+
+
+def test_the_readme_example_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    gym_section = readme.split("\n## Gymnasium\n", 1)[1].split("\n## ", 1)[0]
+    (code,) = re.findall(r"^```python\n(.*?)^```", gym_section, flags=re.M | re.S)
+    exec(compile(code, "README.md:Gymnasium", "exec"), {"__name__": "readme_gym"})  # noqa: S102
+    name, reward = capsys.readouterr().out.split(")")
+    assert name.startswith("(pickup") and float(reward) == -1.0
