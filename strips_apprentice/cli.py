@@ -92,6 +92,16 @@ def _positive(kind: type) -> Any:
     return parse
 
 
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, not '{text}'") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"a seed is a whole number >= 0, not {value}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     shipped = ", ".join(shipped_domains()) or "none"
     parser = argparse.ArgumentParser(
@@ -203,7 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
     teach.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES)
     teach.add_argument("--episodes", type=_positive(int),
                        help="stop after N episodes (default: when you quit)")
-    teach.add_argument("--seed", type=int, default=0)
+    teach.add_argument("--seed", type=_seed, default=0)
     teach.add_argument("--record", type=Path, metavar="FILE",
                        help="trace file to write (default: PROBLEM.trace here, never "
                             "overwriting one)")

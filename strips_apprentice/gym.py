@@ -104,7 +104,8 @@ class StripsEnv(gymnasium.Env[np.ndarray, np.int64]):
         self.atoms: tuple[str, ...] = tuple(str(a) for a in self.task.atoms)
         self.action_names: tuple[str, ...] = tuple(a.name for a in self.task.actions)
         self.action_space = spaces.Discrete(len(self.task.actions))
-        self.observation_space = spaces.MultiBinary(max(len(self.atoms), 1))
+        self._bits = max(len(self.atoms), 1)  # a problem without fluents still has a bit
+        self.observation_space = spaces.MultiBinary(self._bits)
         self._applicable = _Applicability(self.task)
         self._outcomes = [self._outcome_table(a) for a in self.task.actions]
         self._state = self.task.initial_state.copy()
@@ -124,7 +125,7 @@ class StripsEnv(gymnasium.Env[np.ndarray, np.int64]):
 
     def _observation(self) -> np.ndarray:
         bits = np.unpackbits(self._state.astype("<u8").view(np.uint8), bitorder="little")
-        out = np.zeros(self.observation_space.n, dtype=np.int8)
+        out = np.zeros(self._bits, dtype=np.int8)
         out[: len(self.atoms)] = bits[: len(self.atoms)]
         return out
 

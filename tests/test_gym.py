@@ -16,7 +16,7 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from strips_apprentice.errors import ProtocolError  # noqa: E402
 from strips_apprentice.grounding.reachability import StateIndex, state_keys  # noqa: E402
-from strips_apprentice.gym import StripsEnv, env_id, shipped_ids  # noqa: E402
+from strips_apprentice.gym import StripsEnv, shipped_ids  # noqa: E402
 from strips_apprentice.resources import shipped_domains  # noqa: E402
 from strips_apprentice.solving import solve_problem  # noqa: E402
 
@@ -88,21 +88,21 @@ def test_bad_actions_are_refused() -> None:
         env.step(env.action_space.n)
 
 
-def optimal_returns(name: str, problem: str, episodes: int, seed: int
+def optimal_returns(domain: str, problem: str | None, episodes: int, seed: int
                     ) -> tuple[np.ndarray, float, float]:
-    """Returns of the optimal (non-stationary) policy of ``solve`` run through the env."""
-    report = solve_problem(name, problem)
+    """Discounted returns of the optimal (non-stationary) policy of ``solve`` run through the
+    env, V*(s0), and the mean return of ``solve``'s own simulation of as many episodes."""
+    report = solve_problem(domain, problem)
     g = report.ground_mdp
     index = StateIndex.of_rows(g.states)
-    env = gymnasium.make(env_id(name, problem))
-    base = env.unwrapped
-    assert base.action_names == tuple(a.name for a in g.task.actions)
+    env = StripsEnv(domain, problem)
+    assert env.action_names == tuple(a.name for a in g.task.actions)
     returns = np.zeros(episodes)
     for e in range(episodes):
         env.reset(seed=seed + e)
         total, discount, t, done = 0.0, 1.0, 0, False
         while not done:
-            s = int(index.lookup(state_keys(base.state[None, :]))[0])
+            s = int(index.lookup(state_keys(env.state[None, :]))[0])
             row = int(report.solution.policy_at(int(report.horizon) - t)[s])
             action = int(g.mdp.row_action[row]) if row >= 0 else 0
             if action >= env.action_space.n:  # the dead-end pseudo-action: any action will do
@@ -113,19 +113,57 @@ def optimal_returns(name: str, problem: str, episodes: int, seed: int
             t += 1
             done = terminated or truncated
         returns[e] = total
-    return returns, report.value, report.simulate(episodes, np.random.default_rng(seed)
-                                                  ).mean_return
+    simulated = report.simulate(episodes, np.random.default_rng(seed)).mean_return
+    return returns, report.value, simulated
+
+
+def assert_same_mean_return(domain: str, problem: str | None, episodes: int) -> None:
+    returns, value, simulated = optimal_returns(domain, problem, episodes, seed=11)
+    # two independent means of one distribution (and its exact mean V*): 4 standard errors
+    tolerance = 4 * max(returns.std(ddof=1), 0.05) * math.sqrt(2 / episodes)
+    assert abs(returns.mean() - simulated) < tolerance
+    assert abs(returns.mean() - value) < tolerance
 
 
 @pytest.mark.parametrize(("name", "problem"), [("blocksworld", "p4"), ("gridworld", "p3"),
                                                ("combination-lock", "p8")])
 def test_the_optimal_policy_earns_the_same_return_as_solve_simulate(name: str,
                                                                     problem: str) -> None:
-    episodes = 300
-    returns, value, simulated = optimal_returns(name, problem, episodes, seed=11)
-    tolerance = 4 * max(returns.std(ddof=1), 0.05) * math.sqrt(2 / episodes)
-    assert abs(returns.mean() - simulated) < tolerance
-    assert abs(returns.mean() - value) < tolerance
+    assert_same_mean_return(name, problem, episodes=300)
+
+
+FIXTURES = Path(__file__).resolve().parent / "fixtures" / "ippc"
+
+
+def ippc(path: str) -> str:
+    return str(FIXTURES / path)
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::strips_apprentice.errors.LanguageWarning")
+@pytest.mark.parametrize(("name", "problem", "episodes"), [
+    ("blocksworld", "p5", 1000), ("blocksworld", "p6", 1000), ("gridworld", "p4", 1000),
+    ("gridworld", "p5", 1000),
+    (ippc("ippc2006/blocksworld/domain.pddl"), ippc("ippc2006/blocksworld/p01.pddl"), 400),
+    (ippc("ippc2006/zenotravel/domain.pddl"), ippc("ippc2006/zenotravel/p01.pddl"), 1000),
+    (ippc("ippc2008/ex-blocksworld-fixed/p01.pddl"), None, 400),
+    (ippc("ippc2008/triangle-tireworld/p02.pddl"), None, 1000),
+], ids=["blocksworld-p5", "blocksworld-p6", "gridworld-p4", "gridworld-p5",
+        "ippc2006-blocksworld-p01", "ippc2006-zenotravel-p01", "ex-blocksworld-fixed-p01",
+        "triangle-tireworld-p02"])
+def test_the_optimal_policy_through_the_env_on_more_problems(name: str, problem: str | None,
+                                                            episodes: int) -> None:
+    """Reward effects, conditional effects, dead ends, a goal reward of 1, s0 a goal."""
+    assert_same_mean_return(name, problem, episodes)
+
+
+@pytest.mark.filterwarnings("ignore::strips_apprentice.errors.LanguageWarning")
+@pytest.mark.parametrize("path", sorted(p for p in FIXTURES.rglob("p*.pddl")),
+                         ids=lambda p: f"{p.parent.name}-{p.stem}")
+def test_check_env_passes_on_the_ippc_files(path: Path) -> None:
+    domain = path.parent / "domain.pddl"
+    env = StripsEnv(domain, path) if domain.is_file() else StripsEnv(path)
+    check_env(env)
 
 
 IPPC = "tests/fixtures/ippc/ippc2008/triangle-tireworld/p01.pddl"

@@ -30,7 +30,7 @@ import numpy as np
 
 from strips_apprentice.agent.agents import Agent
 from strips_apprentice.agent.protocols import MAX_EPISODE_STEPS, give_trace, run_episode
-from strips_apprentice.agent.traces import TraceRecorder, format_number
+from strips_apprentice.agent.traces import TraceRecorder, format_number, state_changes
 from strips_apprentice.language.suggest import suggest
 from strips_apprentice.learning import UNKNOWN, KWIKConjunction, MBPConjunction
 from strips_apprentice.planning import evaluate_policy
@@ -173,10 +173,6 @@ class Console(Protocol):
         ...
 
 
-class EndDemonstration(Exception):
-    """Raised inside a demonstration to end it."""
-
-
 @dataclass
 class EpisodeSummary:
     episode: int
@@ -218,7 +214,7 @@ class TeachingSession:
         self.env = agent.env
         self.episodes = episodes
         self.world_rng = np.random.default_rng(seed)
-        self.teacher_rng = np.random.default_rng([abs(seed), 1])
+        self.teacher_rng = np.random.default_rng([seed, 1])
         self.summary = SessionSummary()
         self._episode = 0
         self._demo_steps = 0
@@ -293,16 +289,11 @@ class TeachingSession:
         return steps
 
     def _show_outcome(self, state: int, action: int, reward: float, next_state: int) -> None:
-        env = self.env
-        before = set(env.task.true_atoms(env.states[state]))
-        after = set(env.task.true_atoms(env.states[next_state]))
-        added = " ".join(sorted(map(str, after - before)))
-        deleted = " ".join(sorted(map(str, before - after)))
-        change = "nothing changed" if not added and not deleted else " ".join(
-            p for p in (f"now true: {added}" if added else "",
-                        f"now false: {deleted}" if deleted else "") if p)
-        self.console.show(f"  -> {change}; reward {format_number(reward)}")
-        if env.is_terminal(next_state):
+        added, deleted = state_changes(self.env, state, next_state)
+        change = "; ".join([*([f"now true: {' '.join(map(str, added))}"] if added else []),
+                            *([f"now false: {' '.join(map(str, deleted))}"] if deleted else [])])
+        self.console.show(f"  -> {change or 'nothing changed'}; reward {format_number(reward)}")
+        if self.env.is_terminal(next_state):
             self.console.show("  The goal is reached.")
 
     def choose(self, state: int, steps_to_go: int) -> int | None:

@@ -53,6 +53,14 @@ def format_number(value: float) -> str:
     return text.removesuffix(".0")
 
 
+def state_changes(env: LearningEnvironment, state: int, next_state: int
+                  ) -> tuple[list[Atom], list[Atom]]:
+    """The fluent atoms a step made true and made false, in the task's atom order."""
+    before = env.states[state]
+    after = env.states[next_state]
+    return env.task.true_atoms(after & ~before), env.task.true_atoms(before & ~after)
+
+
 # ---------------------------------------------------------------------- recording
 class TraceRecorder:
     """Writes every trace given in a run to a trace file, one flushed line per step."""
@@ -61,7 +69,6 @@ class TraceRecorder:
         self.path, self.env, self.teacher = path, env, teacher
         self.demonstrations = 0
         self.steps = 0
-        self._atoms = env.task.atoms
         try:
             self._file: IO[str] | None = path.open("w", encoding="utf-8")
         except OSError as error:
@@ -95,13 +102,9 @@ class TraceRecorder:
         return self.step
 
     def step(self, state: int, action: int, reward: float, next_state: int) -> None:
-        env = self.env
-        before = set(env.task.true_atoms(env.states[state]))
-        after = set(env.task.true_atoms(env.states[next_state]))
-        line = f"(step {env.task.actions[action].name} :reward {format_number(reward)}"
-        order = {a: i for i, a in enumerate(self._atoms)}
-        added = sorted(after - before, key=order.__getitem__)
-        deleted = sorted(before - after, key=order.__getitem__)
+        added, deleted = state_changes(self.env, state, next_state)
+        line = (f"(step {self.env.task.actions[action].name} :reward "
+                f"{format_number(reward)}")
         if added:
             line += " :add " + " ".join(map(str, added))
         if deleted:
