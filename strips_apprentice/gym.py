@@ -108,9 +108,8 @@ class StripsEnv(gymnasium.Env[np.ndarray, np.int64]):
         self.observation_space = spaces.MultiBinary(self._bits)
         self._applicable = _Applicability(self.task)
         self._outcomes = [self._outcome_table(a) for a in self.task.actions]
-        self._state = self.task.initial_state.copy()
-        self._mask = self._applicable(self._state)
         self._steps = 0
+        self._enter(self.task.initial_state.copy())
 
     @staticmethod
     def _outcome_table(action: Any) -> tuple[np.ndarray, list[Any]]:
@@ -129,54 +128,53 @@ class StripsEnv(gymnasium.Env[np.ndarray, np.int64]):
         out[: len(self.atoms)] = bits[: len(self.atoms)]
         return out
 
-    def _is_goal(self, state: np.ndarray) -> bool:
-        return bool(self.task.is_goal(state[None, :])[0])
+    def _enter(self, state: np.ndarray) -> None:
+        """Make ``state`` current, with what is known of it once: its applicable actions, goal
+        and terminal flags."""
+        self._state = state
+        self._mask = self._applicable(state)
+        self._goal = bool(self.task.is_goal(state[None, :])[0])
+        # a dead end is terminal (value 0) unless every attempt there keeps paying a step reward
+        self._terminal = self._goal or (not self._mask.any() and not self.task.step_reward)
 
-    def _terminal(self, state: np.ndarray, mask: np.ndarray) -> bool:
-        return self._is_goal(state) or (not mask.any() and not self.task.step_reward)
-
-    def _info(self, mask: np.ndarray) -> dict[str, Any]:
-        return {"action_mask": mask.astype(np.int8), "atoms": self.atoms, "steps": self._steps,
-                "goal": self._is_goal(self._state)}
+    def _info(self) -> dict[str, Any]:
+        return {"action_mask": self._mask.astype(np.int8), "atoms": self.atoms,
+                "steps": self._steps, "goal": self._goal}
 
     # ------------------------------------------------------------------ the API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        self._state = self.task.initial_state.copy()
-        self._mask = self._applicable(self._state)
         self._steps = 0
-        return self._observation(), self._info(self._mask)
+        self._enter(self.task.initial_state.copy())
+        return self._observation(), self._info()
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if not self.action_space.contains(action):
             raise ProtocolError(f"action {action!r} is not in {self.action_space}")
+        if self._terminal:  # absorbing, reward 0
+            return self._observation(), 0.0, True, False, self._info()
         a = int(action)
-        state, mask = self._state, self._mask
-        if self._terminal(state, mask):  # absorbing, reward 0
-            return self._observation(), 0.0, True, False, self._info(mask)
-        reward = self.task.step_reward
-        if mask[a]:
+        state, reward = self._state, self.task.step_reward
+        if self._mask[a]:
             cumulative, outcomes = self._outcomes[a]
             o = int(np.searchsorted(cumulative, self.np_random.random(), side="right"))
             if o < len(outcomes):  # beyond: rounding left over, nothing happens
                 nxt, effect = outcomes[o].apply(state[None, :])
                 state, reward = nxt[0], reward + float(effect[0])
-        if self._is_goal(state):
-            reward += self.task.goal_reward
-        self._state = state
         self._steps += 1
-        self._mask = mask = self._applicable(state)
-        terminated = self._terminal(state, mask)
-        truncated = not terminated and not math.isinf(self.horizon) and \
+        self._enter(state)
+        if self._goal:
+            reward += self.task.goal_reward
+        truncated = not self._terminal and not math.isinf(self.horizon) and \
             self._steps >= self.horizon
-        return self._observation(), float(reward), terminated, truncated, self._info(mask)
+        return self._observation(), float(reward), self._terminal, truncated, self._info()
 
     def render(self) -> str | None:
         if self.render_mode != "ansi":
             return None
         true = [self.atoms[i] for i in np.flatnonzero(self._observation()[: len(self.atoms)])]
-        goal = ", goal reached" if self._is_goal(self._state) else ""
+        goal = ", goal reached" if self._goal else ""
         return f"step {self._steps}{goal}: {' '.join(true) or '(no fluent true)'}\n"
 
 

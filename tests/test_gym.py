@@ -157,7 +157,8 @@ def test_the_optimal_policy_through_the_env_on_more_problems(name: str, problem:
     assert_same_mean_return(name, problem, episodes)
 
 
-@pytest.mark.filterwarnings("ignore::strips_apprentice.errors.LanguageWarning")
+@pytest.mark.filterwarnings("ignore::strips_apprentice.errors.LanguageWarning",
+                            "ignore:.*alternative render modes")
 @pytest.mark.parametrize("path", sorted(p for p in FIXTURES.rglob("p*.pddl")),
                          ids=lambda p: f"{p.parent.name}-{p.stem}")
 def test_check_env_passes_on_the_ippc_files(path: Path) -> None:
@@ -169,6 +170,8 @@ def test_check_env_passes_on_the_ippc_files(path: Path) -> None:
 IPPC = "tests/fixtures/ippc/ippc2008/triangle-tireworld/p01.pddl"
 
 
+@pytest.mark.filterwarnings("ignore::strips_apprentice.errors.LanguageWarning",
+                            "ignore:.*alternative render modes")
 def test_dead_ends_without_a_step_reward_terminate() -> None:
     """Triangle tireworld declares no step reward: a flat tyre with no spare is a dead end, a
     terminal state of value 0. Random applicable actions run into one now and then."""
