@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 import os
+import shlex
 import shutil
 import sys
 import tempfile
@@ -333,6 +334,8 @@ def cmd_learn(args: argparse.Namespace) -> int:
         raise UsageError("the observation protocol needs --k 4 or more (section 5)")
     if args.protocol == "autonomous" and args.teacher is not None:
         print("warning: --teacher is not used by the autonomous protocol", file=sys.stderr)
+    if args.protocol == "autonomous" and args.record_traces is not None:
+        print("warning: the autonomous protocol gives no traces to record", file=sys.stderr)
     loaded = load(args.domain, args.problem)
     if loaded.problem is None:
         raise InputFileError(f"{loaded.domain_source.path} holds no problem: name one")
@@ -467,6 +470,21 @@ def _free_path(name: str) -> Path:
     return path
 
 
+def _replay_command(args: argparse.Namespace, path: Path) -> str:
+    """The ``learn`` command that replays a ``teach`` session's recording with its settings."""
+    words = ["python -m strips_apprentice learn", args.domain,
+             *([args.problem] if args.problem else []), "--agent", args.agent]
+    for option in ("preconditions", "outcomes", "samples", "rmax", "gamma", "horizon"):
+        if getattr(args, option) is not None:
+            words += [f"--{option}", str(getattr(args, option))]
+    if args.granularity != "schema":
+        words += ["--granularity", args.granularity]
+    if args.hidden != "preconditions,probabilities":
+        words += ["--hidden", args.hidden]
+    words += ["--teacher", str(path), "--seed", str(args.seed)]
+    return " ".join(shlex.quote(w) if i > 0 else w for i, w in enumerate(words))
+
+
 def cmd_teach(args: argparse.Namespace) -> int:
     _check_horizon(args)
     hidden = _hidden(args.hidden)
@@ -498,10 +516,7 @@ def cmd_teach(args: argparse.Namespace) -> int:
                  f"{_count(recorder.demonstrations, 'demonstration')} "
                  f"({_count(recorder.steps, 'step')}) recorded in {path}.")
     if recorder.demonstrations:
-        replay = " ".join(["python -m strips_apprentice learn", args.domain,
-                           *([args.problem] if args.problem else []), "--agent", args.agent,
-                           "--teacher", str(path), "--seed", str(args.seed)])
-        console.show(f"Replay them: {replay}")
+        console.show(f"Replay them: {_replay_command(args, path)}")
     return 130 if summary.ended_by == "interrupt" else 0
 
 

@@ -22,7 +22,6 @@ protocol asks for traces where the person gave them.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Protocol
 
@@ -30,6 +29,7 @@ import numpy as np
 
 from strips_apprentice.agent.agents import Agent
 from strips_apprentice.agent.protocols import MAX_EPISODE_STEPS, give_trace, run_episode
+from strips_apprentice.agent.teachers import Chooser
 from strips_apprentice.agent.traces import TraceRecorder, format_number, state_changes
 from strips_apprentice.language.suggest import suggest
 from strips_apprentice.learning import UNKNOWN, KWIKConjunction, MBPConjunction
@@ -371,6 +371,5 @@ class _Person:
     def __init__(self, session: TeachingSession) -> None:
         self.session = session
 
-    def demonstrator(self, rng: np.random.Generator
-                     ) -> tuple[Callable[[int, int], int | None], None]:
+    def demonstrator(self, rng: np.random.Generator) -> tuple[Chooser, None]:
         return self.session.choose, None

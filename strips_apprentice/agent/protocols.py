@@ -24,7 +24,7 @@ from typing import Protocol
 import numpy as np
 
 from strips_apprentice.agent.agents import Agent
-from strips_apprentice.agent.teachers import Teacher
+from strips_apprentice.agent.teachers import Chooser, Stepper, Teacher
 from strips_apprentice.errors import ProtocolError
 
 PROTOCOLS = ("value", "no-communication", "observation", "autonomous")
@@ -93,14 +93,11 @@ StepObserver = Callable[[int, int, float, int], None]
 class Demonstrator(Protocol):
     """Anything that gives traces: a :class:`Teacher`, a replayed recording, a person."""
 
-    def demonstrator(self, rng: np.random.Generator
-                     ) -> tuple[Callable[[int, int], int | None],
-                                Callable[[int, int], tuple[float, int]] | None]: ...
+    def demonstrator(self, rng: np.random.Generator) -> tuple[Chooser, Stepper | None]: ...
 
 
 def _rollout(agent: Agent, rng: np.random.Generator,
-             choose: Callable[[int, int], int | None],
-             step: Callable[[int, int], tuple[float, int]] | None = None,
+             choose: Chooser, step: Stepper | None = None,
              observer: StepObserver | None = None) -> tuple[float, int]:
     """From s0 until the horizon or a terminal state, ``choose(state, steps_to_go)`` picking
     each action (None ends the run: a teacher ending its trace) and ``step(state, action)``

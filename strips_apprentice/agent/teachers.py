@@ -24,6 +24,11 @@ from strips_apprentice.planning import backward_induction, evaluate_policy, valu
 
 FORBIDDEN = -1e9  # planning reward of a row the teacher may not use
 
+Chooser = Callable[[int, int], int | None]
+"""The action of a trace in (state, steps to go); None ends the trace."""
+Stepper = Callable[[int, int], tuple[float, int]]
+"""(reward, next state) of an action in a state, in place of the simulator."""
+
 
 class Teacher:
     """A (possibly noisy, non-stationary) policy on a :class:`LearningEnvironment`."""
@@ -171,9 +176,7 @@ class Teacher:
             values = np.bincount(row_state[rows], weights=w * q[rows], minlength=mdp.n_states)
         return values
 
-    def demonstrator(self, rng: np.random.Generator
-                     ) -> tuple[Callable[[int, int], int | None],
-                                Callable[[int, int], tuple[float, int]] | None]:
+    def demonstrator(self, rng: np.random.Generator) -> tuple[Chooser, Stepper | None]:
         """How the next trace is given: the action per (state, steps to go), and the step
         function (None: the simulator). A replaying teacher
         (:class:`strips_apprentice.agent.traces.ReplayTeacher`) overrides this."""

@@ -28,7 +28,7 @@ original had, whatever the seed.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
@@ -36,7 +36,7 @@ import numpy as np
 
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.agent.protocols import StepObserver
-from strips_apprentice.agent.teachers import Teacher
+from strips_apprentice.agent.teachers import Chooser, Stepper, Teacher
 from strips_apprentice.errors import InputFileError, ModelError, display_path
 from strips_apprentice.grounding.conditions import mask
 from strips_apprentice.grounding.reachability import StateIndex, state_keys
@@ -126,15 +126,16 @@ class TraceRecorder:
 
 
 # ---------------------------------------------------------------------- replaying
+@dataclass(frozen=True, eq=False, slots=True)
 class _Step:
     """A recorded step resolved against the ground task: action index, masks, reward."""
 
-    __slots__ = ("action", "add", "delete", "reward", "span", "text")
-
-    def __init__(self, action: int, add: np.ndarray, delete: np.ndarray, reward: float,
-                 span: Span | None, text: str) -> None:
-        self.action, self.add, self.delete = action, add, delete
-        self.reward, self.span, self.text = reward, span, text
+    action: int
+    add: np.ndarray
+    delete: np.ndarray
+    reward: float
+    span: Span | None
+    text: str
 
 
 class ReplayTeacher(Teacher):
@@ -162,7 +163,7 @@ class ReplayTeacher(Teacher):
     def _error(self, message: str, span: Span | None) -> ModelError:
         return ModelError(message, self.source.location(span))
 
-    def _atoms(self, atoms: tuple[Atom, ...], step: RecordedStep) -> np.ndarray:
+    def _atoms(self, atoms: tuple[Atom, ...]) -> np.ndarray:
         task = self.env.task
         bits = set()
         for atom in atoms:
@@ -179,27 +180,27 @@ class ReplayTeacher(Teacher):
             raise self._error(f"{name} is no ground action of problem "
                               f"'{self.env.problem.name}'{suggest(name, names)}",
                               step.action.span)
-        return _Step(names[name], self._atoms(step.add, step), self._atoms(step.delete, step),
+        return _Step(names[name], self._atoms(step.add), self._atoms(step.delete),
                      step.reward, step.span, name)
 
-    def demonstrator(self, rng: np.random.Generator
-                     ) -> tuple[Callable[[int, int], int | None],
-                                Callable[[int, int], tuple[float, int]] | None]:
+    def demonstrator(self, rng: np.random.Generator) -> tuple[Chooser, Stepper | None]:
         if not self.remaining:
             return super().demonstrator(rng)
-        steps = iter(self.demonstrations[self.replayed])
+        steps = self.demonstrations[self.replayed]
         self.replayed += 1
-        current: list[_Step] = []
+        at = [-1]  # the step being replayed
 
         def choose(state: int, steps_to_go: int) -> int | None:
-            recorded = next(steps, None)
-            if recorded is None:
-                return None
-            current[:] = [recorded]
-            return recorded.action
+            # a horizon shorter than the recorded run's cuts the demonstration there
+            at[0] += 1
+            return steps[at[0]].action if at[0] < len(steps) else None
 
         def step(state: int, action: int) -> tuple[float, int]:
-            return self._replay(state, current[0])
+            reward, nxt = self._replay(state, steps[at[0]])
+            if self.env.is_terminal(nxt) and at[0] + 1 < len(steps):
+                raise self._error("the demonstration goes on after reaching the goal",
+                                  steps[at[0] + 1].span)
+            return reward, nxt
 
         return choose, step
 

@@ -7,6 +7,7 @@ name, a probability that is no number...) are raised as :class:`ModelError` with
 
 from __future__ import annotations
 
+from dataclasses import replace
 from fractions import Fraction
 from typing import Any
 
@@ -511,10 +512,10 @@ class ModelBuilder(Transformer):
                 steps.append(line)
                 continue
             if current is not None:
-                demonstrations.append(_with_steps(current, steps))
+                demonstrations.append(replace(current, steps=tuple(steps)))
             current, steps = line, []
         if current is not None:
-            demonstrations.append(_with_steps(current, steps))
+            demonstrations.append(replace(current, steps=tuple(steps)))
         return [Recording(header.domain_name, header.problem_name, tuple(demonstrations),
                           header.span)]
 
@@ -566,7 +567,3 @@ class ModelBuilder(Transformer):
     def step_delete(self, meta: Meta, children: list[Atom]) -> _Section:
         return _Section("delete", tuple(children), meta_span(meta))
 
-
-def _with_steps(demonstration: Demonstration, steps: list[RecordedStep]) -> Demonstration:
-    return Demonstration(demonstration.number, tuple(steps), demonstration.episode,
-                         demonstration.teacher, demonstration.span)

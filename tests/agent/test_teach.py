@@ -6,6 +6,7 @@ from __future__ import annotations
 import io
 import json
 import re
+import shlex
 from pathlib import Path
 
 import numpy as np
@@ -81,9 +82,12 @@ def test_one_demonstration_then_the_student_succeeds_alone_and_the_replay_repeat
     assert (demo.episode, demo.teacher) == (1, "person")
     assert [f"{s.action.predicate} {' '.join(s.action.args)}" for s in demo.steps
             if s.add] == PLAN
-    # replayed as a teacher: the same trace at episode 1, then the same episodes
-    assert main(["learn", "blocksworld", "p4", "--teacher", str(trace), "--episodes", "3",
-                 "--seed", "0", "--format", "json"]) == 0
+    # replayed as a teacher by the command the session prints: the same trace at episode 1,
+    # then the same episodes
+    (command,) = re.findall(r"^Replay them: (.*)$", out, flags=re.M)
+    words = shlex.split(command)
+    assert words[:4] == ["python", "-m", "strips_apprentice", "learn"]
+    assert main([*words[3:], "--episodes", "3", "--format", "json"]) == 0
     replay = json.loads(capsys.readouterr().out)["episodes"]
     assert [e["trace"] for e in replay[:2]] == [True, False]
     for alone, record in zip(episodes[:2], replay[:2], strict=True):

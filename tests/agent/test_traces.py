@@ -2,8 +2,8 @@
 
 Bad recordings live under ``tests/fixtures/bad/traces/``, each stating in its first lines the
 error it must produce (``; expect: LINE:COL: message`` and ``; kind: ErrorClass``), for
-blocksworld p4; errors found while replaying (a step that does not apply) are raised by
-:func:`give_trace`.
+blocksworld p4 or the problem a ``; problem: NAME`` line names; errors found while replaying (a
+step that does not apply) are raised by :func:`give_trace`.
 """
 
 from __future__ import annotations
@@ -30,11 +30,15 @@ from strips_apprentice.model import Recording, TeacherSpec
 BAD = Path(__file__).resolve().parents[1] / "fixtures" / "bad" / "traces"
 
 
-@pytest.fixture(scope="module")
-def blocks() -> LearningEnvironment:
-    loaded = load("blocksworld", "p4")
+def environment(problem: str) -> LearningEnvironment:
+    loaded = load("blocksworld", problem)
     assert loaded.problem is not None
     return LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=100)
+
+
+@pytest.fixture(scope="module")
+def blocks() -> LearningEnvironment:
+    return environment("p4")
 
 
 def learner_state(agent: Agent) -> tuple[object, ...]:
@@ -166,10 +170,12 @@ def test_bad_recordings_fail_with_located_errors(blocks: LearningEnvironment, pa
     expect = re.search(r"^; expect: (\d+):(\d+): (.+)$", text, flags=re.M)
     kind = re.search(r"^; kind: (\w+)$", text, flags=re.M)
     assert expect and kind
+    problem = re.search(r"^; problem: (\S+)$", text, flags=re.M)
+    env = blocks if problem is None else environment(problem.group(1))
     monkeypatch.chdir(BAD)
     with pytest.raises(getattr(errors, kind.group(1))) as caught:
-        teacher = replay_teacher(blocks, Path(path.name))
-        give_trace(teacher, Agent(blocks, AgentSettings()), np.random.default_rng(0))
+        teacher = replay_teacher(env, Path(path.name))
+        give_trace(teacher, Agent(env, AgentSettings()), np.random.default_rng(0))
     error = caught.value
     assert error.location is not None, str(error)
     assert error.location.path == path.name
