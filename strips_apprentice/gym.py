@@ -37,9 +37,14 @@ import math
 from pathlib import Path
 from typing import Any
 
-import gymnasium
 import numpy as np
-from gymnasium import spaces
+
+try:
+    import gymnasium
+    from gymnasium import spaces
+except ImportError as error:  # an optional dependency: say how to get it
+    raise ImportError("strips_apprentice.gym needs gymnasium: pip install "
+                      "'strips_apprentice[gym]' (or pip install gymnasium)") from error
 
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import GroundTask, ground
