@@ -32,7 +32,7 @@ from strips_apprentice.agent.protocols import MAX_EPISODE_STEPS, give_trace, run
 from strips_apprentice.agent.teachers import Chooser
 from strips_apprentice.agent.traces import TraceRecorder, format_number, state_changes
 from strips_apprentice.language.suggest import suggest
-from strips_apprentice.learning import UNKNOWN, KWIKConjunction, MBPConjunction
+from strips_apprentice.learning import FALSE, UNKNOWN, KWIKConjunction, MBPConjunction
 from strips_apprentice.planning import evaluate_policy
 
 PERSON = "person"
@@ -134,19 +134,25 @@ def _probability_status(agent: Agent, index: int, action: int) -> tuple[str, boo
             return f"learned from {seen:,} samples", False
         what = "don't know yet" if learner.kind == "kwik" else "assumed to fail"
         return f"{what} ({seen:,} of {m:,} samples)", True
+    # per (state, action): count the cases the student thinks may apply
     rows = agent.schema_rows[agent.schemas[index]]
-    keys = np.unique(agent.row_key[rows])
+    keys = np.unique(agent.row_key[rows[agent.pre_codes[rows] != FALSE]])
+    if not len(keys):
+        return "no case known to apply yet", True
     known = int(np.sum(learner.totals(keys) >= m))
-    return f"learned in {known:,} of {len(keys):,} (state, action) cases", known < len(keys)
+    return (f"learned in {known:,} of the {len(keys):,} (state, action) cases that may apply",
+            known < len(keys))
 
 
 def describe_outlook(view: Outlook, agent: Agent) -> list[str]:
     """The student's report before an episode, in plain words."""
     gamma = agent.env.gamma
     discount = "" if gamma == 1 else f", discount {gamma:g}"
+    horizon = (f"horizon {view.horizon}" if not math.isinf(agent.env.horizon) else
+               f"infinite horizon, episodes cut at {view.horizon} steps")
     lines = [
         f"The student expects a return of {view.expected_return:.4g} from the initial state "
-        f"(horizon {view.horizon}{discount}).",
+        f"({horizon}{discount}).",
         f"Under its own model it reaches the goal within {view.horizon} steps with probability "
         f"{view.goal_probability:.3f}; with probability {view.unknown_probability:.3f} it "
         "runs first into something it does not know (counted apart, not as the goal).",
