@@ -171,6 +171,10 @@ def test_the_chances_are_exact_policy_evaluations() -> None:
     env = LearningEnvironment(loaded.domain, loaded.problem, 1.0, 12, hidden=("probabilities",))
     agent = Agent(env, AgentSettings.preset("kwik-mbp", granularity="tabular", samples=2))
     rng = np.random.default_rng(5)
+    first = {u.schema: u for u in uncertainty(agent)}["move-north"]
+    assert first.precondition == "told" and first.uncertain
+    assert re.fullmatch(r"learned in 0 of the \d+ \(state, action\) cases that may apply",
+                        first.probabilities)
     seen = []
     for _ in range(15):
         view = outlook(agent)
@@ -182,6 +186,8 @@ def test_the_chances_are_exact_policy_evaluations() -> None:
         run_episode(agent, rng)
     assert seen[0] == (0.0, 1.0)  # at first every move is a "don't know"
     assert seen[-1][0] > 0.9 and seen[-1][1] == 0.0  # in the end it knows its way
+    last = {u.schema: u for u in uncertainty(agent)}["move-north"]
+    assert not last.probabilities.startswith("learned in 0 of")
 
 
 def test_what_the_student_does_not_know(tmp_path: Path) -> None:
