@@ -447,10 +447,12 @@ class _Terminal:
             import readline  # noqa: F401  (arrow keys and history for input())
 
     def show(self, text: str) -> None:
-        width = shutil.get_terminal_size().columns - 1
-        if len(text) > width and sys.stdout.isatty():  # wrap under the line's indent
-            indent = " " * (len(text) - len(text.lstrip()) + 4)
-            text = textwrap.fill(text, width, subsequent_indent=indent)
+        if sys.stdout.isatty():  # wrap long lines under their indent
+            width = shutil.get_terminal_size().columns - 1
+            text = "\n".join(
+                line if len(line) <= width else textwrap.fill(
+                    line, width, subsequent_indent=" " * (len(line) - len(line.lstrip()) + 4))
+                for line in text.split("\n"))
         print(text, flush=True)
 
     def ask(self, prompt: str) -> str:
@@ -509,7 +511,7 @@ def cmd_teach(args: argparse.Namespace) -> int:
     console.show(f"recording to {path}")
     with TraceRecorder(path, env, PERSON) as recorder:
         summary = TeachingSession(agent, console, recorder, args.seed, args.episodes).run()
-    if summary.ended_by == "interrupt":
+    if summary.ended_by in ("interrupt", "end of input"):  # the cursor is after a prompt
         console.show("")
     console.show(f"Session over ({summary.ended_by}) after "
                  f"{_count(len(summary.episodes), 'episode')}: "
