@@ -13,7 +13,8 @@ The environment, in the toolkit's semantics (README, "Semantics"):
   can never apply, so dropping it loses nothing; keeping one fixed list (rather than the actions
   applicable in the current state) keeps an action's index the same in every state.
   ``info["action_mask"]`` (``int8``, 1 where the action's precondition holds) is the mask that
-  ``action_space.sample(mask=...)`` and masked policies take.
+  ``action_space.sample(mask=...)`` and masked policies take; ``env.action_masks()`` gives it
+  as booleans.
 - **An action whose precondition is false** changes nothing and costs the step reward, as an
   attempt does for the learning agents.
 - **Observations**: ``MultiBinary(len(atoms))``, bit ``i`` the truth of fluent atom
@@ -141,6 +142,12 @@ class StripsEnv(gymnasium.Env[np.ndarray, np.int64]):
         self._goal = bool(self.task.is_goal(state[None, :])[0])
         # a dead end is terminal (value 0) unless every attempt there keeps paying a step reward
         self._terminal = self._goal or (not self._mask.any() and not self.task.step_reward)
+
+    def action_masks(self) -> np.ndarray:
+        """Which actions' preconditions hold now (bool), for masked policies that ask the
+        environment (as sb3-contrib's ``MaskablePPO`` does); the same as
+        ``info["action_mask"]``."""
+        return self._mask.copy()
 
     def _info(self) -> dict[str, Any]:
         return {"action_mask": self._mask.astype(np.int8), "atoms": self.atoms,

@@ -45,6 +45,7 @@ def test_observation_mask_and_reward_follow_the_task() -> None:
     true = {atoms[i] for i in np.flatnonzero(obs)}
     assert "(on b1 b4)" in true and "(emptyhand)" in true and "(holding b1)" not in true
     applicable = {env.action_names[i] for i in np.flatnonzero(info["action_mask"])}
+    assert np.array_equal(env.action_masks(), info["action_mask"].astype(bool))
     # every pickup of a clear block from where it sits, in both versions
     assert applicable == {"(pickup b1 b4)", "(pickup b3 b2)", "(pickup-unreliable b1 b4)",
                           "(pickup-unreliable b3 b2)"}

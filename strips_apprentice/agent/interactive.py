@@ -32,6 +32,7 @@ from strips_apprentice.agent.protocols import MAX_EPISODE_STEPS, give_trace, run
 from strips_apprentice.agent.teachers import Chooser
 from strips_apprentice.agent.traces import TraceRecorder, format_number, state_changes
 from strips_apprentice.language.suggest import suggest
+from strips_apprentice.language.writer import write_condition
 from strips_apprentice.learning import FALSE, UNKNOWN, KWIKConjunction, MBPConjunction
 from strips_apprentice.planning import evaluate_policy
 
@@ -277,8 +278,9 @@ class TeachingSession:
         env = self.env
         self._demo_steps, self._demo_return = 0, 0.0
         self.console.show(f"Demonstration from the initial state (at most "
-                          f"{_horizon(env.horizon)} steps). Pick an action by its number or "
-                          "name; 'e' ends the demonstration, '?' lists the actions again.")
+                          f"{_horizon(env.horizon)} steps), towards the goal "
+                          f"{write_condition(env.problem.goal)}. Pick an action by its number "
+                          "or name; 'e' ends the demonstration, '?' lists the actions again.")
         record = (self.recorder.demonstration(self._episode, PERSON)
                   if self.recorder is not None else None)
 
