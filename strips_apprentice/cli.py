@@ -363,6 +363,9 @@ def cmd_learn(args: argparse.Namespace) -> int:
     if args.protocol != "autonomous":
         teacher = make_teacher(env, load_teacher(args.teacher, loaded))
     agent = Agent(env, settings)
+    recorder = None
+    if args.record_traces is not None and teacher is not None:
+        recorder = TraceRecorder(args.record_traces, env, teacher.spec.name)
     rng = np.random.default_rng(args.seed)
     text = args.format == "text"
     bar = _progress_bar(args.episodes) if sys.stderr.isatty() else None
@@ -388,9 +391,6 @@ def cmd_learn(args: argparse.Namespace) -> int:
                   f"{record.steps:>6} {record.dont_knows:>6} {record.mistakes:>6} "
                   f"{record.pessimistic:>6}")
 
-    recorder = None
-    if args.record_traces is not None and teacher is not None:
-        recorder = TraceRecorder(args.record_traces, env, teacher.spec.name)
     try:
         records = run(agent, teacher, protocol, args.episodes, rng, show,
                       recorder.demonstration if recorder is not None else None)

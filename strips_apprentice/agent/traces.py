@@ -72,7 +72,7 @@ class TraceRecorder:
         try:
             self._file: IO[str] | None = path.open("w", encoding="utf-8")
         except OSError as error:
-            raise InputFileError(f"{display_path(path)}: cannot write: {error.strerror}") from None
+            raise self._cannot(error) from None
         problem = env.problem.name
         self._write(f"; demonstrations recorded by strips_apprentice; replay them with "
                     f"--teacher {path.name}\n(trace :domain {env.domain.name} :problem "
@@ -81,12 +81,21 @@ class TraceRecorder:
     def _write(self, text: str) -> None:
         if self._file is None:
             return
-        self._file.write(text)
-        self._file.flush()
+        try:
+            self._file.write(text)
+            self._file.flush()
+        except OSError as error:
+            raise self._cannot(error) from None
 
     def _sync(self) -> None:
         if self._file is not None:
-            os.fsync(self._file.fileno())
+            try:
+                os.fsync(self._file.fileno())
+            except OSError as error:
+                raise self._cannot(error) from None
+
+    def _cannot(self, error: OSError) -> InputFileError:
+        return InputFileError(f"{display_path(self.path)}: cannot write: {error.strerror}")
 
     def demonstration(self, episode: int | None = None, teacher: str | None = None
                       ) -> StepObserver:

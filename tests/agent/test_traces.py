@@ -200,6 +200,10 @@ def test_learn_records_its_traces_and_replays_them(capsys: pytest.CaptureFixture
     assert isinstance(recording, Recording) and len(recording.demonstrations) == given
     assert main([*common, "--agent", "mbp", "--teacher", str(path)]) == 0
     assert "recorded demonstrations replayed" in capsys.readouterr().err
+    assert main([*common, "--record-traces", str(tmp_path / "no" / "such.trace")]) == 1
+    captured = capsys.readouterr()
+    assert "such.trace: cannot write: No such file or directory" in captured.err
+    assert captured.out == ""  # refused before the run starts
     bad = BAD / "unknown-action.trace"
     assert main(["learn", "blocksworld", "p4", "--teacher", str(bad)]) == 1
     err = capsys.readouterr().err
