@@ -110,7 +110,9 @@ def _precondition_status(agent: Agent, name: str) -> tuple[str, bool]:
         n = len(learner.hypothesis) // 2
         if np.any(learner.hypothesis[:n] & learner.hypothesis[n:]):
             return "never seen to work (assumed never applicable)", True
-        return f"believed to be (and {' '.join(learner.conjunction())})", False
+        literals = learner.conjunction()
+        return (f"believed to be (and {' '.join(literals)})" if literals
+                else "believed to apply always"), False
     codes = agent.pre_codes[agent.schema_rows[name]]
     unknown = int(np.sum(codes == UNKNOWN))
     left = f", {learner.surviving:,} hypotheses left" if isinstance(learner,
