@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from decimal import Decimal
 from pathlib import Path
 from typing import IO
 
@@ -46,11 +47,10 @@ from strips_apprentice.model import Atom, RecordedStep, Span, TeacherSpec
 
 
 def format_number(value: float) -> str:
-    """A reward as the language writes numbers (no exponent), exact for the float's repr."""
-    text = repr(float(value))
-    if "e" in text or "E" in text:
-        text = f"{value:.20f}".rstrip("0").rstrip(".")
-    return text.removesuffix(".0")
+    """A reward as the language writes numbers: the float's shortest repr, positional (the
+    grammar has no exponents), so that reading it back gives the same float."""
+    text = format(Decimal(repr(float(value))), "f")
+    return text.rstrip("0").rstrip(".") if "." in text else text
 
 
 def state_changes(env: LearningEnvironment, state: int, next_state: int

@@ -148,7 +148,8 @@ def test_a_teacher_file_names_its_recording(blocks: LearningEnvironment,
     assert "names the recording 'nobody.trace', which is no file beside it" in str(caught.value)
 
 
-@pytest.mark.parametrize("value", [-1.0, 0.1, -0.9, 1e-5, 123456789.25, 2.5e-12, 0.0])
+@pytest.mark.parametrize("value", [-1.0, 0.1, -0.9, 1e-5, 123456789.25, 2.5e-12, 0.0, 1e22,
+                                   -1.2345678901234567e-7, 1 / 3])
 def test_rewards_are_written_exactly_in_the_language(value: float) -> None:
     text = format_number(value)
     assert "e" not in text.lower()
