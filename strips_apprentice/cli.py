@@ -10,8 +10,11 @@ import argparse
 import json
 import math
 import os
+import shlex
+import shutil
 import sys
 import tempfile
+import textwrap
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -29,16 +32,18 @@ from strips_apprentice.agent import (
     EpisodeRecord,
     LearningEnvironment,
     ProtocolSettings,
-    Teacher,
     run,
 )
 from strips_apprentice.agent.agents import PRECONDITION_LEARNERS
 from strips_apprentice.agent.export import export_text
+from strips_apprentice.agent.interactive import PERSON, TeachingSession
+from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_teacher
 from strips_apprentice.errors import InputFileError, LanguageWarning, StripsApprenticeError
 from strips_apprentice.generators import GENERATORS
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
 from strips_apprentice.grounding.graph import state_graph
-from strips_apprentice.language import load, load_teacher
+from strips_apprentice.language import Loaded, load, load_teacher
+from strips_apprentice.language.writer import write_condition
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
 from strips_apprentice.resources import shipped_domains
 from strips_apprentice.solving import (
@@ -86,6 +91,16 @@ def _positive(kind: type) -> Any:
             raise argparse.ArgumentTypeError(f"expected a positive {kind.__name__}, not {text}")
         return value
     return parse
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, not '{text}'") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"a seed is a whole number >= 0, not {value}")
+    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -145,8 +160,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="what the agent must learn, comma separated, of preconditions, "
                             "probabilities and rewards (the amounts; their structure is told) "
                             "(default preconditions,probabilities)")
-    learn.add_argument("--teacher", help="teacher file, or the name of a teacher beside the "
-                                         "domain (default: the domain's only teacher)")
+    learn.add_argument("--teacher", help="teacher file, the name of a teacher beside the "
+                                         "domain (default: the domain's only teacher), or a "
+                                         "recording FILE.trace to replay")
     learn.add_argument("--protocol", choices=PROTOCOLS, default="value")
     learn.add_argument("--episodes", type=_positive(int), default=20)
     learn.add_argument("--seed", type=int, default=0)
@@ -178,6 +194,37 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--format", choices=("text", "json"), default="text")
     learn.add_argument("--export-model", type=Path, metavar="FILE",
                        help="write what the agent learned as a domain file")
+    learn.add_argument("--record-traces", type=Path, metavar="FILE",
+                       help="write every trace the teacher gives to a trace file (replay it "
+                            "later with --teacher FILE)")
+
+    teach = commands.add_parser(
+        "teach", help="be the teacher: demonstrate to a learning agent, recorded",
+        description="Teach a learning agent yourself. Before each episode the student reports "
+                    "what it expects and what it does not know; you decide whether to "
+                    "demonstrate, picking actions from a numbered list. Every demonstration is "
+                    "recorded to a trace file as it happens (replay it with learn --teacher "
+                    "FILE). End of input, Ctrl-C and 'q' end the session, keeping the "
+                    "recording.")
+    teach.add_argument("domain", metavar="DOMAIN")
+    teach.add_argument("problem", metavar="PROBLEM", nargs="?")
+    teach.add_argument("--agent", choices=sorted(AGENTS), default="kwik-mbp")
+    teach.add_argument("--preconditions", choices=PRECONDITION_LEARNERS)
+    teach.add_argument("--outcomes", choices=OUTCOME_LEARNERS)
+    teach.add_argument("--granularity", choices=GRANULARITIES)
+    teach.add_argument("--hidden", default="preconditions,probabilities")
+    teach.add_argument("--samples", type=_positive(int),
+                       help="m, samples per outcome parameter (default: Hoeffding's)")
+    teach.add_argument("--rmax", type=float)
+    teach.add_argument("--gamma", type=_fraction)
+    teach.add_argument("--horizon", type=_horizon)
+    teach.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES)
+    teach.add_argument("--episodes", type=_positive(int),
+                       help="stop after N episodes (default: when you quit)")
+    teach.add_argument("--seed", type=_seed, default=0)
+    teach.add_argument("--record", type=Path, metavar="FILE",
+                       help="trace file to write (default: PROBLEM.trace here, never "
+                            "overwriting one)")
 
     check = commands.add_parser("check", help="validate a domain (and problem) without solving")
     check.add_argument("domain", metavar="DOMAIN")
@@ -279,28 +326,44 @@ def _print_solve(report: SolveReport, rollouts: Any, rng: np.random.Generator) -
               f"{rollouts.return_std / math.sqrt(n):.3g}), goal rate {rollouts.goal_rate:.3f}")
 
 
-def cmd_learn(args: argparse.Namespace) -> int:
-    _check_horizon(args)
-    hidden = tuple(h.strip() for h in args.hidden.split(",") if h.strip())
+def _hidden(text: str) -> tuple[str, ...]:
+    hidden = tuple(h.strip() for h in text.split(",") if h.strip())
     unknown = [h for h in hidden if h not in HIDDEN]
     if unknown:
         raise UsageError(f"--hidden takes {', '.join(HIDDEN)}, not '{unknown[0]}'")
+    return hidden
+
+
+def _learning_environment(args: argparse.Namespace, loaded: Loaded, hidden: tuple[str, ...],
+                          gamma: float, horizon: float
+                          ) -> tuple[LearningEnvironment, dict[str, Any]]:
+    """The learning environment, and the agent settings the options override (a factored
+    granularity, chosen or the agent's own, needs a factored environment)."""
+    overrides = {name: getattr(args, name) for name in
+                 ("preconditions", "outcomes", "rewards", "granularity")
+                 if getattr(args, name, None) is not None}
+    granularity = overrides.get("granularity", AGENTS[args.agent].get("granularity", "schema"))
+    env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon, hidden,
+                              args.max_states, args.rmax, factored=granularity == "factored")
+    return env, overrides
+
+
+def cmd_learn(args: argparse.Namespace) -> int:
+    _check_horizon(args)
+    hidden = _hidden(args.hidden)
     if args.protocol == "observation" and args.k is not None and args.k < 4:
         raise UsageError("the observation protocol needs --k 4 or more (section 5)")
     if args.protocol == "autonomous" and args.teacher is not None:
         print("warning: --teacher is not used by the autonomous protocol", file=sys.stderr)
+    if args.protocol == "autonomous" and args.record_traces is not None:
+        print("warning: the autonomous protocol gives no traces to record", file=sys.stderr)
     loaded = load(args.domain, args.problem)
     if loaded.problem is None:
         raise InputFileError(f"{loaded.domain_source.path} holds no problem: name one")
     gamma, horizon = planning_settings(loaded.problem, args.gamma, args.horizon)
-    overrides = {name: value for name, value in (
-        ("preconditions", args.preconditions), ("outcomes", args.outcomes),
-        ("rewards", args.rewards), ("granularity", args.granularity)) if value is not None}
     k = args.k if args.k is not None else (4.0 if args.protocol == "observation" else 2.0)
     protocol = ProtocolSettings(args.protocol, args.epsilon, k, args.observe_episodes)
-    granularity = overrides.get("granularity", AGENTS[args.agent].get("granularity", "schema"))
-    env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon, hidden,
-                              args.max_states, args.rmax, factored=granularity == "factored")
+    env, overrides = _learning_environment(args, loaded, hidden, gamma, horizon)
     epsilon_t, samples = args.epsilon_t, args.samples
     if args.accuracy == "theory":
         if not 0 < gamma < 1:
@@ -316,8 +379,11 @@ def cmd_learn(args: argparse.Namespace) -> int:
         kwik_size=args.kwik_size)
     teacher = None
     if args.protocol != "autonomous":
-        teacher = Teacher(env, load_teacher(args.teacher, loaded))
+        teacher = make_teacher(env, load_teacher(args.teacher, loaded))
     agent = Agent(env, settings)
+    recorder = None
+    if args.record_traces is not None and teacher is not None:
+        recorder = TraceRecorder(args.record_traces, env, teacher.spec.name)
     rng = np.random.default_rng(args.seed)
     text = args.format == "text"
     bar = _progress_bar(args.episodes) if sys.stderr.isatty() else None
@@ -344,9 +410,20 @@ def cmd_learn(args: argparse.Namespace) -> int:
                   f"{record.steps:>6} {record.dont_knows:>6} {record.mistakes:>6} "
                   f"{record.pessimistic:>6}")
 
-    records = run(agent, teacher, protocol, args.episodes, rng, show)
+    try:
+        records = run(agent, teacher, protocol, args.episodes, rng, show,
+                      recorder.demonstration if recorder is not None else None)
+    finally:
+        if recorder is not None:
+            recorder.close()
     if bar is not None:
         print(file=sys.stderr)
+    if recorder is not None:
+        print(f"{recorder.demonstrations} traces ({recorder.steps} steps) recorded in "
+              f"{args.record_traces}", file=sys.stderr)
+    if isinstance(teacher, ReplayTeacher):
+        print(f"{teacher.replayed} of {len(teacher.demonstrations)} recorded demonstrations "
+              "replayed", file=sys.stderr)
     if args.export_model is not None:
         _write_atomically(args.export_model, export_text(agent))
     if text:
@@ -379,6 +456,86 @@ def _progress_bar(total: int) -> Any:
         print(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} episodes",
               end="", file=sys.stderr, flush=True)
     return update
+
+
+class _Terminal:
+    """The console of a ``teach`` session: stdout and line input (with line editing on a
+    terminal)."""
+
+    def __init__(self) -> None:
+        if sys.stdin.isatty():
+            import readline  # noqa: F401  (arrow keys and history for input())
+
+    def show(self, text: str) -> None:
+        if sys.stdout.isatty():  # wrap long lines under their indent
+            width = shutil.get_terminal_size().columns - 1
+            text = "\n".join(
+                line if len(line) <= width else textwrap.fill(
+                    line, width, subsequent_indent=" " * (len(line) - len(line.lstrip()) + 4))
+                for line in text.split("\n"))
+        print(text, flush=True)
+
+    def ask(self, prompt: str) -> str:
+        return input(prompt)
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
+def _free_path(name: str) -> Path:
+    path = Path(f"{name}.trace")
+    number = 2
+    while path.exists():
+        path = Path(f"{name}-{number}.trace")
+        number += 1
+    return path
+
+
+def _replay_command(args: argparse.Namespace, path: Path) -> str:
+    """The ``learn`` command that replays a ``teach`` session's recording with its settings."""
+    words = ["python -m strips_apprentice learn", args.domain,
+             *([args.problem] if args.problem else []), "--agent", args.agent]
+    for option in ("preconditions", "outcomes", "samples", "rmax", "gamma", "horizon"):
+        if getattr(args, option) is not None:
+            words += [f"--{option}", str(getattr(args, option))]
+    if args.granularity is not None:
+        words += ["--granularity", args.granularity]
+    if args.hidden != "preconditions,probabilities":
+        words += ["--hidden", args.hidden]
+    words += ["--teacher", str(path), "--seed", str(args.seed)]
+    return " ".join(shlex.quote(w) if i > 0 else w for i, w in enumerate(words))
+
+
+def cmd_teach(args: argparse.Namespace) -> int:
+    _check_horizon(args)
+    hidden = _hidden(args.hidden)
+    loaded = load(args.domain, args.problem)
+    if loaded.problem is None:
+        raise InputFileError(f"{loaded.domain_source.path} holds no problem: name one")
+    gamma, horizon = planning_settings(loaded.problem, args.gamma, args.horizon)
+    env, overrides = _learning_environment(args, loaded, hidden, gamma, horizon)
+    agent = Agent(env, AgentSettings.preset(args.agent, **overrides, samples=args.samples))
+    path = args.record if args.record is not None else _free_path(loaded.problem.name)
+    console = _Terminal()
+    console.show(f"domain {loaded.domain.name}, problem {loaded.problem.name}: "
+                 f"{len(env.states):,} states, {env.n_actions} ground actions; student "
+                 f"{args.agent} ({agent.settings.preconditions} preconditions, "
+                 f"{agent.settings.outcomes} probabilities, m = {agent.samples}); gamma "
+                 f"{gamma:g}, horizon {_format_horizon(horizon)}")
+    console.show(f"goal: {write_condition(loaded.problem.goal)}")
+    console.show(f"recording to {path}")
+    with TraceRecorder(path, env, PERSON) as recorder:
+        summary = TeachingSession(agent, console, recorder, args.seed, args.episodes).run()
+    if summary.ended_by in ("interrupt", "end of input"):  # the cursor is after a prompt
+        console.show("")
+    console.show(f"Session over ({summary.ended_by}) after "
+                 f"{_count(len(summary.episodes), 'episode')}: "
+                 f"{_count(recorder.demonstrations, 'demonstration')} "
+                 f"({_count(recorder.steps, 'step')}) recorded in {path}.")
+    if recorder.demonstrations:
+        console.show(f"Replay them: {_replay_command(args, path)}")
+    return 130 if summary.ended_by == "interrupt" else 0
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -425,7 +582,7 @@ def _write_atomically(path: Path, text: str) -> None:
 
 
 COMMANDS = {"solve": cmd_solve, "learn": cmd_learn, "check": cmd_check,
-            "generate": cmd_generate}
+            "generate": cmd_generate, "teach": cmd_teach}
 
 
 def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,

@@ -11,6 +11,7 @@ blocks-world teacher uses the unreliable actions half the time). Teachers are wr
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -22,6 +23,11 @@ from strips_apprentice.model import TeacherSpec
 from strips_apprentice.planning import backward_induction, evaluate_policy, value_iteration
 
 FORBIDDEN = -1e9  # planning reward of a row the teacher may not use
+
+Chooser = Callable[[int, int], int | None]
+"""The action of a trace in (state, steps to go); None ends the trace."""
+Stepper = Callable[[int, int], tuple[float, int]]
+"""(reward, next state) of an action in a state, in place of the simulator."""
 
 
 class Teacher:
@@ -169,6 +175,12 @@ class Teacher:
             rows, w = self._sparse_weights(min(steps_to_go, len(self.stages)))
             values = np.bincount(row_state[rows], weights=w * q[rows], minlength=mdp.n_states)
         return values
+
+    def demonstrator(self, rng: np.random.Generator) -> tuple[Chooser, Stepper | None]:
+        """How the next trace is given: the action per (state, steps to go), and the step
+        function (None: the simulator). A replaying teacher
+        (:class:`strips_apprentice.agent.traces.ReplayTeacher`) overrides this."""
+        return (lambda state, steps_to_go: self.act(state, steps_to_go, rng)), None
 
     def act(self, state: int, steps_to_go: int, rng: np.random.Generator) -> int:
         lay = self.env.layout

@@ -7,6 +7,7 @@ name, a probability that is no number...) are raised as :class:`ModelError` with
 
 from __future__ import annotations
 
+from dataclasses import replace
 from fractions import Fraction
 from typing import Any
 
@@ -27,6 +28,7 @@ from strips_apprentice.model import (
     Atom,
     AtomEffect,
     ConditionalEffect,
+    Demonstration,
     Domain,
     Equals,
     Exists,
@@ -37,6 +39,8 @@ from strips_apprentice.model import (
     PredicateSignature,
     ProbabilisticEffect,
     Problem,
+    RecordedStep,
+    Recording,
     RewardEffect,
     Rule,
     Span,
@@ -404,7 +408,7 @@ class ModelBuilder(Transformer):
         sections = self._sections(
             children[2:],
             {"domain": False, "policy": False, "ignore-rewards": False, "actions": False,
-             "noise": False, "rule": True},
+             "noise": False, "rule": True, "recording": False},
             what,
         )
         if "domain" not in sections:
@@ -427,6 +431,7 @@ class ModelBuilder(Transformer):
             noise=noise,
             twins=twins,
             rules=rules,
+            recording=sections["recording"].value if "recording" in sections else None,
             span=token_span(name),
         )
 
@@ -457,6 +462,12 @@ class ModelBuilder(Transformer):
                               token_span(children[0]))
         return _Section("noise", (float(value), tuple(children[1:])), meta_span(meta))
 
+    def teacher_recording(self, meta: Meta, children: list[Token]) -> _Section:
+        path = str(children[0])[1:-1]
+        if not path:
+            raise self._error("the recording needs a file name", token_span(children[0]))
+        return _Section("recording", path, token_span(children[0]))
+
     def twin(self, meta: Meta, children: list[Token]) -> tuple[str, str]:
         self.name_spans.update({str(t).lower(): token_span(t) for t in children})
         return (str(children[0]).lower(), str(children[1]).lower())
@@ -480,3 +491,80 @@ class ModelBuilder(Transformer):
 
     def rule_action(self, meta: Meta, children: list[Any]) -> _Section:
         return _Section("action", children[0], meta_span(meta))
+
+    # ------------------------------------------------------------------ traces
+    def _whole(self, token: Token, what: str) -> int:
+        value = self._number(token)
+        if value.denominator != 1 or value < 1:
+            raise self._error(f"{what} must be a positive whole number, not {token}",
+                              token_span(token))
+        return int(value)
+
+    def trace_file(self, meta: Meta, children: list[Any]) -> list[Recording]:
+        header, lines = children[0], children[1:]
+        demonstrations: list[Demonstration] = []
+        steps: list[RecordedStep] = []
+        current: Demonstration | None = None
+        for line in lines:
+            if isinstance(line, RecordedStep):
+                if current is None:
+                    raise self._error("a step before any (demonstration N): every step "
+                                      "belongs to the demonstration above it", line.span)
+                steps.append(line)
+                continue
+            if current is not None:
+                demonstrations.append(replace(current, steps=tuple(steps)))
+            current, steps = line, []
+        if current is not None:
+            demonstrations.append(replace(current, steps=tuple(steps)))
+        return [Recording(header.domain_name, header.problem_name, tuple(demonstrations),
+                          header.span)]
+
+    def trace_header(self, meta: Meta, children: list[Any]) -> Recording:
+        span = meta_span(meta)
+        parts = self._sections(children, {"domain": False, "problem": False}, "a trace header")
+        if "domain" not in parts:
+            raise self._error("the trace header names no domain: add :domain NAME", span)
+        problem = parts["problem"].value if "problem" in parts else None
+        return Recording(parts["domain"].value, problem, (), span)
+
+    def trace_domain(self, meta: Meta, children: list[Token]) -> _Section:
+        return _Section("domain", str(children[0]).lower(), token_span(children[0]))
+
+    def trace_problem(self, meta: Meta, children: list[Token]) -> _Section:
+        return _Section("problem", str(children[0]).lower(), token_span(children[0]))
+
+    def trace_demonstration(self, meta: Meta, children: list[Any]) -> Demonstration:
+        span = meta_span(meta)
+        parts = self._sections(children[1:], {"episode": False, "teacher": False},
+                               "a demonstration")
+        return Demonstration(
+            self._whole(children[0], "a demonstration's number"), (),
+            parts["episode"].value if "episode" in parts else None,
+            parts["teacher"].value if "teacher" in parts else None, span)
+
+    def demonstration_episode(self, meta: Meta, children: list[Token]) -> _Section:
+        return _Section("episode", self._whole(children[0], "an episode"), meta_span(meta))
+
+    def demonstration_teacher(self, meta: Meta, children: list[Token]) -> _Section:
+        return _Section("teacher", str(children[0]).lower(), meta_span(meta))
+
+    def trace_step(self, meta: Meta, children: list[Any]) -> RecordedStep:
+        span = meta_span(meta)
+        parts = self._sections(children[1:], {"reward": False, "add": False, "delete": False},
+                               "a step")
+        if "reward" not in parts:
+            raise self._error("a step needs its :reward", span)
+        return RecordedStep(children[0], parts["reward"].value,
+                            parts["add"].value if "add" in parts else (),
+                            parts["delete"].value if "delete" in parts else (), span)
+
+    def step_reward_part(self, meta: Meta, children: list[Token]) -> _Section:
+        return _Section("reward", self._real(children[0]), meta_span(meta))
+
+    def step_add(self, meta: Meta, children: list[Atom]) -> _Section:
+        return _Section("add", tuple(children), meta_span(meta))
+
+    def step_delete(self, meta: Meta, children: list[Atom]) -> _Section:
+        return _Section("delete", tuple(children), meta_span(meta))
+
