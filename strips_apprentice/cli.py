@@ -45,6 +45,7 @@ from strips_apprentice.grounding.graph import state_graph
 from strips_apprentice.language import Loaded, load, load_teacher
 from strips_apprentice.language.writer import write_condition
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
+from strips_apprentice.model import FALSE
 from strips_apprentice.resources import shipped_domains
 from strips_apprentice.solving import (
     DEFAULT_EPSILON,
@@ -312,8 +313,10 @@ def _print_solve(report: SolveReport, rollouts: Any, rng: np.random.Generator) -
     print(f"V*(s0) = {report.value:.6g}")
     print(f"best first action: {report.first_action or 'none (s0 is terminal)'}")
     run = report.simulate(1, rng, record=True)
+    has_goal = loaded.problem is not None and loaded.problem.goal != FALSE
+    reached = ("reached" if run.reached_goal[0] else "not reached") if has_goal else "none"
     print(f"one simulated run (seed from --seed): return {run.returns[0]:.6g}, "
-          f"{run.steps[0]} steps, goal {'reached' if run.reached_goal[0] else 'not reached'}")
+          f"{run.steps[0]} steps, goal {reached}")
     shown = run.trajectory[:30]
     for i, step in enumerate(shown, 1):
         print(f"  {i:3d}  {step.action:<40s} reward {step.reward:g}")
@@ -323,7 +326,8 @@ def _print_solve(report: SolveReport, rollouts: Any, rng: np.random.Generator) -
         n = len(rollouts.returns)
         print(f"{n} simulated episodes: mean return {rollouts.mean_return:.6g} "
               f"(std {rollouts.return_std:.3g}, standard error "
-              f"{rollouts.return_std / math.sqrt(n):.3g}), goal rate {rollouts.goal_rate:.3f}")
+              f"{rollouts.return_std / math.sqrt(n):.3g})"
+              + (f", goal rate {rollouts.goal_rate:.3f}" if has_goal else ""))
 
 
 def _hidden(text: str) -> tuple[str, ...]:
