@@ -347,6 +347,7 @@ def _learning_environment(args: argparse.Namespace, loaded: Loaded, hidden: tupl
                  ("preconditions", "outcomes", "rewards", "granularity")
                  if getattr(args, name, None) is not None}
     granularity = overrides.get("granularity", AGENTS[args.agent].get("granularity", "schema"))
+    assert loaded.problem is not None  # the callers checked
     env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon, hidden,
                               args.max_states, args.rmax, factored=granularity == "factored")
     return env, overrides

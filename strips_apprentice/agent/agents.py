@@ -233,10 +233,7 @@ class Agent:
         # the per-step reward bound is told (as R-max is): it bounds each weight's size
         bound = max(float(np.abs(env.outcome_reward).max(initial=0.0)), abs(env.rmax), 1.0)
         ridge = ridge_for(s.epsilon_r, s.reward_threshold, bound * math.sqrt(max(n, 1)))
-        learner = REWARD_LEARNERS[s.rewards]
-        if learner.kind == "kwik":
-            return learner(n, ridge, s.reward_threshold)  # type: ignore[call-arg]
-        return learner(n)
+        return REWARD_LEARNERS[s.rewards](n, ridge, s.reward_threshold)
 
     def _key(self, state: int, action: int, j: int) -> int:
         if self.settings.granularity == "tabular":

@@ -241,8 +241,8 @@ class LearningEnvironment:
         probability = np.zeros((len(part_info), width))
         for i, p in enumerate(info[5]):
             probability[i, : len(p)] = p
-        self.parts = PartStructure(part, branch, *(np.array(c, dtype=np.int64)
-                                                   for c in info[:4]),
+        columns = [np.array(c, dtype=np.int64) for c in info[:4]]
+        self.parts = PartStructure(part, branch, columns[0], columns[1], columns[2], columns[3],
                                    np.array(info[4], dtype=bool), probability, tuple(info[6]))
 
     def _joint_slots(self, action: GroundAction) -> list[tuple[np.ndarray, list, list]]:

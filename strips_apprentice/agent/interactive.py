@@ -135,7 +135,7 @@ def _probability_status(agent: Agent, index: int, action: int) -> tuple[str, boo
     learner = agent.outcome_learner
     assert learner is not None
     if agent.settings.granularity != "tabular":
-        learned = [p for p in schema_parts if learner.learned(p) is not None]
+        learned = [p for p in schema_parts if learner.learned(int(p)) is not None]
         if agent.settings.granularity == "factored":
             return (f"learned in {len(learned):,} of its {len(schema_parts):,} conditional "
                     "probability rows", len(learned) < len(schema_parts))

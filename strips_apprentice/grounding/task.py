@@ -509,12 +509,12 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) ->
     compiler = ConditionCompiler(bit_of, static_true, g.objects_of, n_words)
 
     actions: list[GroundAction] = []
-    for action, binding, parts, outcomes in raw:
+    for action, binding, parts, joint_outcomes in raw:
         pre = compiler.compile(action.precondition, binding)
         if pre is False and not keep_inapplicable:
             continue
-        compiled = (None if outcomes is None
-                    else _compile_outcomes(outcomes, compiler, bit_of, n_words))
+        compiled = (None if joint_outcomes is None
+                    else _compile_outcomes(joint_outcomes, compiler, bit_of, n_words))
         leaves = {id(leaf): i for i, leaf in enumerate(effect_parts(action.effect))}
         ground_parts = []
         for guards, leaf, part_outcomes in parts:

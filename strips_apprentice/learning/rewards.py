@@ -57,8 +57,9 @@ class RewardLearner:
 
     kind = "abstract"
 
-    def __init__(self, n_features: int, ridge: float) -> None:
+    def __init__(self, n_features: int, ridge: float, threshold: float = 4.0) -> None:
         self.n_features = n_features
+        self.threshold = threshold
         self.ridge = ridge
         self.covariance = ridge * np.eye(n_features)
         self.target = np.zeros(n_features)
@@ -94,10 +95,6 @@ class KWIKLinearRegression(RewardLearner):
 
     kind = "kwik"
 
-    def __init__(self, n_features: int, ridge: float, threshold: float = 4.0) -> None:
-        super().__init__(n_features, ridge)
-        self.threshold = threshold
-
     def uncertainty(self, features: np.ndarray) -> np.ndarray:
         """x^T A^{-1} x per feature row."""
         return np.einsum("...i,ij,...j->...", features, self._inverse, features)
@@ -119,8 +116,8 @@ class LeastSquaresRewards(RewardLearner):
 
     kind = "mbp"
 
-    def __init__(self, n_features: int, ridge: float = 0.0) -> None:
-        super().__init__(n_features, 1.0)  # the identity only keeps the first inverse defined
+    def __init__(self, n_features: int, ridge: float = 1.0, threshold: float = 4.0) -> None:
+        super().__init__(n_features, 1.0, threshold)  # no ridge: least squares proper
         self.covariance = np.zeros((n_features, n_features))
 
     def _update(self, x: np.ndarray, changed: bool) -> None:
