@@ -283,9 +283,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
     if args.protocol == "autonomous" and args.teacher is not None:
         print("warning: --teacher is not used by the autonomous protocol", file=sys.stderr)
     loaded = load(args.domain, args.problem)
-    if loaded.problem is None:
-        raise InputFileError(f"{loaded.domain_source.path} holds no problem: name one")
-    gamma, horizon = planning_settings(loaded.problem, args.gamma, args.horizon)
+    gamma, horizon = planning_settings(loaded.require_problem(), args.gamma, args.horizon)
     pre, out = AGENTS[args.agent]
     k = args.k if args.k is not None else (4.0 if args.protocol == "observation" else 2.0)
     protocol = ProtocolSettings(args.protocol, args.epsilon, k, args.observe_episodes)

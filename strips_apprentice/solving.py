@@ -76,10 +76,7 @@ def solve_problem(domain: str | Path, problem: str | Path | None = None, *,
     """Load (paths or shipped names), ground, build the reachable MDP and solve it exactly."""
     start = time.perf_counter()
     loaded = load(domain, problem)
-    if loaded.problem is None:
-        raise PlanningError(f"{loaded.domain_source.path} holds a domain but no problem: "
-                            "name a problem file too")
-    g, h = planning_settings(loaded.problem, gamma, horizon)
+    g, h = planning_settings(loaded.require_problem(), gamma, horizon)
     parsed = time.perf_counter()
     task = ground(loaded.domain, loaded.problem)
     grounded = time.perf_counter()

@@ -17,20 +17,29 @@ from strips_apprentice.language.requirements import closure
 from strips_apprentice.language.source import Source
 from strips_apprentice.language.suggest import suggest
 from strips_apprentice.model import (
+    COST_FLUENT,
     OBJECT_TYPE,
+    REWARD_FLUENT,
     And,
     AndEffect,
     Atom,
     AtomEffect,
+    Comparison,
     Condition,
     ConditionalEffect,
     Domain,
     Effect,
+    Either,
     Equals,
     Exists,
+    Expression,
     Forall,
+    FunctionSignature,
+    FunctionTerm,
     Imply,
     Not,
+    NumericEffect,
+    OneOfEffect,
     Or,
     ProbabilisticEffect,
     Problem,
@@ -38,10 +47,13 @@ from strips_apprentice.model import (
     Span,
     TeacherSpec,
     TypedName,
+    TypeRef,
     UniversalEffect,
     is_subtype,
     is_variable,
+    type_names,
 )
+from strips_apprentice.model.numeric import function_terms
 
 # feature -> the requirements, any of which declares it
 _DECLARED_BY = {
@@ -56,7 +68,16 @@ _DECLARED_BY = {
     "probabilistic effects": (":probabilistic-effects",),
     "rewards": (":rewards",),
     "a step reward": (":rewards", ":step-reward"),
+    "non-deterministic effects": (":non-deterministic",),
+    "numeric fluents": (":numeric-fluents", ":fluents"),
+    # PDDL 3.1 allows static functions in the amount of a cost increase under :action-costs
+    "numeric functions": (":numeric-fluents", ":fluents", ":action-costs"),
+    "action costs": (":action-costs",),
+    "derived predicates": (":derived-predicates",),
 }
+
+# the fluents of the reward, usable without a declaration in (:functions ...)
+_BUILT_IN_FUNCTIONS = {REWARD_FLUENT: "rewards", COST_FLUENT: "action costs"}
 
 
 class _Checker:
@@ -67,6 +88,10 @@ class _Checker:
         self.used: dict[str, Span | None] = {}
         self.parents = domain.type_parents()
         self.predicates = {p.name: p for p in domain.predicates}
+        self.functions: dict[str, FunctionSignature] = {
+            **{name: FunctionSignature(name) for name in _BUILT_IN_FUNCTIONS},
+            **{f.name: f for f in domain.functions}}
+        self.derived = frozenset(a.name for a in domain.derived)
 
     # ------------------------------------------------------------------ reporting
     def error(self, message: str, span: Span | None) -> ModelError:
@@ -86,22 +111,32 @@ class _Checker:
                 )
 
     # ------------------------------------------------------------------ names and types
-    def check_type(self, name: str, span: Span | None) -> None:
-        if name not in self.parents:
-            raise self.error(f"undeclared type '{name}'{suggest(name, self.parents)}", span)
-        if name != OBJECT_TYPE:
-            self.use("typing", span)
+    def check_type(self, type_: TypeRef, span: Span | None) -> None:
+        for name in type_names(type_):
+            if name not in self.parents:
+                raise self.error(f"undeclared type '{name}'{suggest(name, self.parents)}", span)
+            if name != OBJECT_TYPE:
+                self.use("typing", span)
 
-    def is_subtype(self, child: str, ancestor: str) -> bool:
+    def is_subtype(self, child: TypeRef, ancestor: TypeRef) -> bool:
         return is_subtype(self.parents, child, ancestor)
+
+    def named_type(self, item: TypedName, what: str) -> None:
+        """Objects, constants and types have one named type: (either ...) is for parameters."""
+        if isinstance(item.type, Either):
+            raise self.error(f"the {what} '{item.name}' is given {item.type}: either types are "
+                             "for parameters and predicate arguments only",
+                             self.source.type_of(item.span))
 
     def unique(self, items: Iterable[TypedName], what: str,
                taken: dict[str, str] | None = None, owner: str = "") -> dict[str, str]:
         """name -> type, raising on a name defined twice (also against ``taken``)."""
-        seen: dict[str, str] = dict(taken or {})
+        seen: dict[str, TypeRef] = dict(taken or {})
         for item in items:
             if item.name in seen:
                 raise self.error(f"duplicate {what} '{item.name}'{owner}", item.span)
+            if what.startswith(("object", "constant")):
+                self.named_type(item, what.split()[0])
             self.check_type(item.type, self.source.type_of(item.span))
             seen[item.name] = item.type
         return seen
@@ -113,6 +148,7 @@ class _Checker:
                 raise self.error(f"duplicate type '{t.name}'", t.span)
             seen.add(t.name)
         for t in self.domain.types:
+            self.named_type(t, "type")
             self.check_type(t.type, self.source.type_of(t.span))
             node, path = t.name, []
             while node != OBJECT_TYPE:
@@ -152,7 +188,33 @@ class _Checker:
                     f"argument {i + 1} of '{atom.predicate}' must be of type '{param.type}', "
                     f"but '{arg}' is of type '{arg_type}'", span)
 
-    def bind(self, parameters: tuple[tuple[str, str], ...], scope: dict[str, str],
+    def check_term(self, term: FunctionTerm, scope: dict[str, str], names: dict[str, str],
+                   feature: str = "numeric fluents") -> None:
+        signature = self.functions.get(term.name)
+        if signature is None:
+            hint = suggest(term.name, self.functions)
+            if term.name in self.predicates:
+                hint = f" ('{term.name}' is a predicate, not a function)"
+            raise self.error(f"undeclared function '{term.name}'{hint}", term.span)
+        if len(term.args) != signature.arity:
+            raise self.error(f"function '{term.name}' takes {signature.arity} argument"
+                             f"{'' if signature.arity == 1 else 's'}, given {len(term.args)}",
+                             term.span)
+        for i, (arg, param) in enumerate(zip(term.args, signature.parameters, strict=True)):
+            span = self.source.word(term.span, i + 1)
+            arg_type = self.term_type(arg, scope, names, span)
+            if not self.is_subtype(arg_type, param.type):
+                raise self.error(
+                    f"argument {i + 1} of '{term.name}' must be of type '{param.type}', "
+                    f"but '{arg}' is of type '{arg_type}'", span)
+        self.use(_BUILT_IN_FUNCTIONS.get(term.name, feature), term.span)
+
+    def check_expression(self, expression: Expression, scope: dict[str, str],
+                         names: dict[str, str], feature: str = "numeric fluents") -> None:
+        for term in function_terms(expression):
+            self.check_term(term, scope, names, feature)
+
+    def bind(self, parameters: tuple[tuple[str, TypeRef], ...], scope: dict[str, str],
              span: Span | None) -> dict[str, str]:
         inner = dict(scope)
         for name, type_ in parameters:
@@ -188,10 +250,17 @@ class _Checker:
             self.use("existential preconditions" if isinstance(cond, Exists)
                      else "universal preconditions", cond.span)
             self.check_condition(cond.body, self.bind(cond.parameters, scope, cond.span), names)
+        elif isinstance(cond, Comparison):
+            self.use("numeric fluents", cond.span)
+            self.check_expression(cond.left, scope, names)
+            self.check_expression(cond.right, scope, names)
 
     def check_effect(self, effect: Effect, scope: dict[str, str], names: dict[str, str]) -> None:
         if isinstance(effect, AtomEffect):
             self.check_atom(effect.atom, scope, names)
+            if effect.atom.predicate in self.derived:
+                raise self.error(f"'{effect.atom.predicate}' is a derived predicate: no effect "
+                                 "may change it", effect.atom.span)
         elif isinstance(effect, AndEffect):
             for part in effect.parts:
                 self.check_effect(part, scope, names)
@@ -209,6 +278,14 @@ class _Checker:
             self.check_effect(effect.effect, inner, names)
         elif isinstance(effect, RewardEffect):
             self.use("rewards", effect.span)
+        elif isinstance(effect, OneOfEffect):
+            self.use("non-deterministic effects", effect.span)
+            for branch in effect.branches:
+                self.check_effect(branch, scope, names)
+        elif isinstance(effect, NumericEffect):
+            self.check_term(effect.target, scope, names)
+            self.check_expression(effect.value, scope, names, "numeric functions"
+                                  if effect.target.name == COST_FLUENT else "numeric fluents")
 
     # ------------------------------------------------------------------ whole files
     in_problem = False
@@ -233,7 +310,30 @@ class _Checker:
             self.check_effect(action.effect, scope, constants)
         if domain.step_reward is not None:
             self.use("a step reward", domain.span)
+        self.check_derived(constants)
         return constants
+
+    def check_derived(self, constants: dict[str, str]) -> None:
+        seen: set[str] = set()
+        for f in self.domain.functions:
+            if f.name in seen:
+                raise self.error(f"duplicate function '{f.name}'", f.span)
+            seen.add(f.name)
+            self.unique(f.parameters, "parameter", owner=f" of '{f.name}'")
+        for axiom in self.domain.derived:
+            self.use("derived predicates", axiom.span)
+            signature = self.predicates.get(axiom.name)
+            if signature is None:
+                raise self.error(f"derived predicate '{axiom.name}' is not declared in "
+                                 f"(:predicates ...){suggest(axiom.name, self.predicates)}",
+                                 axiom.span)
+            scope = self.unique(axiom.parameters, "parameter", owner=f" of '{axiom.name}'")
+            if len(axiom.parameters) != signature.arity or not all(
+                    self.is_subtype(p.type, d.type)
+                    for p, d in zip(axiom.parameters, signature.parameters, strict=False)):
+                raise self.error(f"the parameters of this axiom do not match the declaration "
+                                 f"of '{axiom.name}'", axiom.span)
+            self.check_condition(axiom.condition, scope, constants)
 
     def check_problem(self, problem: Problem, constants: dict[str, str]) -> None:
         self.in_problem = True
@@ -250,9 +350,13 @@ class _Checker:
                 warnings.warn(LanguageWarning(f"initial atom {atom} is listed twice",
                                               self.source.location(atom.span)), stacklevel=3)
             seen.add(atom)
+        for term, _ in problem.init_values:
+            self.check_term(term, {}, names, "numeric functions")
         self.check_condition(problem.goal, {}, names)
         if problem.goal_reward is not None:
             self.use("rewards", problem.span)
+        if problem.metric is not None and problem.metric[1] == COST_FLUENT:
+            self.use("action costs", self.source.after(problem.span, ":metric"))
 
 
 def check_domain(domain: Domain, source: Source) -> None:

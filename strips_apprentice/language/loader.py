@@ -24,6 +24,7 @@ from strips_apprentice.errors import (
 )
 from strips_apprentice.language.checker import check_domain, check_problem, check_teacher
 from strips_apprentice.language.grammar import parser
+from strips_apprentice.language.lowering import lower
 from strips_apprentice.language.source import Source
 from strips_apprentice.language.suggest import suggest
 from strips_apprentice.language.transformer import ModelBuilder
@@ -192,12 +193,28 @@ def read_source(path: Path) -> Source:
 
 @dataclass(frozen=True)
 class Loaded:
-    """A checked domain and problem, with the sources they came from (for later messages)."""
+    """A checked and lowered domain and problem (:func:`~strips_apprentice.language.lowering.lower`
+    : what the grounder reads), with the sources they came from (for later messages).
+
+    ``domain_file`` is the domain's file as opened (absolute): teachers and problems are found
+    beside it; ``domain_source.path`` is for messages only.
+    """
 
     domain: Domain
     problem: Problem | None
     domain_source: Source
     problem_source: Source | None
+    domain_file: Path | None = None
+
+    def require_problem(self) -> Problem:
+        """The problem, or an error that names the problems shipped beside the domain."""
+        if self.problem is not None:
+            return self.problem
+        names = problem_names(self.domain_file) if self.domain_file is not None else []
+        listing = (f": name one of the problems beside it ({', '.join(names)})" if names
+                   else ": name a problem file too")
+        raise InputFileError(f"{self.domain_source.path} holds a domain but no problem"
+                             f"{listing}")
 
 
 def _definitions(source: Source) -> list[Domain | Problem]:
@@ -285,8 +302,10 @@ def load(domain_arg: str | Path, problem_arg: str | Path | None = None,
         if not problems:
             raise ParseError("the file defines no problem (expected '(define (problem ...')",
                              problem_source.location(None, 1, 1))
+    domain_file = domain_path.resolve()
     if not problems:
-        return Loaded(domain, None, domain_source, None)
+        lowered, _ = lower(domain, None, domain_source)
+        return Loaded(lowered, None, domain_source, None, domain_file)
     chosen = problems[0]
     if problem_name is not None:
         by_name = {p.name: (p, s) for p, s in problems}
@@ -295,7 +314,8 @@ def load(domain_arg: str | Path, problem_arg: str | Path | None = None,
         chosen = by_name[problem_name]
     problem, problem_source = chosen
     check_problem(problem, domain, problem_source)
-    return Loaded(domain, problem, domain_source, problem_source)
+    lowered_domain, lowered_problem = lower(domain, problem, domain_source, problem_source)
+    return Loaded(lowered_domain, lowered_problem, domain_source, problem_source, domain_file)
 
 
 def load_domain(arg: str | Path) -> Domain:
@@ -305,9 +325,7 @@ def load_domain(arg: str | Path) -> Domain:
 def load_problem(domain_arg: str | Path, problem_arg: str | Path | None = None
                  ) -> tuple[Domain, Problem]:
     loaded = load(domain_arg, problem_arg)
-    if loaded.problem is None:
-        raise InputFileError(f"{loaded.domain_source.path}: holds no problem; name a problem file")
-    return loaded.domain, loaded.problem
+    return loaded.domain, loaded.require_problem()
 
 
 TEACHER_SUFFIX = ".teacher"
@@ -326,7 +344,8 @@ BUILT_IN_TEACHER = "optimal"
 def load_teacher(arg: str | Path | None, loaded: Loaded) -> TeacherSpec:
     """A teacher file (path), or the name of a teacher beside the domain file; ``None`` picks
     the domain's only teacher, or the built-in optimal one where the domain ships none."""
-    domain_file = Path(loaded.domain_source.path)
+    # the file as opened, not its display path (which is relative to the working directory)
+    domain_file = loaded.domain_file or Path(loaded.domain_source.path)
     names = teacher_names(domain_file)
     if arg is None:
         if len(names) > 1:

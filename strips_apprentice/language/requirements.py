@@ -22,8 +22,12 @@ IMPLIES: dict[str, tuple[str, ...]] = {
     ":adl": (":strips", ":typing", ":negative-preconditions", ":disjunctive-preconditions",
              ":equality", ":quantified-preconditions", ":conditional-effects"),
     ":mdp": (":probabilistic-effects", ":rewards"),
-    ":fluents": (),
+    ":fluents": (":numeric-fluents", ":object-fluents"),
+    ":object-fluents": (),
+    ":numeric-fluents": (),
     ":action-costs": (),
+    ":non-deterministic": (),
+    ":derived-predicates": (),
     ":goal-utilities": (),
     ":step-reward": (),
 }

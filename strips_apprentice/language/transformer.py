@@ -7,31 +7,43 @@ name, a probability that is no number...) are raised as :class:`ModelError` with
 
 from __future__ import annotations
 
+import warnings
 from fractions import Fraction
 from typing import Any
 
 from lark import Token, Transformer, v_args
 from lark.tree import Meta
 
-from strips_apprentice.errors import ModelError
+from strips_apprentice.errors import LanguageWarning, ModelError
 from strips_apprentice.language.requirements import REQUIREMENTS
 from strips_apprentice.language.source import Source
 from strips_apprentice.language.suggest import suggest
 from strips_apprentice.model import (
     OBJECT_TYPE,
+    REWARD_FLUENT,
     TEACHER_POLICIES,
     Action,
     And,
     AndEffect,
     Atom,
     AtomEffect,
+    Comparison,
     ConditionalEffect,
+    DerivedPredicate,
     Domain,
+    Either,
     Equals,
     Exists,
+    Expression,
     Forall,
+    FunctionSignature,
+    FunctionTerm,
     Imply,
     Not,
+    Number,
+    NumericEffect,
+    OneOfEffect,
+    Operation,
     Or,
     PredicateSignature,
     ProbabilisticEffect,
@@ -56,6 +68,10 @@ def meta_span(meta: Meta) -> Span | None:
     return Span(meta.line, meta.column, max(1, width))
 
 
+METRIC_FLUENTS = {"reward": "maximize", "total-cost": "minimize"}
+"""The metrics a problem may name, each with the only direction the planner can serve."""
+
+
 def _show(value: Fraction) -> str:
     return str(value) if value.denominator == 1 else f"{value} ({float(value):g})"
 
@@ -63,9 +79,27 @@ def _show(value: Fraction) -> str:
 class _TypeMarker:
     __slots__ = ("name", "span")
 
-    def __init__(self, name: str, span: Span) -> None:
+    def __init__(self, name: str | Either, span: Span) -> None:
         self.name = name
         self.span = span
+
+
+class _Word:
+    """A bare word of a numeric expression (a number, a 0-ary function, or in ``(= a b)`` an
+    object or variable), read once its context is known."""
+
+    __slots__ = ("token",)
+
+    def __init__(self, token: Token) -> None:
+        self.token = token
+
+
+class _InitValue:
+    __slots__ = ("term", "value")
+
+    def __init__(self, term: FunctionTerm, value: Fraction) -> None:
+        self.term = term
+        self.value = value
 
 
 class _Section:
@@ -85,6 +119,23 @@ class ModelBuilder(Transformer):
         super().__init__(visit_tokens=False)
         self.source = source
         self.name_spans: dict[str, Span] = {}  # where teacher files name action schemas
+        self.digit_name: Token | None = None  # the first name that starts with a digit
+
+    def _name(self, token: Token) -> str:
+        """A name, lower-cased; the first one that starts with a digit is remembered (a warning
+        once per file: PDDL names start with a letter, but other planners accept these)."""
+        text = str(token).lower()
+        if text[:1].isdigit() or token.type == "NUMBER":
+            if self.digit_name is None:
+                self.digit_name = token
+        return text
+
+    def _warn_digit_names(self) -> None:
+        token = self.digit_name
+        if token is not None:
+            warnings.warn(LanguageWarning(
+                f"names such as '{token}' start with a digit: not PDDL, accepted as other "
+                "planners do", self.source.location(token_span(token))), stacklevel=2)
 
     # ------------------------------------------------------------------ helpers
     def _error(self, message: str, span: Span | None) -> ModelError:
@@ -127,7 +178,7 @@ class ModelBuilder(Transformer):
             if isinstance(item, _TypeMarker):
                 if not pending:
                     raise self._error(f"type '- {item.name}' follows no name", item.span)
-                out.extend(TypedName(str(t).lower(), item.name, token_span(t)) for t in pending)
+                out.extend(TypedName(self._name(t), item.name, token_span(t)) for t in pending)
                 pending = []
                 continue
             is_var = item.type == "VARIABLE"
@@ -135,11 +186,12 @@ class ModelBuilder(Transformer):
                 expected = "a variable such as ?x" if kind == "variable" else "a name"
                 raise self._error(f"expected {expected}, found '{item}'", token_span(item))
             pending.append(item)
-        out.extend(TypedName(str(t).lower(), OBJECT_TYPE, token_span(t)) for t in pending)
+        out.extend(TypedName(self._name(t), OBJECT_TYPE, token_span(t)) for t in pending)
         return tuple(out)
 
     # ------------------------------------------------------------------ files
     def domain_file(self, meta: Meta, children: list[Any]) -> list[Any]:
+        self._warn_digit_names()
         return children
 
     problem_file = domain_file
@@ -151,21 +203,23 @@ class ModelBuilder(Transformer):
         sections = self._sections(
             children[2:],
             {"requirements": False, "types": False, "constants": False, "predicates": False,
-             "functions": False, "step-reward": False, "action": True},
-            f"domain '{str(name).lower()}'",
+             "functions": False, "step-reward": False, "action": True, "derived": True},
+            f"domain '{self._name(name)}'",
         )
 
         def value(kind: str, default: Any) -> Any:
             return sections[kind].value if kind in sections else default
 
         return Domain(
-            name=str(name).lower(),
+            name=self._name(name),
             requirements=value("requirements", ()),
             types=value("types", ()),
             constants=value("constants", ()),
             predicates=value("predicates", ()),
             actions=tuple(s.value for s in sections.get("action", [])),
             step_reward=value("step-reward", None),
+            functions=value("functions", ()),
+            derived=tuple(s.value for s in sections.get("derived", [])),
             span=token_span(name),
         )
 
@@ -197,13 +251,23 @@ class ModelBuilder(Transformer):
     def functions(self, meta: Meta, children: list[Any]) -> _Section:
         return _Section("functions", tuple(children), meta_span(meta))
 
-    def function_decl(self, meta: Meta, children: list[Any]) -> str:
-        name = children[0]
-        if str(name).lower() != "reward" or children[1]:
-            raise self._error(
-                f"function '{name}' is not supported: only the (reward) fluent is understood",
-                token_span(name))
-        return "reward"
+    def function_decl(self, meta: Meta, children: list[Any]) -> FunctionSignature:
+        name, params = children[0], children[1]
+        if len(children) > 2 and str(children[2]).lower() != "number":
+            raise self._error(f"function '{name}' has type '{children[2]}': only numeric "
+                              "functions (- number) are supported, not object fluents",
+                              token_span(children[2]))
+        return FunctionSignature(str(name).lower(), self._typed(params, "variable"),
+                                 token_span(name))
+
+    def derived(self, meta: Meta, children: list[Any]) -> _Section:
+        name, params = children[0]
+        axiom = DerivedPredicate(str(name).lower(), params, children[1], token_span(name))
+        return _Section("derived", axiom, meta_span(meta))
+
+    def derived_head(self, meta: Meta, children: list[Any]) -> tuple[Token, tuple[TypedName, ...]]:
+        params = self._typed(children[1], "variable") if len(children) > 1 else ()
+        return children[0], params
 
     def step_reward(self, meta: Meta, children: list[Token]) -> _Section:
         return _Section("step-reward", self._real(children[0]), meta_span(meta))
@@ -213,6 +277,11 @@ class ModelBuilder(Transformer):
 
     def type_marker(self, meta: Meta, children: list[Token]) -> _TypeMarker:
         return _TypeMarker(str(children[0]).lower(), token_span(children[0]))
+
+    def either_marker(self, meta: Meta, children: list[Token]) -> _TypeMarker:
+        names = tuple(dict.fromkeys(str(t).lower() for t in children[1:]))
+        type_ = names[0] if len(names) == 1 else Either(names)
+        return _TypeMarker(type_, token_span(children[1]))
 
     # ------------------------------------------------------------------ actions
     def action(self, meta: Meta, children: list[Any]) -> _Section:
@@ -262,9 +331,22 @@ class ModelBuilder(Transformer):
         params = tuple((p.name, p.type) for p in self._typed(children[1], "variable"))
         return Forall(params, children[2], meta_span(meta))
 
-    def c_equals(self, meta: Meta, children: list[Token]) -> Equals:
-        left, right = (str(t).lower() for t in children)
-        return Equals(left, right, meta_span(meta))
+    def c_equals(self, meta: Meta, children: list[Any]) -> Equals | Comparison:
+        """``(= a b)``: equality of objects, unless a side is a function term or an operation
+        (then a numeric comparison; a number beside a name is then an object named by digits)."""
+        if all(isinstance(c, _Word) for c in children):
+            left, right = (self._name(c.token) for c in children)
+            return Equals(left, right, meta_span(meta))
+        return Comparison("=", self._expression(children[0]), self._expression(children[1]),
+                          meta_span(meta))
+
+    def c_compare(self, meta: Meta, children: list[Any]) -> Comparison:
+        return Comparison(str(children[0]), self._expression(children[1]),
+                          self._expression(children[2]), meta_span(meta))
+
+    def c_bare(self, meta: Meta, children: list[Token]) -> Atom:
+        """A 0-ary atom written without parentheses, as IPPC-2008 files do."""
+        return self._atom(children)
 
     def c_atom(self, meta: Meta, children: list[Token]) -> Atom:
         return self._atom(children)
@@ -274,8 +356,41 @@ class ModelBuilder(Transformer):
 
     def _atom(self, children: list[Token]) -> Atom:
         name = children[0]
-        return Atom(str(name).lower(), tuple(str(t).lower() for t in children[1:]),
+        return Atom(str(name).lower(), tuple(self._name(t) for t in children[1:]),
                     token_span(name))
+
+    # ------------------------------------------------------------------ numeric expressions
+    def _expression(self, item: Any) -> Expression:
+        if not isinstance(item, _Word):
+            return item
+        token = item.token
+        if token.type == "NUMBER":
+            return Number(self._number(token), token_span(token))
+        if token.type == "VARIABLE":
+            raise self._error(f"expected a number or a function such as (f ?x), found the "
+                              f"variable '{token}'", token_span(token))
+        return FunctionTerm(str(token).lower(), (), token_span(token))  # a 0-ary function
+
+    def f_number(self, meta: Meta, children: list[Token]) -> _Word:
+        return _Word(children[0])
+
+    f_bare = f_number
+    f_variable = f_number
+
+    def f_head(self, meta: Meta, children: list[Token]) -> FunctionTerm:
+        return FunctionTerm(str(children[0]).lower(), tuple(self._name(t) for t in children[1:]),
+                            token_span(children[0]))
+
+    f_target = f_head
+
+    def f_operation(self, meta: Meta, children: list[Any]) -> Operation:
+        operator, *operands = children
+        if str(operator) == "/" and len(operands) != 2:
+            raise self._error("'/' takes two operands", token_span(operator))
+        return Operation(str(operator), tuple(map(self._expression, operands)), meta_span(meta))
+
+    def f_minus(self, meta: Meta, children: list[Any]) -> Operation:
+        return Operation("-", tuple(map(self._expression, children)), meta_span(meta))
 
     # ------------------------------------------------------------------ effects
     def e_and(self, meta: Meta, children: list[Any]) -> AndEffect:
@@ -286,8 +401,29 @@ class ModelBuilder(Transformer):
         atom = self._atom(children)
         return AtomEffect(atom, True, atom.span)
 
+    e_bare = e_add  # a 0-ary atom without parentheses (IPPC-2008)
+
     def e_delete(self, meta: Meta, children: list[Any]) -> AtomEffect:
         return AtomEffect(children[1], False, meta_span(meta))
+
+    def e_delete_bare(self, meta: Meta, children: list[Token]) -> AtomEffect:
+        return AtomEffect(self._atom(children[1:]), False, meta_span(meta))
+
+    def e_oneof(self, meta: Meta, children: list[Any]) -> OneOfEffect:
+        return OneOfEffect(tuple(children[1:]), meta_span(meta))
+
+    def assign_op(self, meta: Meta, children: list[Token]) -> Token:
+        return children[0]
+
+    def e_numeric(self, meta: Meta, children: list[Any]) -> RewardEffect | NumericEffect:
+        """``(increase (reward) 5)`` (also ``reward`` bare, IPPC-2008) is a reward effect; any
+        other change of a function is a numeric effect, lowered or refused by the lowering."""
+        op, target, value = str(children[0]).lower(), children[1], children[2]
+        if (target.name == REWARD_FLUENT and not target.args and op in ("increase", "decrease")
+                and isinstance(value, _Word) and value.token.type == "NUMBER"):
+            return RewardEffect((1 if op == "increase" else -1) * self._real(value.token),
+                                meta_span(meta))
+        return NumericEffect(op, target, self._expression(value), meta_span(meta))
 
     def prob_branch(self, meta: Meta, children: list[Any]) -> tuple[Fraction, Any, Token]:
         return (self._number(children[0]), children[1], children[0])
@@ -310,24 +446,10 @@ class ModelBuilder(Transformer):
         params = tuple((p.name, p.type) for p in self._typed(children[1], "variable"))
         return UniversalEffect(params, children[2], meta_span(meta))
 
-    def _reward(self, children: list[Token], sign: int, meta: Meta) -> RewardEffect:
-        fluent, amount = children[1], children[2]
-        if str(fluent).lower() != "reward":
-            raise self._error(
-                f"'{fluent}' is not a fluent: only (reward) can be increased or decreased",
-                token_span(fluent))
-        return RewardEffect(sign * self._real(amount), meta_span(meta))
-
-    def e_increase(self, meta: Meta, children: list[Token]) -> RewardEffect:
-        return self._reward(children, +1, meta)
-
-    def e_decrease(self, meta: Meta, children: list[Token]) -> RewardEffect:
-        return self._reward(children, -1, meta)
-
     # ------------------------------------------------------------------ problems
     def problem(self, meta: Meta, children: list[Any]) -> Problem:
         name = children[1]
-        what = f"problem '{str(name).lower()}'"
+        what = f"problem '{self._name(name)}'"
         sections = self._sections(
             children[2:],
             {"domain": False, "requirements": False, "objects": False, "init": False,
@@ -335,6 +457,7 @@ class ModelBuilder(Transformer):
              "discount": False},
             what,
         )
+        init = sections["init"].value if "init" in sections else ()
         if "domain" not in sections:
             raise self._error(f"{what} names no domain: add (:domain NAME)", token_span(name))
 
@@ -342,11 +465,12 @@ class ModelBuilder(Transformer):
             return sections[kind].value if kind in sections else default
 
         return Problem(
-            name=str(name).lower(),
+            name=self._name(name),
             domain_name=sections["domain"].value,
             requirements=value("requirements", ()),
             objects=value("objects", ()),
-            init=value("init", ()),
+            init=tuple(a for a in init if isinstance(a, Atom)),
+            init_values=tuple((v.term, v.value) for v in init if isinstance(v, _InitValue)),
             goal=value("goal", And(())),
             goal_reward=value("goal-reward", None),
             metric=value("metric", None),
@@ -356,13 +480,20 @@ class ModelBuilder(Transformer):
         )
 
     def problem_domain(self, meta: Meta, children: list[Token]) -> _Section:
-        return _Section("domain", str(children[0]).lower(), token_span(children[0]))
+        return _Section("domain", self._name(children[0]), token_span(children[0]))
 
-    def init(self, meta: Meta, children: list[Atom]) -> _Section:
+    def init(self, meta: Meta, children: list[Any]) -> _Section:
         return _Section("init", tuple(children), meta_span(meta))
 
     def init_atom(self, meta: Meta, children: list[Token]) -> Atom:
         return self._atom(children)
+
+    def init_value(self, meta: Meta, children: list[Token]) -> _InitValue:
+        """``(= (f a b) 2)`` in ``:init``: a function's initial value."""
+        name, *args, number = children
+        term = FunctionTerm(str(name).lower(), tuple(self._name(t) for t in args),
+                            token_span(name))
+        return _InitValue(term, self._number(number))
 
     def goal(self, meta: Meta, children: list[Any]) -> _Section:
         return _Section("goal", children[0], meta_span(meta))
@@ -370,15 +501,20 @@ class ModelBuilder(Transformer):
     def goal_reward(self, meta: Meta, children: list[Token]) -> _Section:
         return _Section("goal-reward", self._real(children[0]), meta_span(meta))
 
-    def metric(self, meta: Meta, children: list[Token]) -> _Section:
-        direction, fluent = (str(t).lower() for t in children)
+    def metric(self, meta: Meta, children: list[Any]) -> _Section:
+        direction = str(children[0]).lower()
         if direction not in ("maximize", "minimize"):
             raise self._error(f"metric direction must be maximize or minimize, not '{direction}'",
                               token_span(children[0]))
-        if fluent != "reward":
-            raise self._error(f"only the (reward) metric is supported, not ({fluent})",
-                              token_span(children[1]))
-        return _Section("metric", (direction, fluent), meta_span(meta))
+        fluent = self._expression(children[1])
+        if not (isinstance(fluent, FunctionTerm) and not fluent.args
+                and fluent.name in METRIC_FLUENTS):
+            raise self._error("only the metrics (maximize (reward)) and (minimize (total-cost)) "
+                              "are supported", meta_span(meta))
+        if direction != METRIC_FLUENTS[fluent.name]:
+            raise self._error(f"({fluent.name}) can only be {METRIC_FLUENTS[fluent.name]}d",
+                              token_span(children[0]))
+        return _Section("metric", (direction, fluent.name), meta_span(meta))
 
     def horizon(self, meta: Meta, children: list[Token]) -> _Section:
         value = self._number(children[0])
@@ -430,7 +566,7 @@ class ModelBuilder(Transformer):
         )
 
     def teacher_domain(self, meta: Meta, children: list[Token]) -> _Section:
-        return _Section("domain", str(children[0]).lower(), token_span(children[0]))
+        return _Section("domain", self._name(children[0]), token_span(children[0]))
 
     def teacher_policy(self, meta: Meta, children: list[Token]) -> _Section:
         policy = str(children[0]).lower()

@@ -10,20 +10,27 @@ from strips_apprentice.model import (
     AndEffect,
     Atom,
     AtomEffect,
+    Comparison,
     Condition,
     ConditionalEffect,
     Domain,
     Effect,
     Equals,
     Exists,
+    Expression,
     Forall,
+    FunctionTerm,
     Imply,
     Not,
+    Number,
+    NumericEffect,
+    OneOfEffect,
     Or,
     ProbabilisticEffect,
     Problem,
     RewardEffect,
     TypedName,
+    TypeRef,
     UniversalEffect,
 )
 
@@ -41,7 +48,7 @@ def _number(value: float | Fraction) -> str:
     return repr(float(value))
 
 
-def _typed(items: tuple[TypedName, ...] | tuple[tuple[str, str], ...]) -> str:
+def _typed(items: tuple[TypedName, ...] | tuple[tuple[str, TypeRef], ...]) -> str:
     pairs = [(i.name, i.type) if isinstance(i, TypedName) else i for i in items]
     out: list[str] = []
     for name, type_ in pairs:
@@ -55,9 +62,19 @@ def _atom(atom: Atom) -> str:
     return str(atom)
 
 
+def write_expression(expression: Expression) -> str:
+    if isinstance(expression, Number):
+        return _number(expression.value)
+    if isinstance(expression, FunctionTerm):
+        return str(expression)
+    return f"({expression.op} {' '.join(map(write_expression, expression.operands))})"
+
+
 def write_condition(cond: Condition) -> str:
     if isinstance(cond, Atom):
         return _atom(cond)
+    if isinstance(cond, Comparison):
+        return f"({cond.op} {write_expression(cond.left)} {write_expression(cond.right)})"
     if isinstance(cond, Equals):
         return f"(= {cond.left} {cond.right})"
     if isinstance(cond, Not):
@@ -88,6 +105,10 @@ def write_effect(effect: Effect) -> str:
     if isinstance(effect, ProbabilisticEffect):
         branches = " ".join(f"{_number(p)} {write_effect(e)}" for p, e in effect.branches)
         return f"(probabilistic {branches})"
+    if isinstance(effect, OneOfEffect):
+        return f"(oneof {' '.join(map(write_effect, effect.branches))})"
+    if isinstance(effect, NumericEffect):
+        return f"({effect.op} {effect.target} {write_expression(effect.value)})"
     if isinstance(effect, ConditionalEffect):
         return f"(when {write_condition(effect.condition)} {write_effect(effect.effect)})"
     if isinstance(effect, UniversalEffect):
@@ -109,8 +130,17 @@ def write_domain(domain: Domain) -> str:
             params = f" {_typed(p.parameters)}" if p.parameters else ""
             lines.append(f"    ({p.name}{params})")
         lines.append("  )")
+    if domain.functions:
+        lines.append("  (:functions")
+        for f in domain.functions:
+            params = f" {_typed(f.parameters)}" if f.parameters else ""
+            lines.append(f"    ({f.name}{params}) - number")
+        lines.append("  )")
     if domain.step_reward is not None:
         lines.append(f"  (:step-reward {_number(domain.step_reward)})")
+    for axiom in domain.derived:
+        params = f" {_typed(axiom.parameters)}" if axiom.parameters else ""
+        lines.append(f"  (:derived ({axiom.name}{params}) {write_condition(axiom.condition)})")
     for action in domain.actions:
         lines.append(f"  (:action {action.name}")
         lines.append(f"    :parameters ({_typed(action.parameters)})")
@@ -126,7 +156,8 @@ def write_problem(problem: Problem) -> str:
         lines.append(f"  (:requirements {' '.join(problem.requirements)})")
     if problem.objects:
         lines.append(f"  (:objects {_typed(problem.objects)})")
-    lines.append("  (:init " + " ".join(map(_atom, problem.init)) + ")")
+    values = [f"(= {term} {_number(value)})" for term, value in problem.init_values]
+    lines.append("  (:init " + " ".join([*map(_atom, problem.init), *values]) + ")")
     lines.append(f"  (:goal {write_condition(problem.goal)})")
     if problem.goal_reward is not None:
         lines.append(f"  (:goal-reward {_number(problem.goal_reward)})")

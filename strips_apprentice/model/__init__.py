@@ -9,6 +9,7 @@ from strips_apprentice.model.conditions import (
     TRUE,
     And,
     Atom,
+    Comparison,
     Condition,
     Equals,
     Exists,
@@ -23,25 +24,50 @@ from strips_apprentice.model.effects import (
     AtomEffect,
     ConditionalEffect,
     Effect,
+    NumericEffect,
+    OneOfEffect,
     ProbabilisticEffect,
     RewardEffect,
     UniversalEffect,
 )
+from strips_apprentice.model.numeric import (
+    COST_FLUENT,
+    REWARD_FLUENT,
+    Expression,
+    FunctionTerm,
+    Number,
+    Operation,
+)
 from strips_apprentice.model.span import Span
 from strips_apprentice.model.structure import (
-    OBJECT_TYPE,
     Action,
+    DerivedPredicate,
     Domain,
+    FunctionSignature,
     PredicateSignature,
     Problem,
     TypedName,
-    is_subtype,
     is_variable,
 )
 from strips_apprentice.model.teacher import TEACHER_POLICIES, Rule, TeacherSpec
+from strips_apprentice.model.types import OBJECT_TYPE, Either, TypeRef, is_subtype, type_names
 
 __all__ = [
+    "COST_FLUENT",
+    "Comparison",
+    "DerivedPredicate",
+    "Either",
+    "Expression",
+    "FunctionSignature",
+    "FunctionTerm",
+    "Number",
+    "NumericEffect",
     "OBJECT_TYPE",
+    "OneOfEffect",
+    "Operation",
+    "REWARD_FLUENT",
+    "TypeRef",
+    "type_names",
     "TRUE",
     "Action",
     "And",

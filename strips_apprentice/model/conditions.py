@@ -8,7 +8,9 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
+from strips_apprentice.model.numeric import Expression
 from strips_apprentice.model.span import Span
+from strips_apprentice.model.types import TypeRef
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,19 +66,30 @@ class Imply:
 class Exists:
     """``(exists (?v - type ...) body)``; parameters are (variable, type) pairs."""
 
-    parameters: tuple[tuple[str, str], ...]
+    parameters: tuple[tuple[str, TypeRef], ...]
     body: Condition
     span: Span | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
 class Forall:
-    parameters: tuple[tuple[str, str], ...]
+    parameters: tuple[tuple[str, TypeRef], ...]
     body: Condition
     span: Span | None = field(default=None, compare=False, repr=False)
 
 
-Condition = Atom | Equals | Not | And | Or | Imply | Exists | Forall
+@dataclass(frozen=True, slots=True)
+class Comparison:
+    """``(op left right)``, op in ``< <= = >= >``: a numeric comparison (PDDL 2.1); false where
+    a side is undefined."""
+
+    op: str
+    left: Expression
+    right: Expression
+    span: Span | None = field(default=None, compare=False, repr=False)
+
+
+Condition = Atom | Equals | Not | And | Or | Imply | Exists | Forall | Comparison
 
 TRUE: Condition = And(())
 

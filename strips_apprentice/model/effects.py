@@ -3,9 +3,12 @@
 Semantics (stated once here, pinned by tests): an effect denotes a distribution over *outcomes*; an
 outcome is a set of conditional add/delete/reward changes. ``and`` takes the product of its parts'
 distributions; ``probabilistic`` picks one branch with the given probability, the leftover mass
-``1 - sum(p)`` being an explicit no-change outcome; ``when`` and ``forall`` change nothing about the
-probabilities. Applying an outcome to a state deletes first, then adds (so an atom both deleted and
-added stays true), and the rewards of the changes whose conditions hold are summed.
+``1 - sum(p)`` being an explicit no-change outcome; ``oneof`` (FOND) picks one branch, the choice
+being the environment's (non-deterministic, not probabilistic: the planner's reading is set when
+the model is lowered, see :mod:`strips_apprentice.language.lowering`); ``when`` and ``forall``
+change nothing about the probabilities. Applying an outcome to a state deletes first, then adds
+(so an atom both deleted and added stays true), and the rewards of the changes whose conditions
+hold are summed.
 """
 
 from __future__ import annotations
@@ -15,7 +18,9 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 
 from strips_apprentice.model.conditions import Atom, Condition
+from strips_apprentice.model.numeric import Expression, FunctionTerm
 from strips_apprentice.model.span import Span
+from strips_apprentice.model.types import TypeRef
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,6 +60,24 @@ class ProbabilisticEffect:
 
 
 @dataclass(frozen=True, slots=True)
+class OneOfEffect:
+    """``(oneof e1 e2 ...)``: exactly one branch happens, chosen by the environment."""
+
+    branches: tuple[Effect, ...]
+    span: Span | None = field(default=None, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class NumericEffect:
+    """``(op target value)``, op in ``increase decrease assign scale-up scale-down``."""
+
+    op: str
+    target: FunctionTerm
+    value: Expression
+    span: Span | None = field(default=None, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
 class ConditionalEffect:
     """``(when condition effect)``: the condition is evaluated in the state before the action."""
 
@@ -67,13 +90,13 @@ class ConditionalEffect:
 class UniversalEffect:
     """``(forall (?v - type ...) effect)``: the effect for every binding of the variables."""
 
-    parameters: tuple[tuple[str, str], ...]
+    parameters: tuple[tuple[str, TypeRef], ...]
     effect: Effect
     span: Span | None = field(default=None, compare=False, repr=False)
 
 
-Effect = (AtomEffect | RewardEffect | AndEffect | ProbabilisticEffect | ConditionalEffect
-          | UniversalEffect)
+Effect = (AtomEffect | RewardEffect | AndEffect | ProbabilisticEffect | OneOfEffect
+          | NumericEffect | ConditionalEffect | UniversalEffect)
 
 
 def walk_effect(effect: Effect) -> Iterator[Effect]:
@@ -84,6 +107,9 @@ def walk_effect(effect: Effect) -> Iterator[Effect]:
             yield from walk_effect(part)
     elif isinstance(effect, ProbabilisticEffect):
         for _, branch in effect.branches:
+            yield from walk_effect(branch)
+    elif isinstance(effect, OneOfEffect):
+        for branch in effect.branches:
             yield from walk_effect(branch)
     elif isinstance(effect, ConditionalEffect | UniversalEffect):
         yield from walk_effect(effect.effect)

@@ -3,29 +3,17 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 from strips_apprentice.model.conditions import TRUE, Atom, Condition
 from strips_apprentice.model.effects import AndEffect, Effect
+from strips_apprentice.model.numeric import FunctionTerm
 from strips_apprentice.model.span import Span
-
-OBJECT_TYPE = "object"
-"""The root of every type hierarchy."""
+from strips_apprentice.model.types import OBJECT_TYPE, TypeRef, is_subtype
 
 
 def is_variable(term: str) -> bool:
     return term.startswith("?")
-
-
-def is_subtype(parents: dict[str, str], child: str, ancestor: str) -> bool:
-    """Whether ``child`` is ``ancestor`` or below it, given type -> parent (cycles end the walk;
-    every type is below ``object``)."""
-    seen: set[str] = set()
-    while child not in seen:
-        if child == ancestor:
-            return True
-        seen.add(child)
-        child = parents.get(child, OBJECT_TYPE)
-    return ancestor == OBJECT_TYPE
 
 
 @dataclass(frozen=True, slots=True)
@@ -33,7 +21,7 @@ class TypedName:
     """A name with its declared type: a parameter ``?x - block``, an object, a constant, a type."""
 
     name: str
-    type: str = OBJECT_TYPE
+    type: TypeRef = OBJECT_TYPE
     span: Span | None = field(default=None, compare=False, repr=False)
 
 
@@ -46,6 +34,30 @@ class PredicateSignature:
     @property
     def arity(self) -> int:
         return len(self.parameters)
+
+
+@dataclass(frozen=True, slots=True)
+class FunctionSignature:
+    """A numeric function ``(name ?x - t ...) - number`` of ``(:functions ...)``."""
+
+    name: str
+    parameters: tuple[TypedName, ...] = ()
+    span: Span | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def arity(self) -> int:
+        return len(self.parameters)
+
+
+@dataclass(frozen=True, slots=True)
+class DerivedPredicate:
+    """``(:derived (name ?x - t ...) condition)``: an axiom (PDDL 2.2); the atom holds in a state
+    iff the condition of one of its axioms does (the least fixpoint, for recursive ones)."""
+
+    name: str
+    parameters: tuple[TypedName, ...]
+    condition: Condition
+    span: Span | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,7 +76,8 @@ class Domain:
     """A PPDDL domain.
 
     ``types`` lists (type, parent) pairs in declaration order; ``step_reward`` is the extension
-    ``(:step-reward r)``: a reward added to every attempted step, applicable or not.
+    ``(:step-reward r)``: a reward added to every attempted step, applicable or not. ``derived``
+    holds the axioms; their predicates are declared in ``predicates`` like any other.
     """
 
     name: str
@@ -74,6 +87,8 @@ class Domain:
     predicates: tuple[PredicateSignature, ...] = ()
     actions: tuple[Action, ...] = ()
     step_reward: float | None = None
+    functions: tuple[FunctionSignature, ...] = ()
+    derived: tuple[DerivedPredicate, ...] = ()
     span: Span | None = field(default=None, compare=False, repr=False)
 
     def action(self, name: str) -> Action:
@@ -86,12 +101,14 @@ class Domain:
         """Type -> parent type, ``object`` included as its own root."""
         parents = {OBJECT_TYPE: OBJECT_TYPE}
         for t in self.types:
-            parents.setdefault(t.name, t.type)
+            if isinstance(t.type, str):  # the checker refuses (either ...) as a parent type
+                parents.setdefault(t.name, t.type)
         for t in self.types:  # a parent named only as a parent is a type under object
-            parents.setdefault(t.type, OBJECT_TYPE)
+            if isinstance(t.type, str):
+                parents.setdefault(t.type, OBJECT_TYPE)
         return parents
 
-    def is_subtype(self, child: str, ancestor: str) -> bool:
+    def is_subtype(self, child: TypeRef, ancestor: TypeRef) -> bool:
         return is_subtype(self.type_parents(), child, ancestor)
 
 
@@ -99,7 +116,8 @@ class Domain:
 class Problem:
     """A PPDDL problem, with the extensions ``(:horizon H)`` and ``(:discount g)``.
 
-    ``goal_reward`` is ``(:goal-reward r)``; ``metric`` is e.g. ``("maximize", "reward")``.
+    ``goal_reward`` is ``(:goal-reward r)``; ``metric`` is e.g. ``("maximize", "reward")`` or
+    ``("minimize", "total-cost")``; ``init_values`` are the ``(= (f a) 2)`` of ``:init``.
     """
 
     name: str
@@ -112,4 +130,5 @@ class Problem:
     metric: tuple[str, str] | None = None
     horizon: int | None = None
     discount: float | None = None
+    init_values: tuple[tuple[FunctionTerm, Fraction], ...] = ()
     span: Span | None = field(default=None, compare=False, repr=False)
