@@ -426,7 +426,8 @@ def _show_warning(message: Warning | str, category: type[Warning], filename: str
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    warnings.showwarning = _show_warning
+    shown = warnings.showwarning
+    warnings.showwarning = _show_warning  # restored in `finally`: nothing global stays changed
     try:
         return COMMANDS[args.command](args)
     except StripsApprenticeError as error:
@@ -451,3 +452,5 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("error: out of memory; lower --max-states or solve a smaller problem",
               file=sys.stderr)
         return 1
+    finally:
+        warnings.showwarning = shown

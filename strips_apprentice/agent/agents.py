@@ -246,7 +246,7 @@ class Agent:
         row = int(solution.policy_at(max(steps_to_go, 1))[state])
         if row < 0:
             raise ProtocolError(f"the agent has no action in state {state}")
-        return int(self.model.row_action[row]) if self.model is not None else 0
+        return int(self.env.layout.row_action[row])
 
     # ------------------------------------------------------------------ observation
     def observe(self, state: int, action: int, next_state: int) -> None:

@@ -80,13 +80,28 @@ class Teacher:
         return reward
 
     def _optimal_stages(self) -> np.ndarray:
+        """Optimal rows per stage; -1 in a state where the teacher has no allowed action (a
+        terminal state, or one where none of a restricted teacher's schemas applies: it never
+        takes a forbidden action, :meth:`act` refuses there)."""
         env = self.env
         mdp = env.layout.mdp(env.true_probabilities(), self._planning_reward())
         if math.isinf(env.horizon):
-            return value_iteration(mdp, env.gamma).policy[None, :]
-        solution = backward_induction(mdp, int(env.horizon), env.gamma)
-        assert solution.stages is not None or env.horizon == 0
-        return solution.stages if solution.stages is not None else solution.policy[None, :]
+            stages = value_iteration(mdp, env.gamma).policy[None, :]
+        else:
+            solution = backward_induction(mdp, int(env.horizon), env.gamma)
+            stages = solution.stages if solution.stages is not None else solution.policy[None, :]
+        return self._without_forbidden(stages)
+
+    def _without_forbidden(self, stages: np.ndarray) -> np.ndarray:
+        """-1 where a stage picks a row of a schema the teacher may not use (the FORBIDDEN
+        reward makes that the planner's last resort: an allowed attempt that changes nothing
+        is preferred, so this happens only where rewards dwarf it)."""
+        if self.spec.actions is None:
+            return stages
+        schema = np.array([a.schema for a in self.env.task.actions])
+        forbidden = ~np.isin(schema[self.env.layout.row_action], list(self.spec.actions))
+        forbidden[-1] = False  # the trap's row
+        return np.where((stages >= 0) & forbidden[np.maximum(stages, 0)], -1, stages)
 
     def _rule_policy(self) -> np.ndarray:
         env = self.env
@@ -171,8 +186,14 @@ class Teacher:
         return values
 
     def act(self, state: int, steps_to_go: int, rng: np.random.Generator) -> int:
+        """The teacher's ground action in ``state`` (its twin with probability ``noise``)."""
         lay = self.env.layout
         row = int(self.stage(steps_to_go)[state])
+        if row < 0:
+            allowed = (f" (it may use only {', '.join(self.spec.actions)})"
+                       if self.spec.actions is not None else "")
+            raise ProtocolError(f"teacher '{self.spec.name}' has no action in state {state}"
+                                f"{allowed}")
         action = int(lay.row_action[row])
         twin = int(self.twin[action])
         if twin != action and rng.random() < self.spec.noise:

@@ -208,13 +208,14 @@ def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
 
 def solve(mdp: ArrayMDP, gamma: float, horizon: float = math.inf, epsilon: float = 1e-6,
           initial_values: np.ndarray | None = None) -> Solution:
-    """Backward induction for a finite horizon, value iteration for an infinite one (gamma < 1)."""
+    """Backward induction for a finite horizon (a whole number: 2.5 is refused, not rounded),
+    value iteration for an infinite one (gamma < 1)."""
     if math.isinf(horizon):
         if gamma >= 1:
             raise PlanningError("an infinite horizon needs a discount gamma < 1 "
                                 "(give a finite horizon, or a discount below 1)")
         return value_iteration(mdp, gamma, epsilon, initial_values=initial_values)
-    return backward_induction(mdp, int(horizon), gamma)
+    return backward_induction(mdp, horizon, gamma)  # type: ignore[arg-type]  # checks it
 
 
 # ---------------------------------------------------------------------- policy evaluation
