@@ -17,7 +17,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import networkx as nx
 import numpy as np
 
 from strips_apprentice.agent import (
@@ -37,7 +36,6 @@ from strips_apprentice.agent.export import export_text
 from strips_apprentice.errors import InputFileError, LanguageWarning, StripsApprenticeError
 from strips_apprentice.generators import GENERATORS
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
-from strips_apprentice.grounding.graph import state_graph
 from strips_apprentice.language import load, load_teacher
 from strips_apprentice.learning import GRANULARITIES
 from strips_apprentice.resources import shipped_domains
@@ -205,6 +203,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
     report = solve_problem(args.domain, args.problem, gamma=args.gamma, horizon=args.horizon,
                            epsilon=args.epsilon, max_states=args.max_states)
     if args.export_graph is not None:
+        import networkx as nx  # only here: networkx takes a tenth of a second to import
+
+        from strips_apprentice.grounding.graph import state_graph
         graph = state_graph(report.ground_mdp)
         _write_atomically(args.export_graph, "\n".join(nx.generate_graphml(graph)) + "\n")
     rng = np.random.default_rng(args.seed)

@@ -19,11 +19,14 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 
 from strips_apprentice.errors import PlanningError
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,6 +95,8 @@ class ArrayMDP:
     @cached_property
     def transition_matrix(self) -> sp.csr_matrix:
         """T as a (rows x states) CSR matrix: ``T @ V`` is the expected next value per row."""
+        import scipy.sparse as sp  # imported when first needed: a fast start for the CLI
+
         # copies: scipy may canonicalise (sort, merge duplicate s' of a row) its arrays in place
         return sp.csr_matrix(
             (self.probability.copy(), self.next_state.copy(), self.row_ptr.copy()),

@@ -15,13 +15,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from strips_apprentice.errors import PlanningError
 from strips_apprentice.grounding.mdp import ArrayMDP
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 
 @dataclass(frozen=True, eq=False)
@@ -221,6 +223,8 @@ def solve(mdp: ArrayMDP, gamma: float, horizon: float = math.inf, epsilon: float
 # ---------------------------------------------------------------------- policy evaluation
 def _policy_matrix(mdp: ArrayMDP, policy: np.ndarray) -> sp.csr_matrix:
     """(states x rows) weights of a deterministic or stochastic stationary policy."""
+    import scipy.sparse as sp  # imported when first needed: a fast start for the CLI
+
     policy = np.asarray(policy)
     nonterminal = ~mdp.terminal
     if np.issubdtype(policy.dtype, np.integer):
@@ -273,6 +277,9 @@ def evaluate_policy(mdp: ArrayMDP, policy: np.ndarray, gamma: float,
     if math.isinf(horizon):
         if gamma >= 1:
             raise PlanningError("an infinite horizon needs a discount gamma < 1")
+        import scipy.sparse as sp
+        import scipy.sparse.linalg as spla
+
         system = sp.identity(mdp.n_states, format="csc") - gamma * p_pi.tocsc()
         return np.asarray(spla.spsolve(system, r_pi), dtype=np.float64).reshape(-1)
     values = np.zeros(mdp.n_states)
