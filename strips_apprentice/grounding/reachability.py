@@ -141,18 +141,28 @@ def reachable_mdp(task: GroundTask, max_states: int = DEFAULT_MAX_STATES) -> Gro
 
 def _merge_outcomes(src: np.ndarray, action_id: int, ids: np.ndarray, probs: np.ndarray,
                     rewards: np.ndarray) -> tuple[np.ndarray, ...]:
-    """One row per source state; outcomes with the same next state and reward are merged."""
-    probs = probs.copy()
-    k = probs.shape[1]
-    for later in range(1, k):
-        for earlier in range(later):
-            same = ((ids[:, later] == ids[:, earlier]) & (rewards[:, later] == rewards[:, earlier])
-                    & (probs[:, earlier] > 0) & (probs[:, later] > 0))
-            probs[same, earlier] += probs[same, later]
-            probs[same, later] = 0.0
-    keep = probs > 0
-    return (src, np.full(len(src), action_id, dtype=np.int32), keep.sum(axis=1),
-            ids[keep].astype(np.int32), probs[keep], rewards[keep])
+    """One row per source state; outcomes with the same next state and reward are merged into
+    the first of them (probabilities added in outcome order), the rest keeping their order.
+
+    Sorting by (row, next state, reward) groups the equal ones: O(n K log(n K)) where comparing
+    every pair of outcomes was O(n K^2) (SysAdmin's 512 outcomes per action)."""
+    n, k = probs.shape
+    flat_p = probs.ravel()
+    position = np.flatnonzero(flat_p > 0)  # flat index: row * k + outcome
+    row, nxt, rew, p = position // k, ids.ravel()[position], rewards.ravel()[position], \
+        flat_p[position]
+    order = np.lexsort((rew, nxt, row))  # stable: within a group, outcome order is kept
+    row, nxt, rew, p, position = row[order], nxt[order], rew[order], p[order], position[order]
+    first = np.ones(len(row), dtype=bool)
+    first[1:] = (row[1:] != row[:-1]) | (nxt[1:] != nxt[:-1]) | (rew[1:] != rew[:-1])
+    starts = np.flatnonzero(first)
+    # bincount adds in array order, as the pairwise loop did (reduceat may sum pairwise)
+    merged = np.bincount(np.cumsum(first) - 1, weights=p, minlength=len(starts))
+    back = np.lexsort((position[starts], row[starts]))  # groups in their first outcome's order
+    starts, merged = starts[back], merged[back]
+    return (src, np.full(len(src), action_id, dtype=np.int32),
+            np.bincount(row[starts], minlength=n), nxt[starts].astype(np.int32), merged,
+            rew[starts])
 
 
 def _dead_end_chunk(task: GroundTask, chunks: list[tuple[np.ndarray, ...]], n_states: int,

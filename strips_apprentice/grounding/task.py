@@ -207,6 +207,10 @@ class _Grounder:
                     changed.add(e.atom.predicate)
         self.fluent_predicates = frozenset(changed)
         self.init = frozenset(problem.init)
+        self.init_by_predicate: dict[str, list[Atom]] = {}
+        for fact in self.init:
+            self.init_by_predicate.setdefault(fact.predicate, []).append(fact)
+        self.index_cache: dict[tuple[object, ...], dict[tuple[str, ...], set[str]]] = {}
 
     def objects_of(self, type_: str) -> tuple[str, ...]:
         if type_ not in self.objects_of_cache:
@@ -216,47 +220,142 @@ class _Grounder:
 
     # ------------------------------------------------------------------ bindings
     def bindings(self, action: Action) -> Iterable[dict[str, str]]:
-        """Typed bindings of the parameters, pruned by the static top-level conjuncts."""
+        """Typed bindings of the parameters, pruned by the static top-level conjuncts, in the
+        declared parameters' lexicographic order of objects.
+
+        As a relational join: the parameters are bound in an order chosen from the static
+        atoms (next, the one that the most static atoms constrain given those bound, then the
+        one with the fewest objects), each drawing its candidates from an index of the initial
+        state's tuples keyed by the values already bound: a binding is dropped as soon as one
+        static atom has no tuple that agrees with it. Negative static literals and equalities
+        are checked once their last variable is bound."""
         params = [p.name for p in action.parameters]
-        checks: list[list[tuple[Atom | Equals, bool]]] = [[] for _ in range(len(params) + 1)]
-        for part in conjuncts(action.precondition) if self.prune else ():
-            positive = True
-            body = part
+        domains = {p.name: self.objects_of(p.type) for p in action.parameters}
+        if not self.prune:
+            yield from self._product(params, domains, {})
+            return
+        positive: list[Atom] = []
+        later: list[tuple[Atom | Equals, bool]] = []
+        for part in conjuncts(action.precondition):
+            value, body = True, part
             if isinstance(body, Not):
-                positive, body = False, body.body
+                value, body = False, body.body
             if isinstance(body, Atom) and body.predicate in self.fluent_predicates:
                 continue
-            if not isinstance(body, Atom | Equals):
+            if isinstance(body, Atom) and value:
+                positive.append(body)
+            elif isinstance(body, Atom | Equals):
+                later.append((body, value))
+        order = self._join_order(params, domains, positive)
+        position = {p: i for i, p in enumerate(order)}
+        # per step: the candidate sets, from each static atom holding this parameter
+        steps: list[list[tuple[tuple[str, ...], dict[tuple[str, ...], set[str]]]]] = [
+            [] for _ in order]
+        for atom in positive:
+            variables = [a for a in dict.fromkeys(atom.args) if a in position]
+            if not variables:
+                if atom not in self.init:
+                    return
                 continue
+            for var in variables:
+                before = tuple(v for v in variables if position[v] < position[var])
+                steps[position[var]].append((before, self._index(atom, before, var)))
+        checks: list[list[tuple[Atom | Equals, bool]]] = [[] for _ in range(len(order) + 1)]
+        for body, value in later:
             terms = body.args if isinstance(body, Atom) else (body.left, body.right)
-            depth = max((params.index(t) + 1 for t in terms if is_variable(t) and t in params),
-                        default=0)
-            checks[depth].append((body, positive))
-        domains = [self.objects_of(p.type) for p in action.parameters]
+            depth = max((position[t] + 1 for t in terms if t in position), default=0)
+            checks[depth].append((body, value))
 
-        def static_holds(binding: dict[str, str], depth: int) -> bool:
-            for body, positive in checks[depth]:
+        def holds(binding: dict[str, str], depth: int) -> bool:
+            for body, value in checks[depth]:
                 if isinstance(body, Atom):
-                    value = body.substitute(binding) in self.init
+                    truth = body.substitute(binding) in self.init
                 else:
-                    value = binding.get(body.left, body.left) == binding.get(body.right,
-                                                                              body.right)
-                if value != positive:
+                    truth = binding.get(body.left, body.left) == binding.get(body.right,
+                                                                             body.right)
+                if truth != value:
                     return False
             return True
 
-        def extend(binding: dict[str, str], depth: int) -> Iterable[dict[str, str]]:
-            if not static_holds(binding, depth):
-                return
-            if depth == len(params):
-                yield dict(binding)
-                return
-            for obj in domains[depth]:
-                binding[params[depth]] = obj
-                yield from extend(binding, depth + 1)
-            binding.pop(params[depth], None)
+        found: list[tuple[int, ...]] = []
+        rank = {p: {o: i for i, o in enumerate(domains[p])} for p in params}  # also: typed
 
-        yield from extend({}, 0)
+        def extend(binding: dict[str, str], depth: int) -> None:
+            if not holds(binding, depth):
+                return
+            if depth == len(order):
+                found.append(tuple(rank[p][binding[p]] for p in params))
+                return
+            var = order[depth]
+            candidates: set[str] | None = None
+            for before, index in steps[depth]:
+                allowed = index.get(tuple(binding[v] for v in before))
+                if not allowed:
+                    return
+                candidates = allowed if candidates is None else candidates & allowed
+            typed = rank[var]
+            for obj in domains[var] if candidates is None else candidates:
+                if obj in typed:
+                    binding[var] = obj
+                    extend(binding, depth + 1)
+            binding.pop(var, None)
+
+        extend({}, 0)
+        found.sort()
+        for key in found:
+            yield {p: domains[p][i] for p, i in zip(params, key, strict=True)}
+
+    def _product(self, params: list[str], domains: dict[str, tuple[str, ...]],
+                 binding: dict[str, str]) -> Iterable[dict[str, str]]:
+        if len(binding) == len(params):
+            yield dict(binding)
+            return
+        var = params[len(binding)]
+        for obj in domains[var]:
+            binding[var] = obj
+            yield from self._product(params, domains, binding)
+        binding.pop(var, None)
+
+    def _join_order(self, params: list[str], domains: dict[str, tuple[str, ...]],
+                    atoms: list[Atom]) -> list[str]:
+        order: list[str] = []
+        left = list(params)
+        while left:
+            def score(p: str, bound: frozenset[str] = frozenset(order)) -> tuple[int, int, int]:
+                linked = [a for a in atoms if p in a.args]
+                joined = sum(1 for a in linked if bound.intersection(a.args))
+                return (-joined, -len(linked), len(domains[p]))
+
+            best = min(left, key=score)  # min keeps the declared order among equals
+            order.append(best)
+            left.remove(best)
+        return order
+
+    def _index(self, atom: Atom, before: tuple[str, ...], var: str
+               ) -> dict[tuple[str, ...], set[str]]:
+        """Values of ``before`` -> the values of ``var`` in some initial tuple of ``atom``
+        (constants of the atom matched, a variable repeated in it equal in the tuple)."""
+        key = (atom.predicate, atom.args, before, var)
+        cached = self.index_cache.get(key)
+        if cached is not None:
+            return cached
+        index: dict[tuple[str, ...], set[str]] = {}
+        for fact in self.init_by_predicate.get(atom.predicate, ()):
+            if len(fact.args) != len(atom.args):
+                continue
+            value: dict[str, str] = {}
+            agrees = True
+            for term, obj in zip(atom.args, fact.args, strict=True):
+                if not is_variable(term):
+                    agrees = term == obj
+                elif value.setdefault(term, obj) != obj:
+                    agrees = False
+                if not agrees:
+                    break
+            if agrees and var in value:
+                index.setdefault(tuple(value.get(v, "") for v in before), set()).add(value[var])
+        self.index_cache[key] = index
+        return index
 
     # ------------------------------------------------------------------ effects
     def expand(self, effect: Effect, binding: dict[str, str], where: str) -> list[RawOutcome]:
