@@ -371,11 +371,10 @@ def _progress_bar(total: int) -> Any:
 
 def cmd_check(args: argparse.Namespace) -> int:
     loaded = load(args.domain, args.problem)
-    d = loaded.domain
+    d, p = loaded.as_written or (loaded.domain, loaded.problem)  # the files, not the lowering
     print(f"{loaded.domain_source.path}: domain {d.name}: {len(d.types)} types, "
           f"{len(d.predicates)} predicates, {len(d.actions)} actions: ok")
-    if loaded.problem is not None and loaded.problem_source is not None:
-        p = loaded.problem
+    if p is not None and loaded.problem_source is not None:
         print(f"{loaded.problem_source.path}: problem {p.name}: {len(p.objects)} objects, "
               f"{len(p.init)} initial atoms: ok")
     return 0

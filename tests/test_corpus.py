@@ -91,7 +91,8 @@ def test_ippc_2008_files_with_the_bare_reward_spelling_load(name: str) -> None:
     loaded = _load(FIXTURES / "ippc" / "ippc2008" / f"{name}.pddl")
     assert loaded.problem is not None and loaded.problem.metric == ("maximize", "reward")
     effects = [e for a in loaded.domain.actions for e in walk_effect(a.effect)]
-    assert any(isinstance(e, RewardEffect) for e in effects) == (name in ("blocksworld/p03", "blocksworld/p04"))
+    spelled_bare = name in ("blocksworld/p03", "blocksworld/p04")  # (decrease reward 1)
+    assert any(isinstance(e, RewardEffect) for e in effects) == spelled_bare
 
 
 def test_the_corpus_table_covers_what_the_test_checks() -> None:

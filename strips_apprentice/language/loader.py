@@ -197,7 +197,8 @@ class Loaded:
     : what the grounder reads), with the sources they came from (for later messages).
 
     ``domain_file`` is the domain's file as opened (absolute): teachers and problems are found
-    beside it; ``domain_source.path`` is for messages only.
+    beside it; ``domain_source.path`` is for messages only. ``as_written`` holds the checked
+    domain and problem before lowering (what the files say).
     """
 
     domain: Domain
@@ -205,6 +206,7 @@ class Loaded:
     domain_source: Source
     problem_source: Source | None
     domain_file: Path | None = None
+    as_written: tuple[Domain, Problem | None] | None = None
 
     def require_problem(self) -> Problem:
         """The problem, or an error that names the problems shipped beside the domain."""
@@ -305,7 +307,7 @@ def load(domain_arg: str | Path, problem_arg: str | Path | None = None,
     domain_file = domain_path.resolve()
     if not problems:
         lowered, _ = lower(domain, None, domain_source)
-        return Loaded(lowered, None, domain_source, None, domain_file)
+        return Loaded(lowered, None, domain_source, None, domain_file, (domain, None))
     chosen = problems[0]
     if problem_name is not None:
         by_name = {p.name: (p, s) for p, s in problems}
@@ -315,7 +317,8 @@ def load(domain_arg: str | Path, problem_arg: str | Path | None = None,
     problem, problem_source = chosen
     check_problem(problem, domain, problem_source)
     lowered_domain, lowered_problem = lower(domain, problem, domain_source, problem_source)
-    return Loaded(lowered_domain, lowered_problem, domain_source, problem_source, domain_file)
+    return Loaded(lowered_domain, lowered_problem, domain_source, problem_source, domain_file,
+                  (domain, problem))
 
 
 def load_domain(arg: str | Path) -> Domain:

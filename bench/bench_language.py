@@ -1,0 +1,150 @@
+"""Start-up, parsing and grounding on files from the wild, side by side with pyperplan.
+
+    python bench/bench_language.py            # all tables (pyperplan: pip install pyperplan)
+    python bench/bench_language.py --repeat 5
+
+Tables (seconds, the best of --repeat runs; each run of the start table is a new process):
+
+1. start: ``--help`` and ``check blocksworld p4`` against pyperplan's ``--help``;
+2. grounding: the IPC tasks of tests/fixtures/corpus and the pddl package's sokoban, parse and
+   ground for both (pyperplan: ``Parser`` + ``grounding.ground``), with the ground action counts
+   (pyperplan's count also drops the operators irrelevant to the goal, ours does not);
+3. end to end: ``solve_problem`` on the probabilistic files whose outcome merge was quadratic.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from strips_apprentice.grounding import ground  # noqa: E402
+from strips_apprentice.language import load  # noqa: E402
+from strips_apprentice.solving import solve_problem  # noqa: E402
+
+CORPUS = ROOT / "tests" / "fixtures" / "corpus"
+GROUNDING_TASKS = [
+    *[(CORPUS / "ipc" / d / "domain.pddl", CORPUS / "ipc" / d / f"task0{i}.pddl")
+      for d in ("blocks", "depot", "gripper", "logistics", "miconic", "rovers", "satellite",
+                "zenotravel") for i in (1, 2, 3)],
+    (CORPUS / "pddl-package" / "sokoban-sequential-optimal" / "domain.pddl",
+     CORPUS / "pddl-package" / "sokoban-sequential-optimal" / "p01.pddl"),
+]
+END_TO_END = [CORPUS / "written" / "sysadmin-p01.pddl",
+              ROOT / "tests" / "fixtures" / "ippc" / "ippc2008" / "blocksworld" / "p03.pddl"]
+
+
+def best(repeat: int, run: Callable[[], Any]) -> tuple[float, Any]:
+    times, result = [], None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        result = run()
+        times.append(time.perf_counter() - start)
+    return min(times), result
+
+
+def process(args: list[str]) -> Callable[[], None]:
+    def run() -> None:
+        subprocess.run([sys.executable, *args], cwd=ROOT, check=True, capture_output=True)
+    return run
+
+
+def start_table(repeat: int) -> None:
+    print("start (a new process each run)")
+    print(f"{'command':<52} {'seconds':>8}")
+    rows = [("python -m strips_apprentice --help", ["-m", "strips_apprentice", "--help"]),
+            ("python -m strips_apprentice check blocksworld p4",
+             ["-m", "strips_apprentice", "check", "blocksworld", "p4"]),
+            ("python -m pyperplan --help", ["-m", "pyperplan", "--help"])]
+    for name, args in rows:
+        try:
+            seconds, _ = best(repeat, process(args))
+            print(f"{name:<52} {seconds:>8.3f}")
+        except subprocess.CalledProcessError:
+            print(f"{name:<52} {'failed':>8}")
+    print()
+
+
+def ours(domain: Path, problem: Path) -> tuple[float, float, int]:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        start = time.perf_counter()
+        loaded = load(domain, problem)
+        parsed = time.perf_counter()
+        assert loaded.problem is not None
+        task = ground(loaded.domain, loaded.problem)
+        return parsed - start, time.perf_counter() - parsed, len(task.actions)
+
+
+def pyperplan(domain: Path, problem: Path) -> tuple[float, float, int] | str:
+    try:
+        import logging
+
+        from pyperplan.grounding import ground as pp_ground
+        from pyperplan.pddl.parser import Parser
+        logging.disable(logging.CRITICAL)
+    except ImportError:
+        return "not installed"
+    try:
+        start = time.perf_counter()
+        parser = Parser(str(domain), str(problem))
+        parsed_problem = parser.parse_problem(parser.parse_domain())
+        parsed = time.perf_counter()
+        task = pp_ground(parsed_problem)
+        return parsed - start, time.perf_counter() - parsed, len(task.operators)
+    except BaseException as error:  # noqa: BLE001 - pyperplan exits or raises on what it lacks
+        return f"refused ({type(error).__name__})"
+
+
+def grounding_table(repeat: int) -> None:
+    print("grounding (seconds; ground actions)")
+    print(f"{'task':<36} {'parse':>7} {'ground':>7} {'actions':>8} | {'pyperplan':>9} "
+          f"{'ground':>7} {'actions':>8} | {'ground ratio':>12}")
+    for domain, problem in GROUNDING_TASKS:
+        name = f"{domain.parent.name}/{problem.stem}"
+        runs = [ours(domain, problem) for _ in range(repeat)]
+        parse, grounding, n = min(r[0] for r in runs), min(r[1] for r in runs), runs[0][2]
+        theirs = [pyperplan(domain, problem) for _ in range(repeat)]
+        if isinstance(theirs[0], str):
+            print(f"{name:<36} {parse:>7.3f} {grounding:>7.3f} {n:>8} | {theirs[0]:>26} |")
+            continue
+        tp = min(t[0] for t in theirs if not isinstance(t, str))
+        tg = min(t[1] for t in theirs if not isinstance(t, str))
+        tn = theirs[0][2]
+        print(f"{name:<36} {parse:>7.3f} {grounding:>7.3f} {n:>8} | {tp:>9.3f} {tg:>7.3f} "
+              f"{tn:>8} | {grounding / max(tg, 1e-9):>12.2f}")
+    print()
+
+
+def end_to_end_table(repeat: int) -> None:
+    print("end to end (solve_problem: load, ground, reachable MDP, solve)")
+    print(f"{'file':<44} {'seconds':>8} {'reach':>7} {'states':>7} {'V*(s0)':>10}")
+    for path in END_TO_END:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            seconds, report = best(repeat, lambda p=path: solve_problem(p))
+        name = f"{path.parent.name}/{path.name}"
+        print(f"{name:<44} {seconds:>8.3f} {report.seconds['reachability']:>7.3f} "
+              f"{report.ground_mdp.mdp.n_states:>7} {report.value:>10.4g}")
+    print()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    start_table(args.repeat)
+    grounding_table(args.repeat)
+    end_to_end_table(args.repeat)
+
+
+if __name__ == "__main__":
+    main()
