@@ -37,7 +37,7 @@ PLAN_LENGTHS = {
 
 IPC_TASKS = sorted((t.parent.name, t.stem) for t in (CORPUS / "ipc").glob("*/task*.pddl"))
 PDDL_PACKAGE = CORPUS / "pddl-package"
-REFUSED = {"hello-world-functions": "numeric fluent (hello_counter)"}
+REFUSED = {"depots-numeric-automatic": "the numeric fluent (current_load ?z) can take more than"}
 
 
 def _load(domain: Path, problem: Path | None = None) -> Loaded:
@@ -154,6 +154,8 @@ FOND_AND_IPPC = [
      "p01.pddl", 4),
     (FIXTURES / "ippc" / "ippc2008" / "blocksworld" / "p03.pddl", None, 2),
     (CORPUS / "written" / "sysadmin-p01.pddl", None, 4),
+    (PDDL_PACKAGE / "hello-world-functions" / "domain.pddl", PDDL_PACKAGE /
+     "hello-world-functions" / "p0.pddl", 4),
 ]
 
 

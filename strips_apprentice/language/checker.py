@@ -355,8 +355,10 @@ class _Checker:
         self.check_condition(problem.goal, {}, names)
         if problem.goal_reward is not None:
             self.use("rewards", problem.span)
-        if problem.metric is not None and problem.metric[1] == COST_FLUENT:
-            self.use("action costs", self.source.after(problem.span, ":metric"))
+        if problem.metric is not None:
+            where = self.source.after(problem.span, ":metric")
+            self.check_term(FunctionTerm(problem.metric[1], (), where), {}, names,
+                            "numeric functions")
 
 
 def check_domain(domain: Domain, source: Source) -> None:

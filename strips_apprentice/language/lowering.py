@@ -14,15 +14,25 @@ effects). The rules, stated once (the README's semantics section repeats them):
 - **rewards and action costs**: ``(increase (reward) e)`` adds ``e`` to the transition's reward,
   ``(decrease (reward) e)`` subtracts it; ``(increase (total-cost) e)`` subtracts ``e`` when the
   problem says ``(:metric minimize (total-cost))`` (costs are negative rewards, PDDL 3.1) and is
-  ignored, with a warning, otherwise (the standard judges a plan by its metric only). A file with
-  both costs and reward effects under ``minimize (total-cost)``: the reward of a transition is its
-  reward increases minus its cost increases (a warning says so).
+  ignored, with a warning, otherwise (the standard judges a plan by its metric only). Any other
+  0-ary function a metric names, ``(:metric minimize (fuel-used))``, is read the same way: its
+  increases are negative rewards (positive under ``maximize``); no condition may read it. A file
+  with both reward effects and such changes: the reward of a transition is its reward increases
+  minus its cost increases (a warning says so).
 - **numeric functions** whose values no effect changes (set by ``(= (f a) 2)`` in ``:init``):
   an amount ``e`` reading them becomes one conditional reward effect per value it takes, guarded by
   a new static predicate that holds for the bindings giving that value; a comparison such as
   ``(<= (f ?x) 3)`` becomes a new static predicate holding for the bindings where it is true
-  (an undefined side makes it false, as in PDDL 2.1). Numeric fluents that effects change are
-  refused with the location of the change.
+  (an undefined side makes it false, as in PDDL 2.1).
+- **numeric fluents** that effects change (``increase``, ``decrease``, ``assign``,
+  ``scale-up``, ``scale-down``): the values each can take are found first (a fixpoint from
+  :init, a superset of the reachable ones); each becomes an object of a new type, the fluent a
+  predicate ``(f-value args v)`` true for its current value, so that a state carries the
+  fluents' values. An effect becomes a universal conditional effect over the values, guarded by
+  a static relation between old values, the amount's static functions and the new value; a
+  comparison, an existential over the values it reads. A fluent with more than
+  :data:`MAX_FLUENT_VALUES` values (an unbounded counter) is refused, naming it; so is an effect
+  that reads an undefined value (the action is then not applicable, PDDL 2.1).
 """
 
 from __future__ import annotations
@@ -37,12 +47,14 @@ from strips_apprentice.errors import LanguageWarning, ModelError
 from strips_apprentice.language.source import Source
 from strips_apprentice.model import (
     COST_FLUENT,
+    OBJECT_TYPE,
     REWARD_FLUENT,
     TRUE,
     Action,
     And,
     AndEffect,
     Atom,
+    AtomEffect,
     Comparison,
     Condition,
     ConditionalEffect,
@@ -56,6 +68,7 @@ from strips_apprentice.model import (
     FunctionTerm,
     Imply,
     Not,
+    Number,
     NumericEffect,
     OneOfEffect,
     Operation,
@@ -68,6 +81,7 @@ from strips_apprentice.model import (
     TypedName,
     TypeRef,
     UniversalEffect,
+    conjuncts,
     is_subtype,
     is_variable,
 )
@@ -81,6 +95,27 @@ _COMPARE: dict[str, Callable[[Fraction, Fraction], bool]] = {
     "<": lambda a, b: a < b, "<=": lambda a, b: a <= b, "=": lambda a, b: a == b,
     ">=": lambda a, b: a >= b, ">": lambda a, b: a > b}
 _COMPARISON_NAMES = {"<": "lt", "<=": "le", "=": "eq", ">=": "ge", ">": "gt"}
+_ASSIGN: dict[str, Callable[[Fraction, Fraction], Fraction | None]] = {
+    "increase": lambda v, a: v + a, "decrease": lambda v, a: v - a, "assign": lambda v, a: a,
+    "scale-up": lambda v, a: v * a, "scale-down": lambda v, a: v / a if a else None}
+MAX_FLUENT_VALUES = 256
+"""Values one numeric fluent function may take (over all its terms) before it is refused."""
+
+
+def _with_values(expression: Expression, values: dict[FunctionTerm, Fraction]) -> Expression:
+    """``expression`` with the given (lifted) function terms replaced by numbers."""
+    if isinstance(expression, FunctionTerm) and expression in values:
+        return Number(values[expression])
+    if isinstance(expression, Operation):
+        return Operation(expression.op, tuple(_with_values(o, values)
+                                              for o in expression.operands))
+    return expression
+
+
+def _number_name(value: Fraction) -> str:
+    """An object name for a value: n3, n-2, n1_2 (for 1/2)."""
+    text = str(value).replace("/", "_")
+    return f"n{text}"
 
 
 def lower(domain: Domain, problem: Problem | None, domain_source: Source,
@@ -230,18 +265,14 @@ def _axiom_order(axioms: dict[str, list[DerivedPredicate]], source: Source) -> l
 
 # ---------------------------------------------------------------------- numeric fluents
 def _refuse_numeric_fluents(domain: Domain, source: Source) -> None:
-    """Only (reward) and (total-cost) may change, and only by increase or decrease."""
+    """(reward) and (total-cost) change only by increase or decrease."""
     for action in domain.actions:
         for effect in walk_effect(action.effect):
             if not isinstance(effect, NumericEffect):
                 continue
             target = effect.target
-            if target.name not in (REWARD_FLUENT, COST_FLUENT):
-                raise ModelError(
-                    f"{effect.op} of the numeric fluent {target}: only numeric functions that "
-                    "no effect changes (set in :init), (reward) and (total-cost) are supported",
-                    source.location(effect.span))
-            if effect.op not in ("increase", "decrease"):
+            if target.name in (REWARD_FLUENT, COST_FLUENT) and effect.op not in (
+                    "increase", "decrease"):
                 raise ModelError(f"({target.name}) can only be increased or decreased, not "
                                  f"{effect.op}d", source.location(effect.span))
 
@@ -287,14 +318,28 @@ class _Numeric:
     has_reward: bool = False
 
     def __post_init__(self) -> None:
+        metric = self.problem.metric
+        # the fluent the metric minimises (or maximises), other than (reward): its changes are
+        # rewards of the opposite (the same) sign
+        self.metric_fluent = metric[1] if metric and metric[1] != REWARD_FLUENT else None
+        self.metric_sign = -1 if metric and metric[0] == "minimize" else 1
+        accumulators = (REWARD_FLUENT, COST_FLUENT, self.metric_fluent)
+        self.fluent_effects = [
+            e for a in self.domain.actions for e in walk_effect(a.effect)
+            if isinstance(e, NumericEffect) and e.target.name not in accumulators]
+        self.fluents = {e.target.name for e in self.fluent_effects}
         self.value_of = {t: v for t, v in self.problem.init_values
-                         if t.name not in (REWARD_FLUENT, COST_FLUENT)}
-        self.costs_count = self.problem.metric == ("minimize", COST_FLUENT)
+                         if t.name not in (*accumulators, *self.fluents)}
         self.used = {p.name for p in self.domain.predicates}
         typed = list(self.domain.constants) + list(self.problem.objects)
         self.objects = list(dict.fromkeys(t.name for t in typed))
         self.type_of = {t.name: t.type for t in typed}
         self.parents = self.domain.type_parents()
+        self.counter = itertools.count(1)
+        self.new_types: list[TypedName] = []
+        self.new_objects: list[TypedName] = []
+        if self.fluents:
+            self.finite_values()
 
     def fresh(self, base: str) -> str:
         name, k = base, 1
@@ -312,19 +357,208 @@ class _Numeric:
         goal = self.condition(self.problem.goal, {}, self.problem_source)
         if self.ignored_cost:
             warnings.warn(LanguageWarning(
-                "total-cost is ignored: the problem has no (:metric minimize (total-cost)), and "
+                "total-cost is ignored: the problem's metric is not (minimize (total-cost)), and "
                 "a plan is judged by its metric only (PDDL 3.1)",
                 self.domain_source.location(self.ignored_cost[0])), stacklevel=3)
         elif self.has_cost and self.has_reward:
             warnings.warn(LanguageWarning(
-                "the domain has both action costs and reward effects: the reward of a "
-                "transition is its reward increases minus its total-cost increases",
+                f"the domain has both reward effects and changes of the metric "
+                f"({self.metric_fluent}): the reward of a transition is its reward increases "
+                f"{'minus' if self.metric_sign < 0 else 'plus'} its ({self.metric_fluent}) "
+                "increases",
                 self.domain_source.location(self.domain.span)), stacklevel=3)
         domain = replace(self.domain, actions=actions, functions=(),
+                         types=(*self.domain.types, *self.new_types),
                          predicates=(*self.domain.predicates, *self.new_predicates))
         problem = replace(self.problem, goal=goal, init_values=(),
+                          objects=(*self.problem.objects, *self.new_objects),
                           init=(*self.problem.init, *self.new_init))
         return domain, problem
+
+    # ------------------------------------------------------------------ numeric fluents
+    def finite_values(self) -> None:
+        """The values each fluent function can take, as a fixpoint from its initial values under
+        every effect on it (each applied to the values that the action's own comparisons of the
+        target allow for some value of their other side): a finite superset of the reachable
+        values, or an error naming the fluent. Each value
+        becomes an object of a new type, each fluent ``f`` a predicate ``(f-value args v)``."""
+        values: dict[str, set[Fraction]] = {f: set() for f in self.fluents}
+        self.fluent_init = [(t, v) for t, v in self.problem.init_values if t.name in self.fluents]
+        for term, value in self.fluent_init:
+            values[term.name].add(value)
+        bounds = {id(e): self.bounds(e) for e in self.fluent_effects}
+        changed = True
+        while changed:
+            changed = False
+            for effect in self.fluent_effects:
+                found = values[effect.target.name]
+                amounts = self.possible(effect.value, values, effect)
+                allowed = [v for v in found if all(
+                    self.allows(c, effect.target, v, values, effect) for c in bounds[id(effect)])]
+                new = {w for v in allowed for a in amounts
+                       if (w := _ASSIGN[effect.op](v, a)) is not None} - found
+                if new:
+                    found |= new
+                    changed = True
+                if len(found) > MAX_FLUENT_VALUES:
+                    raise ModelError(
+                        f"the numeric fluent {effect.target} can take more than "
+                        f"{MAX_FLUENT_VALUES} values (found ignoring the other preconditions; "
+                        "an unbounded counter?): only fluents with finitely many values are "
+                        "supported",
+                        self.domain_source.location(effect.span))
+        self.values = values
+        self.value_type = self.fresh_type("numeric-value")
+        self.new_types.append(TypedName(self.value_type, OBJECT_TYPE))
+        taken = set(self.objects)
+        self.value_name: dict[Fraction, str] = {}
+        for value in sorted(set().union(*values.values())):
+            name = _number_name(value)
+            while name in taken:
+                name += "-"
+            taken.add(name)
+            self.value_name[value] = name
+            self.new_objects.append(TypedName(name, self.value_type))
+        signatures = {f.name: f for f in self.domain.functions}
+        self.fluent_predicate = {}
+        for f in sorted(self.fluents):
+            name = self.fresh(f"{f}-value")
+            self.fluent_predicate[f] = name
+            params = signatures[f].parameters if f in signatures else ()
+            self.new_predicates.append(PredicateSignature(
+                name, (*params, TypedName("?value", self.value_type))))
+        self.new_init.extend(self.holds_value(t, self.value_name[v]) for t, v in self.fluent_init)
+
+    def fresh_type(self, base: str) -> str:
+        taken = set(self.parents)
+        name = base
+        while name in taken:
+            name += "-"
+        return name
+
+    def holds_value(self, term: FunctionTerm, value: str) -> Atom:
+        return Atom(self.fluent_predicate[term.name], (*term.args, value), term.span)
+
+    def bounds(self, effect: NumericEffect) -> list[Comparison]:
+        """The action's top-level comparisons that read the effect's target."""
+        action = next(a for a in self.domain.actions
+                      if any(e is effect for e in walk_effect(a.effect)))
+        return [part for part in conjuncts(action.precondition) if isinstance(part, Comparison)
+                and effect.target in function_terms(part.left) + function_terms(part.right)]
+
+    def allows(self, comparison: Comparison, target: FunctionTerm, value: Fraction,
+               values: dict[str, set[Fraction]], effect: NumericEffect) -> bool:
+        """Whether ``comparison`` holds with ``target`` at ``value`` for some values of the
+        other function terms it reads."""
+        others = [t for t in dict.fromkeys(function_terms(comparison.left)
+                                           + function_terms(comparison.right)) if t != target]
+        for combination in itertools.product(*(self.possible(t, values, effect)
+                                               for t in others)):
+            at = {target: value, **dict(zip(others, combination, strict=True))}
+            left = evaluate(_with_values(comparison.left, at), {}, {})
+            right = evaluate(_with_values(comparison.right, at), {}, {})
+            if left is not None and right is not None and _COMPARE[comparison.op](left, right):
+                return True
+        return False
+
+    def possible(self, expression: Expression, values: dict[str, set[Fraction]],
+                 effect: NumericEffect) -> set[Fraction]:
+        """Every value ``expression`` may take (fluents at any of their values so far)."""
+        if isinstance(expression, Number):
+            return {expression.value}
+        if isinstance(expression, FunctionTerm):
+            if expression.name in values:
+                return set(values[expression.name])
+            return {v for t, v in self.value_of.items() if t.name == expression.name}
+        parts = [self.possible(o, values, effect) for o in expression.operands]
+        out: set[Fraction] = set()
+        for combination in itertools.product(*parts):
+            value = evaluate(Operation(expression.op, tuple(map(Number, combination))), {}, {})
+            if value is not None:
+                out.add(value)
+            if len(out) > MAX_FLUENT_VALUES:
+                raise ModelError(f"an amount of this effect can take more than "
+                                 f"{MAX_FLUENT_VALUES} values",
+                                 self.domain_source.location(effect.span))
+        return out
+
+    def fluent_terms(self, expressions: Iterable[Expression]) -> list[FunctionTerm]:
+        return list(dict.fromkeys(t for e in expressions for t in function_terms(e)
+                                  if t.name in self.fluents))
+
+    def relation(self, base: str, terms: list[FunctionTerm], extra: list[str],
+                 expressions: Iterable[Expression], scope: dict[str, TypeRef],
+                 test: Callable[[dict[FunctionTerm, Fraction], dict[str, Fraction],
+                                 dict[str, str]], bool]
+                 ) -> tuple[list[str], Atom]:
+        """A static relation over the variables of the static functions in ``expressions``
+        and one value variable per fluent term of ``terms`` (and per name of ``extra``), true
+        where ``test(values of the terms, values of the extra, binding)`` holds."""
+        static_vars = list(dict.fromkeys(
+            a for e in expressions for t in function_terms(e) if t.name not in self.fluents
+            for a in t.args if is_variable(a)))
+        value_vars = [f"?value--{next(self.counter)}" for _ in [*terms, *extra]]
+        inner = {**scope, **dict.fromkeys(value_vars, self.value_type)}
+        domains = [sorted(self.values[t.name]) for t in terms] + [
+            sorted(self.values[name]) for name in extra]
+
+        def holds() -> Iterable[dict[str, str]]:
+            for binding in self.bindings(static_vars, scope):
+                for combination in itertools.product(*domains):
+                    at = dict(zip(terms, combination[:len(terms)], strict=True))
+                    more = dict(zip(extra, combination[len(terms):], strict=True))
+                    if test(at, more, binding):
+                        yield {**binding, **{v: self.value_name[c] for v, c in
+                                             zip(value_vars, combination, strict=True)}}
+
+        atom = self.static_predicate(base, [*static_vars, *value_vars], inner, holds())
+        return value_vars, atom
+
+    def fluent_comparison(self, cond: Comparison, scope: dict[str, TypeRef]) -> Condition:
+        terms = self.fluent_terms((cond.left, cond.right))
+
+        def test(at: dict[FunctionTerm, Fraction], _: dict[str, Fraction],
+                 binding: dict[str, str]) -> bool:
+            left = evaluate(_with_values(cond.left, at), self.value_of, binding)
+            right = evaluate(_with_values(cond.right, at), self.value_of, binding)
+            return left is not None and right is not None and _COMPARE[cond.op](left, right)
+
+        base = "-".join([_COMPARISON_NAMES[cond.op], *(t.name for t in terms)])
+        value_vars, relation = self.relation(base, terms, [], (cond.left, cond.right), scope,
+                                             test)
+        return Exists(tuple((v, self.value_type) for v in value_vars), And((
+            *(self.holds_value(t, v) for t, v in zip(terms, value_vars, strict=True)),
+            relation)), cond.span)
+
+    def fluent_effect(self, effect: NumericEffect, scope: dict[str, TypeRef]) -> Effect:
+        """``(op (f args) e)``: for the values v of the target and of the fluents e reads, and
+        the result w, delete ``(f-value args v)`` and add ``(f-value args w)``."""
+        target = effect.target
+        terms = [target, *(t for t in self.fluent_terms((effect.value,)) if t != target)]
+
+        def test(at: dict[FunctionTerm, Fraction], result: dict[str, Fraction],
+                 binding: dict[str, str]) -> bool:
+            amount = evaluate(_with_values(effect.value, at), self.value_of, binding)
+            if amount is None:
+                return False
+            return _ASSIGN[effect.op](at[target], amount) == result[target.name]
+
+        value_vars, relation = self.relation(f"{effect.op}-{target.name}", terms,
+                                             [target.name], (effect.value,), scope, test)
+        before, after = value_vars[0], value_vars[-1]
+        reads = [self.holds_value(t, v) for t, v in zip(terms, value_vars, strict=False)]
+        for t in terms:  # PDDL 2.1: an effect that reads an undefined value is not applicable
+            if set(filter(is_variable, t.args)) <= self.parameters:
+                probe = f"?value--{next(self.counter)}"
+                self.guards.append(Exists(((probe, self.value_type),),
+                                          self.holds_value(t, probe), t.span))
+        change = AndEffect((AtomEffect(self.holds_value(target, before), False, effect.span),
+                            AtomEffect(self.holds_value(target, after), True, effect.span)),
+                           effect.span)
+        return UniversalEffect(tuple((v, self.value_type) for v in value_vars),
+                               ConditionalEffect(And((*reads, relation)), change, effect.span),
+                               effect.span)
+
 
     # ------------------------------------------------------------------ bindings
     def bindings(self, variables: list[str], scope: dict[str, TypeRef]
@@ -367,6 +601,13 @@ class _Numeric:
         return cond
 
     def comparison(self, cond: Comparison, scope: dict[str, TypeRef]) -> Condition:
+        read = [t for t in function_terms(cond.left) + function_terms(cond.right)
+                if t.name in (REWARD_FLUENT, COST_FLUENT, self.metric_fluent)]
+        if read:
+            raise ModelError(f"a condition reads {read[0]}, which the metric accumulates: not "
+                             "supported", self.domain_source.location(read[0].span))
+        if self.fluent_terms((cond.left, cond.right)):
+            return self.fluent_comparison(cond, scope)
         variables = self.variables((cond.left, cond.right))
 
         def holds(binding: dict[str, str]) -> bool:
@@ -417,13 +658,23 @@ class _Numeric:
                 ) -> Effect:
         target = effect.target
         location = self.domain_source.location(effect.span)
+        if target.name in self.fluents:
+            return self.fluent_effect(effect, scope)
+        if self.fluent_terms((effect.value,)):
+            raise ModelError(f"this {target.name} reads the numeric fluent "
+                             f"{self.fluent_terms((effect.value,))[0]}: only static functions "
+                             "are supported in a reward or a cost", location)
         sign = 1 if effect.op == "increase" else -1
-        if target.name == COST_FLUENT:
+        if target.name == self.metric_fluent:
+            if effect.op not in ("increase", "decrease"):
+                raise ModelError(f"({target.name}), the metric, can only be increased or "
+                                 f"decreased, not {effect.op}d", location)
             self.has_cost = True
-            if not self.costs_count:
-                self.ignored_cost.append(effect.span)
-                return AndEffect((), effect.span)
-            sign = -sign
+            sign *= self.metric_sign
+        elif target.name == COST_FLUENT:
+            self.has_cost = True
+            self.ignored_cost.append(effect.span)
+            return AndEffect((), effect.span)
         else:
             self.has_reward = True
         variables = self.variables((effect.value,))

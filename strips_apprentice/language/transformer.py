@@ -69,7 +69,7 @@ def meta_span(meta: Meta) -> Span | None:
 
 
 METRIC_FLUENTS = {"reward": "maximize", "total-cost": "minimize"}
-"""The metrics a problem may name, each with the only direction the planner can serve."""
+"""The built-in metric fluents, each with the only direction that makes sense for it."""
 
 
 def _show(value: Fraction) -> str:
@@ -507,11 +507,11 @@ class ModelBuilder(Transformer):
             raise self._error(f"metric direction must be maximize or minimize, not '{direction}'",
                               token_span(children[0]))
         fluent = self._expression(children[1])
-        if not (isinstance(fluent, FunctionTerm) and not fluent.args
-                and fluent.name in METRIC_FLUENTS):
-            raise self._error("only the metrics (maximize (reward)) and (minimize (total-cost)) "
-                              "are supported", meta_span(meta))
-        if direction != METRIC_FLUENTS[fluent.name]:
+        if not (isinstance(fluent, FunctionTerm) and not fluent.args):
+            raise self._error("only a metric that is one 0-ary function, such as (maximize "
+                              "(reward)) or (minimize (total-cost)), is supported",
+                              meta_span(meta))
+        if fluent.name in METRIC_FLUENTS and direction != METRIC_FLUENTS[fluent.name]:
             raise self._error(f"({fluent.name}) can only be {METRIC_FLUENTS[fluent.name]}d",
                               token_span(children[0]))
         return _Section("metric", (direction, fluent.name), meta_span(meta))

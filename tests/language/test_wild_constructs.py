@@ -6,10 +6,11 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from strips_apprentice import solve_problem
-from strips_apprentice.errors import LanguageWarning
+from strips_apprentice.errors import LanguageWarning, ModelError
 from strips_apprentice.grounding import ground
 from strips_apprentice.language import load, parse_text, write_domain, write_problem
 from strips_apprentice.model import (
@@ -184,7 +185,7 @@ def test_costs_and_rewards_together_follow_the_stated_rule(tmp_path: Path) -> No
     text = ALL["roads"].replace("(at ?b) (increase", "(at ?b) (increase (reward) 2) (increase")
     text = text.replace(":action-costs", ":action-costs :rewards")
     path = _write(tmp_path, text)
-    with pytest.warns(LanguageWarning, match="reward increases minus its total-cost"):
+    with pytest.warns(LanguageWarning, match=r"increases minus its \(total-cost\) increases"):
         report = solve_problem(path, gamma=1.0, horizon=10)
     # each drive pays 2 and costs the road's length: a -> c gives 2 - 5, a -> b -> c 4 - 3.5
     assert report.value == pytest.approx(0.5)
@@ -265,3 +266,57 @@ def test_the_lowered_model_writes_a_file_that_loads_to_the_same_task(tmp_path: P
         again = _quiet_load(out)
         assert again.domain == domain, name  # type: ignore[attr-defined]
         assert again.problem == problem, name  # type: ignore[attr-defined]
+
+
+FUEL = """
+(define (domain trucks)
+  (:requirements :typing :numeric-fluents)
+  (:types truck place)
+  (:predicates (at ?t - truck ?p - place) (road ?a ?b - place))
+  (:functions (fuel ?t - truck) (distance ?a ?b - place) (capacity))
+  (:action drive :parameters (?t - truck ?a ?b - place)
+    :precondition (and (at ?t ?a) (road ?a ?b) (>= (fuel ?t) (distance ?a ?b)))
+    :effect (and (not (at ?t ?a)) (at ?t ?b) (decrease (fuel ?t) (distance ?a ?b))))
+  (:action refuel :parameters (?t - truck ?p - place)
+    :precondition (and (at ?t ?p) (< (fuel ?t) (capacity)))
+    :effect (assign (fuel ?t) (capacity))))
+(define (problem trucks-1) (:domain trucks)
+  (:objects t - truck a b c d - place)
+  (:init (at t a) (road a b) (road b c) (road c d) (road a d)
+         (= (distance a b) 2) (= (distance b c) 2) (= (distance c d) 2) (= (distance a d) 7)
+         (= (capacity) 4) (= (fuel t) 3))
+  (:goal (at t d)))
+"""
+
+
+ALL["fuel"] = FUEL
+
+
+def test_numeric_fluents_with_finitely_many_values_are_part_of_the_state(tmp_path: Path) -> None:
+    """a -> b leaves 1 unit, too little for b -> c: refuel at b, then b -> c -> d (4 steps; a -> d
+    is longer than a full tank)."""
+    report = solve_problem(_write(tmp_path, FUEL), gamma=0.9, horizon=20)
+    assert report.value == pytest.approx(0.9 ** 3)
+    run = report.simulate(1, np.random.default_rng(0), record=True)
+    assert [s.action for s in run.trajectory] == [
+        "(drive t a b)", "(refuel t b)", "(drive t b c)", "(drive t c d)"]
+    (domain, problem) = parse_text(FUEL)
+    assert isinstance(domain, Domain) and isinstance(problem, Problem)
+    assert parse_text(write_domain(domain) + write_problem(problem)) == [domain, problem]
+
+
+def test_an_unbounded_counter_is_refused_naming_the_fluent(tmp_path: Path) -> None:
+    text = FUEL.replace("(< (fuel ?t) (capacity))", "(at ?t ?p)").replace(
+        "(assign (fuel ?t) (capacity))", "(increase (fuel ?t) 1)")
+    with pytest.raises(ModelError, match=r"the numeric fluent \(fuel \?t\) can take more than"):
+        _quiet_load(_write(tmp_path, text))
+
+
+def test_a_metric_on_another_fluent_reads_its_increases_as_costs(tmp_path: Path) -> None:
+    text = ALL["roads"].replace("total-cost", "fuel-used").replace(":action-costs",
+                                                                   ":numeric-fluents")
+    report = solve_problem(_write(tmp_path, text), gamma=1.0, horizon=10)
+    assert report.value == pytest.approx(-3.5)
+    maximize = text.replace("minimize (fuel-used)", "maximize (fuel-used)")
+    assert solve_problem(_write(tmp_path, maximize, "max.pddl"), gamma=1.0,
+                         horizon=2).value == pytest.approx(5.0)  # a -> c pays most in 2 steps
