@@ -15,6 +15,8 @@ Tables (seconds, the best of --repeat runs; each run of the start table is a new
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import subprocess
 import sys
 import time
@@ -51,25 +53,31 @@ def best(repeat: int, run: Callable[[], Any]) -> tuple[float, Any]:
     return min(times), result
 
 
-def process(args: list[str]) -> Callable[[], None]:
-    def run() -> None:
+def process(args: list[str]) -> Callable[[], float]:
+    """A run of the command; returns the CPU seconds (user + system) it took, which a busy
+    machine inflates less than the wall clock."""
+    def run() -> float:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         subprocess.run([sys.executable, *args], cwd=ROOT, check=True, capture_output=True)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return run
 
 
 def start_table(repeat: int) -> None:
-    print("start (a new process each run)")
-    print(f"{'command':<52} {'seconds':>8}")
+    print("start (a new process each run; wall clock and CPU seconds, best of the runs)")
+    print(f"{'command':<52} {'wall':>7} {'cpu':>7}")
     rows = [("python -m strips_apprentice --help", ["-m", "strips_apprentice", "--help"]),
             ("python -m strips_apprentice check blocksworld p4",
              ["-m", "strips_apprentice", "check", "blocksworld", "p4"]),
             ("python -m pyperplan --help", ["-m", "pyperplan", "--help"])]
+    rows.append(("python -c pass (the interpreter alone)", ["-c", "pass"]))
     for name, args in rows:
         try:
-            seconds, _ = best(repeat, process(args))
-            print(f"{name:<52} {seconds:>8.3f}")
+            runs = [best(1, process(args)) for _ in range(repeat)]
+            print(f"{name:<52} {min(r[0] for r in runs):>7.3f} {min(r[1] for r in runs):>7.3f}")
         except subprocess.CalledProcessError:
-            print(f"{name:<52} {'failed':>8}")
+            print(f"{name:<52} {'failed':>7}")
     print()
 
 
@@ -104,12 +112,31 @@ def pyperplan(domain: Path, problem: Path) -> tuple[float, float, int] | str:
         return f"refused ({type(error).__name__})"
 
 
+def strip_costs(folder: Path) -> tuple[Path, Path]:
+    """Sokoban without its action costs, which pyperplan does not read (and the code before this
+    benchmark could not either): a copy in a temporary folder."""
+    import re
+    import tempfile
+    source = CORPUS / "pddl-package" / "sokoban-sequential-optimal"
+    domain = re.sub(r"\(increase \(total-cost\) 1\)|:action-costs|\(:functions[^\n]*\)", "",
+                    (source / "domain.pddl").read_text())
+    problem = re.sub(r"\(:metric[^\n]*\)|\(= \(total-cost\) 0\)", "",
+                     (source / "p01.pddl").read_text())
+    out = Path(tempfile.mkdtemp(prefix="sokoban-"))
+    (out / "domain.pddl").write_text(domain)
+    (out / "p01.pddl").write_text(problem)
+    return out / "domain.pddl", out / "p01.pddl"
+
+
 def grounding_table(repeat: int) -> None:
     print("grounding (seconds; ground actions)")
     print(f"{'task':<36} {'parse':>7} {'ground':>7} {'actions':>8} | {'pyperplan':>9} "
           f"{'ground':>7} {'actions':>8} | {'ground ratio':>12}")
-    for domain, problem in GROUNDING_TASKS:
+    stripped = strip_costs(CORPUS)
+    for domain, problem in [*GROUNDING_TASKS, stripped]:
         name = f"{domain.parent.name}/{problem.stem}"
+        if (domain, problem) == stripped:
+            name = "sokoban/p01 (costs stripped)"
         runs = [ours(domain, problem) for _ in range(repeat)]
         parse, grounding, n = min(r[0] for r in runs), min(r[1] for r in runs), runs[0][2]
         theirs = [pyperplan(domain, problem) for _ in range(repeat)]
@@ -141,6 +168,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores\n")
     start_table(args.repeat)
     grounding_table(args.repeat)
     end_to_end_table(args.repeat)

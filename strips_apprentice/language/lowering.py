@@ -31,8 +31,9 @@ effects). The rules, stated once (the README's semantics section repeats them):
   fluents' values. An effect becomes a universal conditional effect over the values, guarded by
   a static relation between old values, the amount's static functions and the new value; a
   comparison, an existential over the values it reads. A fluent with more than
-  :data:`MAX_FLUENT_VALUES` values (an unbounded counter) is refused, naming it; so is an effect
-  that reads an undefined value (the action is then not applicable, PDDL 2.1).
+  :data:`MAX_FLUENT_VALUES` values (an unbounded counter) is refused, naming it. An action whose
+  effect reads an undefined fluent term (one without a value) is not applicable (PDDL 2.1); inside
+  a ``forall`` over other variables such an effect changes nothing.
 """
 
 from __future__ import annotations
