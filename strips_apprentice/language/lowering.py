@@ -381,8 +381,8 @@ class _Numeric:
         """The values each fluent function can take, as a fixpoint from its initial values under
         every effect on it (each applied to the values that the action's own comparisons of the
         target allow for some value of their other side): a finite superset of the reachable
-        values, or an error naming the fluent. Each value
-        becomes an object of a new type, each fluent ``f`` a predicate ``(f-value args v)``."""
+        values, or an error naming the fluent. Each value becomes an object of a new type, each
+        fluent ``f`` a predicate ``(f-value args v)``."""
         values: dict[str, set[Fraction]] = {f: set() for f in self.fluents}
         self.fluent_init = [(t, v) for t, v in self.problem.init_values if t.name in self.fluents]
         for term, value in self.fluent_init:
