@@ -44,7 +44,7 @@ _TERMINAL_NAMES = {
     "$END": "the end of the file",
 }
 _KEYWORDS = ("and", "or", "not", "imply", "exists", "forall", "when", "probabilistic",
-             "increase", "decrease")
+             "oneof", "increase", "decrease", "assign", "scale-up", "scale-down")
 _OPEN_HEAD = re.compile(r"\(\s*([A-Za-z][\w\-]*)[^()]*$")
 _PAREN_OR_COMMENT = re.compile(r"[()]|;[^\n]*")
 # Deeper nesting than this is refused before parsing: the transformer and the checker recurse once
@@ -193,8 +193,9 @@ def read_source(path: Path) -> Source:
 
 @dataclass(frozen=True)
 class Loaded:
-    """A checked and lowered domain and problem (:func:`~strips_apprentice.language.lowering.lower`
-    : what the grounder reads), with the sources they came from (for later messages).
+    """A checked domain and problem, lowered to what the grounder reads
+    (:func:`~strips_apprentice.language.lowering.lower`), with the sources they came from (for
+    later messages).
 
     ``domain_file`` is the domain's file as opened (absolute): teachers and problems are found
     beside it; ``domain_source.path`` is for messages only. ``as_written`` holds the checked
