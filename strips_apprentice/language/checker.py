@@ -310,16 +310,19 @@ class _Checker:
             self.check_effect(action.effect, scope, constants)
         if domain.step_reward is not None:
             self.use("a step reward", domain.span)
+        self.check_functions()
         self.check_derived(constants)
         return constants
 
-    def check_derived(self, constants: dict[str, str]) -> None:
+    def check_functions(self) -> None:
         seen: set[str] = set()
         for f in self.domain.functions:
             if f.name in seen:
                 raise self.error(f"duplicate function '{f.name}'", f.span)
             seen.add(f.name)
             self.unique(f.parameters, "parameter", owner=f" of '{f.name}'")
+
+    def check_derived(self, constants: dict[str, str]) -> None:
         for axiom in self.domain.derived:
             self.use("derived predicates", axiom.span)
             signature = self.predicates.get(axiom.name)
@@ -355,7 +358,7 @@ class _Checker:
         self.check_condition(problem.goal, {}, names)
         if problem.goal_reward is not None:
             self.use("rewards", problem.span)
-        if problem.metric is not None:
+        if problem.metric is not None and problem.metric[1] != REWARD_FLUENT:
             where = self.source.after(problem.span, ":metric")
             self.check_term(FunctionTerm(problem.metric[1], (), where), {}, names,
                             "numeric functions")
