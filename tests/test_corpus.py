@@ -171,3 +171,25 @@ def test_probabilistic_files_match_the_reference_planner(domain: Path, problem: 
     ours = solve(g.mdp, gamma, horizon).values[0]
     theirs = optimal_value(loaded.domain, loaded.problem, horizon, gamma)
     assert ours == pytest.approx(theirs, abs=1e-9)
+
+
+PDDLGYM = sorted(p.parent for p in (CORPUS / "pddlgym").glob("*/domain.pddl"))
+
+
+@pytest.mark.parametrize("folder", PDDLGYM, ids=lambda p: p.name)
+def test_pddlgym_domains_match_the_reference_planner(folder: Path) -> None:
+    """Deterministic ones to the optimal plan length (from a breadth-first search), the
+    probabilistic ones to a few steps."""
+    (problem,) = [p for p in folder.glob("*.pddl") if p.name != "domain.pddl"]
+    loaded = _load(folder / "domain.pddl", problem)
+    assert loaded.problem is not None
+    g = _reachable(loaded)
+    assert g is not None
+    deterministic = all(len(a.outcomes) == 1 for a in g.task.actions)
+    length = _shortest_plan(g)
+    horizon = length if deterministic and length is not None and length <= 12 else 4
+    ours = solve(g.mdp, GAMMA, horizon).values[0]
+    theirs = optimal_value(loaded.domain, loaded.problem, horizon, GAMMA)
+    assert ours == pytest.approx(theirs, abs=1e-9)
+    if deterministic and length is not None and horizon == length:
+        assert ours == pytest.approx(GAMMA ** (length - 1) * g.task.goal_reward, abs=1e-9)

@@ -331,11 +331,17 @@ class _Checker:
                                  f"(:predicates ...){suggest(axiom.name, self.predicates)}",
                                  axiom.span)
             scope = self.unique(axiom.parameters, "parameter", owner=f" of '{axiom.name}'")
-            if len(axiom.parameters) != signature.arity or not all(
-                    self.is_subtype(p.type, d.type)
-                    for p, d in zip(axiom.parameters, signature.parameters, strict=False)):
-                raise self.error(f"the parameters of this axiom do not match the declaration "
-                                 f"of '{axiom.name}'", axiom.span)
+            if len(axiom.parameters) != signature.arity:
+                raise self.error(f"this axiom has {len(axiom.parameters)} parameters, but "
+                                 f"'{axiom.name}' is declared with {signature.arity}",
+                                 axiom.span)
+            for p, declared in zip(axiom.parameters, signature.parameters, strict=True):
+                if p.type == OBJECT_TYPE:  # untyped, as pddlgym writes them: the declared type
+                    scope[p.name] = declared.type
+                elif not self.is_subtype(p.type, declared.type):
+                    raise self.error(f"parameter '{p.name}' of this axiom is of type "
+                                     f"'{p.type}', but '{axiom.name}' declares "
+                                     f"'{declared.type}'", p.span)
             self.check_condition(axiom.condition, scope, constants)
 
     def check_problem(self, problem: Problem, constants: dict[str, str]) -> None:
