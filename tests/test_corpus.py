@@ -17,8 +17,8 @@ import pytest
 
 from strips_apprentice.errors import GroundingError, ModelError
 from strips_apprentice.grounding import GroundMDP, ground, reachable_mdp
-from strips_apprentice.language import Loaded, load
-from strips_apprentice.model import RewardEffect
+from strips_apprentice.language import Loaded, load, parse_text, write_domain, write_problem
+from strips_apprentice.model import Domain, Problem, RewardEffect
 from strips_apprentice.model.effects import walk_effect
 from strips_apprentice.planning import solve
 from tests.reference_planner import optimal_value
@@ -193,3 +193,20 @@ def test_pddlgym_domains_match_the_reference_planner(folder: Path) -> None:
     assert ours == pytest.approx(theirs, abs=1e-9)
     if deterministic and length is not None and horizon == length:
         assert ours == pytest.approx(GAMMA ** (length - 1) * g.task.goal_reward, abs=1e-9)
+
+
+ALL_FILES = sorted({*CORPUS.rglob("*.pddl"), *(FIXTURES / "ippc").rglob("*.pddl")})
+
+
+@pytest.mark.parametrize("path", ALL_FILES, ids=lambda p: str(p.relative_to(FIXTURES)))
+def test_every_corpus_file_round_trips_through_the_writer(path: Path) -> None:
+    """parse(write(parse(f))) == parse(f), the written text stable."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        parsed = parse_text(path.read_text(encoding="utf-8"), str(path))
+        text = "".join(write_domain(d) if isinstance(d, Domain) else write_problem(d)
+                       for d in parsed if isinstance(d, Domain | Problem))
+        again = parse_text(text, "<written>")
+    assert again == parsed
+    assert "".join(write_domain(d) if isinstance(d, Domain) else write_problem(d)
+                   for d in again if isinstance(d, Domain | Problem)) == text

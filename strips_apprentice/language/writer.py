@@ -49,11 +49,15 @@ def _number(value: float | Fraction) -> str:
 
 
 def _typed(items: tuple[TypedName, ...] | tuple[tuple[str, TypeRef], ...]) -> str:
+    """``a - t b - u c``: an untyped name is written bare only after the last typed one (before
+    it, a bare name would take the next name's type: ``a b - t`` types both)."""
     pairs = [(i.name, i.type) if isinstance(i, TypedName) else i for i in items]
+    last_typed = max((k for k, (_, type_) in enumerate(pairs) if type_ != OBJECT_TYPE),
+                     default=-1)
     out: list[str] = []
-    for name, type_ in pairs:
+    for k, (name, type_) in enumerate(pairs):
         out.append(name)
-        if type_ != OBJECT_TYPE:
+        if type_ != OBJECT_TYPE or k < last_typed:
             out.append(f"- {type_}")
     return " ".join(out)
 

@@ -320,3 +320,14 @@ def test_a_metric_on_another_fluent_reads_its_increases_as_costs(tmp_path: Path)
     maximize = text.replace("minimize (fuel-used)", "maximize (fuel-used)")
     assert solve_problem(_write(tmp_path, maximize, "max.pddl"), gamma=1.0,
                          horizon=2).value == pytest.approx(5.0)  # a -> c pays most in 2 steps
+
+
+def test_untyped_names_before_typed_ones_keep_their_type_when_written() -> None:
+    """`thing place - object stone - thing` (IPC sokoban): the writer dropped `- object`, and the
+    file read back typed `thing` and `place` as `thing`."""
+    text = ("(define (domain d) (:requirements :typing) (:types thing place - object stone - "
+            "thing) (:predicates (at ?s - stone ?p - place) (mark ?x ?y - thing)))")
+    (domain,) = parse_text(text)
+    assert isinstance(domain, Domain)
+    assert [t.type for t in domain.types] == ["object", "object", "thing"]
+    assert parse_text(write_domain(domain)) == [domain]
