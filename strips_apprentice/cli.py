@@ -284,11 +284,12 @@ def cmd_learn(args: argparse.Namespace) -> int:
     if args.protocol == "autonomous" and args.teacher is not None:
         print("warning: --teacher is not used by the autonomous protocol", file=sys.stderr)
     loaded = load(args.domain, args.problem)
-    gamma, horizon = planning_settings(loaded.require_problem(), args.gamma, args.horizon)
+    problem = loaded.require_problem()
+    gamma, horizon = planning_settings(problem, args.gamma, args.horizon)
     pre, out = AGENTS[args.agent]
     k = args.k if args.k is not None else (4.0 if args.protocol == "observation" else 2.0)
     protocol = ProtocolSettings(args.protocol, args.epsilon, k, args.observe_episodes)
-    env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon, hidden,
+    env = LearningEnvironment(loaded.domain, problem, gamma, horizon, hidden,
                               args.max_states, args.rmax)
     epsilon_t, samples = args.epsilon_t, args.samples
     if args.accuracy == "theory":
@@ -312,7 +313,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
     text = args.format == "text"
     bar = _progress_bar(args.episodes) if sys.stderr.isatty() else None
     if text:
-        print(f"domain {loaded.domain.name}, problem {loaded.problem.name}: "
+        print(f"domain {loaded.domain.name}, problem {problem.name}: "
               f"{len(env.states):,} states, {env.n_actions} ground actions; agent "
               f"{args.agent} ({settings.preconditions} preconditions, {settings.outcomes} "
               f"probabilities, m = {agent.samples}); protocol {args.protocol}, epsilon "
@@ -344,7 +345,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
               f"over {agent.counts.steps} observed steps")
         return 0
     print(json.dumps({
-        "domain": loaded.domain.name, "problem": loaded.problem.name,
+        "domain": loaded.domain.name, "problem": problem.name,
         "settings": {"agent": args.agent, "preconditions": settings.preconditions,
                      "outcomes": settings.outcomes, "granularity": settings.granularity,
                      "hidden": list(env.hidden), "protocol": args.protocol,

@@ -76,9 +76,10 @@ def solve_problem(domain: str | Path, problem: str | Path | None = None, *,
     """Load (paths or shipped names), ground, build the reachable MDP and solve it exactly."""
     start = time.perf_counter()
     loaded = load(domain, problem)
-    g, h = planning_settings(loaded.require_problem(), gamma, horizon)
+    chosen = loaded.require_problem()
+    g, h = planning_settings(chosen, gamma, horizon)
     parsed = time.perf_counter()
-    task = ground(loaded.domain, loaded.problem)
+    task = ground(loaded.domain, chosen)
     grounded = time.perf_counter()
     mdp = reachable_mdp(task, max_states=max_states)
     reached = time.perf_counter()

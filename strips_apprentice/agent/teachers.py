@@ -18,7 +18,7 @@ from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import ArrayMDP
 from strips_apprentice.grounding.conditions import ConditionCompiler, typed_bindings
-from strips_apprentice.model import TeacherSpec
+from strips_apprentice.model import TeacherSpec, TypeRef, type_names
 from strips_apprentice.planning import backward_induction, evaluate_policy, value_iteration
 
 FORBIDDEN = -1e9  # planning reward of a row the teacher may not use
@@ -106,15 +106,18 @@ class Teacher:
     def _rule_policy(self) -> np.ndarray:
         env = self.env
         task = env.task
-        compiler = ConditionCompiler(task.bit_of, task.static_true,
-                                     lambda t: task.objects_of.get(t, ()), task.n_words)
+        def objects_of(type_: TypeRef) -> tuple[str, ...]:  # (either a b): the union
+            return tuple(dict.fromkeys(o for t in type_names(type_)
+                                       for o in task.objects_of.get(t, ())))
+
+        compiler = ConditionCompiler(task.bit_of, task.static_true, objects_of, task.n_words)
         by_name = {(a.schema, a.args): i for i, a in enumerate(task.actions)}
         fallback = self._optimal_stages()[-1]
         lay = env.layout
         chosen = np.full(len(env.states), -1, dtype=np.int64)
         for rule in self.spec.rules:
             parameters = [(p.name, p.type) for p in rule.parameters]
-            for binding in typed_bindings(parameters, lambda t: task.objects_of.get(t, ())):
+            for binding in typed_bindings(parameters, objects_of):
                 key = (rule.action.predicate, tuple(binding.get(a, a) for a in rule.action.args))
                 if key not in by_name:
                     raise ProtocolError(f"teacher rule action ({' '.join((key[0], *key[1]))}) "

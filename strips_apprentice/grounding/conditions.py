@@ -23,13 +23,14 @@ from strips_apprentice.model import (
     Imply,
     Not,
     Or,
+    TypeRef,
 )
 
 WORD = 64
 
 
-def typed_bindings(parameters: Iterable[tuple[str, str]],
-                   objects_of: Callable[[str], Iterable[str]]) -> list[dict[str, str]]:
+def typed_bindings(parameters: Iterable[tuple[str, TypeRef]],
+                   objects_of: Callable[[TypeRef], Iterable[str]]) -> list[dict[str, str]]:
     """Every binding of the (variable, type) parameters to objects of their types."""
     out: list[dict[str, str]] = [{}]
     for name, type_ in parameters:
@@ -101,7 +102,7 @@ class ConditionCompiler:
     """
 
     def __init__(self, bit_of: Mapping[Atom, int], static_true: frozenset[Atom],
-                 objects_of: Callable[[str], tuple[str, ...]], n_words: int) -> None:
+                 objects_of: Callable[[TypeRef], tuple[str, ...]], n_words: int) -> None:
         self.bit_of = bit_of
         self.static_true = static_true
         self.objects_of = objects_of

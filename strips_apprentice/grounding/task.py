@@ -45,6 +45,7 @@ from strips_apprentice.model import (
     ProbabilisticEffect,
     Problem,
     RewardEffect,
+    TypeRef,
     UniversalEffect,
     conjuncts,
     is_subtype,
@@ -198,7 +199,7 @@ class _Grounder:
         self.objects = tuple(dict.fromkeys(t.name for t in typed))
         self.type_of = {t.name: t.type for t in typed}
         parents = domain.type_parents()
-        self.objects_of_cache: dict[str, tuple[str, ...]] = {}
+        self.objects_of_cache: dict[TypeRef, tuple[str, ...]] = {}
         self.parents = parents
         changed: set[str] = set()
         for action in domain.actions:
@@ -212,7 +213,7 @@ class _Grounder:
             self.init_by_predicate.setdefault(fact.predicate, []).append(fact)
         self.index_cache: dict[tuple[object, ...], dict[tuple[str, ...], set[str]]] = {}
 
-    def objects_of(self, type_: str) -> tuple[str, ...]:
+    def objects_of(self, type_: TypeRef) -> tuple[str, ...]:
         if type_ not in self.objects_of_cache:
             self.objects_of_cache[type_] = tuple(
                 o for o in self.objects if is_subtype(self.parents, self.type_of[o], type_))

@@ -129,7 +129,7 @@ class _Checker:
                              self.source.type_of(item.span))
 
     def unique(self, items: Iterable[TypedName], what: str,
-               taken: dict[str, str] | None = None, owner: str = "") -> dict[str, str]:
+               taken: dict[str, TypeRef] | None = None, owner: str = "") -> dict[str, TypeRef]:
         """name -> type, raising on a name defined twice (also against ``taken``)."""
         seen: dict[str, TypeRef] = dict(taken or {})
         for item in items:
@@ -158,8 +158,8 @@ class _Checker:
                 node = self.parents[node]
 
     # ------------------------------------------------------------------ atoms and conditions
-    def term_type(self, term: str, scope: dict[str, str], names: dict[str, str],
-                  span: Span | None) -> str:
+    def term_type(self, term: str, scope: dict[str, TypeRef], names: dict[str, TypeRef],
+                  span: Span | None) -> TypeRef:
         if is_variable(term):
             if term not in scope:
                 raise self.error(f"undeclared variable '{term}'{suggest(term, scope)}", span)
@@ -169,7 +169,7 @@ class _Checker:
             raise self.error(f"undeclared {what} '{term}'{suggest(term, names)}", span)
         return names[term]
 
-    def check_atom(self, atom: Atom, scope: dict[str, str], names: dict[str, str]) -> None:
+    def check_atom(self, atom: Atom, scope: dict[str, TypeRef], names: dict[str, TypeRef]) -> None:
         signature = self.predicates.get(atom.predicate)
         if signature is None:
             raise self.error(
@@ -188,7 +188,7 @@ class _Checker:
                     f"argument {i + 1} of '{atom.predicate}' must be of type '{param.type}', "
                     f"but '{arg}' is of type '{arg_type}'", span)
 
-    def check_term(self, term: FunctionTerm, scope: dict[str, str], names: dict[str, str],
+    def check_term(self, term: FunctionTerm, scope: dict[str, TypeRef], names: dict[str, TypeRef],
                    feature: str = "numeric fluents") -> None:
         signature = self.functions.get(term.name)
         if signature is None:
@@ -209,21 +209,21 @@ class _Checker:
                     f"but '{arg}' is of type '{arg_type}'", span)
         self.use(_BUILT_IN_FUNCTIONS.get(term.name, feature), term.span)
 
-    def check_expression(self, expression: Expression, scope: dict[str, str],
-                         names: dict[str, str], feature: str = "numeric fluents") -> None:
+    def check_expression(self, expression: Expression, scope: dict[str, TypeRef],
+                         names: dict[str, TypeRef], feature: str = "numeric fluents") -> None:
         for term in function_terms(expression):
             self.check_term(term, scope, names, feature)
 
-    def bind(self, parameters: tuple[tuple[str, TypeRef], ...], scope: dict[str, str],
-             span: Span | None) -> dict[str, str]:
+    def bind(self, parameters: tuple[tuple[str, TypeRef], ...], scope: dict[str, TypeRef],
+             span: Span | None) -> dict[str, TypeRef]:
         inner = dict(scope)
         for name, type_ in parameters:
             self.check_type(type_, span)
             inner[name] = type_
         return inner
 
-    def check_condition(self, cond: Condition, scope: dict[str, str],
-                        names: dict[str, str]) -> None:
+    def check_condition(self, cond: Condition, scope: dict[str, TypeRef],
+                        names: dict[str, TypeRef]) -> None:
         if isinstance(cond, Atom):
             self.check_atom(cond, scope, names)
         elif isinstance(cond, Equals):
@@ -255,7 +255,8 @@ class _Checker:
             self.check_expression(cond.left, scope, names)
             self.check_expression(cond.right, scope, names)
 
-    def check_effect(self, effect: Effect, scope: dict[str, str], names: dict[str, str]) -> None:
+    def check_effect(self, effect: Effect, scope: dict[str, TypeRef],
+                     names: dict[str, TypeRef]) -> None:
         if isinstance(effect, AtomEffect):
             self.check_atom(effect.atom, scope, names)
             if effect.atom.predicate in self.derived:
@@ -290,7 +291,7 @@ class _Checker:
     # ------------------------------------------------------------------ whole files
     in_problem = False
 
-    def check_domain(self) -> dict[str, str]:
+    def check_domain(self) -> dict[str, TypeRef]:
         domain = self.domain
         self.check_types()
         constants = self.unique(domain.constants, "constant")
@@ -322,7 +323,7 @@ class _Checker:
             seen.add(f.name)
             self.unique(f.parameters, "parameter", owner=f" of '{f.name}'")
 
-    def check_derived(self, constants: dict[str, str]) -> None:
+    def check_derived(self, constants: dict[str, TypeRef]) -> None:
         for axiom in self.domain.derived:
             self.use("derived predicates", axiom.span)
             signature = self.predicates.get(axiom.name)
@@ -344,7 +345,7 @@ class _Checker:
                                      f"'{declared.type}'", p.span)
             self.check_condition(axiom.condition, scope, constants)
 
-    def check_problem(self, problem: Problem, constants: dict[str, str]) -> None:
+    def check_problem(self, problem: Problem, constants: dict[str, TypeRef]) -> None:
         self.in_problem = True
         if problem.domain_name != self.domain.name:
             raise self.error(
