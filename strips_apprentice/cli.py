@@ -20,7 +20,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import networkx as nx
 import numpy as np
 
 from strips_apprentice.agent import (
@@ -41,7 +40,6 @@ from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_te
 from strips_apprentice.errors import InputFileError, LanguageWarning, StripsApprenticeError
 from strips_apprentice.generators import GENERATORS
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
-from strips_apprentice.grounding.graph import state_graph
 from strips_apprentice.language import Loaded, load, load_teacher
 from strips_apprentice.language.writer import write_condition
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
@@ -260,6 +258,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
     report = solve_problem(args.domain, args.problem, gamma=args.gamma, horizon=args.horizon,
                            epsilon=args.epsilon, max_states=args.max_states)
     if args.export_graph is not None:
+        import networkx as nx  # only here: networkx takes a tenth of a second to import
+
+        from strips_apprentice.grounding.graph import state_graph
         graph = state_graph(report.ground_mdp)
         _write_atomically(args.export_graph, "\n".join(nx.generate_graphml(graph)) + "\n")
     rng = np.random.default_rng(args.seed)
@@ -363,9 +364,8 @@ def cmd_learn(args: argparse.Namespace) -> int:
     if args.protocol == "autonomous" and args.record_traces is not None:
         print("warning: the autonomous protocol gives no traces to record", file=sys.stderr)
     loaded = load(args.domain, args.problem)
-    if loaded.problem is None:
-        raise InputFileError(f"{loaded.domain_source.path} holds no problem: name one")
-    gamma, horizon = planning_settings(loaded.problem, args.gamma, args.horizon)
+    problem = loaded.require_problem()
+    gamma, horizon = planning_settings(problem, args.gamma, args.horizon)
     k = args.k if args.k is not None else (4.0 if args.protocol == "observation" else 2.0)
     protocol = ProtocolSettings(args.protocol, args.epsilon, k, args.observe_episodes)
     env, overrides = _learning_environment(args, loaded, hidden, gamma, horizon)
@@ -393,7 +393,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
     text = args.format == "text"
     bar = _progress_bar(args.episodes) if sys.stderr.isatty() else None
     if text:
-        print(f"domain {loaded.domain.name}, problem {loaded.problem.name}: "
+        print(f"domain {loaded.domain.name}, problem {problem.name}: "
               f"{len(env.states):,} states, {env.n_actions} ground actions; agent "
               f"{args.agent} ({settings.preconditions} preconditions, {settings.outcomes} "
               f"{settings.granularity} probabilities, {settings.rewards} rewards, m = "
@@ -437,7 +437,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
               f"over {agent.counts.steps} observed steps")
         return 0
     print(json.dumps({
-        "domain": loaded.domain.name, "problem": loaded.problem.name,
+        "domain": loaded.domain.name, "problem": problem.name,
         "settings": {"agent": args.agent, "preconditions": settings.preconditions,
                      "outcomes": settings.outcomes, "granularity": settings.granularity,
                      "rewards": settings.rewards,
@@ -516,19 +516,18 @@ def cmd_teach(args: argparse.Namespace) -> int:
     _check_horizon(args)
     hidden = _hidden(args.hidden)
     loaded = load(args.domain, args.problem)
-    if loaded.problem is None:
-        raise InputFileError(f"{loaded.domain_source.path} holds no problem: name one")
-    gamma, horizon = planning_settings(loaded.problem, args.gamma, args.horizon)
+    problem = loaded.require_problem()
+    gamma, horizon = planning_settings(problem, args.gamma, args.horizon)
     env, overrides = _learning_environment(args, loaded, hidden, gamma, horizon)
     agent = Agent(env, AgentSettings.preset(args.agent, **overrides, samples=args.samples))
-    path = args.record if args.record is not None else _free_path(loaded.problem.name)
+    path = args.record if args.record is not None else _free_path(problem.name)
     console = _Terminal()
-    console.show(f"domain {loaded.domain.name}, problem {loaded.problem.name}: "
+    console.show(f"domain {loaded.domain.name}, problem {problem.name}: "
                  f"{len(env.states):,} states, {env.n_actions} ground actions; student "
                  f"{args.agent} ({agent.settings.preconditions} preconditions, "
                  f"{agent.settings.outcomes} probabilities, m = {agent.samples}); gamma "
                  f"{gamma:g}, horizon {_format_horizon(horizon)}")
-    console.show(f"goal: {write_condition(loaded.problem.goal)}")
+    console.show(f"goal: {write_condition(problem.goal) if problem.goal != FALSE else 'none'}")
     console.show(f"recording to {path}")
     with TraceRecorder(path, env, PERSON) as recorder:
         summary = TeachingSession(agent, console, recorder, args.seed, args.episodes).run()
@@ -545,11 +544,10 @@ def cmd_teach(args: argparse.Namespace) -> int:
 
 def cmd_check(args: argparse.Namespace) -> int:
     loaded = load(args.domain, args.problem)
-    d = loaded.domain
+    d, p = loaded.as_written or (loaded.domain, loaded.problem)  # the files, not the lowering
     print(f"{loaded.domain_source.path}: domain {d.name}: {len(d.types)} types, "
           f"{len(d.predicates)} predicates, {len(d.actions)} actions: ok")
-    if loaded.problem is not None and loaded.problem_source is not None:
-        p = loaded.problem
+    if p is not None and loaded.problem_source is not None:
         print(f"{loaded.problem_source.path}: problem {p.name}: {len(p.objects)} objects, "
               f"{len(p.init)} initial atoms: ok")
     return 0
@@ -601,7 +599,8 @@ def _show_warning(message: Warning | str, category: type[Warning], filename: str
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    warnings.showwarning = _show_warning
+    shown = warnings.showwarning
+    warnings.showwarning = _show_warning  # restored in `finally`: nothing global stays changed
     try:
         return COMMANDS[args.command](args)
     except StripsApprenticeError as error:
@@ -626,3 +625,5 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("error: out of memory; lower --max-states or solve a smaller problem",
               file=sys.stderr)
         return 1
+    finally:
+        warnings.showwarning = shown

@@ -340,11 +340,10 @@ class Agent:
     def act(self, state: int, steps_to_go: int) -> int:
         """The ground action the agent's plan takes in ``state``."""
         solution = self.plan()
-        assert self.model is not None  # plan() made it
         row = int(solution.policy_at(max(steps_to_go, 1))[state])
         if row < 0:
             raise ProtocolError(f"the agent has no action in state {state}")
-        return int(self.model.row_action[row])
+        return int(self.env.layout.row_action[row])
 
     # ------------------------------------------------------------------ observation
     def observe(self, state: int, action: int, next_state: int, reward: float = 0.0) -> None:

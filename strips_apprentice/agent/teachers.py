@@ -19,7 +19,7 @@ from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import ArrayMDP
 from strips_apprentice.grounding.conditions import ConditionCompiler, typed_bindings
-from strips_apprentice.model import TeacherSpec
+from strips_apprentice.model import TeacherSpec, TypeRef, type_names
 from strips_apprentice.planning import backward_induction, evaluate_policy, value_iteration
 
 FORBIDDEN = -1e9  # planning reward of a row the teacher may not use
@@ -86,26 +86,44 @@ class Teacher:
         return reward
 
     def _optimal_stages(self) -> np.ndarray:
+        """Optimal rows per stage; -1 in a state where the teacher has no allowed action (a
+        terminal state, or one where none of a restricted teacher's schemas applies: it never
+        takes a forbidden action, :meth:`act` refuses there)."""
         env = self.env
         mdp = env.layout.mdp(env.true_probabilities(), self._planning_reward())
         if math.isinf(env.horizon):
-            return value_iteration(mdp, env.gamma).policy[None, :]
-        solution = backward_induction(mdp, int(env.horizon), env.gamma)
-        assert solution.stages is not None or env.horizon == 0
-        return solution.stages if solution.stages is not None else solution.policy[None, :]
+            stages = value_iteration(mdp, env.gamma).policy[None, :]
+        else:
+            solution = backward_induction(mdp, int(env.horizon), env.gamma)
+            stages = solution.stages if solution.stages is not None else solution.policy[None, :]
+        return self._without_forbidden(stages)
+
+    def _without_forbidden(self, stages: np.ndarray) -> np.ndarray:
+        """-1 where a stage picks a row of a schema the teacher may not use (the FORBIDDEN
+        reward makes that the planner's last resort: an allowed attempt that changes nothing
+        is preferred, so this happens only where rewards dwarf it)."""
+        if self.spec.actions is None:
+            return stages
+        schema = np.array([a.schema for a in self.env.task.actions])
+        forbidden = ~np.isin(schema[self.env.layout.row_action], list(self.spec.actions))
+        forbidden[-1] = False  # the trap's row
+        return np.where((stages >= 0) & forbidden[np.maximum(stages, 0)], -1, stages)
 
     def _rule_policy(self) -> np.ndarray:
         env = self.env
         task = env.task
-        compiler = ConditionCompiler(task.bit_of, task.static_true,
-                                     lambda t: task.objects_of.get(t, ()), task.n_words)
+        def objects_of(type_: TypeRef) -> tuple[str, ...]:  # (either a b): the union
+            return tuple(dict.fromkeys(o for t in type_names(type_)
+                                       for o in task.objects_of.get(t, ())))
+
+        compiler = ConditionCompiler(task.bit_of, task.static_true, objects_of, task.n_words)
         by_name = {(a.schema, a.args): i for i, a in enumerate(task.actions)}
         fallback = self._optimal_stages()[-1]
         lay = env.layout
         chosen = np.full(len(env.states), -1, dtype=np.int64)
         for rule in self.spec.rules:
             parameters = [(p.name, p.type) for p in rule.parameters]
-            for binding in typed_bindings(parameters, lambda t: task.objects_of.get(t, ())):
+            for binding in typed_bindings(parameters, objects_of):
                 key = (rule.action.predicate, tuple(binding.get(a, a) for a in rule.action.args))
                 if key not in by_name:
                     raise ProtocolError(f"teacher rule action ({' '.join((key[0], *key[1]))}) "
@@ -183,8 +201,14 @@ class Teacher:
         return (lambda state, steps_to_go: self.act(state, steps_to_go, rng)), None
 
     def act(self, state: int, steps_to_go: int, rng: np.random.Generator) -> int:
+        """The teacher's ground action in ``state`` (its twin with probability ``noise``)."""
         lay = self.env.layout
         row = int(self.stage(steps_to_go)[state])
+        if row < 0:
+            allowed = (f" (it may use only {', '.join(self.spec.actions)})"
+                       if self.spec.actions is not None else "")
+            raise ProtocolError(f"teacher '{self.spec.name}' has no action in state {state}"
+                                f"{allowed}")
         action = int(lay.row_action[row])
         twin = int(self.twin[action])
         if twin != action and rng.random() < self.spec.noise:

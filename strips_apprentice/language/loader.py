@@ -25,6 +25,7 @@ from strips_apprentice.errors import (
 )
 from strips_apprentice.language.checker import check_domain, check_problem, check_teacher
 from strips_apprentice.language.grammar import parser
+from strips_apprentice.language.lowering import lower
 from strips_apprentice.language.source import Source
 from strips_apprentice.language.suggest import suggest
 from strips_apprentice.language.transformer import ModelBuilder
@@ -44,7 +45,7 @@ _TERMINAL_NAMES = {
     "$END": "the end of the file",
 }
 _KEYWORDS = ("and", "or", "not", "imply", "exists", "forall", "when", "probabilistic",
-             "increase", "decrease")
+             "oneof", "increase", "decrease", "assign", "scale-up", "scale-down")
 _OPEN_HEAD = re.compile(r"\(\s*([A-Za-z][\w\-]*)[^()]*$")
 _PAREN_OR_COMMENT = re.compile(r"[()]|;[^\n]*")
 # Deeper nesting than this is refused before parsing: the transformer and the checker recurse once
@@ -197,12 +198,31 @@ def read_source(path: Path) -> Source:
 
 @dataclass(frozen=True)
 class Loaded:
-    """A checked domain and problem, with the sources they came from (for later messages)."""
+    """A checked domain and problem, lowered to what the grounder reads
+    (:func:`~strips_apprentice.language.lowering.lower`), with the sources they came from (for
+    later messages).
+
+    ``domain_file`` is the domain's file as opened (absolute): teachers and problems are found
+    beside it; ``domain_source.path`` is for messages only. ``as_written`` holds the checked
+    domain and problem before lowering (what the files say).
+    """
 
     domain: Domain
     problem: Problem | None
     domain_source: Source
     problem_source: Source | None
+    domain_file: Path | None = None
+    as_written: tuple[Domain, Problem | None] | None = None
+
+    def require_problem(self) -> Problem:
+        """The problem, or an error that names the problems shipped beside the domain."""
+        if self.problem is not None:
+            return self.problem
+        names = problem_names(self.domain_file) if self.domain_file is not None else []
+        listing = (f": name one of the problems beside it ({', '.join(names)})" if names
+                   else ": name a problem file too")
+        raise InputFileError(f"{self.domain_source.path} holds a domain but no problem"
+                             f"{listing}")
 
 
 def _definitions(source: Source) -> list[Domain | Problem]:
@@ -290,8 +310,10 @@ def load(domain_arg: str | Path, problem_arg: str | Path | None = None,
         if not problems:
             raise ParseError("the file defines no problem (expected '(define (problem ...')",
                              problem_source.location(None, 1, 1))
+    domain_file = domain_path.resolve()
     if not problems:
-        return Loaded(domain, None, domain_source, None)
+        lowered, _ = lower(domain, None, domain_source)
+        return Loaded(lowered, None, domain_source, None, domain_file, (domain, None))
     chosen = problems[0]
     if problem_name is not None:
         by_name = {p.name: (p, s) for p, s in problems}
@@ -300,7 +322,9 @@ def load(domain_arg: str | Path, problem_arg: str | Path | None = None,
         chosen = by_name[problem_name]
     problem, problem_source = chosen
     check_problem(problem, domain, problem_source)
-    return Loaded(domain, problem, domain_source, problem_source)
+    lowered_domain, lowered_problem = lower(domain, problem, domain_source, problem_source)
+    return Loaded(lowered_domain, lowered_problem, domain_source, problem_source, domain_file,
+                  (domain, problem))
 
 
 def load_domain(arg: str | Path) -> Domain:
@@ -310,9 +334,7 @@ def load_domain(arg: str | Path) -> Domain:
 def load_problem(domain_arg: str | Path, problem_arg: str | Path | None = None
                  ) -> tuple[Domain, Problem]:
     loaded = load(domain_arg, problem_arg)
-    if loaded.problem is None:
-        raise InputFileError(f"{loaded.domain_source.path}: holds no problem; name a problem file")
-    return loaded.domain, loaded.problem
+    return loaded.domain, loaded.require_problem()
 
 
 TEACHER_SUFFIX = ".teacher"
@@ -331,7 +353,8 @@ BUILT_IN_TEACHER = "optimal"
 def load_teacher(arg: str | Path | None, loaded: Loaded) -> TeacherSpec:
     """A teacher file (path), or the name of a teacher beside the domain file; ``None`` picks
     the domain's only teacher, or the built-in optimal one where the domain ships none."""
-    domain_file = Path(loaded.domain_source.path)
+    # the file as opened, not its display path (which is relative to the working directory)
+    domain_file = loaded.domain_file or Path(loaded.domain_source.path)
     names = teacher_names(domain_file)
     if arg is None:
         if len(names) > 1:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from strips_apprentice.grounding.task import GroundTask
-from strips_apprentice.model import Action, Atom, Domain, Equals
+from strips_apprentice.model import Action, Atom, Domain, Equals, TypeRef
 
 # a feature is an atom template or an equality template over the schema's terms
 Template = Atom | Equals
@@ -54,7 +54,7 @@ def _show(template: Template) -> str:
     return str(template)
 
 
-def _compatible(domain: Domain, a: str, b: str) -> bool:
+def _compatible(domain: Domain, a: TypeRef, b: TypeRef) -> bool:
     return domain.is_subtype(a, b) or domain.is_subtype(b, a)
 
 

@@ -15,13 +15,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from strips_apprentice.errors import PlanningError
 from strips_apprentice.grounding.mdp import ArrayMDP
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,18 +210,21 @@ def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
 
 def solve(mdp: ArrayMDP, gamma: float, horizon: float = math.inf, epsilon: float = 1e-6,
           initial_values: np.ndarray | None = None) -> Solution:
-    """Backward induction for a finite horizon, value iteration for an infinite one (gamma < 1)."""
+    """Backward induction for a finite horizon (a whole number: 2.5 is refused, not rounded),
+    value iteration for an infinite one (gamma < 1)."""
     if math.isinf(horizon):
         if gamma >= 1:
             raise PlanningError("an infinite horizon needs a discount gamma < 1 "
                                 "(give a finite horizon, or a discount below 1)")
         return value_iteration(mdp, gamma, epsilon, initial_values=initial_values)
-    return backward_induction(mdp, int(horizon), gamma)
+    return backward_induction(mdp, horizon, gamma)  # type: ignore[arg-type]  # checks it
 
 
 # ---------------------------------------------------------------------- policy evaluation
 def _policy_matrix(mdp: ArrayMDP, policy: np.ndarray) -> sp.csr_matrix:
     """(states x rows) weights of a deterministic or stochastic stationary policy."""
+    import scipy.sparse as sp  # imported when first needed: a fast start for the CLI
+
     policy = np.asarray(policy)
     nonterminal = ~mdp.terminal
     if np.issubdtype(policy.dtype, np.integer):
@@ -272,6 +277,9 @@ def evaluate_policy(mdp: ArrayMDP, policy: np.ndarray, gamma: float,
     if math.isinf(horizon):
         if gamma >= 1:
             raise PlanningError("an infinite horizon needs a discount gamma < 1")
+        import scipy.sparse as sp
+        import scipy.sparse.linalg as spla
+
         system = sp.identity(mdp.n_states, format="csc") - gamma * p_pi.tocsc()
         return np.asarray(spla.spsolve(system, r_pi), dtype=np.float64).reshape(-1)
     values = np.zeros(mdp.n_states)
