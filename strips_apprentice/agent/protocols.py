@@ -25,6 +25,7 @@ import numpy as np
 from strips_apprentice.agent.agents import Agent
 from strips_apprentice.agent.teachers import Teacher
 from strips_apprentice.errors import ProtocolError
+from strips_apprentice.planning import evaluate_policy
 
 PROTOCOLS = ("value", "no-communication", "observation", "autonomous")
 MAX_EPISODE_STEPS = 1000  # cut of an infinite-horizon episode
@@ -48,6 +49,11 @@ class EpisodeRecord:
     protocol)."""
     undervalued: bool = False
     """U_T(s0) < V_T(s0) - epsilon/k: the model holds a pessimistic mistake (Definition 5)."""
+    agent_value: float | None = None
+    """V_A(s0): the policy that U_A(s0) values (the agent's plan at the episode's start),
+    evaluated exactly on the true model. Replans later in the episode are not part of it."""
+    trace_steps: int = 0
+    """Length of the episode's trace (0 without one)."""
 
     def as_json(self) -> dict[str, object]:
         out = asdict(self)
@@ -116,10 +122,20 @@ def give_trace(teacher: Teacher, agent: Agent, rng: np.random.Generator) -> int:
     return _rollout(agent, rng, lambda state, to_go: teacher.act(state, to_go, rng))[1]
 
 
+def agent_value(agent: Agent) -> float:
+    """V_A(s0): the agent's current plan (the policy U_A(s0) values) evaluated exactly on the
+    true model, which has the same slot layout as the agent's mixed model."""
+    env, solution = agent.env, agent.plan()
+    policy = solution.stages if solution.stages is not None else solution.policy
+    return float(evaluate_policy(env.true_mdp, policy, env.gamma, env.horizon)[env.initial_state])
+
+
 def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episodes: int,
         rng: np.random.Generator,
-        progress: Callable[[EpisodeRecord], None] | None = None) -> list[EpisodeRecord]:
-    """Run ``episodes`` episodes of the protocol; one record per episode."""
+        progress: Callable[[EpisodeRecord], None] | None = None,
+        evaluate_agent: bool = False) -> list[EpisodeRecord]:
+    """Run ``episodes`` episodes of the protocol; one record per episode. With
+    ``evaluate_agent`` each record also holds V_A(s0) (:func:`agent_value`)."""
     if settings.protocol != "autonomous" and teacher is None:
         raise ProtocolError(f"the {settings.protocol} protocol needs a teacher")
     v_t = teacher.value() if teacher is not None and settings.protocol != "autonomous" else None
@@ -127,28 +143,29 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
     phase_returns: list[float] = []
     for episode in range(1, episodes + 1):
         u_a = agent.expected_utility()
+        v_a = agent_value(agent) if evaluate_agent else None
         u_t = None
         if settings.protocol == "value" and teacher is not None and agent.model is not None:
             u_t = float(teacher.values(agent.model)[agent.env.initial_state])
         threshold = None if v_t is None else v_t - settings.threshold_margin
-        trace = False
+        trace, trace_steps = False, 0
         if settings.protocol == "value" and threshold is not None and u_a < threshold:
             assert teacher is not None
-            give_trace(teacher, agent, rng)
+            trace_steps = give_trace(teacher, agent, rng)
             trace = True
         ret, steps = run_episode(agent, rng)
         if settings.protocol == "no-communication" and v_t is not None:
             threshold = v_t - settings.epsilon
             if ret < threshold:
                 assert teacher is not None
-                give_trace(teacher, agent, rng)
+                trace_steps = give_trace(teacher, agent, rng)
                 trace = True
         if settings.protocol == "observation" and threshold is not None:
             phase_returns.append(ret)
             if len(phase_returns) == settings.observe_episodes:
                 if float(np.mean(phase_returns)) < threshold:
                     assert teacher is not None
-                    give_trace(teacher, agent, rng)
+                    trace_steps = give_trace(teacher, agent, rng)
                     trace = True
                 phase_returns = []
         total = agent.counts.total
@@ -156,7 +173,7 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
             settings.k
         record = EpisodeRecord(episode, u_a, v_t, trace, ret, steps, total.dont_knows,
                                total.mistakes, total.pessimistic, agent.counts.replans, threshold,
-                               u_t, undervalued)
+                               u_t, undervalued, v_a, trace_steps)
         records.append(record)
         if progress is not None:
             progress(record)

@@ -261,10 +261,16 @@ def evaluate_policy(mdp: ArrayMDP, policy: np.ndarray, gamma: float,
         if math.isinf(horizon):
             raise PlanningError("a non-stationary policy needs a finite horizon")
         values = np.zeros(mdp.n_states)
+        previous: np.ndarray | None = None
         for t in range(int(horizon)):
             stage = policy[min(t, len(policy) - 1)]
-            w = _policy_matrix(mdp, stage)
-            values = w @ bellman_backup(mdp, values, gamma)
+            if previous is None or not np.array_equal(stage, previous):
+                # the policy's own (states x states) transitions: a backup of its rows only,
+                # built again only when the stage changes
+                w = _policy_matrix(mdp, stage)
+                p_pi, r_pi = w @ mdp.transition_matrix, w @ mdp.expected_reward
+                previous = stage
+            values = r_pi + gamma * (p_pi @ values)
         return values
     w = _policy_matrix(mdp, policy)
     p_pi = (w @ mdp.transition_matrix).tocsr()

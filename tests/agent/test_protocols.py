@@ -197,5 +197,6 @@ def test_records_serialise_with_return_not_return_() -> None:
     assert data["return"] == -4.0 and "return_" not in data
     assert set(data) == {"episode", "expected_utility", "teacher_value", "trace", "return",
                          "steps", "dont_knows", "mistakes", "pessimistic", "replans",
-                         "trace_threshold", "teacher_in_model", "undervalued"}
+                         "trace_threshold", "teacher_in_model", "undervalued", "agent_value",
+                         "trace_steps"}
     assert not math.isnan(data["expected_utility"])  # type: ignore[arg-type]
