@@ -81,6 +81,11 @@ class ProtocolError(StripsApprenticeError):
     """A learner, agent or teacher was used against its protocol."""
 
 
+class ExperimentError(StripsApprenticeError):
+    """An experiment file that asks for something the library does not have, or a results
+    database that does not match it."""
+
+
 class LanguageWarning(UserWarning):
     """A file uses a feature it does not declare; accepted, as files from the wild often do."""
 

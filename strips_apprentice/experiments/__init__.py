@@ -1,0 +1,33 @@
+"""Experiments: TOML files of seeded trials, run on any executor, stored in SQLite, plotted.
+
+:func:`load_experiment` reads and checks a file (:mod:`.spec`); :func:`run_experiments` runs its
+trials on a ``concurrent.futures`` executor (:func:`process_pool`, :func:`dask_executor`) into a
+:class:`ResultStore` (:mod:`.store`); :func:`plot_results` draws the Figure 2 plot matrix of
+any stored study (:mod:`.plot`, needs matplotlib); :mod:`.cases` sorts episodes into the
+cases of the proof of Theorem 2.
+"""
+
+from strips_apprentice.experiments.cases import CASES, theorem_case, theorem_violations
+from strips_apprentice.experiments.runner import (
+    RunSummary,
+    dask_executor,
+    process_pool,
+    run_experiments,
+    run_trial,
+)
+from strips_apprentice.experiments.spec import (
+    AgentSpec,
+    Experiment,
+    TrialKey,
+    load_experiment,
+    parse_experiment,
+    shipped_experiments,
+    shipped_studies,
+    study_files,
+)
+from strips_apprentice.experiments.store import DATABASE, EPISODE_COLUMNS, ResultStore
+
+__all__ = ["CASES", "DATABASE", "EPISODE_COLUMNS", "AgentSpec", "Experiment", "ResultStore",
+           "RunSummary", "TrialKey", "dask_executor", "load_experiment", "parse_experiment",
+           "process_pool", "run_experiments", "run_trial", "shipped_experiments",
+           "shipped_studies", "study_files", "theorem_case", "theorem_violations"]
