@@ -40,6 +40,7 @@ from strips_apprentice.grounding import DEFAULT_MAX_STATES
 from strips_apprentice.grounding.graph import state_graph
 from strips_apprentice.language import load, load_teacher
 from strips_apprentice.learning import GRANULARITIES
+from strips_apprentice.progress import progress_bar
 from strips_apprentice.resources import shipped_domains
 from strips_apprentice.solving import (
     DEFAULT_EPSILON,
@@ -183,6 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
                           help="blocks, bits or grid side")
     generate.add_argument("--seed", type=int, default=0)
     generate.add_argument("-o", "--output", type=Path, help="file to write (default: stdout)")
+    _add_experiment_commands(commands)
     for command in commands.choices.values():  # --debug after the command name works too
         command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                              help=argparse.SUPPRESS)
@@ -311,7 +313,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
     agent = Agent(env, settings)
     rng = np.random.default_rng(args.seed)
     text = args.format == "text"
-    bar = _progress_bar(args.episodes) if sys.stderr.isatty() else None
+    bar = progress_bar(args.episodes, "episode", "episodes")
     if text:
         print(f"domain {loaded.domain.name}, problem {loaded.problem.name}: "
               f"{len(env.states):,} states, {env.n_actions} ground actions; agent "
@@ -325,8 +327,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
               f"{'steps':>6} {'K':>6} {'M':>6} {'P':>6}")
 
     def show(record: EpisodeRecord) -> None:
-        if bar is not None:
-            bar(record.episode)
+        bar.update(1)
         if text:
             v_t = "-" if record.teacher_value is None else f"{record.teacher_value:.4g}"
             print(f"{record.episode:>7} {record.expected_utility:>10.4g} {v_t:>10} "
@@ -334,9 +335,8 @@ def cmd_learn(args: argparse.Namespace) -> int:
                   f"{record.steps:>6} {record.dont_knows:>6} {record.mistakes:>6} "
                   f"{record.pessimistic:>6}")
 
-    records = run(agent, teacher, protocol, args.episodes, rng, show)
-    if bar is not None:
-        print(file=sys.stderr)
+    with bar:
+        records = run(agent, teacher, protocol, args.episodes, rng, show)
     if args.export_model is not None:
         _write_atomically(args.export_model, export_text(agent))
     if text:
@@ -359,15 +359,6 @@ def cmd_learn(args: argparse.Namespace) -> int:
         "episodes": [r.as_json() for r in records],
     }, indent=2))
     return 0
-
-
-def _progress_bar(total: int) -> Any:
-    def update(done: int) -> None:
-        width = 30
-        filled = int(width * done / total)
-        print(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} episodes",
-              end="", file=sys.stderr, flush=True)
-    return update
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -413,8 +404,146 @@ def _write_atomically(path: Path, text: str) -> None:
         raise
 
 
+# ---------------------------------------------------------------------- experiments
+def _add_experiment_commands(commands: Any) -> None:
+    experiment = commands.add_parser(
+        "experiment", help="run experiment files: seeded trials in parallel, into SQLite",
+        description="Run every trial of the experiment FILEs not yet in DIR/results.sqlite "
+                    "(a run stopped at any moment resumes), then plot them. FILE may be the "
+                    "name of a shipped study, such as figure2.")
+    experiment.add_argument("files", metavar="FILE", nargs="+",
+                            help="experiment file (TOML), or the name of a shipped study")
+    experiment.add_argument("--out", type=Path, metavar="DIR",
+                            help="results folder (default: results/NAME, NAME the study or "
+                                 "the first file's name)")
+    experiment.add_argument("--trials", type=_positive(int),
+                            help="trials per agent and problem (default: each file's)")
+    experiment.add_argument("--workers", type=_positive(int),
+                            help="processes of the local pool (default: every core)")
+    dask = experiment.add_mutually_exclusive_group()
+    dask.add_argument("--dask-scheduler", metavar="ADDRESS",
+                      help="run the trials on a running Dask distributed cluster")
+    dask.add_argument("--dask-local", type=_positive(int), metavar="N",
+                      help="start a local Dask cluster of N workers and run on it")
+    experiment.add_argument("--export-csv", type=Path, metavar="FILE",
+                            help="also write every stored episode as one flat CSV table")
+    experiment.add_argument("--no-plot", action="store_true", help="do not draw the figure")
+    experiment.add_argument("--plot", type=Path, metavar="FILE",
+                            help="figure file (default: DIR/NAME.png)")
+
+    plot = commands.add_parser("plot", help="redraw the figure of a results folder",
+                               description="Draw the Figure 2 plot matrix of the results in "
+                                           "DIR/results.sqlite.")
+    plot.add_argument("out", type=Path, metavar="DIR")
+    plot.add_argument("-o", "--output", type=Path, metavar="FILE",
+                      help="figure file (default: DIR/NAME.png, NAME the stored study)")
+    plot.add_argument("--study", help="plot only the experiments of this study")
+    plot.add_argument("--export-csv", type=Path, metavar="FILE",
+                      help="also write every stored episode as one flat CSV table")
+
+
+def _experiment_files(names: list[str]) -> tuple[list[Path], str]:
+    """Files, with shipped study names expanded; and the name of the run."""
+    from strips_apprentice.experiments import shipped_studies, study_files
+
+    files: list[Path] = []
+    label = ""
+    for name in names:
+        path = Path(name)
+        if path.exists() or path.suffix == ".toml" or os.sep in name:
+            files.append(path)
+            label = label or path.stem
+            continue
+        found = study_files(name)
+        if not found:
+            studies = shipped_studies()
+            raise UsageError(f"'{name}' is no file and no shipped study (shipped: "
+                             f"{', '.join(studies) or 'none'})")
+        files.extend(found)
+        label = label or name
+    return files, label
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    from strips_apprentice.experiments import (
+        ResultStore,
+        dask_executor,
+        load_experiment,
+        process_pool,
+        run_experiments,
+    )
+    from strips_apprentice.experiments.summary import format_summary, summarize
+
+    if args.workers is not None and (args.dask_local or args.dask_scheduler):
+        raise UsageError("--workers sets the local process pool: not with Dask "
+                         "(--dask-local N sets its workers)")
+    files, label = _experiment_files(args.files)
+    experiments = [load_experiment(f) for f in files]
+    if args.trials is not None:
+        experiments = [e.with_trials(args.trials) for e in experiments]
+    studies = {e.study for e in experiments}
+    label = next(iter(studies)) if len(studies) == 1 and None not in studies else label
+    out = args.out or Path("results") / label
+    if args.dask_scheduler or args.dask_local:
+        executor = dask_executor(args.dask_scheduler, args.dask_local)
+        where = (f"the Dask cluster at {args.dask_scheduler}" if args.dask_scheduler
+                 else f"a local Dask cluster of {args.dask_local} workers")
+    else:
+        executor = process_pool(args.workers)
+        where = f"a pool of {args.workers or os.cpu_count() or 1} processes"
+    with ResultStore(out) as store:
+        pending = sum(e.trials * len(e.agents) * len(e.problems) for e in experiments)
+        print(f"{len(experiments)} experiment(s), {pending} trials, on {where}; results in "
+              f"{store.path}", file=sys.stderr)
+        try:
+            with executor as pool:
+                summary = run_experiments(experiments, store, pool)
+        except KeyboardInterrupt:
+            done = sum(len(store.finished(e.name)) for e in experiments)
+            print(f"interrupted: {done} of {pending} trials are in {store.path}; run the same "
+                  "command again to resume", file=sys.stderr)
+            raise
+        print(f"{summary.ran} trials run, {summary.skipped} already there, in "
+              f"{summary.seconds:.1f} s", file=sys.stderr)
+        print(format_summary(summarize(store)))
+        _export_and_plot(store, args.export_csv,
+                         None if args.no_plot else args.plot or out / f"{label}.png", None)
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from strips_apprentice.experiments import ResultStore
+
+    with ResultStore(args.out, create=False) as store:
+        studies = {e["study"] for e in store.experiments()}
+        name = args.study or (next(iter(studies)) if len(studies) == 1 and None not in studies
+                              else "results")
+        _export_and_plot(store, args.export_csv, args.output or args.out / f"{name}.png",
+                         args.study)
+    return 0
+
+
+def _export_and_plot(store: Any, csv_path: Path | None, figure: Path | None,
+                     study: str | None) -> None:
+    import csv
+    import io
+
+    from strips_apprentice.experiments import EPISODE_COLUMNS
+    from strips_apprentice.experiments.plot import plot_results
+
+    if csv_path is not None:
+        text = io.StringIO()
+        writer = csv.DictWriter(text, EPISODE_COLUMNS, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(store.episodes())
+        _write_atomically(csv_path, text.getvalue())
+        print(f"wrote {csv_path}", file=sys.stderr)
+    if figure is not None:
+        print(f"wrote {plot_results(store, figure, study)}", file=sys.stderr)
+
+
 COMMANDS = {"solve": cmd_solve, "learn": cmd_learn, "check": cmd_check,
-            "generate": cmd_generate}
+            "generate": cmd_generate, "experiment": cmd_experiment, "plot": cmd_plot}
 
 
 def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,

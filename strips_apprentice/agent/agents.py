@@ -57,7 +57,8 @@ class AgentSettings:
     parameter before its distribution is trusted (None: :func:`hoeffding_samples` of epsilon_t
     and delta, 55 for the defaults). ``delta`` and ``min_effect_probability`` fix how many
     failures make a KWIK negative. ``kwik_size`` bounds the KWIK conjunctions (None: the largest
-    size whose version space has at most 200,000 hypotheses).
+    size whose version space has at most 200,000 hypotheses). ``explore_dead_ends`` (beyond
+    the paper, off by default): see :meth:`Agent.dead_end_action`.
     """
 
     preconditions: str = "mbp"
@@ -69,6 +70,7 @@ class AgentSettings:
     epsilon_t: float = 0.2
     kwik_size: int | None = None
     replan_every_step: bool = False
+    explore_dead_ends: bool = False
 
     def __post_init__(self) -> None:
         if self.preconditions not in PRECONDITION_LEARNERS:
@@ -164,6 +166,7 @@ class Agent:
         self.model: ArrayMDP | None = None
         self.values: np.ndarray | None = None
         self._dirty = True
+        self._dead_end_tries = 0
 
     # ------------------------------------------------------------------ learners
     def _precondition_learner(self, name: str, feats: SchemaFeatures) -> PreconditionLearner:
@@ -242,11 +245,36 @@ class Agent:
 
     def act(self, state: int, steps_to_go: int) -> int:
         """The ground action the agent's plan takes in ``state``."""
+        if self.settings.explore_dead_ends:
+            tried = self.dead_end_action(state)
+            if tried is not None:
+                return tried
         solution = self.plan()
         row = int(solution.policy_at(max(steps_to_go, 1))[state])
         if row < 0:
             raise ProtocolError(f"the agent has no action in state {state}")
         return int(self.model.row_action[row]) if self.model is not None else 0
+
+    def dead_end_action(self, state: int) -> int | None:
+        """In a believed dead end, the next action to try; None elsewhere (an option beyond
+        the paper: ``AgentSettings.explore_dead_ends``).
+
+        A believed dead end is a non-goal state where every attempt that could change
+        something is predicted "not applicable". Under MBP preconditions that happens where
+        the learned conjunctions are too specific (a "true" answer of MBP is never wrong), and
+        the plan can only repeat one attempt that changes nothing and teaches MBP nothing
+        until the episode ends. Instead the agent tries those actions in turn (a fixed
+        rotation, no randomness): one that applies is a positive example, which generalises
+        its schema's conjunction. The plan and U_A(s0) are unchanged."""
+        start = int(self.env.layout.state_ptr[state])
+        rows = slice(start, start + self.env.n_actions)
+        changing = ~self.row_noop[rows]
+        if self.env.goal[state] or not changing.any() or np.any(
+                self.pre_codes[rows][changing] != FALSE):
+            return None
+        candidates = np.flatnonzero(changing)
+        self._dead_end_tries += 1
+        return int(candidates[self._dead_end_tries % len(candidates)])
 
     # ------------------------------------------------------------------ observation
     def observe(self, state: int, action: int, next_state: int) -> None:

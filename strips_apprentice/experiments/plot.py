@@ -1,0 +1,185 @@
+"""The plot matrix of Figure 2 (section 4.2), from any results database.
+
+A column per panel (an experiment and one of its problems, in the order they were run); rows:
+(a) U_A(s0) per episode, (b) the average undiscounted cumulative reward (the sum of the returns
+of episodes 1..e), then one row per agent that ever received a trace: the proportion of trials
+in which it got one, per episode. Curves are means over the trials, with bands of a 95%
+confidence interval of the mean (1.96 standard errors, normal approximation). The teacher's
+V_T(s0), and its expected cumulative reward e * V_T(s0), are dashed. KWIK is red, MBP blue,
+KWIK-MBP black (by agent label; other agents take other colours).
+
+matplotlib is an optional dependency (``pip install 'strips_apprentice[plot]'``); only the Agg
+canvas is used, so no display and no pyplot state is needed.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from strips_apprentice.errors import ExperimentError, display_path
+from strips_apprentice.experiments.store import ResultStore
+
+COLOURS = {"kwik": "#d62728", "mbp": "#1f4fd6", "kwik-mbp": "#000000"}
+_OTHER_COLOURS = ("#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf")
+_Z95 = 1.96
+
+
+@dataclass
+class Series:
+    """One agent in one panel: (trials x episodes) arrays, NaN past a trial's last episode."""
+
+    utility: np.ndarray
+    returns: np.ndarray
+    traces: np.ndarray
+
+
+@dataclass
+class Panel:
+    experiment: str
+    problem: str
+    title: str
+    teacher_value: float | None
+    series: dict[str, Series] = field(default_factory=dict)
+
+
+def panels(store: ResultStore, study: str | None = None) -> list[Panel]:
+    """The panels of the stored experiments (of one study, when given)."""
+    experiments = [e for e in store.experiments() if study is None or e["study"] == study]
+    out = []
+    for experiment in experiments:
+        rows: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+        for row in store.episodes(experiment["name"]):
+            rows[(row["problem"], row["agent"])].append(row)
+        spec = experiment["spec"]
+        for problem in spec["problem_ids"]:
+            title = experiment["name"] if len(spec["problem_ids"]) == 1 else \
+                f"{experiment['name']} {problem}"
+            panel = Panel(experiment["name"], problem, title, None)
+            for agent in spec["agents"]:
+                agent_rows = rows.get((problem, agent["label"]))
+                if not agent_rows:
+                    continue
+                panel.series[agent["label"]] = _series(agent_rows)
+                values = [r["teacher_value"] for r in agent_rows if r["teacher_value"]
+                          is not None]
+                if values:
+                    panel.teacher_value = values[0]
+            if panel.series:
+                out.append(panel)
+    return out
+
+
+def _series(rows: list[dict[str, Any]]) -> Series:
+    trials = sorted({r["trial"] for r in rows})
+    index = {t: i for i, t in enumerate(trials)}
+    episodes = max(r["episode"] for r in rows)
+    arrays = [np.full((len(trials), episodes), np.nan) for _ in range(3)]
+    for r in rows:
+        i, j = index[r["trial"]], r["episode"] - 1
+        arrays[0][i, j] = r["expected_utility"]
+        arrays[1][i, j] = r["return"]
+        arrays[2][i, j] = r["trace"]
+    return Series(*arrays)
+
+
+def _mean_band(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean over trials and a 95% confidence band of it, per episode."""
+    n = np.sum(~np.isnan(values), axis=0)
+    mean = np.nanmean(values, axis=0)
+    std = np.sqrt(np.nansum((values - mean) ** 2, axis=0) / np.maximum(n - 1, 1))
+    half = np.where(n > 1, _Z95 * std / np.sqrt(np.maximum(n, 1)), 0.0)
+    return mean, mean - half, mean + half
+
+
+def colours(labels: list[str]) -> dict[str, str]:
+    out, spare = {}, iter(_OTHER_COLOURS * 4)
+    for label in labels:
+        out[label] = COLOURS.get(label) or next(spare)
+    return out
+
+
+def plot_results(store: ResultStore, output: str | Path, study: str | None = None,
+                 dpi: int = 110) -> Path:
+    """Draw the plot matrix into ``output`` (PNG, written atomically); returns the path."""
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+    except ImportError:
+        raise ExperimentError("plots need matplotlib: pip install "
+                              "'strips_apprentice[plot]'") from None
+    drawn = panels(store, study)
+    if not drawn:
+        what = f"of study '{study}' " if study else ""
+        raise ExperimentError(f"{display_path(store.path)} holds no finished trials {what}"
+                              "to plot")
+    labels = list(dict.fromkeys(label for p in drawn for label in p.series))
+    colour = colours(labels)
+    traced = [label for label in labels if any(
+        label in p.series and np.nansum(p.series[label].traces) > 0 for p in drawn)]
+    n_rows, n_cols = 2 + len(traced), len(drawn)
+    figure = Figure(figsize=(4.6 * n_cols, 2.5 * n_rows + 0.8), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.subplots(n_rows, n_cols, squeeze=False, sharex="col")
+    letters = "abcdefghijklmnopqrstuvwxyz"
+    for col, panel in enumerate(drawn):
+        top = axes[0][col]
+        top.set_title(panel.title, fontsize=10)
+        for label, series in panel.series.items():
+            episodes = np.arange(1, series.utility.shape[1] + 1)
+            cumulative = np.cumsum(series.returns, axis=1)
+            for ax, values, x in (
+                    (axes[0][col], series.utility, episodes),
+                    (axes[1][col], np.hstack([np.zeros((len(cumulative), 1)), cumulative]),
+                     np.arange(0, len(episodes) + 1))):
+                mean, low, high = _mean_band(values)
+                ax.plot(x, mean, color=colour[label], lw=1.4,
+                        label=f"{label} ({series.utility.shape[0]} trials)")
+                ax.fill_between(x, low, high, color=colour[label], alpha=0.15, lw=0)
+        longest = max(s.utility.shape[1] for s in panel.series.values())
+        if panel.teacher_value is not None:
+            axes[0][col].axhline(panel.teacher_value, color="grey", ls="--", lw=1,
+                                 label="V_T(s0)")
+            span = np.arange(0, longest + 1)
+            axes[1][col].plot(span, span * panel.teacher_value, color="grey", ls="--", lw=1,
+                              label="teacher: e V_T(s0)")
+        for row, label in enumerate(traced, start=2):
+            ax = axes[row][col]
+            series = panel.series.get(label)
+            if series is None:
+                ax.text(0.5, 0.5, f"no {label} trials", ha="center", va="center",
+                        transform=ax.transAxes, color="grey")
+                continue
+            share = np.nanmean(series.traces, axis=0)
+            ax.bar(np.arange(1, len(share) + 1), share, width=0.8, color=colour[label])
+            ax.set_ylim(0, 1.05)
+        axes[-1][col].set_xlabel("episode")
+        axes[0][col].legend(fontsize=7, loc="lower right")
+    row_names = ["U_A(s0)", "cumulative reward"] + [f"traces: {t}" for t in traced]
+    for row, name in enumerate(row_names):
+        axes[row][0].set_ylabel(f"({letters[row]}) {name}", fontsize=9)
+    for ax in axes.ravel():
+        ax.tick_params(labelsize=8)
+        ax.grid(alpha=0.25)
+    return _save(figure, Path(output), dpi)
+
+
+def _save(figure: Any, output: Path, dpi: int) -> Path:
+    directory = output.parent if str(output.parent) else Path(".")
+    if not directory.is_dir():
+        raise ExperimentError(f"{output}: the folder {directory} does not exist")
+    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{output.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        figure.savefig(tmp, format="png", dpi=dpi)
+        os.replace(tmp, output)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return output
