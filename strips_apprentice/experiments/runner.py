@@ -198,8 +198,9 @@ def process_pool(workers: int | None = None) -> Iterator[cf.Executor]:
     try:
         yield pool
     except BaseException:
+        processes = list((getattr(pool, "_processes", None) or {}).values())
         pool.shutdown(wait=False, cancel_futures=True)
-        for process in list(getattr(pool, "_processes", {}).values()):
+        for process in processes:
             process.terminate()  # in-flight trials are lost anyway: do not wait for them
         raise
     else:

@@ -446,9 +446,9 @@ def _key_places(lines: list[str]) -> dict[str, tuple[int, int]]:
     for number, line in enumerate(lines, 1):
         header = _HEADER.match(line)
         if header:
-            table = ".".join(part.strip().strip("\"'") for part in _split_dotted(
-                header.group(1)))
-            places.setdefault(table, (number, line.index(header.group(1)) + 1))
+            parts = [part.strip().strip("\"'") for part in _split_dotted(header.group(1))]
+            table = ".".join(parts)
+            places.setdefault(table, (number, line.rindex(parts[-1]) + 1))  # at its last part
             continue
         key = _KEY.match(line)
         if key:

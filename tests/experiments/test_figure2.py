@@ -1,0 +1,99 @@
+"""The shipped Figure 2 experiments, a few trials of each: every trace satisfies line 8 of
+Algorithm 1 and every episode's case of Theorem 2's proof is consistent; and the dead-end
+option beyond the paper (``explore_dead_ends``) does what it says."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from strips_apprentice import load
+from strips_apprentice.agent import Agent, AgentSettings, LearningEnvironment
+from strips_apprentice.experiments import (
+    CASES,
+    ResultStore,
+    load_experiment,
+    process_pool,
+    run_experiments,
+    study_files,
+)
+from strips_apprentice.experiments.summary import summarize
+from strips_apprentice.learning import FALSE
+
+
+@pytest.mark.slow
+def test_figure2_trials_keep_the_trace_rule_and_the_cases_of_theorem_2(tmp_path: Path) -> None:
+    experiments = [load_experiment(f).with_trials(1) for f in study_files("figure2")]
+    assert experiments
+    with ResultStore(tmp_path) as store, process_pool(2) as pool:
+        run_experiments(experiments, store, pool, show_progress=False)
+        summaries = summarize(store, "figure2")
+        episodes = store.episodes()
+    assert all(row["theorem_case"] in CASES for row in episodes)
+    for s in summaries:
+        assert s.violations == (), s.violations
+        assert sum(s.cases.values()) == s.trials * s.episodes  # one case per episode
+        traced = sum(n for case, n in s.cases.items()
+                     if case.endswith("-trace") and not case.endswith("-no-trace"))
+        assert traced == sum(s.traces)
+        assert s.cases.get("explain-no-trace", 0) == 0
+        if s.agent == "kwik":
+            assert sum(s.traces) == 0  # KWIK never gets a trace (section 4.2)
+        else:
+            assert min(s.traces) >= 1  # MBP and KWIK-MBP: the first episode's trace
+
+
+def fresh_agent(explore: bool) -> tuple[LearningEnvironment, Agent]:
+    loaded = load("blocksworld", "p3")
+    assert loaded.problem is not None
+    env = LearningEnvironment(loaded.domain, loaded.problem, 1.0, 100)
+    return env, Agent(env, AgentSettings.preset("kwik-mbp", explore_dead_ends=explore))
+
+
+def test_dead_end_actions_rotate_through_the_attempts_that_could_change_the_state() -> None:
+    env, agent = fresh_agent(True)
+    s0 = env.initial_state
+    # before any positive example MBP predicts "not applicable" everywhere: s0 is a believed
+    # dead end, and the agent tries every attempt that could change it, one after the other
+    rows = slice(int(env.layout.state_ptr[s0]), int(env.layout.state_ptr[s0]) + env.n_actions)
+    assert np.all(agent.pre_codes[rows][~agent.row_noop[rows]] == FALSE)
+    changing = set(np.flatnonzero(~env.no_op[s0]).tolist())
+    tried = [agent.act(s0, 100) for _ in range(len(changing))]
+    assert set(tried) == changing
+    # the plan is unchanged by the option
+    _, plain = fresh_agent(False)
+    assert plain.expected_utility() == agent.expected_utility()
+    assert plain.act(s0, 100) not in tried[1:2] or len(changing) == 1
+
+
+def test_no_dead_end_where_an_action_is_believed_to_apply() -> None:
+    env, agent = fresh_agent(True)
+    s0 = env.initial_state
+    start = int(env.layout.state_ptr[s0])
+    applicable = int(np.flatnonzero(env.applicable[s0])[0])
+    agent.pre_codes[start + applicable] = 1  # TRUE
+    assert agent.dead_end_action(s0) is None
+    goal = int(np.flatnonzero(env.goal)[0])
+    assert agent.dead_end_action(goal) is None
+
+
+@pytest.mark.slow
+def test_the_dead_end_option_speeds_kwik_mbp_up_at_5_blocks(tmp_path: Path) -> None:
+    (path,) = [p for p in study_files("dead-ends")]
+    experiment = dataclasses.replace(load_experiment(path).with_trials(3),
+                                     problems=("p5",), problem_ids=("p5",))
+    assert experiment.problem_ids == ("p5",)
+    with ResultStore(tmp_path) as store, process_pool(2) as pool:
+        run_experiments([experiment], store, pool, show_progress=False)
+        by_agent = {s.agent: s for s in summarize(store)}
+    plain, remedy = by_agent["kwik-mbp"], by_agent["kwik-mbp-dead-ends"]
+    assert remedy.violations == () and plain.violations == ()
+    # measured over 30 trials: the first episode whose plan is worth V_T - epsilon falls
+    # from a median of about 28 to about 5 (docs/figure2.md)
+    assert all(f is not None for f in remedy.first_near)
+    assert np.median(remedy.first_near) + 10 < np.median(
+        [40 if f is None else f for f in plain.first_near])
+    assert np.mean(remedy.below) < 0.5 * np.mean(plain.below)

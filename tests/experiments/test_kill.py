@@ -1,0 +1,78 @@
+"""A real SIGKILL of ``experiment`` midway, then the same command again: the records of an
+uninterrupted run, and a database that opened all along."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from strips_apprentice.experiments import ResultStore, load_experiment, process_pool, \
+    run_experiments
+
+from .conftest import comparable, write_tiny
+
+ROOT = Path(__file__).resolve().parents[2]
+TRIALS = 30  # 60 trials of about 30 ms: long enough to be killed midway
+
+
+def command(path: Path, out: Path) -> list[str]:
+    return [sys.executable, "-m", "strips_apprentice", "experiment", str(path), "--out",
+            str(out), "--workers", "2", "--no-plot"]
+
+
+def finished(database: Path) -> int:
+    if not database.exists():
+        return 0
+    try:
+        with sqlite3.connect(database, timeout=5) as db:
+            return int(db.execute("SELECT count(*) FROM trials").fetchone()[0])
+    except sqlite3.OperationalError:  # the tables are not there yet
+        return 0
+
+
+@pytest.mark.slow
+def test_sigkill_midway_then_the_same_command_ends_with_the_uninterrupted_records(
+        tmp_path: Path) -> None:
+    path = write_tiny(tmp_path, TRIALS)
+    out = tmp_path / "killed"
+    database = out / "results.sqlite"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    # the whole process group (the runner and its workers) gets SIGKILL, as from the OOM
+    # killer or `kill -9` of a job
+    process = subprocess.Popen(command(path, out), cwd=tmp_path, env=env,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                               start_new_session=True)
+    deadline = time.monotonic() + 60
+    while finished(database) < 3 and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.005)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    done = finished(database)
+    assert process.returncode == -signal.SIGKILL
+    assert 3 <= done < 2 * TRIALS, done  # killed midway
+    # the database opens and holds whole trials only
+    with ResultStore(out) as store:
+        trials = store.trials()
+        episodes = store.episodes()
+    assert len(trials) == done and len(episodes) == 4 * done
+    again = subprocess.run(command(path, out), cwd=tmp_path, env=env, capture_output=True,
+                           text=True, timeout=120)
+    assert again.returncode == 0, again.stderr
+    assert f"{2 * TRIALS - done} trials run, {done} already there" in again.stderr
+    reference = reference_records(path, tmp_path / "reference")
+    with ResultStore(out) as store:
+        assert comparable(store.episodes()) == reference
+
+
+def reference_records(path: Path, out: Path) -> list[dict[str, Any]]:
+    with ResultStore(out) as store, process_pool(2) as pool:
+        run_experiments([load_experiment(path)], store, pool, show_progress=False)
+        return comparable(store.episodes())
