@@ -14,8 +14,12 @@ from typing import Any
 
 import pytest
 
-from strips_apprentice.experiments import ResultStore, load_experiment, process_pool, \
-    run_experiments
+from strips_apprentice.experiments import (
+    ResultStore,
+    load_experiment,
+    process_pool,
+    run_experiments,
+)
 
 from .conftest import comparable, write_tiny
 
