@@ -482,7 +482,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if args.trials is not None:
         experiments = [e.with_trials(args.trials) for e in experiments]
     studies = {e.study for e in experiments}
-    label = next(iter(studies)) if len(studies) == 1 and None not in studies else label
+    study = next(iter(studies)) if len(studies) == 1 else None
+    label = study or label
     out = args.out or Path("results") / label
     if args.dask_scheduler or args.dask_local:
         executor = dask_executor(args.dask_scheduler, args.dask_local)
@@ -490,7 +491,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
                  else f"a local Dask cluster of {args.dask_local} workers")
     else:
         executor = process_pool(args.workers)
-        where = f"a pool of {args.workers or os.cpu_count() or 1} processes"
+        workers = args.workers or os.cpu_count() or 1
+        where = f"a pool of {workers} process{'es' if workers > 1 else ''}"
     with ResultStore(out) as store:
         pending = sum(e.trials * len(e.agents) * len(e.problems) for e in experiments)
         print(f"{len(experiments)} experiment(s), {pending} trials, on {where}; results in "
@@ -516,8 +518,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
     with ResultStore(args.out, create=False) as store:
         studies = {e["study"] for e in store.experiments()}
-        name = args.study or (next(iter(studies)) if len(studies) == 1 and None not in studies
-                              else "results")
+        name = args.study or (next(iter(studies)) if len(studies) == 1 else None) or "results"
         _export_and_plot(store, args.export_csv, args.output or args.out / f"{name}.png",
                          args.study)
     return 0

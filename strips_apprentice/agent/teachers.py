@@ -164,10 +164,18 @@ class Teacher:
             return evaluate_policy(mdp, self.weights(1), env.gamma)
         values: np.ndarray = np.zeros(mdp.n_states)
         row_state = mdp.row_state
+        # back up only the rows the teacher uses (a stage's chosen rows and their twins), each
+        # stage's slice of the model built once
+        sliced: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, object]] = {}
         for steps_to_go in range(1, int(env.horizon) + 1):
-            q = mdp.expected_reward + env.gamma * (mdp.transition_matrix @ values)
-            rows, w = self._sparse_weights(min(steps_to_go, len(self.stages)))
-            values = np.bincount(row_state[rows], weights=w * q[rows], minlength=mdp.n_states)
+            stage = min(steps_to_go, len(self.stages))
+            if stage not in sliced:
+                rows, w = self._sparse_weights(stage)
+                sliced[stage] = (row_state[rows], w, mdp.expected_reward[rows],
+                                 mdp.transition_matrix[rows])
+            states, w, reward, transitions = sliced[stage]
+            q = reward + env.gamma * (transitions @ values)  # type: ignore[operator]
+            values = np.bincount(states, weights=w * q, minlength=mdp.n_states)
         return values
 
     def act(self, state: int, steps_to_go: int, rng: np.random.Generator) -> int:

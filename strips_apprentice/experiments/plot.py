@@ -151,12 +151,12 @@ def plot_results(store: ResultStore, output: str | Path, study: str | None = Non
                               label="teacher: e V_T(s0)")
         for row, label in enumerate(traced, start=2):
             ax = axes[row][col]
-            series = panel.series.get(label)
-            if series is None:
+            traces = panel.series.get(label)
+            if traces is None:
                 ax.text(0.5, 0.5, f"no {label} trials", ha="center", va="center",
                         transform=ax.transAxes, color="grey")
                 continue
-            share = np.nanmean(series.traces, axis=0)
+            share = np.nanmean(traces.traces, axis=0)
             ax.bar(np.arange(1, len(share) + 1), share, width=0.8, color=colour[label])
             ax.set_ylim(0, 1.05)
         axes[-1][col].set_xlabel("episode")

@@ -17,6 +17,7 @@ import dataclasses
 import math
 import os
 import signal
+import threading
 import time
 from collections import OrderedDict
 from collections.abc import Iterator, Sequence
@@ -184,17 +185,25 @@ def run_experiments(experiments: Sequence[Experiment], store: ResultStore,
 
 
 # ---------------------------------------------------------------------- executors
-def _ignore_interrupts() -> None:
+def _start_worker(parent: int) -> None:
     # Ctrl-C reaches the whole process group: only the parent, which owns the database,
     # handles it; the workers are shut down by it
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:  # a parent killed outright (SIGKILL) cannot shut its pool down
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
 @contextlib.contextmanager
 def process_pool(workers: int | None = None) -> Iterator[cf.Executor]:
     """A process pool of ``workers`` processes (default: every core)."""
     workers = workers or os.cpu_count() or 1
-    pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+    pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_start_worker,
+                                  initargs=(os.getpid(),))
     try:
         yield pool
     except BaseException:

@@ -70,7 +70,11 @@ def summarize(store: ResultStore, study: str | None = None) -> list[AgentSummary
 def _agent_summary(experiment: str, problem: str, agent: str,
                    trials: dict[int, list[dict[str, Any]]], protocol: str, epsilon: float,
                    k: float) -> AgentSummary:
-    traces, first, below, last, growth = [], [], [], [], []
+    traces: list[int] = []
+    first: list[int | None] = []
+    below: list[int] = []
+    last: list[float] = []
+    growth: list[float] = []
     cases: Counter[str] = Counter()
     rows_all = []
     for rows in trials.values():

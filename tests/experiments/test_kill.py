@@ -3,6 +3,7 @@ uninterrupted run, and a database that opened all along."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sqlite3
@@ -23,6 +24,7 @@ from strips_apprentice.experiments import (
 
 from .conftest import comparable, write_tiny
 
+psutil = pytest.importorskip("psutil")  # installed with distributed (the test extra)
 ROOT = Path(__file__).resolve().parents[2]
 TRIALS = 30  # 60 trials of about 30 ms: long enough to be killed midway
 
@@ -49,19 +51,28 @@ def test_sigkill_midway_then_the_same_command_ends_with_the_uninterrupted_record
     out = tmp_path / "killed"
     database = out / "results.sqlite"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    # the whole process group (the runner and its workers) gets SIGKILL, as from the OOM
-    # killer or `kill -9` of a job
+    # the runner gets SIGKILL (as from the OOM killer or `kill -9`); its workers, left
+    # without a parent, must end by themselves
     process = subprocess.Popen(command(path, out), cwd=tmp_path, env=env,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                start_new_session=True)
-    deadline = time.monotonic() + 60
-    while finished(database) < 3 and time.monotonic() < deadline and process.poll() is None:
-        time.sleep(0.005)
-    os.killpg(process.pid, signal.SIGKILL)
-    process.wait()
-    done = finished(database)
-    assert process.returncode == -signal.SIGKILL
-    assert 3 <= done < 2 * TRIALS, done  # killed midway
+    try:
+        deadline = time.monotonic() + 60
+        while finished(database) < 3 and time.monotonic() < deadline and \
+                process.poll() is None:
+            time.sleep(0.005)
+        workers = psutil.Process(process.pid).children()
+        os.kill(process.pid, signal.SIGKILL)
+        process.wait()
+        done = finished(database)
+        assert process.returncode == -signal.SIGKILL
+        assert 3 <= done < 2 * TRIALS, done  # killed midway
+        assert len(workers) == 2
+        _, alive = psutil.wait_procs(workers, timeout=20)
+        assert not alive  # no orphaned worker is left behind
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGKILL)
     # the database opens and holds whole trials only
     with ResultStore(out) as store:
         trials = store.trials()
