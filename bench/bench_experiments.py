@@ -50,9 +50,12 @@ def episodes(out: Path) -> list[dict[str, object]]:
         return [{k: v for k, v in r.items() if k != "seconds"} for r in store.episodes()]
 
 
-def cpu_seconds(out: Path) -> float:
+def trial_seconds(out: Path) -> tuple[float, float]:
+    """The trials' own wall and CPU seconds, summed."""
     with ResultStore(out, create=False) as store:
-        return sum(float(t["seconds"]) for t in store.trials())
+        trials = store.trials()
+    return (sum(float(t["seconds"]) for t in trials),
+            sum(float(t["info"].get("cpu_seconds", "nan")) for t in trials))
 
 
 def main() -> None:
@@ -71,7 +74,8 @@ def main() -> None:
         n = args.speedup_trials
         trials = sum(n * len(e.agents) * len(e.problems) for e in experiments)
         print(f"\nTable 1: --trials {n} ({trials} trials), 1 worker against 2")
-        head = f"{'workers':>7} {'wall s':>8} {'trial s (sum)':>13} {'speed-up':>8}"
+        head = (f"{'workers':>7} {'wall s':>8} {'trial s (sum)':>13} {'trial CPU s':>11} "
+                f"{'speed-up':>8}")
         print(head + "\n" + "-" * len(head))
         with tempfile.TemporaryDirectory() as tmp:
             walls, records = {}, {}
@@ -79,7 +83,8 @@ def main() -> None:
                 out = Path(tmp) / f"w{workers}"
                 walls[workers] = timed_run(args.study, out, workers, n)
                 records[workers] = episodes(out)
-                print(f"{workers:>7} {walls[workers]:>8.1f} {cpu_seconds(out):>13.1f} "
+                wall, cpu = trial_seconds(out)
+                print(f"{workers:>7} {walls[workers]:>8.1f} {wall:>13.1f} {cpu:>11.1f} "
                       f"{walls[1] / walls[workers]:>8.2f}", flush=True)
             ratio = walls[1] / walls[2]
             print(f"same records: {records[1] == records[2]}; speed-up {ratio:.2f} (target "
@@ -92,9 +97,11 @@ def main() -> None:
         if existing.exists():
             sys.exit(f"{existing} exists: the full run would only resume it; remove it first")
         wall = timed_run(args.study, args.full_out, args.workers, None)
-        head = f"{'trials':>6} {'wall s':>8} {'trial s (sum)':>13} {'target':>8}"
+        head = (f"{'trials':>6} {'wall s':>8} {'trial s (sum)':>13} {'trial CPU s':>11} "
+                f"{'target':>8}")
         print(head + "\n" + "-" * len(head))
-        print(f"{trials:>6} {wall:>8.1f} {cpu_seconds(args.full_out):>13.1f} "
+        summed, cpu = trial_seconds(args.full_out)
+        print(f"{trials:>6} {wall:>8.1f} {summed:>13.1f} {cpu:>11.1f} "
               f"{'met' if wall <= 600 else 'MISSED':>8}")
         with ResultStore(args.full_out, create=False) as store:
             by = {}

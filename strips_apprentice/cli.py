@@ -7,6 +7,7 @@ input, 2 on bad usage; a traceback only with ``--debug``.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import math
 import os
@@ -508,8 +509,12 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         print(f"{summary.ran} trials run, {summary.skipped} already there, in "
               f"{summary.seconds:.1f} s", file=sys.stderr)
         print(format_summary(summarize(store)))
-        _export_and_plot(store, args.export_csv,
-                         None if args.no_plot else args.plot or out / f"{label}.png", None)
+        figure = None if args.no_plot else args.plot or out / f"{label}.png"
+        if figure is not None and importlib.util.find_spec("matplotlib") is None:
+            print("warning: no figure, matplotlib is not installed (pip install "
+                  "'strips_apprentice[plot]'; then: plot DIR)", file=sys.stderr)
+            figure = None
+        _export_and_plot(store, args.export_csv, figure, None)
     return 0
 
 

@@ -81,7 +81,7 @@ class TrialResult:
 
 def run_trial(experiment: Experiment, key: TrialKey, version: str) -> TrialResult:
     """Run one trial (in whatever process the executor chose)."""
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     env, teacher = _world(experiment, key.problem)
     spec = experiment.agent(key.agent)
     settings = spec.settings()
@@ -110,7 +110,7 @@ def run_trial(experiment: Experiment, key: TrialKey, version: str) -> TrialResul
         "states": len(env.states), "ground_actions": env.n_actions, "gamma": env.gamma,
         "horizon": None if math.isinf(env.horizon) else env.horizon,
         "hidden": list(env.hidden), "protocol": dataclasses.asdict(protocol),
-        "observed_steps": agent.counts.steps}
+        "observed_steps": agent.counts.steps, "cpu_seconds": time.process_time() - cpu}
     trial = names | {"seed": f"{seed.entropy} {list(seed.spawn_key)}",
                      "seconds": time.perf_counter() - start, "version": version,
                      "info": info}

@@ -264,7 +264,7 @@ class _Checker:
                     raise self.error("hidden", f"cannot hide '{h}'{suggest(str(h), HIDDEN)} "
                                                f"(hidden parts are {', '.join(HIDDEN)})")
             hidden = tuple(data["hidden"])
-        gamma = data.get("gamma")
+        gamma = float(data["gamma"]) if "gamma" in data else None
         if gamma is not None and not 0 <= gamma <= 1:
             raise self.error("gamma", f"the discount must be in [0, 1], not {gamma}")
         horizon = self.horizon(data["horizon"]) if "horizon" in data else None
