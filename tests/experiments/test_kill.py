@@ -91,3 +91,31 @@ def reference_records(path: Path, out: Path) -> list[dict[str, Any]]:
     with ResultStore(out) as store, process_pool(2) as pool:
         run_experiments([load_experiment(path)], store, pool, show_progress=False)
         return comparable(store.episodes())
+
+
+@pytest.mark.slow
+def test_sigint_stops_with_a_message_and_exit_130_and_the_run_resumes(tmp_path: Path) -> None:
+    path = write_tiny(tmp_path, TRIALS)
+    out = tmp_path / "interrupted"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    process = subprocess.Popen(command(path, out), cwd=tmp_path, env=env,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while finished(out / "results.sqlite") < 3 and time.monotonic() < deadline and \
+                process.poll() is None:
+            time.sleep(0.005)
+        process.send_signal(signal.SIGINT)  # Ctrl-C, to the runner alone
+        _, stderr = process.communicate(timeout=60)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGKILL)
+    assert process.returncode == 130, stderr
+    done = finished(out / "results.sqlite")
+    assert f"interrupted: {done} of {2 * TRIALS} trials are in" in stderr
+    assert "Traceback" not in stderr
+    again = subprocess.run(command(path, out), cwd=tmp_path, env=env, capture_output=True,
+                           text=True, timeout=120)
+    assert again.returncode == 0, again.stderr
+    assert f"{2 * TRIALS - done} trials run, {done} already there" in again.stderr
