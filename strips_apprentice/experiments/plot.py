@@ -160,7 +160,7 @@ def plot_results(store: ResultStore, output: str | Path, study: str | None = Non
             ax.bar(np.arange(1, len(share) + 1), share, width=0.8, color=colour[label])
             ax.set_ylim(0, 1.05)
         axes[-1][col].set_xlabel("episode")
-        axes[0][col].legend(fontsize=7, loc="lower right")
+        axes[0][col].legend(fontsize=7, loc="best")
     row_names = ["U_A(s0)", "cumulative reward"] + [f"traces: {t}" for t in traced]
     for row, name in enumerate(row_names):
         axes[row][0].set_ylabel(f"({letters[row]}) {name}", fontsize=9)
