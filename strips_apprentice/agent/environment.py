@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from strips_apprentice.agent.bounds import value_bounds
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import DEFAULT_MAX_STATES, ArrayMDP, ground, reachable_mdp
 from strips_apprentice.grounding.reachability import StateIndex, state_keys
@@ -120,8 +121,13 @@ class LearningEnvironment:
         self.reaches_goal = reaches_goal
         self.outcome_reward = self.outcome_reward + step + goal_reward * reaches_goal
         self.step_reward = step
-        self.rmax = rmax if rmax is not None else max(0.0, float(self.outcome_reward.max(
-            initial=0.0)), step)
+        # the trap's rewards: the optimistic bound of agent/bounds.py, or R_max if given
+        self.bounds = value_bounds(step_reward=step, goal_reward=goal_reward,
+                                   effect_rewards=self.effect_reward, gamma=gamma,
+                                   horizon=horizon)
+        if rmax is not None:
+            self.bounds = self.bounds.with_rmax(rmax)
+        self.rmax = self.bounds.trap_reward
         k_valid = np.arange(k)[None, None, :] < self.n_outcomes[None, :, None]
         same = (self.successor == np.arange(n_s)[:, None, None]) & (
             self.outcome_reward == step)
@@ -144,7 +150,8 @@ class LearningEnvironment:
         row_action = np.concatenate([np.tile(np.arange(n_a, dtype=np.int32), len(row_states)),
                                      [0]]).astype(np.int32)
         next_state = np.full((n_rows, slots), n_s, dtype=np.int32)
-        reward = np.full((n_rows, slots), self.rmax)
+        reward = np.full((n_rows, slots), self.bounds.trap_entry)
+        reward[-1] = self.bounds.trap_reward  # the trap's own row
         succ = self.successor[row_states].reshape(-1, k)
         next_state[:-1, :k] = np.where(succ >= 0, succ, n_s)
         reward[:-1, :k] = self.outcome_reward[row_states].reshape(-1, k)

@@ -18,11 +18,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
 from strips_apprentice.agent.agents import Agent
+from strips_apprentice.agent.bounds import ValueBounds, trace_warning
 from strips_apprentice.agent.teachers import Teacher
 from strips_apprentice.errors import ProtocolError
 
@@ -57,8 +58,12 @@ class EpisodeRecord:
 
 @dataclass(frozen=True)
 class ProtocolSettings:
+    """The protocol and its tolerance. ``epsilon`` None means ``EPSILON_FRACTION`` (10%) of the
+    problem's value range V_max - V_min (:mod:`strips_apprentice.agent.bounds`), fixed by
+    :meth:`resolved` when a run starts."""
+
     protocol: str = "value"
-    epsilon: float = 1.0
+    epsilon: float | None = None
     k: float = 2.0
     observe_episodes: int = 5
 
@@ -66,7 +71,7 @@ class ProtocolSettings:
         if self.protocol not in PROTOCOLS:
             raise ProtocolError(f"unknown protocol '{self.protocol}' "
                                 f"(one of {', '.join(PROTOCOLS)})")
-        if self.epsilon <= 0:
+        if self.epsilon is not None and self.epsilon <= 0:
             raise ProtocolError(f"epsilon must be positive, not {self.epsilon}")
         minimum = 4 if self.protocol == "observation" else 2
         if self.k < minimum:
@@ -75,10 +80,33 @@ class ProtocolSettings:
         if self.observe_episodes < 1:
             raise ProtocolError("the observation phase needs at least one episode")
 
+    def resolved(self, bounds: ValueBounds) -> ProtocolSettings:
+        """These settings with the default epsilon made a number: 10% of the value range."""
+        if self.epsilon is not None:
+            return self
+        return replace(self, epsilon=bounds.default_epsilon())
+
+    @property
+    def tolerance(self) -> float:
+        """epsilon (once :meth:`resolved`)."""
+        if self.epsilon is None:
+            raise ProtocolError("epsilon is unset: resolve the settings against the problem's "
+                                "value bounds first (ProtocolSettings.resolved)")
+        return self.epsilon
+
     @property
     def threshold_margin(self) -> float:
         """((k-1)/k) epsilon: how far below V_T the agent's estimate must be for a trace."""
-        return (self.k - 1) / self.k * self.epsilon
+        return (self.k - 1) / self.k * self.tolerance
+
+    def warnings(self, teacher_value: float | None, bounds: ValueBounds) -> list[str]:
+        """Why these settings may say nothing on this problem (an empty list if they do)."""
+        if teacher_value is None or self.protocol == "autonomous":
+            return []
+        margin = self.tolerance if self.protocol == "no-communication" else \
+            self.threshold_margin
+        message = trace_warning(teacher_value, margin, bounds)
+        return [message] if message else []
 
 
 def _steps(horizon: float) -> int:
@@ -122,6 +150,7 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
     """Run ``episodes`` episodes of the protocol; one record per episode."""
     if settings.protocol != "autonomous" and teacher is None:
         raise ProtocolError(f"the {settings.protocol} protocol needs a teacher")
+    settings = settings.resolved(agent.env.bounds)
     v_t = teacher.value() if teacher is not None and settings.protocol != "autonomous" else None
     records: list[EpisodeRecord] = []
     phase_returns: list[float] = []
@@ -129,7 +158,7 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
         u_a = agent.expected_utility()
         u_t = None
         if settings.protocol == "value" and teacher is not None and agent.model is not None:
-            u_t = float(teacher.values(agent.model)[agent.env.initial_state])
+            u_t = teacher.value_in(agent.model)
         threshold = None if v_t is None else v_t - settings.threshold_margin
         trace = False
         if settings.protocol == "value" and threshold is not None and u_a < threshold:
@@ -138,7 +167,7 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
             trace = True
         ret, steps = run_episode(agent, rng)
         if settings.protocol == "no-communication" and v_t is not None:
-            threshold = v_t - settings.epsilon
+            threshold = v_t - settings.tolerance
             if ret < threshold:
                 assert teacher is not None
                 give_trace(teacher, agent, rng)
@@ -152,7 +181,7 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
                     trace = True
                 phase_returns = []
         total = agent.counts.total
-        undervalued = u_t is not None and v_t is not None and u_t < v_t - settings.epsilon / \
+        undervalued = u_t is not None and v_t is not None and u_t < v_t - settings.tolerance / \
             settings.k
         record = EpisodeRecord(episode, u_a, v_t, trace, ret, steps, total.dont_knows,
                                total.mistakes, total.pessimistic, agent.counts.replans, threshold,

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.sparse as sp
 
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.errors import ProtocolError
@@ -46,7 +47,10 @@ class Teacher:
             raise ProtocolError(f"unknown teacher policy '{spec.policy}' (optimal or rules)")
         self.n_rows = lay.row_ptr.size - 1
         self._value: float | None = None
+        self._value_in: tuple[ArrayMDP, float] | None = None
         self._stage_weights: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._used: tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] | None \
+            = None
 
     # ------------------------------------------------------------------ construction
     def _twins(self) -> np.ndarray:
@@ -155,20 +159,45 @@ class Teacher:
             self._value = float(self.values()[self.env.initial_state])
         return self._value
 
+    def value_in(self, mdp: ArrayMDP) -> float:
+        """U_T(s0): the teacher's policy valued exactly in ``mdp`` (the agent's mixed model),
+        computed once per model: the agent builds a new one only when a prediction changed."""
+        cached = self._value_in
+        if cached is None or cached[0] is not mdp:
+            cached = (mdp, float(self.values(mdp)[self.env.initial_state]))
+            self._value_in = cached
+        return cached[1]
+
     def values(self, mdp: ArrayMDP | None = None) -> np.ndarray:
         """The teacher's values on the true model, or on any model of the same layout (the
-        agent's mixed model: U_T, the value of the teacher's policy in the agent's model)."""
+        agent's mixed model: U_T, the value of the teacher's policy in the agent's model).
+
+        Finite horizons: H backups restricted to the rows the teacher ever uses (its chosen
+        rows and their twins over all stages, a few per state), not the whole model."""
         env = self.env
         mdp = env.true_mdp if mdp is None else mdp
         if math.isinf(env.horizon):
             return evaluate_policy(mdp, self.weights(1), env.gamma)
+        used, stages = self._used_rows()
+        transition, reward = _restricted(mdp, used)
         values: np.ndarray = np.zeros(mdp.n_states)
-        row_state = mdp.row_state
         for steps_to_go in range(1, int(env.horizon) + 1):
-            q = mdp.expected_reward + env.gamma * (mdp.transition_matrix @ values)
-            rows, w = self._sparse_weights(min(steps_to_go, len(self.stages)))
-            values = np.bincount(row_state[rows], weights=w * q[rows], minlength=mdp.n_states)
+            q = reward + env.gamma * (transition @ values)
+            position, state, w = stages[min(steps_to_go, len(stages)) - 1]
+            values = np.bincount(state, weights=w * q[position], minlength=mdp.n_states)
         return values
+
+    def _used_rows(self) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
+        """The rows any stage of the teacher's stochastic policy uses, and per stage (positions
+        among them, their states, their weights); computed once."""
+        if self._used is None:
+            per_stage = [self._sparse_weights(t) for t in range(1, len(self.stages) + 1)]
+            used = np.unique(np.concatenate([rows for rows, _ in per_stage]))
+            row_state = np.repeat(np.arange(len(self.env.layout.state_ptr) - 1),
+                                  np.diff(self.env.layout.state_ptr))
+            self._used = used, [(np.searchsorted(used, rows), row_state[rows], w)
+                                for rows, w in per_stage]
+        return self._used
 
     def act(self, state: int, steps_to_go: int, rng: np.random.Generator) -> int:
         lay = self.env.layout
@@ -178,3 +207,18 @@ class Teacher:
         if twin != action and rng.random() < self.spec.noise:
             return twin
         return action
+
+
+def _restricted(mdp: ArrayMDP, rows: np.ndarray) -> tuple[sp.csr_matrix, np.ndarray]:
+    """(len(rows) x states) transition matrix and expected rewards of those rows of ``mdp``."""
+    starts, ends = mdp.row_ptr[rows], mdp.row_ptr[rows + 1]
+    lengths = ends - starts
+    indptr = np.zeros(len(rows) + 1, dtype=np.int64)
+    np.cumsum(lengths, out=indptr[1:])
+    entries = np.repeat(starts - indptr[:-1], lengths) + np.arange(indptr[-1])
+    probability = mdp.probability[entries]
+    matrix = sp.csr_matrix((probability, mdp.next_state[entries], indptr),
+                           shape=(len(rows), mdp.n_states))
+    reward = np.bincount(np.repeat(np.arange(len(rows)), lengths),
+                         weights=probability * mdp.reward[entries], minlength=len(rows))
+    return matrix, reward

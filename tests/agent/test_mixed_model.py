@@ -62,8 +62,10 @@ def test_the_simulator_follows_the_true_model(loaded: Loaded) -> None:
 
 def test_initial_expected_utilities(loaded: Loaded) -> None:
     env = environment(loaded)
-    # KWIK: every action is "don't know", a step into the trap worth R_max = 0 per step
-    assert Agent(env, AgentSettings.preset("kwik")).expected_utility() == 0.0
+    # KWIK: every action is "don't know", a step into the trap worth the optimistic bound: no
+    # goal reward and -1 a step, so no state is worth more than -1 (one step, then the goal)
+    assert env.bounds.v_max == -1.0
+    assert Agent(env, AgentSettings.preset("kwik")).expected_utility() == -1.0
     # MBP preconditions start false everywhere: the agent can only wait, -1 a step
     assert Agent(env, AgentSettings.preset("mbp")).expected_utility() == -100.0
     assert Agent(env, AgentSettings.preset("kwik-mbp")).expected_utility() == -100.0
@@ -89,11 +91,12 @@ def test_one_trace_makes_kwik_mbp_optimistic_about_probabilities(loaded: Loaded)
     agent = Agent(env, AgentSettings.preset("kwik-mbp"))
     give_trace(teacher, agent, np.random.default_rng(0))
     # the preconditions the trace showed are trusted; the probabilities are unknown: the trap
-    assert agent.expected_utility() == 0.0
+    # (worth -1: one step, then the goal) is entered by the first action
+    assert agent.expected_utility() == -1.0
     assert agent.counts.precondition.pessimistic > 0  # MBP's "false" where the teacher acted
     assert agent.counts.outcome.dont_knows > 0 and agent.counts.outcome.pessimistic == 0
     records = run(agent, teacher, ProtocolSettings("value"), 1, np.random.default_rng(1))
-    assert not records[0].trace  # U_A = 0 >= V_T - epsilon/2
+    assert not records[0].trace  # U_A = -1 >= V_T - epsilon/2
 
 
 def test_agent_settings_are_checked() -> None:

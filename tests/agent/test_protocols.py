@@ -98,18 +98,20 @@ def test_observation_gives_traces_only_after_whole_phases(
 
 def test_observation_lets_an_explorer_explore() -> None:
     # a KWIK-MBP agent on the 3 x 3 grid: the teacher may step in after the first phase, while
-    # the agent explores; phases long enough to learn alone need no trace after that
+    # the agent explores; phases long enough to learn alone need no trace after that (80
+    # episodes: with the tight trap, a don't-know only ties with a goal one step nearer, so the
+    # agent explores less eagerly and 60-episode phases sometimes still hold exploration)
     loaded = load("gridworld", "p3")
     assert loaded.problem is not None
     env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=12,
                               hidden=("probabilities",))
     teacher = Teacher(env, load_teacher(None, loaded))
-    settings = ProtocolSettings("observation", epsilon=1.0, k=4, observe_episodes=60)
+    settings = ProtocolSettings("observation", epsilon=1.0, k=4, observe_episodes=80)
     for seed in range(5):
         agent = Agent(env, AgentSettings.preset("kwik-mbp", granularity="tabular", samples=10))
-        records = run(agent, teacher, settings, 180, np.random.default_rng(seed))
+        records = run(agent, teacher, settings, 240, np.random.default_rng(seed))
         assert_trace_rule(records, settings, teacher.value())
-        assert traces(records) in ([], [60]), traces(records)
+        assert traces(records) in ([], [80]), traces(records)
 
 
 def test_autonomous_never_gives_a_trace(blocks: tuple[LearningEnvironment, Teacher]) -> None:
