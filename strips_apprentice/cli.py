@@ -31,6 +31,7 @@ from strips_apprentice.agent import (
     ProtocolSettings,
     Teacher,
     run,
+    settings_warnings,
 )
 from strips_apprentice.agent.agents import OUTCOME_LEARNERS, PRECONDITION_LEARNERS
 from strips_apprentice.agent.export import export_text
@@ -143,8 +144,9 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--protocol", choices=PROTOCOLS, default="value")
     learn.add_argument("--episodes", type=_positive(int), default=20)
     learn.add_argument("--seed", type=int, default=0)
-    learn.add_argument("--epsilon", type=_positive(float), default=1.0,
-                       help="the teacher's tolerance epsilon (default 1)")
+    learn.add_argument("--epsilon", type=_positive(float), default=None,
+                       help="the teacher's tolerance epsilon (default: 10%% of the problem's "
+                            "value range V_max - V_min)")
     learn.add_argument("--k", type=_positive(float), default=None,
                        help="accuracy factor k (default 2; 4 for the observation protocol)")
     learn.add_argument("--observe-episodes", type=_positive(int), default=5,
@@ -163,8 +165,9 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--kwik-size", type=_positive(int),
                        help="largest KWIK conjunction (default: as large as 200,000 "
                             "hypotheses allow)")
-    learn.add_argument("--rmax", type=float, help="reward of the trap state (default: the "
-                                                  "largest reward, at least 0)")
+    learn.add_argument("--rmax", type=float,
+                       help="R_max: the trap pays it on entry and at every step (default: the "
+                            "optimistic bound from the rewards, the horizon and gamma)")
     learn.add_argument("--gamma", type=_fraction)
     learn.add_argument("--horizon", type=_horizon)
     learn.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES)
@@ -288,16 +291,16 @@ def cmd_learn(args: argparse.Namespace) -> int:
     gamma, horizon = planning_settings(loaded.problem, args.gamma, args.horizon)
     pre, out = AGENTS[args.agent]
     k = args.k if args.k is not None else (4.0 if args.protocol == "observation" else 2.0)
-    protocol = ProtocolSettings(args.protocol, args.epsilon, k, args.observe_episodes)
     env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon, hidden,
                               args.max_states, args.rmax)
+    protocol = ProtocolSettings(args.protocol, args.epsilon, k,
+                                args.observe_episodes).resolved(env.bounds)
     epsilon_t, samples = args.epsilon_t, args.samples
     if args.accuracy == "theory":
         if not 0 < gamma < 1:
             raise UsageError("--accuracy theory needs a discount below 1 (--gamma)")
-        v_max = max(float(np.abs(env.outcome_reward).max(initial=0.0)), abs(env.rmax),
-                    abs(env.step_reward)) / (1 - gamma)
-        theory = AgentSettings.theory(args.epsilon, args.delta, gamma, k, v_max,
+        v_max = max(abs(env.bounds.v_max), abs(env.bounds.v_min))
+        theory = AgentSettings.theory(protocol.tolerance, args.delta, gamma, k, v_max,
                                       env.max_outcomes)
         epsilon_t, samples = theory["epsilon_t"], int(theory["samples"])
     settings = AgentSettings(
@@ -312,15 +315,26 @@ def cmd_learn(args: argparse.Namespace) -> int:
     rng = np.random.default_rng(args.seed)
     text = args.format == "text"
     bar = _progress_bar(args.episodes) if sys.stderr.isatty() else None
+    v_t = teacher.value() if teacher is not None else None
+    threshold = None if v_t is None or args.protocol == "autonomous" else v_t - (
+        protocol.tolerance if args.protocol == "no-communication" else protocol.threshold_margin)
+    notes = settings_warnings(env, protocol, settings, v_t)
+    for note in notes:
+        print(f"warning: {note}", file=sys.stderr)
     if text:
         print(f"domain {loaded.domain.name}, problem {loaded.problem.name}: "
               f"{len(env.states):,} states, {env.n_actions} ground actions; agent "
               f"{args.agent} ({settings.preconditions} preconditions, {settings.outcomes} "
-              f"probabilities, m = {agent.samples}); protocol {args.protocol}, epsilon "
-              f"{protocol.epsilon:g}, k {protocol.k:g}; gamma {gamma:g}, horizon "
-              f"{_format_horizon(horizon)}")
+              f"probabilities, m = {agent.samples}); protocol {args.protocol}, k "
+              f"{protocol.k:g}; gamma {gamma:g}, horizon {_format_horizon(horizon)}")
+        print(f"optimistic bound: {env.bounds.describe()}")
+        origin = "given" if args.epsilon is not None else "10% of the value range"
+        line = f"epsilon {protocol.tolerance:.4g} ({origin}), epsilon_T {settings.epsilon_t:g}"
         if teacher is not None:
-            print(f"teacher {teacher.spec.name}: V_T(s0) = {teacher.value():.4g}")
+            print(f"teacher {teacher.spec.name}: V_T(s0) = {v_t:.4g}")
+        if threshold is not None:
+            line += f"; trace threshold {threshold:.4g}"
+        print(line)
         print(f"{'episode':>7} {'U_A(s0)':>10} {'V_T(s0)':>10} {'trace':>5} {'return':>9} "
               f"{'steps':>6} {'K':>6} {'M':>6} {'P':>6}")
 
@@ -351,10 +365,16 @@ def cmd_learn(args: argparse.Namespace) -> int:
                      "hidden": list(env.hidden), "protocol": args.protocol,
                      "teacher": teacher.spec.name if teacher else None,
                      "epsilon": protocol.epsilon, "k": protocol.k, "samples": agent.samples,
+                     "trace_threshold": threshold,
+                     "bound": {"v_max": env.bounds.v_max, "v_min": env.bounds.v_min,
+                               "trap_entry": env.bounds.trap_entry,
+                               "trap_reward": env.bounds.trap_reward,
+                               "source": env.bounds.source},
                      "epsilon_t": settings.epsilon_t, "delta": settings.delta,
                      "gamma": gamma, "horizon": None if math.isinf(horizon) else int(horizon),
                      "seed": args.seed, "episodes": args.episodes},
-        "teacher_value": teacher.value() if teacher else None,
+        "teacher_value": v_t,
+        "warnings": notes,
         "replans": agent.counts.replans,
         "episodes": [r.as_json() for r in records],
     }, indent=2))

@@ -9,10 +9,11 @@ from strips_apprentice.agent.protocols import (
     give_trace,
     run,
     run_episode,
+    settings_warnings,
 )
 from strips_apprentice.agent.teachers import Teacher
 from strips_apprentice.model import Rule, TeacherSpec
 
 __all__ = ["AGENTS", "HIDDEN", "PROTOCOLS", "Agent", "AgentSettings", "EpisodeRecord",
            "LearningEnvironment", "ProtocolSettings", "Rule", "Teacher", "TeacherSpec",
-           "give_trace", "run", "run_episode"]
+           "give_trace", "run", "run_episode", "settings_warnings"]

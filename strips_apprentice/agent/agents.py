@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from strips_apprentice.agent.compact import compact_layout
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import ArrayMDP
@@ -162,6 +163,7 @@ class Agent:
             self._predict_preconditions(name)
         self.solution: Solution | None = None
         self.model: ArrayMDP | None = None
+        self.mixed: np.ndarray | None = None
         self.values: np.ndarray | None = None
         self._dirty = True
 
@@ -225,7 +227,8 @@ class Agent:
         if not self._dirty and self.solution is not None:
             return self.solution
         env = self.env
-        self.model = env.layout.mdp(self.mixed_probabilities())
+        self.mixed = self.mixed_probabilities()  # on the layout: U_T is valued in it
+        self.model = compact_layout(env.layout, self.mixed).mdp  # duplicate rows merged
         if math.isinf(env.horizon):
             self.solution = value_iteration(self.model, env.gamma, initial_values=self.values)
             self.values = self.solution.values

@@ -22,8 +22,9 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from strips_apprentice.agent.agents import Agent
-from strips_apprentice.agent.bounds import ValueBounds, trace_warning
+from strips_apprentice.agent.agents import Agent, AgentSettings
+from strips_apprentice.agent.bounds import ValueBounds, accuracy_warning, trace_warning
+from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.agent.teachers import Teacher
 from strips_apprentice.errors import ProtocolError
 
@@ -109,6 +110,18 @@ class ProtocolSettings:
         return [message] if message else []
 
 
+def settings_warnings(env: LearningEnvironment, protocol: ProtocolSettings,
+                      agent: AgentSettings, teacher_value: float | None) -> list[str]:
+    """What makes these settings say nothing on this problem: an epsilon so large that the
+    teacher can never step in, an epsilon_T above the probability of some outcome."""
+    notes = protocol.resolved(env.bounds).warnings(teacher_value, env.bounds)
+    if "probabilities" in env.hidden:
+        note = accuracy_warning(env.probability, agent.epsilon_t, env.layout.action_names)
+        if note:
+            notes.append(note)
+    return notes
+
+
 def _steps(horizon: float) -> int:
     return MAX_EPISODE_STEPS if math.isinf(horizon) else int(horizon)
 
@@ -157,8 +170,8 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
     for episode in range(1, episodes + 1):
         u_a = agent.expected_utility()
         u_t = None
-        if settings.protocol == "value" and teacher is not None and agent.model is not None:
-            u_t = teacher.value_in(agent.model)
+        if settings.protocol == "value" and teacher is not None and agent.mixed is not None:
+            u_t = teacher.value_in(agent.mixed)
         threshold = None if v_t is None else v_t - settings.threshold_margin
         trace = False
         if settings.protocol == "value" and threshold is not None and u_a < threshold:

@@ -15,9 +15,9 @@ import math
 import numpy as np
 import scipy.sparse as sp
 
+from strips_apprentice.agent.compact import compact_layout
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.errors import ProtocolError
-from strips_apprentice.grounding import ArrayMDP
 from strips_apprentice.grounding.conditions import ConditionCompiler, typed_bindings
 from strips_apprentice.model import TeacherSpec
 from strips_apprentice.planning import backward_induction, evaluate_policy, value_iteration
@@ -47,7 +47,7 @@ class Teacher:
             raise ProtocolError(f"unknown teacher policy '{spec.policy}' (optimal or rules)")
         self.n_rows = lay.row_ptr.size - 1
         self._value: float | None = None
-        self._value_in: tuple[ArrayMDP, float] | None = None
+        self._value_in: tuple[np.ndarray, float] | None = None
         self._stage_weights: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._used: tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] | None \
             = None
@@ -83,14 +83,22 @@ class Teacher:
             reward[:-1][forbidden] = FORBIDDEN
         return reward
 
-    def _optimal_stages(self) -> np.ndarray:
+    def _true_probabilities(self) -> np.ndarray:
         env = self.env
-        mdp = env.layout.mdp(env.true_probabilities(), self._planning_reward())
+        return env.true_mdp.probability.reshape(-1, env.layout.slots)
+
+    def _optimal_stages(self) -> np.ndarray:
+        """Layout rows per stage of the optimal policy (planned on the model with duplicate
+        rows merged, which chooses the same rows)."""
+        env = self.env
+        compact = compact_layout(env.layout, self._true_probabilities(), self._planning_reward())
+        mdp = compact.mdp
         if math.isinf(env.horizon):
-            return value_iteration(mdp, env.gamma).policy[None, :]
+            return compact.layout_rows(value_iteration(mdp, env.gamma).policy[None, :])
         solution = backward_induction(mdp, int(env.horizon), env.gamma)
         assert solution.stages is not None or env.horizon == 0
-        return solution.stages if solution.stages is not None else solution.policy[None, :]
+        return compact.layout_rows(solution.stages if solution.stages is not None
+                                   else solution.policy[None, :])
 
     def _rule_policy(self) -> np.ndarray:
         env = self.env
@@ -159,32 +167,39 @@ class Teacher:
             self._value = float(self.values()[self.env.initial_state])
         return self._value
 
-    def value_in(self, mdp: ArrayMDP) -> float:
-        """U_T(s0): the teacher's policy valued exactly in ``mdp`` (the agent's mixed model),
-        computed once per model: the agent builds a new one only when a prediction changed."""
+    def value_in(self, probability: np.ndarray) -> float:
+        """U_T(s0): the teacher's policy valued exactly in the model of these (rows, slots)
+        layout probabilities (the agent's mixed model), computed once per model: the agent
+        builds a new one only when a prediction changed."""
         cached = self._value_in
-        if cached is None or cached[0] is not mdp:
-            cached = (mdp, float(self.values(mdp)[self.env.initial_state]))
+        if cached is None or cached[0] is not probability:
+            cached = (probability, float(self.values(probability)[self.env.initial_state]))
             self._value_in = cached
         return cached[1]
 
-    def values(self, mdp: ArrayMDP | None = None) -> np.ndarray:
-        """The teacher's values on the true model, or on any model of the same layout (the
-        agent's mixed model: U_T, the value of the teacher's policy in the agent's model).
+    def values(self, probability: np.ndarray | None = None) -> np.ndarray:
+        """The teacher's values on the true model, or on the model of any (rows, slots)
+        probabilities on the layout (the agent's mixed model: U_T, the value of the teacher's
+        policy in the agent's model).
 
         Finite horizons: H backups restricted to the rows the teacher ever uses (its chosen
         rows and their twins over all stages, a few per state), not the whole model."""
-        env = self.env
-        mdp = env.true_mdp if mdp is None else mdp
+        env, lay = self.env, self.env.layout
+        probability = self._true_probabilities() if probability is None else probability
+        n_states = lay.n_states + 1  # the trap too
         if math.isinf(env.horizon):
-            return evaluate_policy(mdp, self.weights(1), env.gamma)
+            return evaluate_policy(lay.mdp(probability), self.weights(1), env.gamma)
         used, stages = self._used_rows()
-        transition, reward = _restricted(mdp, used)
-        values: np.ndarray = np.zeros(mdp.n_states)
+        p = probability[used]
+        transition = sp.csr_matrix((p.ravel(), lay.next_state[used].ravel(),
+                                    np.arange(len(used) + 1) * lay.slots),
+                                   shape=(len(used), n_states))
+        reward = (p * lay.reward[used]).sum(axis=1)
+        values: np.ndarray = np.zeros(n_states)
         for steps_to_go in range(1, int(env.horizon) + 1):
             q = reward + env.gamma * (transition @ values)
             position, state, w = stages[min(steps_to_go, len(stages)) - 1]
-            values = np.bincount(state, weights=w * q[position], minlength=mdp.n_states)
+            values = np.bincount(state, weights=w * q[position], minlength=n_states)
         return values
 
     def _used_rows(self) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
@@ -208,17 +223,3 @@ class Teacher:
             return twin
         return action
 
-
-def _restricted(mdp: ArrayMDP, rows: np.ndarray) -> tuple[sp.csr_matrix, np.ndarray]:
-    """(len(rows) x states) transition matrix and expected rewards of those rows of ``mdp``."""
-    starts, ends = mdp.row_ptr[rows], mdp.row_ptr[rows + 1]
-    lengths = ends - starts
-    indptr = np.zeros(len(rows) + 1, dtype=np.int64)
-    np.cumsum(lengths, out=indptr[1:])
-    entries = np.repeat(starts - indptr[:-1], lengths) + np.arange(indptr[-1])
-    probability = mdp.probability[entries]
-    matrix = sp.csr_matrix((probability, mdp.next_state[entries], indptr),
-                           shape=(len(rows), mdp.n_states))
-    reward = np.bincount(np.repeat(np.arange(len(rows)), lengths),
-                         weights=probability * mdp.reward[entries], minlength=len(rows))
-    return matrix, reward
