@@ -327,11 +327,11 @@ def cmd_learn(args: argparse.Namespace) -> int:
               f"{args.agent} ({settings.preconditions} preconditions, {settings.outcomes} "
               f"probabilities, m = {agent.samples}); protocol {args.protocol}, k "
               f"{protocol.k:g}; gamma {gamma:g}, horizon {_format_horizon(horizon)}")
+        if teacher is not None:
+            print(f"teacher {teacher.spec.name}: V_T(s0) = {v_t:.4g}")
         print(f"optimistic bound: {env.bounds.describe()}")
         origin = "given" if args.epsilon is not None else "10% of the value range"
         line = f"epsilon {protocol.tolerance:.4g} ({origin}), epsilon_T {settings.epsilon_t:g}"
-        if teacher is not None:
-            print(f"teacher {teacher.spec.name}: V_T(s0) = {v_t:.4g}")
         if threshold is not None:
             line += f"; trace threshold {threshold:.4g}"
         print(line)

@@ -58,9 +58,15 @@ def test_text_rows(capsys: pytest.CaptureFixture[str]) -> None:
     assert lines[0].startswith("domain blocksworld, problem blocksworld-4: 125 states, "
                                "80 ground actions; agent kwik-mbp")
     assert lines[1] == "teacher half-unreliable: V_T(s0) = -16"
-    assert lines[2].split() == ["episode", "U_A(s0)", "V_T(s0)", "trace", "return", "steps",
+    # -1 a step and no goal reward: nothing is worth more than -1 nor less than -100
+    assert lines[2].startswith("optimistic bound: a don't-know is worth at most -1 from s0")
+    assert lines[2].endswith("values lie in [-100, -1]")
+    # epsilon 10% of 99; the threshold V_T - epsilon/2
+    assert lines[3] == ("epsilon 9.9 (10% of the value range), epsilon_T 0.2; "
+                        "trace threshold -20.95")
+    assert lines[4].split() == ["episode", "U_A(s0)", "V_T(s0)", "trace", "return", "steps",
                                 "K", "M", "P"]
-    rows = [line.split() for line in lines[3:7]]
+    rows = [line.split() for line in lines[5:9]]
     records = library_records("kwik-mbp", 4, 3)
     for row, record in zip(rows, records, strict=True):
         assert len(row) == 9
@@ -72,8 +78,8 @@ def test_text_rows(capsys: pytest.CaptureFixture[str]) -> None:
         assert [int(v) for v in row[5:]] == [record.steps, record.dont_knows, record.mistakes,
                                              record.pessimistic]
     traces = sum(r.trace for r in records)
-    assert lines[7].startswith(f"{traces} traces in 4 episodes;")
-    assert len(lines) == 8
+    assert lines[9].startswith(f"{traces} traces in 4 episodes;")
+    assert len(lines) == 10
 
 
 def test_json_document(capsys: pytest.CaptureFixture[str]) -> None:

@@ -7,6 +7,7 @@ from strips_apprentice.agent.protocols import (
     EpisodeRecord,
     ProtocolSettings,
     give_trace,
+    policy_value,
     run,
     run_episode,
     settings_warnings,
@@ -16,4 +17,4 @@ from strips_apprentice.model import Rule, TeacherSpec
 
 __all__ = ["AGENTS", "HIDDEN", "PROTOCOLS", "Agent", "AgentSettings", "EpisodeRecord",
            "LearningEnvironment", "ProtocolSettings", "Rule", "Teacher", "TeacherSpec",
-           "give_trace", "run", "run_episode", "settings_warnings"]
+           "give_trace", "policy_value", "run", "run_episode", "settings_warnings"]

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+import scipy.sparse as sp
 
 from strips_apprentice.grounding import ArrayMDP
 
@@ -80,3 +81,27 @@ def compact_layout(layout: SlotLayout, probability: np.ndarray,
     """:func:`compact_model` of a model on ``layout`` (its rewards unless ``reward`` is given)."""
     return compact_model(layout.state_ptr, layout.row_action, layout.next_state, probability,
                          layout.reward if reward is None else reward, layout.action_names)
+
+
+def stage_values(layout: SlotLayout, probability: np.ndarray,
+                 stages: list[tuple[np.ndarray, np.ndarray]], gamma: float,
+                 horizon: int) -> np.ndarray:
+    """Exact values, with ``horizon`` steps to go, of a non-stationary stochastic policy on the
+    model of these (rows, slots) layout probabilities: ``stages[t]`` holds (layout rows,
+    weights) with t + 1 steps to go, the last stage used beyond. Backups run over the rows the
+    policy uses (a few per state), not the whole model."""
+    used = np.unique(np.concatenate([rows for rows, _ in stages]))
+    n_states = len(layout.state_ptr) - 1
+    row_state = np.repeat(np.arange(n_states), np.diff(layout.state_ptr))
+    p = probability[used]
+    transition = sp.csr_matrix((p.ravel(), layout.next_state[used].ravel(),
+                                np.arange(len(used) + 1) * p.shape[1]),
+                               shape=(len(used), n_states))
+    reward = (p * layout.reward[used]).sum(axis=1)
+    indexed = [(np.searchsorted(used, rows), row_state[rows], w) for rows, w in stages]
+    values: np.ndarray = np.zeros(n_states)
+    for steps_to_go in range(1, horizon + 1):
+        q = reward + gamma * (transition @ values)
+        position, state, w = indexed[min(steps_to_go, len(indexed)) - 1]
+        values = np.bincount(state, weights=w * q[position], minlength=n_states)
+    return values

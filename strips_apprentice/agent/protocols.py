@@ -24,9 +24,11 @@ import numpy as np
 
 from strips_apprentice.agent.agents import Agent, AgentSettings
 from strips_apprentice.agent.bounds import ValueBounds, accuracy_warning, trace_warning
+from strips_apprentice.agent.compact import stage_values
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.agent.teachers import Teacher
 from strips_apprentice.errors import ProtocolError
+from strips_apprentice.planning import evaluate_policy
 
 PROTOCOLS = ("value", "no-communication", "observation", "autonomous")
 MAX_EPISODE_STEPS = 1000  # cut of an infinite-horizon episode
@@ -120,6 +122,29 @@ def settings_warnings(env: LearningEnvironment, protocol: ProtocolSettings,
         if note:
             notes.append(note)
     return notes
+
+
+def policy_value(agent: Agent) -> float:
+    """V_A(s0): the agent's current plan valued exactly on the true model (what neither the
+    agent nor the teacher of Algorithm 1 knows; for tests and benchmarks)."""
+    solution = agent.plan()
+    env, lay = agent.env, agent.env.layout
+    assert agent.model is not None
+    row_action = agent.model.row_action
+    true = env.true_mdp.probability.reshape(-1, lay.slots)
+
+    def layout_rows(policy: np.ndarray) -> np.ndarray:
+        states = np.flatnonzero(policy >= 0)
+        return lay.row_of(states, row_action[policy[states]])
+
+    if math.isinf(env.horizon):
+        weights = np.zeros(env.true_mdp.n_rows)
+        weights[layout_rows(solution.policy)] = 1.0
+        return float(evaluate_policy(env.true_mdp, weights, env.gamma)[env.initial_state])
+    stages = solution.stages if solution.stages is not None else solution.policy[None, :]
+    weighted = [(rows, np.ones(len(rows))) for rows in map(layout_rows, stages)]
+    return float(stage_values(lay, true, weighted, env.gamma, int(env.horizon))[
+        env.initial_state])
 
 
 def _steps(horizon: float) -> int:

@@ -13,9 +13,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.sparse as sp
 
-from strips_apprentice.agent.compact import compact_layout
+from strips_apprentice.agent.compact import compact_layout, stage_values
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding.conditions import ConditionCompiler, typed_bindings
@@ -49,8 +48,6 @@ class Teacher:
         self._value: float | None = None
         self._value_in: tuple[np.ndarray, float] | None = None
         self._stage_weights: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self._used: tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] | None \
-            = None
 
     # ------------------------------------------------------------------ construction
     def _twins(self) -> np.ndarray:
@@ -186,33 +183,10 @@ class Teacher:
         rows and their twins over all stages, a few per state), not the whole model."""
         env, lay = self.env, self.env.layout
         probability = self._true_probabilities() if probability is None else probability
-        n_states = lay.n_states + 1  # the trap too
         if math.isinf(env.horizon):
             return evaluate_policy(lay.mdp(probability), self.weights(1), env.gamma)
-        used, stages = self._used_rows()
-        p = probability[used]
-        transition = sp.csr_matrix((p.ravel(), lay.next_state[used].ravel(),
-                                    np.arange(len(used) + 1) * lay.slots),
-                                   shape=(len(used), n_states))
-        reward = (p * lay.reward[used]).sum(axis=1)
-        values: np.ndarray = np.zeros(n_states)
-        for steps_to_go in range(1, int(env.horizon) + 1):
-            q = reward + env.gamma * (transition @ values)
-            position, state, w = stages[min(steps_to_go, len(stages)) - 1]
-            values = np.bincount(state, weights=w * q[position], minlength=n_states)
-        return values
-
-    def _used_rows(self) -> tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
-        """The rows any stage of the teacher's stochastic policy uses, and per stage (positions
-        among them, their states, their weights); computed once."""
-        if self._used is None:
-            per_stage = [self._sparse_weights(t) for t in range(1, len(self.stages) + 1)]
-            used = np.unique(np.concatenate([rows for rows, _ in per_stage]))
-            row_state = np.repeat(np.arange(len(self.env.layout.state_ptr) - 1),
-                                  np.diff(self.env.layout.state_ptr))
-            self._used = used, [(np.searchsorted(used, rows), row_state[rows], w)
-                                for rows, w in per_stage]
-        return self._used
+        stages = [self._sparse_weights(t) for t in range(1, len(self.stages) + 1)]
+        return stage_values(lay, probability, stages, env.gamma, int(env.horizon))
 
     def act(self, state: int, steps_to_go: int, rng: np.random.Generator) -> int:
         lay = self.env.layout
