@@ -30,14 +30,6 @@ attained whenever the goal can be entered on the last step after collecting rho 
 (and, with a step cost, by reaching the goal at once). Infinite horizons (gamma < 1) take
 S_inf = 1 / (1 - gamma).
 
-One exception keeps agents from sitting still. Where steps are free (rho = 0, as in every
-goal-probability problem), the exact trap is worth G+ at every steps-to-go, so entering it now
-or after any number of free failed attempts is worth the same, and a planner breaking ties by
-action order may put every don't-know off to the last step (one sample per episode). The trap
-then pays a tiny ``TIE_BREAK`` share of the goal reward per step on top (eta = TIE_BREAK *
-max(G+, 1) / S_H): sooner is worth strictly more, and B_t grows by at most TIE_BREAK * G+ over
-the horizon, so it remains an upper bound.
-
 Where the reward amounts are hidden (learned, not told), the agent cannot compute rho and G+;
 then, as in R-max, a range [lo, hi] holding every transition's reward (goal reward included) is
 assumed known (``reward_range``), and the same argument with rho = hi and G+ = 0 gives the bound.
@@ -59,8 +51,6 @@ import numpy as np
 
 EPSILON_FRACTION = 0.1
 """The default epsilon as a fraction of the value range V_max - V_min."""
-TIE_BREAK = 1e-6
-"""Where steps are free, what the trap adds over the horizon, relative to the goal reward."""
 
 
 def discounted_steps(gamma: float, steps: float) -> float:
@@ -91,8 +81,6 @@ class ValueBounds:
     """rho-: the least one transition pays apart from the goal reward."""
     goal_max: float
     goal_min: float
-    tie_break: float = 0.0
-    """eta, part of ``trap_reward`` (free steps only): not counted in the value range."""
     source: str = "bound"
     """``bound`` (computed from the reward structure) or ``rmax`` (the paper's R_max trap)."""
 
@@ -121,10 +109,7 @@ class ValueBounds:
 
     @property
     def value_range(self) -> float:
-        """V_max - V_min, V_max without the tie-break."""
-        exact = self.v_max - self.gamma * self.tie_break * discounted_steps(
-            self.gamma, self.horizon - 1)
-        return max(exact - self.v_min, 0.0)
+        return max(self.v_max - self.v_min, 0.0)
 
     def default_epsilon(self, fraction: float = EPSILON_FRACTION) -> float:
         """``fraction`` of the value range (1 where the range is empty: all values equal)."""
@@ -135,7 +120,7 @@ class ValueBounds:
         """The paper's trap: R_max on entry and at every step (``--rmax``). Optimistic only if
         R_max bounds every transition's reward; the lower bound takes it into account."""
         return ValueBounds(self.gamma, self.horizon, rmax, rmax, self.step_max,
-                           min(self.step_min, rmax), self.goal_max, self.goal_min, 0.0, "rmax")
+                           min(self.step_min, rmax), self.goal_max, self.goal_min, "rmax")
 
     def describe(self) -> str:
         """One line for a header: the bound, the trap, the range."""
@@ -168,11 +153,8 @@ def value_bounds(*, step_reward: float, goal_reward: float, effect_rewards: np.n
         step_max = step_reward + max(0.0, float(effects.max(initial=0.0)))
         step_min = step_reward + min(0.0, float(effects.min(initial=0.0)))
         goal_max, goal_min = max(goal_reward, 0.0), min(goal_reward, 0.0)
-    eta = 0.0
-    if step_max == 0:  # free steps: sooner must be worth more (see the module docstring)
-        eta = TIE_BREAK * max(goal_max, 1.0) / max(discounted_steps(gamma, horizon), 1.0)
-    return ValueBounds(gamma, horizon, step_max + goal_max, max(step_max, 0.0) + eta, step_max,
-                       step_min, goal_max, goal_min, eta)
+    return ValueBounds(gamma, horizon, step_max + goal_max, max(step_max, 0.0), step_max,
+                       step_min, goal_max, goal_min)
 
 
 # ---------------------------------------------------------------------- settings that say nothing

@@ -8,11 +8,14 @@ file with hundreds of ground actions that is nearly every row. Rows of one state
 certain to go to the same next state for the same reward have the same Q-value at every stage,
 so only the first of them is kept; entries of probability 0 are dropped.
 
-Nothing a planner computes changes: each kept row holds the same entries in the same order
-(less exact zeros, which add nothing), so values are bitwise equal, and since rows stay in
-layout order, the first best row of a state is the one the full model would choose (ties break
-to the first row in both). The compact model's ``row_action`` names each kept row's action, and
-``rows`` maps its rows back to the layout's.
+No value a planner computes changes: each kept row holds the same entries in the same order
+(less exact zeros, which add nothing), so values are bitwise equal. Rows stay in layout order,
+but for one: the row certain to stay where it is (a failed attempt, or "nothing happens") comes
+last in its state. Planners break ties to the first best row, so where waiting is worth exactly
+as much as acting (free steps and a goal reachable in time either way, or a don't-know worth the
+same now or later) the agent and the teacher act rather than sit still until the last steps;
+every choice is still optimal. The compact model's ``row_action`` names each kept row's action,
+and ``rows`` maps its rows back to the layout's.
 """
 
 from __future__ import annotations
@@ -54,6 +57,7 @@ def compact_model(state_ptr: np.ndarray, row_action: np.ndarray, next_state: np.
     picked = np.arange(n_rows)
     certain = probability[picked, certain_slot] == 1.0
     keep = ~certain
+    stays = np.zeros(n_rows, dtype=bool)
     candidates = np.flatnonzero(certain)
     if len(candidates):
         target = next_state[candidates, certain_slot[candidates]].astype(np.int64)
@@ -63,7 +67,9 @@ def compact_model(state_ptr: np.ndarray, row_action: np.ndarray, next_state: np.
             + amount_code
         _, first = np.unique(key, return_index=True)  # the first row of every key
         keep[candidates[first]] = True
+        stays[candidates] = target == row_state[candidates]
     rows = np.flatnonzero(keep)
+    rows = rows[np.lexsort((rows, stays[rows], row_state[rows]))]  # staying last in its state
     p = probability[rows]
     present = p > 0
     per_row = present.sum(axis=1)
