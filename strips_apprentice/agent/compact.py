@@ -10,11 +10,12 @@ so only the first of them is kept; entries of probability 0 are dropped.
 
 No value a planner computes changes: each kept row holds the same entries in the same order
 (less exact zeros, which add nothing), so values are bitwise equal. Rows stay in layout order,
-but for one: the row certain to stay where it is (a failed attempt, or "nothing happens") comes
-last in its state. Planners break ties to the first best row, so where waiting is worth exactly
-as much as acting (free steps and a goal reachable in time either way, or a don't-know worth the
-same now or later) the agent and the teacher act rather than sit still until the last steps;
-every choice is still optimal. The compact model's ``row_action`` names each kept row's action,
+but for one: a free wait (the row certain to stay where it is for reward 0: a failed attempt or
+"nothing happens" where steps cost nothing) comes last in its state. Planners break ties to the
+first best row, so where waiting is worth exactly as much as acting (a goal reachable in time
+either way, a don't-know worth as much now as later) the agent and the teacher act rather than
+sit still until the last steps; every choice is still optimal. Where steps cost something,
+waiting ties with acting only where nothing is reachable any more, and the order is the layout's. The compact model's ``row_action`` names each kept row's action,
 and ``rows`` maps its rows back to the layout's.
 """
 
@@ -67,9 +68,9 @@ def compact_model(state_ptr: np.ndarray, row_action: np.ndarray, next_state: np.
             + amount_code
         _, first = np.unique(key, return_index=True)  # the first row of every key
         keep[candidates[first]] = True
-        stays[candidates] = target == row_state[candidates]
+        stays[candidates] = (target == row_state[candidates]) & (amount == 0)
     rows = np.flatnonzero(keep)
-    rows = rows[np.lexsort((rows, stays[rows], row_state[rows]))]  # staying last in its state
+    rows = rows[np.lexsort((rows, stays[rows], row_state[rows]))]  # free waits last
     p = probability[rows]
     present = p > 0
     per_row = present.sum(axis=1)

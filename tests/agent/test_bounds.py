@@ -194,8 +194,8 @@ def test_warnings_name_settings_that_say_nothing() -> None:
 
 
 def test_compact_models_plan_as_the_full_layout_does() -> None:
-    """Bitwise the same values at every stage, and the same action wherever waiting is not
-    tied with acting; the staying row is chosen last."""
+    """Bitwise the same values at every stage, and where waiting is not free, the same
+    actions."""
     env = environment("blocksworld", "p4")
     loaded = load("blocksworld", "p4")
     agent = Agent(env, AgentSettings.preset("kwik-mbp"))
@@ -215,10 +215,7 @@ def test_compact_models_plan_as_the_full_layout_does() -> None:
             action_b = compact.mdp.row_action[stage_b[states]]
             rows_b = compact.layout_rows(stage_b[states])
             assert np.array_equal(rows_b, env.layout.row_of(states, action_b))
-            differ = action_a != action_b
-            # where the choices differ, the full model's first row was the waiting one
-            waiting = probability[stage_a[states][differ], env.layout.max_outcomes] == 1.0
-            assert np.all(waiting)
+            assert np.array_equal(action_a, action_b)  # a step costs -1: the layout's order
 
 
 def test_teacher_values_over_its_own_rows_equal_the_full_evaluation() -> None:
@@ -250,3 +247,17 @@ def test_policy_value_is_the_agents_plan_on_the_true_model() -> None:
                       hidden=("probabilities",))
     agent = Agent(env, AgentSettings.preset("kwik-mbp", granularity="tabular"))
     assert policy_value(agent) < agent.expected_utility()  # optimism: U_A above V_A
+
+
+def test_where_steps_are_free_the_teacher_acts_rather_than_waits() -> None:
+    # the triangle tireworld: no step cost and a safe path, so waiting 90 steps and then
+    # driving is worth as much as driving now; the teacher drives now (and reaches the goal)
+    env = environment(TRIANGLE, None)
+    teacher = Teacher(env, TeacherSpec("optimal", "triangle-tire"))
+    agent = Agent(env, AgentSettings.preset("kwik-mbp"))
+    for seed in range(5):
+        assert give_trace(teacher, agent, np.random.default_rng(seed)) <= 10
+    # and so does the agent with the true model
+    told = Agent(environment(TRIANGLE, None, hidden=()), AgentSettings.preset("kwik-mbp"))
+    record = run(told, None, ProtocolSettings("autonomous"), 1, np.random.default_rng(0))[0]
+    assert record.return_ == 100.0 and record.steps <= 10
