@@ -2,21 +2,22 @@
 
 A model on the :class:`~strips_apprentice.agent.environment.SlotLayout` has one row per (state,
 ground action), and most of them say the same thing. Every action the model holds inapplicable
-in a state (or predicts to change nothing) is one certain self-loop paying the step reward; every
-"don't know" is one certain step into the trap paying the trap's entry reward. On a competition
-file with hundreds of ground actions that is nearly every row. Rows of one state that are
-certain to go to the same next state for the same reward have the same Q-value at every stage,
-so only the first of them is kept; entries of probability 0 are dropped.
+in a state (or predicts to change nothing) is one certain self-loop (the layout's stay slot)
+paying the step reward; every "don't know" is one certain step into the trap (the trap slot)
+paying the trap's entry reward. On a competition file with hundreds of ground actions that is
+nearly every row. Such rows of one state with the same reward have the same Q-value at every
+stage, so only the first of them is kept; entries of probability 0 are dropped.
 
 No value a planner computes changes: each kept row holds the same entries in the same order
 (less exact zeros, which add nothing), so values are bitwise equal. Rows stay in layout order,
-but for one: a free wait (the row certain to stay where it is for reward 0: a failed attempt or
-"nothing happens" where steps cost nothing) comes last in its state. Planners break ties to the
-first best row, so where waiting is worth exactly as much as acting (a goal reachable in time
-either way, a don't-know worth as much now as later) the agent and the teacher act rather than
-sit still until the last steps; every choice is still optimal. Where steps cost something,
-waiting ties with acting only where nothing is reachable any more, and the order is the layout's. The compact model's ``row_action`` names each kept row's action,
-and ``rows`` maps its rows back to the layout's.
+but for one: a free wait (certain to stay for reward 0: a failed attempt or "nothing happens"
+where steps cost nothing) comes last in its state. Planners break ties to the first best row, so
+where waiting is worth exactly as much as acting (a goal reachable in time either way, a
+don't-know worth as much now as later) the agent and the teacher act rather than sit still until
+the last steps; every choice is still optimal. Where steps cost something, waiting ties with
+acting only where nothing is reachable any more, and the order is the layout's. The compact
+model's ``row_action`` names each kept row's action, and ``rows`` maps its rows back to the
+layout's.
 """
 
 from __future__ import annotations
@@ -45,49 +46,43 @@ class CompactModel:
         return np.where(rows >= 0, self.rows[np.maximum(rows, 0)], -1)
 
 
-def compact_model(state_ptr: np.ndarray, row_action: np.ndarray, next_state: np.ndarray,
-                  probability: np.ndarray, reward: np.ndarray,
-                  action_names: tuple[str, ...]) -> CompactModel:
-    """The model of (rows, slots) arrays ``next_state``, ``probability``, ``reward`` on rows
-    grouped by ``state_ptr``, with rows certain to reach the same state for the same reward as
-    an earlier row of their state dropped, and zero-probability entries dropped."""
-    n_rows, _ = probability.shape
-    n_states = len(state_ptr) - 1
-    row_state = np.repeat(np.arange(n_states, dtype=np.int64), np.diff(state_ptr))
-    certain_slot = probability.argmax(axis=1)
-    picked = np.arange(n_rows)
-    certain = probability[picked, certain_slot] == 1.0
-    keep = ~certain
-    stays = np.zeros(n_rows, dtype=bool)
-    candidates = np.flatnonzero(certain)
-    if len(candidates):
-        target = next_state[candidates, certain_slot[candidates]].astype(np.int64)
-        amount = reward[candidates, certain_slot[candidates]]
-        _, amount_code = np.unique(amount, return_inverse=True)
-        key = (row_state[candidates] * n_states + target) * (int(amount_code.max()) + 1) \
-            + amount_code
-        _, first = np.unique(key, return_index=True)  # the first row of every key
-        keep[candidates[first]] = True
-        stays[candidates] = (target == row_state[candidates]) & (amount == 0)
-    rows = np.flatnonzero(keep)
-    rows = rows[np.lexsort((rows, stays[rows], row_state[rows]))]  # free waits last
-    p = probability[rows]
-    present = p > 0
-    per_row = present.sum(axis=1)
-    row_ptr = np.zeros(len(rows) + 1, dtype=np.int64)
-    np.cumsum(per_row, out=row_ptr[1:])
-    new_state_ptr = np.zeros(n_states + 1, dtype=np.int64)
-    np.cumsum(np.bincount(row_state[rows], minlength=n_states), out=new_state_ptr[1:])
-    mdp = ArrayMDP(new_state_ptr, row_action[rows], row_ptr, next_state[rows][present],
-                   p[present], reward[rows][present], action_names, 0)
-    return CompactModel(mdp, rows)
-
-
 def compact_layout(layout: SlotLayout, probability: np.ndarray,
                    reward: np.ndarray | None = None) -> CompactModel:
-    """:func:`compact_model` of a model on ``layout`` (its rewards unless ``reward`` is given)."""
-    return compact_model(layout.state_ptr, layout.row_action, layout.next_state, probability,
-                         layout.reward if reward is None else reward, layout.action_names)
+    """The model of these (rows, slots) probabilities on ``layout`` (its rewards unless
+    ``reward`` is given), with the duplicate certain stays and certain trap steps merged."""
+    reward = layout.reward if reward is None else reward
+    n_rows, k, n_a = len(probability), layout.max_outcomes, layout.n_actions
+    keep = np.ones(n_rows, dtype=bool)
+    free_wait = np.zeros(n_rows, dtype=bool)
+    body = n_rows - 1  # the rows of the (state, action) pairs; the last is the trap's own
+    for slot in (k, k + 1) if n_a and body else ():
+        certain = probability[:body, slot] == 1.0
+        amounts = reward[:body, slot]
+        values = amounts[certain]
+        if not len(values):
+            continue
+        for amount in values[:1] if np.all(values == values[0]) else np.unique(values):
+            same = (certain & (amounts == amount)).reshape(-1, n_a)  # one line per state
+            first = same.argmax(axis=1)
+            lines = np.flatnonzero(same[np.arange(len(same)), first])
+            same[lines, first[lines]] = False  # the first of each state stays
+            keep[:body] &= ~same.ravel()
+            if slot == k and amount == 0:
+                free_wait[:body] |= certain & (amounts == 0)
+    rows = np.flatnonzero(keep)
+    line = np.minimum(rows // max(n_a, 1), len(layout.row_states))  # the trap's row: last line
+    rows = rows[np.lexsort((rows, free_wait[rows], line))]  # free waits last in their state
+    line = np.minimum(rows // max(n_a, 1), len(layout.row_states))
+    state = np.append(layout.row_states, layout.trap)[line]
+    p = probability[rows]
+    present = p > 0
+    row_ptr = np.zeros(len(rows) + 1, dtype=np.int64)
+    np.cumsum(present.sum(axis=1), out=row_ptr[1:])
+    state_ptr = np.zeros(layout.n_states + 2, dtype=np.int64)
+    np.cumsum(np.bincount(state, minlength=layout.n_states + 1), out=state_ptr[1:])
+    mdp = ArrayMDP(state_ptr, layout.row_action[rows], row_ptr, layout.next_state[rows][present],
+                   p[present], reward[rows][present], layout.action_names, 0)
+    return CompactModel(mdp, rows)
 
 
 def stage_values(layout: SlotLayout, probability: np.ndarray,
