@@ -1,17 +1,33 @@
-"""Agent speed: steps per second and replans per episode, replanning on change vs every step.
+"""Agent speed: steps per second and replans per episode, replanning on change vs every step;
+and learning on competition files with the default settings.
 
-For the three agents of Figure 2 on blocksworld with 4 and 5 blocks (the shipped teacher, the
-value protocol), prints per agent: episodes, observed steps (the agent's and the teacher's),
-replans per episode, agent steps per second; then the same run with a replan at every step
-(the same seed, so the same decisions) and the speed ratio. Not a test: it prints a table.
+Table 1: for the three agents of Figure 2 on blocksworld with 4 and 5 blocks (the shipped
+teacher, the value protocol), prints per agent: episodes, observed steps (the agent's and the
+teacher's), replans per episode, agent steps per second; then the same run with a replan at
+every step (the same seed, so the same decisions) and the speed ratio.
+
+Table 2: per competition file (the IPPC-2008 triangle tireworld p02, pddlgym's exploding blocks
+problem3, both in tests/fixtures) and agent, in a fresh interpreter each (so the peak RSS is that
+run's): set-up seconds (load, learning environment, teacher with V_T, agent) and the peak RSS
+after it, V_T and the default epsilon, the first episode whose plan is worth V_T - epsilon on the
+true model (valued exactly, outside the timing), traces, observed steps per second, replans.
+
+Not a test: it prints tables.
 
     python bench/bench_agents.py [--blocks 4 5] [--episodes 10] [--every-step-episodes 2]
+                                 [--tables 1 2] [--wild-episodes 40]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import resource
+import subprocess
+import sys
 import time
+import warnings
+from pathlib import Path
 
 import numpy as np
 
@@ -22,6 +38,7 @@ from strips_apprentice.agent import (
     LearningEnvironment,
     ProtocolSettings,
     Teacher,
+    policy_value,
     run,
 )
 from strips_apprentice.language import load_teacher
@@ -37,16 +54,114 @@ def measure(env: LearningEnvironment, teacher: Teacher, agent_name: str, episode
     return agent.counts.steps, agent.counts.replans, seconds
 
 
+FIXTURES = Path(__file__).resolve().parent.parent / "tests" / "fixtures"
+WILD = {
+    "triangle-tireworld p02 (IPPC-2008)": (FIXTURES / "ippc/ippc2008/triangle-tireworld/p02.pddl",
+                                           None),
+    "explodingblocks problem3 (pddlgym)": (FIXTURES / "pddlgym/explodingblocks/domain.pddl",
+                                           FIXTURES / "pddlgym/explodingblocks/problem3.pddl"),
+}
+
+
+def peak_mib() -> float:
+    """This process's peak resident set so far (Linux reports ``ru_maxrss`` in KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def wild_worker(name: str, agent_name: str, episodes: int, seed: int) -> dict[str, object]:
+    """One (file, agent) run with the default settings, in this process."""
+    warnings.simplefilter("ignore")  # files from the wild warn about undeclared requirements
+    domain, problem = WILD[name]
+    start = time.perf_counter()
+    loaded = load(domain, problem)
+    assert loaded.problem is not None
+    gamma, horizon = planning_settings(loaded.problem)
+    env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon)
+    teacher = Teacher(env, load_teacher(None, loaded))
+    v_t = teacher.value()
+    agent = Agent(env, AgentSettings.preset(agent_name))
+    setup = time.perf_counter() - start
+    setup_peak = peak_mib()
+    settings = ProtocolSettings("value").resolved(env.bounds)
+    values: list[float] = []
+    judging = 0.0
+
+    def judge(_: object) -> None:  # V_A exactly, after each episode, not timed
+        nonlocal judging
+        begin = time.perf_counter()
+        values.append(policy_value(agent))
+        judging += time.perf_counter() - begin
+
+    begin = time.perf_counter()
+    records = run(agent, teacher, settings, episodes, np.random.default_rng(seed), judge)
+    seconds = time.perf_counter() - begin - judging
+    reach = next((i + 1 for i, v in enumerate(values) if v >= v_t - settings.tolerance), None)
+    return {"states": len(env.states), "actions": env.n_actions,
+            "rows": int(env.layout.row_ptr.size - 1), "setup": setup, "setup_mib": setup_peak,
+            "v_t": v_t, "epsilon": settings.tolerance, "reach": reach,
+            "traces": sum(r.trace for r in records), "steps": agent.counts.steps,
+            "rate": agent.counts.steps / seconds, "replans": agent.counts.replans,
+            "peak_mib": peak_mib()}
+
+
+def wild_table(episodes: int, seed: int) -> None:
+    header = (f"{'file':<36} {'agent':>8} {'states':>7} {'actions':>7} {'setup s':>7} "
+              f"{'setup MiB':>9} {'V_T':>6} {'eps':>5} {'reach ep':>8} {'traces':>6} "
+              f"{'steps':>6} {'steps/s':>8} {'replans':>7} {'peak MiB':>8}")
+    print(header)
+    print("-" * len(header))
+    worst_setup, worst_mib, worst_rate = 0.0, 0.0, float("inf")
+    for name in WILD:
+        for agent in ("kwik-mbp", "mbp", "kwik"):
+            out = subprocess.run(
+                [sys.executable, __file__, "--worker", name, agent, str(episodes), str(seed)],
+                check=True, capture_output=True, text=True).stdout
+            r = json.loads(out.strip().splitlines()[-1])
+            reach = "-" if r["reach"] is None else str(r["reach"])
+            print(f"{name:<36} {agent:>8} {r['states']:>7,} {r['actions']:>7} "
+                  f"{r['setup']:>7.2f} {r['setup_mib']:>9.0f} {r['v_t']:>6.3g} "
+                  f"{r['epsilon']:>5.3g} {reach:>8} {r['traces']:>6} {r['steps']:>6} "
+                  f"{r['rate']:>8.0f} {r['replans']:>7} {r['peak_mib']:>8.0f}")
+            worst_setup = max(worst_setup, r["setup"])
+            worst_mib = max(worst_mib, r["setup_mib"])
+            worst_rate = min(worst_rate, r["rate"])
+    print(f"\n{episodes} episodes, seed {seed}, default settings. reach ep: the first episode "
+          "after which the agent's plan, valued exactly on the true model, is within epsilon "
+          "of V_T ('-': not within the episodes run); steps: observed transitions (the "
+          "agent's and the teacher's); steps/s excludes that valuation.")
+    for label, ok in ((f"set-up at most 2 s: worst {worst_setup:.2f} s", worst_setup <= 2),
+                      (f"set-up peak at most 300 MiB: worst {worst_mib:.0f} MiB",
+                       worst_mib <= 300),
+                      (f"at least 1,000 steps/s: worst {worst_rate:.0f}", worst_rate >= 1000)):
+        print(f"target {label}: {'met' if ok else 'MISSED'}")
+
+
 def main() -> None:
+    if len(sys.argv) > 1 and sys.argv[1] == "--worker":
+        name, agent, episodes, seed = sys.argv[2:6]
+        print(json.dumps(wild_worker(name, agent, int(episodes), int(seed))))
+        return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--blocks", type=int, nargs="+", default=[4, 5])
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--every-step-episodes", type=int, default=None,
                         help="episodes of the replan-every-step runs (default: --episodes)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--tables", type=int, nargs="+", default=[1, 2], choices=[1, 2])
+    parser.add_argument("--wild-episodes", type=int, default=40,
+                        help="episodes per agent on the competition files (Table 2)")
     args = parser.parse_args()
     if args.every_step_episodes is None:
         args.every_step_episodes = args.episodes
+    if 1 in args.tables:
+        blocks_table(args)
+    if 2 in args.tables:
+        if 1 in args.tables:
+            print()
+        wild_table(args.wild_episodes, args.seed)
+
+
+def blocks_table(args: argparse.Namespace) -> None:
     header = (f"{'blocks':>6} {'agent':>9} {'episodes':>8} {'steps':>7} {'replans/ep':>10} "
               f"{'steps/s':>9} | {'every-step eps':>14} {'steps/s':>9} {'replans/ep':>10} "
               f"{'speed-up':>8}")

@@ -152,6 +152,7 @@ class Agent:
         self.row_state = np.repeat(lay.row_states, env.n_actions)
         self.row_action = np.tile(np.arange(env.n_actions), len(lay.row_states))
         self.row_key = self._key(self.row_state, self.row_action)
+        self._outcome_groups = self._group_rows()
         # attempts that look the same whether or not the action applies (every outcome keeps
         # the state and pays the step reward): the agent knows their value without learning
         self.row_noop = env.no_op[self.row_state, self.row_action]
@@ -196,31 +197,59 @@ class Agent:
             truth = self.env.applicable[self.row_state[rows], self.row_action[rows]]
             self.pre_codes[rows] = np.where(truth, TRUE, FALSE)
             return
-        literals = self._literals(name, self.row_state[rows], self.row_action[rows])
-        self.pre_codes[rows] = self.precondition_learners[name].predict(literals)
+        self.pre_codes[rows] = self.precondition_learners[name].predict(
+            self._schema_literals(name))
+
+    def _schema_literals(self, name: str) -> np.ndarray:
+        """The literals of every row of the schema, in ``schema_rows`` order (state by state,
+        the schema's actions in id order), gathered a column per (action, feature): no index
+        array per (row, feature)."""
+        feats = self.features[name]
+        lines = self.env.layout.row_states
+        values = self.extended[lines][:, feats.source].reshape(
+            len(lines) * len(feats.actions), feats.n_features)
+        return np.concatenate([values, ~values], axis=1)
 
     # ------------------------------------------------------------------ the mixed model
+    def _group_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """(a row of each group, the group of each row): rows whose outcome prediction is the
+        same (one parameter key and outcome structure; with the probabilities told, one
+        action), predicted once per group."""
+        env, actions = self.env, self.row_action
+        if self.learn_probabilities:
+            n = int(env.max_outcomes) + 1
+            code = (self.row_key * n + env.n_outcomes[actions]) * (n + 1) + \
+                env.no_change[actions] + 1
+        else:
+            code = actions
+        _, first, inverse = np.unique(code, return_index=True, return_inverse=True)
+        return first, inverse.ravel()
+
     def mixed_probabilities(self) -> np.ndarray:
         """(rows, slots) probabilities of the mixed model (section 3.2)."""
         env, lay = self.env, self.env.layout
         k = env.max_outcomes
-        prob = np.zeros((len(self.row_state) + 1, lay.slots))
-        actions = self.row_action
+        first, group = self._outcome_groups
+        actions = self.row_action[first]
         if self.learn_probabilities:
             deterministic = env.n_outcomes[actions] == 1
             probs, none, unknown = self.outcome_learner.predict(
-                self.row_key, deterministic, env.no_change[actions])
+                self.row_key[first], deterministic, env.no_change[actions])
         else:
             probs = env.probability[actions]
             none = 1.0 - probs.sum(axis=1)
             unknown = np.zeros(len(actions), dtype=bool)
         pre = np.where(self.row_noop, FALSE, self.pre_codes)
+        unknown = unknown[group]
         trusted = (pre == TRUE) & ~unknown
-        prob[:-1, :k] = np.where(trusted[:, None], probs, 0.0)
-        prob[:-1, k] = np.where(pre == FALSE, 1.0, 0.0) + np.where(trusted, none, 0.0)
-        prob[:-1, k + 1] = np.where((pre == UNKNOWN) | ((pre == TRUE) & unknown), 1.0, 0.0)
+        prob = np.zeros((len(self.row_state) + 1, lay.slots))
+        prob[:-1, :k] = probs[group]
+        prob[:-1, :k][~trusted] = 0.0
+        prob[:-1, k] = pre == FALSE
+        prob[:-1, k][trusted] += none[group][trusted]
+        prob[:-1, k + 1] = (pre == UNKNOWN) | ((pre == TRUE) & unknown)
         prob[-1, k + 1] = 1.0
-        return np.clip(prob, 0.0, 1.0)
+        return np.clip(prob, 0.0, 1.0, out=prob)
 
     def plan(self) -> Solution:
         """Solve the current mixed model (only when a prediction changed since the last plan)."""

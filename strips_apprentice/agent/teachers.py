@@ -62,6 +62,8 @@ class Teacher:
 
     def _planning_reward(self) -> np.ndarray:
         env, lay, spec = self.env, self.env.layout, self.spec
+        if not spec.ignore_rewards and spec.actions is None:
+            return lay.reward  # the true rewards
         k = env.max_outcomes
         ignored = set(spec.ignore_rewards)
         rows = lay.row_states

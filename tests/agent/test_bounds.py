@@ -261,3 +261,15 @@ def test_where_steps_are_free_the_teacher_acts_rather_than_waits() -> None:
     told = Agent(environment(TRIANGLE, None, hidden=()), AgentSettings.preset("kwik-mbp"))
     record = run(told, None, ProtocolSettings("autonomous"), 1, np.random.default_rng(0))[0]
     assert record.return_ == 100.0 and record.steps <= 10
+
+
+@pytest.mark.parametrize("problem", ["blocksworld", "explodingblocks"])
+def test_schema_literals_gathered_by_column_equal_the_row_gather(problem: str) -> None:
+    env = (environment("blocksworld", "p4") if problem == "blocksworld" else
+           environment(PDDLGYM / "explodingblocks" / "domain.pddl",
+                       PDDLGYM / "explodingblocks" / "problem1.pddl"))
+    agent = Agent(env, AgentSettings.preset("kwik-mbp"))
+    for name, rows in agent.schema_rows.items():
+        fast = agent._schema_literals(name)
+        assert np.array_equal(fast, agent._literals(name, agent.row_state[rows],
+                                                    agent.row_action[rows])), name
