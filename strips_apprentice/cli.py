@@ -316,8 +316,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
     text = args.format == "text"
     bar = _progress_bar(args.episodes) if sys.stderr.isatty() else None
     v_t = teacher.value() if teacher is not None else None
-    threshold = None if v_t is None or args.protocol == "autonomous" else v_t - (
-        protocol.tolerance if args.protocol == "no-communication" else protocol.threshold_margin)
+    threshold = protocol.trace_threshold(v_t)
     notes = settings_warnings(env, protocol, settings, v_t)
     for note in notes:
         print(f"warning: {note}", file=sys.stderr)

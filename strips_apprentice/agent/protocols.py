@@ -102,13 +102,21 @@ class ProtocolSettings:
         """((k-1)/k) epsilon: how far below V_T the agent's estimate must be for a trace."""
         return (self.k - 1) / self.k * self.tolerance
 
+    def trace_threshold(self, teacher_value: float | None) -> float | None:
+        """Below what the teacher steps in: V_T - epsilon for the return (no-communication),
+        V_T - ((k-1)/k) epsilon for U_A or the observed mean return; None without a teacher."""
+        if teacher_value is None or self.protocol == "autonomous":
+            return None
+        if self.protocol == "no-communication":
+            return teacher_value - self.tolerance
+        return teacher_value - self.threshold_margin
+
     def warnings(self, teacher_value: float | None, bounds: ValueBounds) -> list[str]:
         """Why these settings may say nothing on this problem (an empty list if they do)."""
-        if teacher_value is None or self.protocol == "autonomous":
+        threshold = self.trace_threshold(teacher_value)
+        if threshold is None or teacher_value is None:
             return []
-        margin = self.tolerance if self.protocol == "no-communication" else \
-            self.threshold_margin
-        message = trace_warning(teacher_value, margin, bounds)
+        message = trace_warning(teacher_value, teacher_value - threshold, bounds)
         return [message] if message else []
 
 
@@ -197,19 +205,18 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
         u_t = None
         if settings.protocol == "value" and teacher is not None and agent.mixed is not None:
             u_t = teacher.value_in(agent.mixed)
-        threshold = None if v_t is None else v_t - settings.threshold_margin
+        threshold = settings.trace_threshold(v_t)
         trace = False
         if settings.protocol == "value" and threshold is not None and u_a < threshold:
             assert teacher is not None
             give_trace(teacher, agent, rng)
             trace = True
         ret, steps = run_episode(agent, rng)
-        if settings.protocol == "no-communication" and v_t is not None:
-            threshold = v_t - settings.tolerance
-            if ret < threshold:
-                assert teacher is not None
-                give_trace(teacher, agent, rng)
-                trace = True
+        if settings.protocol == "no-communication" and threshold is not None \
+                and ret < threshold:
+            assert teacher is not None
+            give_trace(teacher, agent, rng)
+            trace = True
         if settings.protocol == "observation" and threshold is not None:
             phase_returns.append(ret)
             if len(phase_returns) == settings.observe_episodes:

@@ -198,4 +198,3 @@ class Teacher:
         if twin != action and rng.random() < self.spec.noise:
             return twin
         return action
-
