@@ -3,7 +3,8 @@
 The mixed model of section 3.2: every "don't know" (a precondition or an outcome distribution)
 becomes a transition to the absorbing trap state S_max, worth exactly the optimistic bound of
 :mod:`strips_apprentice.agent.bounds` at every steps-to-go (or R_max per step, as in the paper,
-when ``rmax`` is given); predictions that may be mistakes are trusted. The agent replans only when a prediction changed.
+when ``rmax`` is given); predictions that may be mistakes are trusted. The agent replans only
+when a prediction changed.
 
 The three agents of Figure 2: ``kwik`` (KWIK preconditions, KWIK probabilities), ``mbp`` (MBP
 both) and ``kwik-mbp`` (MBP preconditions with KWIK probabilities, as in section 3.2). Any pair can
