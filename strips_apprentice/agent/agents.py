@@ -212,25 +212,29 @@ class Agent:
         return np.concatenate([values, ~values], axis=1)
 
     # ------------------------------------------------------------------ the mixed model
-    def _group_rows(self) -> tuple[np.ndarray, np.ndarray]:
+    def _group_rows(self) -> tuple[np.ndarray, np.ndarray] | None:
         """(a row of each group, the group of each row): rows whose outcome prediction is the
-        same (one parameter key and outcome structure; with the probabilities told, one
-        action), predicted once per group."""
-        env, actions = self.env, self.row_action
-        if self.learn_probabilities:
-            n = int(env.max_outcomes) + 1
-            code = (self.row_key * n + env.n_outcomes[actions]) * (n + 1) + \
-                env.no_change[actions] + 1
-        else:
-            code = actions
-        _, first, inverse = np.unique(code, return_index=True, return_inverse=True)
-        return first, inverse.ravel()
+        same, predicted once per group. Per schema (or told), the prediction depends on the
+        action alone (its key, outcome count and no-change outcome); per (state, action),
+        every row is its own group (None)."""
+        env = self.env
+        if (self.learn_probabilities and self.settings.granularity != "schema") or \
+                not len(self.row_state):
+            return None
+        actions = np.arange(env.n_actions)
+        n = int(env.max_outcomes) + 1
+        code = (self.schema_of_action * n + env.n_outcomes) * (n + 1) + env.no_change + 1 \
+            if self.learn_probabilities else actions
+        _, first, action_group = np.unique(code, return_index=True, return_inverse=True)
+        # the row of (first non-goal state, action a) is row a
+        return first, action_group.ravel()[self.row_action]
 
     def mixed_probabilities(self) -> np.ndarray:
         """(rows, slots) probabilities of the mixed model (section 3.2)."""
         env, lay = self.env, self.env.layout
         k = env.max_outcomes
-        first, group = self._outcome_groups
+        rows = np.arange(len(self.row_state))
+        first, group = self._outcome_groups or (rows, rows)
         actions = self.row_action[first]
         if self.learn_probabilities:
             deterministic = env.n_outcomes[actions] == 1
@@ -241,13 +245,14 @@ class Agent:
             none = 1.0 - probs.sum(axis=1)
             unknown = np.zeros(len(actions), dtype=bool)
         pre = np.where(self.row_noop, FALSE, self.pre_codes)
-        unknown = unknown[group]
+        if self._outcome_groups is not None:
+            probs, none, unknown = probs[group], none[group], unknown[group]
         trusted = (pre == TRUE) & ~unknown
         prob = np.zeros((len(self.row_state) + 1, lay.slots))
-        prob[:-1, :k] = probs[group]
+        prob[:-1, :k] = probs
         prob[:-1, :k][~trusted] = 0.0
         prob[:-1, k] = pre == FALSE
-        prob[:-1, k][trusted] += none[group][trusted]
+        prob[:-1, k][trusted] += none[trusted]
         prob[:-1, k + 1] = (pre == UNKNOWN) | ((pre == TRUE) & unknown)
         prob[-1, k + 1] = 1.0
         return np.clip(prob, 0.0, 1.0, out=prob)

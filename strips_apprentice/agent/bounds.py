@@ -164,6 +164,9 @@ def trace_warning(teacher_value: float, margin: float, bounds: ValueBounds) -> s
     threshold = teacher_value - margin
     if threshold >= bounds.v_min:
         return None
+    if teacher_value <= bounds.v_min:
+        return (f"V_T(s0) = {teacher_value:.4g} is the smallest value any policy can have: the "
+                "teacher can never step in, and there is nothing to learn from it")
     return (f"the trace threshold V_T(s0) - ((k-1)/k) epsilon = {threshold:.4g} is below the "
             f"smallest value any policy can have ({bounds.v_min:.4g}): the teacher can never "
             f"step in; give a smaller --epsilon (the value range is {bounds.value_range:.4g})")

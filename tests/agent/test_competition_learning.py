@@ -251,3 +251,8 @@ def test_what_is_left_out_and_why() -> None:
     assert len(bindings.actions) == 335
     zeno = world(corpus / "zenotravel" / "domain.pddl", corpus / "zenotravel" / "p01.pddl")
     assert len(zeno.env.states) == 1 and zeno.v_t == 0.0  # s0 is a goal state
+    notes = settings_warnings(zeno.env, ProtocolSettings("value"), AgentSettings(), zeno.v_t)
+    assert "nothing to learn" in notes[0] and "0.04" in notes[1]  # complete-flying: 1/25
+    records = run(Agent(zeno.env, AgentSettings()), zeno.teacher, ProtocolSettings("value"), 2,
+                  np.random.default_rng(0))
+    assert [(r.trace, r.return_, r.steps) for r in records] == [(False, 0.0, 0)] * 2
