@@ -42,6 +42,7 @@ from strips_apprentice.learning.features import SchemaFeatures, extended_states,
 from strips_apprentice.planning import Solution, backward_induction, value_iteration
 
 PRECONDITION_LEARNERS = ("mbp", "kwik", "kwik-mb")
+CHUNK_ROWS = 1 << 16  # rows whose literals are evaluated at once when predictions change
 OUTCOME_LEARNERS = ("mbp", "kwik")
 AGENTS: dict[str, tuple[str, str]] = {
     "kwik": ("kwik", "kwik"),
@@ -198,17 +199,21 @@ class Agent:
             truth = self.env.applicable[self.row_state[rows], self.row_action[rows]]
             self.pre_codes[rows] = np.where(truth, TRUE, FALSE)
             return
-        self.pre_codes[rows] = self.precondition_learners[name].predict(
-            self._schema_literals(name))
+        learner = self.precondition_learners[name]
+        per_line = len(self.features[name].actions)
+        step = max(1, CHUNK_ROWS // max(per_line, 1))  # states at a time: a bounded matrix
+        for start in range(0, len(self.env.layout.row_states), step):
+            codes = learner.predict(self._schema_literals(name, slice(start, start + step)))
+            self.pre_codes[rows[start * per_line: start * per_line + len(codes)]] = codes
 
-    def _schema_literals(self, name: str) -> np.ndarray:
-        """The literals of every row of the schema, in ``schema_rows`` order (state by state,
-        the schema's actions in id order), gathered a column per (action, feature): no index
-        array per (row, feature)."""
+    def _schema_literals(self, name: str, lines: slice = slice(None)) -> np.ndarray:
+        """The literals of the schema's rows in these non-goal states (``schema_rows`` order:
+        state by state, the schema's actions in id order), gathered a column per (action,
+        feature): no index array per (row, feature)."""
         feats = self.features[name]
-        lines = self.env.layout.row_states
-        values = self.extended[lines][:, feats.source].reshape(
-            len(lines) * len(feats.actions), feats.n_features)
+        states = self.env.layout.row_states[lines]
+        values = self.extended[states][:, feats.source].reshape(
+            len(states) * len(feats.actions), feats.n_features)
         return np.concatenate([values, ~values], axis=1)
 
     # ------------------------------------------------------------------ the mixed model
@@ -233,8 +238,10 @@ class Agent:
         """(rows, slots) probabilities of the mixed model (section 3.2)."""
         env, lay = self.env, self.env.layout
         k = env.max_outcomes
-        rows = np.arange(len(self.row_state))
-        first, group = self._outcome_groups or (rows, rows)
+        if self._outcome_groups is None:
+            first = group = np.arange(len(self.row_state))
+        else:
+            first, group = self._outcome_groups
         actions = self.row_action[first]
         if self.learn_probabilities:
             deterministic = env.n_outcomes[actions] == 1
@@ -246,7 +253,7 @@ class Agent:
             unknown = np.zeros(len(actions), dtype=bool)
         pre = np.where(self.row_noop, FALSE, self.pre_codes)
         if self._outcome_groups is not None:
-            probs, none, unknown = probs[group], none[group], unknown[group]
+            return self._mixed_by_group(pre, group, probs, none, unknown)
         trusted = (pre == TRUE) & ~unknown
         prob = np.zeros((len(self.row_state) + 1, lay.slots))
         prob[:-1, :k] = probs
@@ -256,6 +263,26 @@ class Agent:
         prob[:-1, k + 1] = (pre == UNKNOWN) | ((pre == TRUE) & unknown)
         prob[-1, k + 1] = 1.0
         return np.clip(prob, 0.0, 1.0, out=prob)
+
+    def _mixed_by_group(self, pre: np.ndarray, group: np.ndarray, probs: np.ndarray,
+                        none: np.ndarray, unknown: np.ndarray) -> np.ndarray:
+        """:meth:`mixed_probabilities` from one (slots,) row per group and two more, "nothing
+        happens" and "the trap", picked per row: one gather, no (rows, outcomes) temporaries."""
+        k, n = self.env.max_outcomes, len(probs)
+        rows = np.zeros((n + 2, self.env.layout.slots))
+        rows[:n, :k] = probs
+        rows[:n, k] = none
+        rows[n, k] = 1.0  # held inapplicable: a self-loop
+        rows[n + 1, k + 1] = 1.0  # don't know: the trap
+        rows[:n][unknown] = rows[n + 1]
+        np.clip(rows, 0.0, 1.0, out=rows)
+        pick = group.copy()
+        pick[pre == FALSE] = n
+        pick[pre == UNKNOWN] = n + 1
+        prob = np.empty((len(pick) + 1, rows.shape[1]))
+        np.take(rows, pick, axis=0, out=prob[:-1], mode="clip")  # "clip": unbuffered
+        prob[-1] = rows[n + 1]  # the trap's own row
+        return prob
 
     def plan(self) -> Solution:
         """Solve the current mixed model (only when a prediction changed since the last plan)."""

@@ -273,3 +273,17 @@ def test_schema_literals_gathered_by_column_equal_the_row_gather(problem: str) -
         fast = agent._schema_literals(name)
         assert np.array_equal(fast, agent._literals(name, agent.row_state[rows],
                                                     agent.row_action[rows])), name
+
+
+@pytest.mark.parametrize("hidden", [("preconditions", "probabilities"), ("probabilities",),
+                                    ("preconditions",)])
+def test_the_mixed_model_by_group_equals_the_one_by_row(hidden: tuple[str, ...]) -> None:
+    loaded = load("blocksworld", "p4")
+    env = environment("blocksworld", "p4", hidden=hidden)
+    teacher = Teacher(env, load_teacher(None, loaded))
+    for name in ("kwik-mbp", "mbp", "kwik"):
+        agent = Agent(env, AgentSettings.preset(name))
+        run(agent, teacher, ProtocolSettings("value"), 6, np.random.default_rng(1))
+        grouped = agent.mixed_probabilities()
+        agent._outcome_groups = None  # every row its own group: the formula row by row
+        assert np.array_equal(grouped, agent.mixed_probabilities()), name
