@@ -85,25 +85,38 @@ def compact_layout(layout: SlotLayout, probability: np.ndarray,
     return CompactModel(mdp, rows)
 
 
-def stage_values(layout: SlotLayout, probability: np.ndarray,
-                 stages: list[tuple[np.ndarray, np.ndarray]], gamma: float,
-                 horizon: int) -> np.ndarray:
-    """Exact values, with ``horizon`` steps to go, of a non-stationary stochastic policy on the
-    model of these (rows, slots) layout probabilities: ``stages[t]`` holds (layout rows,
-    weights) with t + 1 steps to go, the last stage used beyond. Backups run over the rows the
-    policy uses (a few per state), not the whole model."""
-    used = np.unique(np.concatenate([rows for rows, _ in stages]))
-    n_states = len(layout.state_ptr) - 1
-    row_state = np.repeat(np.arange(n_states), np.diff(layout.state_ptr))
-    p = probability[used]
-    transition = sp.csr_matrix((p.ravel(), layout.next_state[used].ravel(),
-                                np.arange(len(used) + 1) * p.shape[1]),
-                               shape=(len(used), n_states))
-    reward = (p * layout.reward[used]).sum(axis=1)
-    indexed = [(np.searchsorted(used, rows), row_state[rows], w) for rows, w in stages]
-    values: np.ndarray = np.zeros(n_states)
-    for steps_to_go in range(1, horizon + 1):
-        q = reward + gamma * (transition @ values)
-        position, state, w = indexed[min(steps_to_go, len(indexed)) - 1]
-        values = np.bincount(state, weights=w * q[position], minlength=n_states)
-    return values
+@dataclass(frozen=True, eq=False)
+class StagePolicy:
+    """A non-stationary stochastic policy on a layout, indexed once for exact evaluation in any
+    model of the layout: ``stages[t]`` holds (layout rows, weights) with t + 1 steps to go, the
+    last stage used beyond. Backups run over the rows the policy uses (a few per state), not
+    the whole model."""
+
+    used: np.ndarray
+    stages: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]
+    n_states: int
+
+    @classmethod
+    def of(cls, layout: SlotLayout, stages: list[tuple[np.ndarray, np.ndarray]]) -> StagePolicy:
+        used = np.unique(np.concatenate([rows for rows, _ in stages]))
+        n_states = len(layout.state_ptr) - 1
+        row_state = np.repeat(np.arange(n_states), np.diff(layout.state_ptr))
+        return cls(used, tuple((np.searchsorted(used, rows), row_state[rows], w)
+                               for rows, w in stages), n_states)
+
+    def values(self, layout: SlotLayout, probability: np.ndarray, gamma: float,
+               horizon: int) -> np.ndarray:
+        """Its values with ``horizon`` steps to go in the model of these (rows, slots) layout
+        probabilities."""
+        used, n_states = self.used, self.n_states
+        p = probability[used]
+        transition = sp.csr_matrix((p.ravel(), layout.next_state[used].ravel(),
+                                    np.arange(len(used) + 1) * p.shape[1]),
+                                   shape=(len(used), n_states))
+        reward = (p * layout.reward[used]).sum(axis=1)
+        values: np.ndarray = np.zeros(n_states)
+        for steps_to_go in range(1, horizon + 1):
+            q = reward + gamma * (transition @ values)
+            position, state, w = self.stages[min(steps_to_go, len(self.stages)) - 1]
+            values = np.bincount(state, weights=w * q[position], minlength=n_states)
+        return values

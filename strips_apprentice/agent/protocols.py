@@ -24,7 +24,7 @@ import numpy as np
 
 from strips_apprentice.agent.agents import Agent, AgentSettings
 from strips_apprentice.agent.bounds import ValueBounds, accuracy_warning, trace_warning
-from strips_apprentice.agent.compact import stage_values
+from strips_apprentice.agent.compact import StagePolicy
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.agent.teachers import Teacher
 from strips_apprentice.errors import ProtocolError
@@ -151,7 +151,7 @@ def policy_value(agent: Agent) -> float:
         return float(evaluate_policy(env.true_mdp, weights, env.gamma)[env.initial_state])
     stages = solution.stages if solution.stages is not None else solution.policy[None, :]
     weighted = [(rows, np.ones(len(rows))) for rows in map(layout_rows, stages)]
-    return float(stage_values(lay, true, weighted, env.gamma, int(env.horizon))[
+    return float(StagePolicy.of(lay, weighted).values(lay, true, env.gamma, int(env.horizon))[
         env.initial_state])
 
 

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from strips_apprentice.agent.compact import compact_layout, stage_values
+from strips_apprentice.agent.compact import StagePolicy, compact_layout
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding.conditions import ConditionCompiler, typed_bindings
@@ -47,6 +47,7 @@ class Teacher:
         self.n_rows = lay.row_ptr.size - 1
         self._value: float | None = None
         self._value_in: tuple[np.ndarray, float] | None = None
+        self._policy: StagePolicy | None = None  # indexed for U_T, once
         self._stage_weights: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     # ------------------------------------------------------------------ construction
@@ -187,8 +188,10 @@ class Teacher:
         probability = self._true_probabilities() if probability is None else probability
         if math.isinf(env.horizon):
             return evaluate_policy(lay.mdp(probability), self.weights(1), env.gamma)
-        stages = [self._sparse_weights(t) for t in range(1, len(self.stages) + 1)]
-        return stage_values(lay, probability, stages, env.gamma, int(env.horizon))
+        if self._policy is None:
+            self._policy = StagePolicy.of(lay, [self._sparse_weights(t)
+                                                for t in range(1, len(self.stages) + 1)])
+        return self._policy.values(lay, probability, env.gamma, int(env.horizon))
 
     def act(self, state: int, steps_to_go: int, rng: np.random.Generator) -> int:
         lay = self.env.layout
