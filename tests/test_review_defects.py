@@ -109,11 +109,14 @@ def test_the_agent_acts_from_its_plan_not_from_a_missing_model(
     agent = Agent(two_steps, AgentSettings.preset("kwik-mbp"))
     solution = agent.plan()
     assert solution.stages is not None
-    row = int(two_steps.layout.row_of(np.array([0]), np.array([1]))[0])
-    solution.stages[:, 0] = row  # the plan says: action 1 in state 0
-    assert agent.act(0, 2) == 1
+    assert agent.model is not None
+    # the plan is on the compact model (its duplicate rows merged): the last row of state 0
+    row = int(agent.model.state_ptr[1]) - 1
+    action = int(agent.model.row_action[row])
+    solution.stages[:, 0] = row  # the plan says: that row's action in state 0
+    assert agent.act(0, 2) == action
     agent.model = None  # e.g. a model dropped to save memory: the plan still says what to do
-    assert agent.act(0, 2) == 1
+    assert agent.act(0, 2) == action
 
 
 @pytest.mark.parametrize("command", ["solve", "learn"])

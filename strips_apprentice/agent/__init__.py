@@ -7,12 +7,15 @@ from strips_apprentice.agent.protocols import (
     EpisodeRecord,
     ProtocolSettings,
     give_trace,
+    policy_value,
     run,
     run_episode,
+    settings_warnings,
 )
 from strips_apprentice.agent.teachers import Teacher
 from strips_apprentice.model import Rule, TeacherSpec
 
 __all__ = ["AGENTS", "DEFAULT_HIDDEN", "HIDDEN", "PROTOCOLS", "Agent", "AgentSettings",
            "EpisodeRecord", "LearningEnvironment", "ProtocolSettings", "Rule", "Teacher",
-           "TeacherSpec", "give_trace", "run", "run_episode"]
+           "TeacherSpec", "give_trace", "policy_value", "run", "run_episode",
+           "settings_warnings"]

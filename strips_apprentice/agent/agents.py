@@ -2,9 +2,11 @@
 the mixed model.
 
 The mixed model of section 3.2: every "don't know" (a precondition, an outcome distribution, or
-a reward) becomes a transition to the absorbing trap state S_max paying R_max per step (so its
-value is R_max times the remaining horizon, or R_max/(1-gamma)); predictions that may be
-mistakes are trusted. The agent replans only when a prediction changed.
+a reward) becomes a transition to the absorbing trap state S_max, worth exactly the optimistic
+bound of :mod:`strips_apprentice.agent.bounds` at every steps-to-go (or R_max per step, as in
+the paper, when ``rmax`` is given); predictions that may be mistakes are trusted. The agent
+plans on the model with its duplicate certain rows merged (:mod:`~strips_apprentice.agent.compact`)
+and replans only when a prediction changed.
 
 The agents of Figure 2 (:data:`AGENTS`): ``kwik`` (KWIK everywhere), ``mbp`` (MBP everywhere),
 ``kwik-mbp`` (MBP preconditions with KWIK probabilities and rewards: the blocks-world mix of
@@ -21,6 +23,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from strips_apprentice.agent.compact import compact_layout
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import ArrayMDP
@@ -63,6 +66,8 @@ PRECONDITION_LEARNERS: dict[str, Callable[[str, list[str], AgentSettings, int],
                                           PreconditionLearner]] = {
     "mbp": _mbp, "kwik": _kwik, "kwik-mb": _kwik_mb}
 """Precondition learners by name: a factory of (schema, literal names, settings, inputs)."""
+
+CHUNK_ROWS = 1 << 16  # rows whose literals are evaluated at once when predictions change
 
 AGENTS: dict[str, dict[str, str]] = {
     "kwik": {"preconditions": "kwik", "outcomes": "kwik", "rewards": "kwik"},
@@ -206,6 +211,13 @@ class Agent:
             self._predict_preconditions(name)
         self.solution: Solution | None = None
         self.model: ArrayMDP | None = None
+        """The compact mixed model the agent planned on (its rows are the solution's)."""
+        self.mixed: np.ndarray | None = None
+        """The mixed model's (rows, slots) probabilities on the layout (U_T is valued in it)."""
+        self.mixed_reward: np.ndarray | None = None
+        """Its rewards where they are learned (None: the layout's)."""
+        self.plan_actions = np.zeros(0, dtype=np.int32)
+        """The action of each row of the planned model (the solution's rows)."""
         self.values: np.ndarray | None = None
         self._dirty = True
         self._groups: dict[tuple[int, int], tuple[np.ndarray, int, int]] = {}
@@ -252,9 +264,23 @@ class Agent:
         if not self.learn_preconditions:
             self.pre_holds[rows] = self.env.applicable[self.row_state[rows], self.row_action[rows]]
             return
-        literals = self._literals(name, self.row_state[rows], self.row_action[rows])
-        predicted = self.precondition_learners[name].predict(literals)
-        self.pre_holds[rows], self.pre_known[rows] = predicted.value, predicted.known
+        learner = self.precondition_learners[name]
+        per_line = len(self.features[name].actions)
+        step = max(1, CHUNK_ROWS // max(per_line, 1))  # states at a time: a bounded matrix
+        for start in range(0, len(self.env.layout.row_states), step):
+            predicted = learner.predict(self._schema_literals(name, slice(start, start + step)))
+            chunk = rows[start * per_line: start * per_line + len(predicted)]
+            self.pre_holds[chunk], self.pre_known[chunk] = predicted.value, predicted.known
+
+    def _schema_literals(self, name: str, lines: slice = slice(None)) -> np.ndarray:
+        """The literals of the schema's rows in these non-goal states (``schema_rows`` order:
+        state by state, the schema's actions in id order), gathered a column per (action,
+        feature): no index array per (row, feature)."""
+        feats = self.features[name]
+        states = self.env.layout.row_states[lines]
+        values = self.extended[states][:, feats.source].reshape(
+            len(states) * len(feats.actions), feats.n_features)
+        return np.concatenate([values, ~values], axis=1)
 
     # ------------------------------------------------------------------ the mixed model
     def slot_probabilities(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -325,7 +351,9 @@ class Agent:
         if not self._dirty and self.solution is not None:
             return self.solution
         env = self.env
-        self.model = self.mixed_model()
+        self.mixed, self.mixed_reward = self.mixed_arrays()
+        self.model = compact_layout(env.layout, self.mixed, self.mixed_reward).mdp
+        self.plan_actions = self.model.row_action  # kept apart: the model may be dropped
         if math.isinf(env.horizon):
             self.solution = value_iteration(self.model, env.gamma, initial_values=self.values)
             self.values = self.solution.values
@@ -350,7 +378,7 @@ class Agent:
         row = int(solution.policy_at(max(steps_to_go, 1))[state])
         if row < 0:
             raise ProtocolError(f"the agent has no action in state {state}")
-        return int(self.env.layout.row_action[row])
+        return int(self.plan_actions[row])
 
     def dead_end_action(self, state: int) -> int | None:
         """In a believed dead end, the next action to try; None elsewhere (an option beyond

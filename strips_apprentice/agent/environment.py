@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from strips_apprentice.agent.bounds import value_bounds
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import DEFAULT_MAX_STATES, ArrayMDP, ground, reachable_mdp
 from strips_apprentice.grounding.reachability import StateIndex, state_keys
@@ -309,8 +310,15 @@ class LearningEnvironment:
                                 else np.zeros((n_s, 0, 0, len(self.reward_names))))
         """(S, A, K, F) per slot (only when rewards are hidden): the slot's reward is
         ``reward_features @ reward_weights``; a failed attempt has ``failure_features``."""
-        self.rmax = rmax if rmax is not None else max(0.0, float(self.outcome_reward.max(
-            initial=0.0)), step)
+        # the trap's rewards: the optimistic bound of agent/bounds.py, or R_max if given. With
+        # the amounts hidden the bound is computed from them all the same: as in R-max, the
+        # agent is assumed to know a bound on the rewards, and this one is the tightest
+        self.bounds = value_bounds(step_reward=step, goal_reward=goal_reward,
+                                   effect_rewards=self.effect_reward[self.slot_exists],
+                                   gamma=self.gamma, horizon=self.horizon)
+        if rmax is not None:
+            self.bounds = self.bounds.with_rmax(rmax)
+        self.rmax = self.bounds.trap_reward
 
     # ------------------------------------------------------------------ the layout
     def _layout(self) -> SlotLayout:
@@ -325,7 +333,8 @@ class LearningEnvironment:
         row_action = np.concatenate([np.tile(np.arange(n_a, dtype=np.int32), len(row_states)),
                                      [0]]).astype(np.int32)
         next_state = np.full((n_rows, slots), n_s, dtype=np.int32)
-        reward = np.full((n_rows, slots), self.rmax)
+        reward = np.full((n_rows, slots), self.bounds.trap_entry)
+        reward[-1] = self.bounds.trap_reward  # the trap's own row
         succ = self.successor[row_states].reshape(-1, k)
         next_state[:-1, :k] = np.where(succ >= 0, succ, n_s)
         reward[:-1, :k] = self.outcome_reward[row_states].reshape(-1, k)

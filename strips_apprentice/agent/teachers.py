@@ -15,9 +15,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from strips_apprentice.agent.compact import StagePolicy, compact_layout
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.errors import ProtocolError
-from strips_apprentice.grounding import ArrayMDP
 from strips_apprentice.grounding.conditions import ConditionCompiler, typed_bindings
 from strips_apprentice.model import TeacherSpec, TypeRef, type_names
 from strips_apprentice.planning import backward_induction, evaluate_policy, value_iteration
@@ -52,6 +52,8 @@ class Teacher:
             raise ProtocolError(f"unknown teacher policy '{spec.policy}' (optimal or rules)")
         self.n_rows = lay.row_ptr.size - 1
         self._value: float | None = None
+        self._value_in: tuple[np.ndarray, float] | None = None
+        self._policy: StagePolicy | None = None  # indexed for U_T, once
         self._stage_weights: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     # ------------------------------------------------------------------ construction
@@ -67,6 +69,8 @@ class Teacher:
 
     def _planning_reward(self) -> np.ndarray:
         env, lay, spec = self.env, self.env.layout, self.spec
+        if not spec.ignore_rewards and spec.actions is None:
+            return lay.reward  # the true rewards
         k = env.max_outcomes
         ignored = set(spec.ignore_rewards)
         rows = lay.row_states
@@ -85,18 +89,24 @@ class Teacher:
             reward[:-1][forbidden] = FORBIDDEN
         return reward
 
-    def _optimal_stages(self) -> np.ndarray:
-        """Optimal rows per stage; -1 in a state where the teacher has no allowed action (a
-        terminal state, or one where none of a restricted teacher's schemas applies: it never
-        takes a forbidden action, :meth:`act` refuses there)."""
+    def _true_probabilities(self) -> np.ndarray:
         env = self.env
-        mdp = env.layout.mdp(env.true_probabilities(), self._planning_reward())
+        return env.true_mdp.probability.reshape(-1, env.layout.slots)
+
+    def _optimal_stages(self) -> np.ndarray:
+        """Layout rows per stage of the optimal policy (planned on the model with duplicate
+        rows merged, which chooses the same rows); -1 in a state where the teacher has no
+        allowed action (a terminal state, or one where none of a restricted teacher's schemas
+        applies: it never takes a forbidden action, :meth:`act` refuses there)."""
+        env = self.env
+        compact = compact_layout(env.layout, self._true_probabilities(), self._planning_reward())
+        mdp = compact.mdp
         if math.isinf(env.horizon):
             stages = value_iteration(mdp, env.gamma).policy[None, :]
         else:
             solution = backward_induction(mdp, int(env.horizon), env.gamma)
             stages = solution.stages if solution.stages is not None else solution.policy[None, :]
-        return self._without_forbidden(stages)
+        return self._without_forbidden(compact.layout_rows(stages))
 
     def _without_forbidden(self, stages: np.ndarray) -> np.ndarray:
         """-1 where a stage picks a row of a schema the teacher may not use (the FORBIDDEN
@@ -179,28 +189,34 @@ class Teacher:
             self._value = float(self.values()[self.env.initial_state])
         return self._value
 
-    def values(self, mdp: ArrayMDP | None = None) -> np.ndarray:
-        """The teacher's values on the true model, or on any model of the same layout (the
-        agent's mixed model: U_T, the value of the teacher's policy in the agent's model)."""
-        env = self.env
-        mdp = env.true_mdp if mdp is None else mdp
+    def value_in(self, probability: np.ndarray, reward: np.ndarray | None = None) -> float:
+        """U_T(s0): the teacher's policy valued exactly in the model of these (rows, slots)
+        layout probabilities and rewards (the agent's mixed model; the layout's rewards where
+        None), computed once per model: the agent builds a new one only when a prediction
+        changed."""
+        cached = self._value_in
+        if cached is None or cached[0] is not probability:
+            cached = (probability, float(self.values(probability, reward)[
+                self.env.initial_state]))
+            self._value_in = cached
+        return cached[1]
+
+    def values(self, probability: np.ndarray | None = None,
+               reward: np.ndarray | None = None) -> np.ndarray:
+        """The teacher's values on the true model, or on the model of any (rows, slots)
+        probabilities on the layout (the agent's mixed model: U_T, the value of the teacher's
+        policy in the agent's model).
+
+        Finite horizons: H backups restricted to the rows the teacher ever uses (its chosen
+        rows and their twins over all stages, a few per state), not the whole model."""
+        env, lay = self.env, self.env.layout
+        probability = self._true_probabilities() if probability is None else probability
         if math.isinf(env.horizon):
-            return evaluate_policy(mdp, self.weights(1), env.gamma)
-        values: np.ndarray = np.zeros(mdp.n_states)
-        row_state = mdp.row_state
-        # back up only the rows the teacher uses (a stage's chosen rows and their twins), each
-        # stage's slice of the model built once
-        sliced: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, object]] = {}
-        for steps_to_go in range(1, int(env.horizon) + 1):
-            stage = min(steps_to_go, len(self.stages))
-            if stage not in sliced:
-                rows, w = self._sparse_weights(stage)
-                sliced[stage] = (row_state[rows], w, mdp.expected_reward[rows],
-                                 mdp.transition_matrix[rows])
-            states, w, reward, transitions = sliced[stage]
-            q = reward + env.gamma * (transitions @ values)  # type: ignore[operator]
-            values = np.bincount(states, weights=w * q, minlength=mdp.n_states)
-        return values
+            return evaluate_policy(lay.mdp(probability, reward), self.weights(1), env.gamma)
+        if self._policy is None:
+            self._policy = StagePolicy.of(lay, [self._sparse_weights(t)
+                                                for t in range(1, len(self.stages) + 1)])
+        return self._policy.values(lay, probability, env.gamma, int(env.horizon), reward)
 
     def demonstrator(self, rng: np.random.Generator) -> tuple[Chooser, Stepper | None]:
         """How the next trace is given: the action per (state, steps to go), and the step

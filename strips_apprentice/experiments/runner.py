@@ -85,7 +85,7 @@ def run_trial(experiment: Experiment, key: TrialKey, version: str) -> TrialResul
     env, teacher = _world(experiment, key.problem)
     spec = experiment.agent(key.agent)
     settings = spec.settings()
-    protocol = experiment.protocol_settings()
+    protocol = experiment.protocol_settings().resolved(env.bounds)  # epsilon: a number
     agent = Agent(env, settings)
     seed = experiment.seed_sequence(key)
     rng = np.random.default_rng(seed)
@@ -101,7 +101,7 @@ def run_trial(experiment: Experiment, key: TrialKey, version: str) -> TrialResul
     names = {"experiment": key.experiment, "agent": key.agent, "problem": key.problem,
              "trial": key.trial}
     episodes = tuple(
-        names | episode_row(record, protocol.epsilon, protocol.k) | {"seconds": s}
+        names | episode_row(record, protocol.tolerance, protocol.k) | {"seconds": s}
         for record, s in zip(records, seconds, strict=True))
     info = {
         "settings": dataclasses.asdict(settings), "samples": agent.samples,

@@ -55,9 +55,10 @@ def test_blocksworld_kwik_mbp_keeps_its_one_trace() -> None:
         agent = Agent(env, AgentSettings.preset("kwik-mbp"))
         records = run(agent, teacher, VALUE, 16, np.random.default_rng(seed))
         assert_trace_rule(records, VALUE, teacher.value())
-        # the first episode learns the step reward (a don't-know worth R_max = 0 until then),
-        # so the one trace comes an episode later than with the rewards told
-        assert records[0].expected_utility == 0.0 and len(traces(records)) in (1, 2)
+        # the first episode learns the step reward (a don't-know worth the bound, -1, until
+        # then), so the one trace comes an episode later than with the rewards told
+        assert records[0].expected_utility == env.bounds.upper(100)
+        assert len(traces(records)) in (1, 2)
         last.extend(r.return_ for r in records[-8:])
         assert agent.reward_learner is not None and agent.reward_learner.tally.mistakes == 0
         domain, _ = learned_domain(agent)

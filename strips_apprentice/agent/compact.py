@@ -1,0 +1,122 @@
+"""The slot-layout models without their duplicate rows: what the planners solve.
+
+A model on the :class:`~strips_apprentice.agent.environment.SlotLayout` has one row per (state,
+ground action), and most of them say the same thing. Every action the model holds inapplicable
+in a state (or predicts to change nothing) is one certain self-loop (the layout's stay slot)
+paying the step reward; every "don't know" is one certain step into the trap (the trap slot)
+paying the trap's entry reward. On a competition file with hundreds of ground actions that is
+nearly every row. Such rows of one state with the same reward have the same Q-value at every
+stage, so only the first of them is kept; entries of probability 0 are dropped.
+
+No value a planner computes changes: each kept row holds the same entries in the same order
+(less exact zeros, which add nothing), so values are bitwise equal. Rows stay in layout order,
+but for one: a free wait (certain to stay for reward 0: a failed attempt or "nothing happens"
+where steps cost nothing) comes last in its state. Planners break ties to the first best row, so
+where waiting is worth exactly as much as acting (a goal reachable in time either way, a
+don't-know worth as much now as later) the agent and the teacher act rather than sit still until
+the last steps; every choice is still optimal. Where steps cost something, waiting ties with
+acting only where nothing is reachable any more, and the order is the layout's. The compact
+model's ``row_action`` names each kept row's action, and ``rows`` maps its rows back to the
+layout's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import scipy.sparse as sp
+
+from strips_apprentice.grounding import ArrayMDP
+
+if TYPE_CHECKING:
+    from strips_apprentice.agent.environment import SlotLayout
+
+
+@dataclass(frozen=True, eq=False)
+class CompactModel:
+    mdp: ArrayMDP
+    rows: np.ndarray
+    """The layout row of each row of ``mdp``."""
+
+    def layout_rows(self, rows: np.ndarray) -> np.ndarray:
+        """Rows of ``mdp`` (a policy; -1 where terminal) as layout rows."""
+        rows = np.asarray(rows)
+        return np.where(rows >= 0, self.rows[np.maximum(rows, 0)], -1)
+
+
+def compact_layout(layout: SlotLayout, probability: np.ndarray,
+                   reward: np.ndarray | None = None) -> CompactModel:
+    """The model of these (rows, slots) probabilities on ``layout`` (its rewards unless
+    ``reward`` is given), with the duplicate certain stays and certain trap steps merged."""
+    reward = layout.reward if reward is None else reward
+    n_rows, k, n_a = len(probability), layout.max_outcomes, layout.n_actions
+    keep = np.ones(n_rows, dtype=bool)
+    free_wait = np.zeros(n_rows, dtype=bool)
+    body = n_rows - 1  # the rows of the (state, action) pairs; the last is the trap's own
+    for slot in (k, k + 1) if n_a and body else ():
+        certain = probability[:body, slot] == 1.0
+        amounts = reward[:body, slot]
+        values = amounts[certain]
+        if not len(values):
+            continue
+        for amount in values[:1] if np.all(values == values[0]) else np.unique(values):
+            same = (certain & (amounts == amount)).reshape(-1, n_a)  # one line per state
+            first = same.argmax(axis=1)
+            lines = np.flatnonzero(same[np.arange(len(same)), first])
+            same[lines, first[lines]] = False  # the first of each state stays
+            keep[:body] &= ~same.ravel()
+            if slot == k and amount == 0:
+                free_wait[:body] |= certain & (amounts == 0)
+    rows = np.flatnonzero(keep)
+    line = np.minimum(rows // max(n_a, 1), len(layout.row_states))  # the trap's row: last line
+    rows = rows[np.lexsort((rows, free_wait[rows], line))]  # free waits last in their state
+    line = np.minimum(rows // max(n_a, 1), len(layout.row_states))
+    state = np.append(layout.row_states, layout.trap)[line]
+    p = probability[rows]
+    present = p > 0
+    row_ptr = np.zeros(len(rows) + 1, dtype=np.int64)
+    np.cumsum(present.sum(axis=1), out=row_ptr[1:])
+    state_ptr = np.zeros(layout.n_states + 2, dtype=np.int64)
+    np.cumsum(np.bincount(state, minlength=layout.n_states + 1), out=state_ptr[1:])
+    mdp = ArrayMDP(state_ptr, layout.row_action[rows], row_ptr, layout.next_state[rows][present],
+                   p[present], reward[rows][present], layout.action_names, 0)
+    return CompactModel(mdp, rows)
+
+
+@dataclass(frozen=True, eq=False)
+class StagePolicy:
+    """A non-stationary stochastic policy on a layout, indexed once for exact evaluation in any
+    model of the layout: ``stages[t]`` holds (layout rows, weights) with t + 1 steps to go, the
+    last stage used beyond. Backups run over the rows the policy uses (a few per state), not
+    the whole model."""
+
+    used: np.ndarray
+    stages: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]
+    n_states: int
+
+    @classmethod
+    def of(cls, layout: SlotLayout, stages: list[tuple[np.ndarray, np.ndarray]]) -> StagePolicy:
+        used = np.unique(np.concatenate([rows for rows, _ in stages]))
+        n_states = len(layout.state_ptr) - 1
+        row_state = np.repeat(np.arange(n_states), np.diff(layout.state_ptr))
+        return cls(used, tuple((np.searchsorted(used, rows), row_state[rows], w)
+                               for rows, w in stages), n_states)
+
+    def values(self, layout: SlotLayout, probability: np.ndarray, gamma: float,
+               horizon: int, reward: np.ndarray | None = None) -> np.ndarray:
+        """Its values with ``horizon`` steps to go in the model of these (rows, slots) layout
+        probabilities (and rewards; the layout's where None)."""
+        used, n_states = self.used, self.n_states
+        p = probability[used]
+        transition = sp.csr_matrix((p.ravel(), layout.next_state[used].ravel(),
+                                    np.arange(len(used) + 1) * p.shape[1]),
+                                   shape=(len(used), n_states))
+        expected = (p * (layout.reward if reward is None else reward)[used]).sum(axis=1)
+        values: np.ndarray = np.zeros(n_states)
+        for steps_to_go in range(1, horizon + 1):
+            q = expected + gamma * (transition @ values)
+            position, state, w = self.stages[min(steps_to_go, len(self.stages)) - 1]
+            values = np.bincount(state, weights=w * q[position], minlength=n_states)
+        return values
