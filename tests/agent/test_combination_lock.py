@@ -82,8 +82,8 @@ def kwik_steps_to_open(env: LearningEnvironment, teacher: Teacher, seed: int,
     opened: list[int] = []
     observe = agent.observe
 
-    def watch(state: int, action: int, next_state: int) -> None:
-        observe(state, action, next_state)
+    def watch(state: int, action: int, next_state: int, reward: float = 0.0) -> None:
+        observe(state, action, next_state, reward)
         if env.goal[next_state] and not opened:
             opened.append(agent.counts.steps)
 
