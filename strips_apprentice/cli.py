@@ -41,8 +41,12 @@ from strips_apprentice.grounding.graph import state_graph
 from strips_apprentice.language import load, load_teacher
 from strips_apprentice.learning import GRANULARITIES
 from strips_apprentice.resources import shipped_domains
+from strips_apprentice.planning.search import HEURISTICS
+from strips_apprentice.planning.ssp import DEAD_END_RULES, DEFAULT_PENALTY, DeadEnds
 from strips_apprentice.solving import (
+    AUTO_MAX_STATES,
     DEFAULT_EPSILON,
+    PLANNERS,
     SolveReport,
     planning_settings,
     solve_problem,
@@ -119,6 +123,21 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--format", choices=("text", "json"), default="text")
     solve.add_argument("--export-graph", type=Path, metavar="FILE",
                        help="also write the reachable state graph as GraphML (networkx)")
+    # planners and stochastic shortest paths (gamma 1, horizon inf)
+    solve.add_argument("--planner", choices=PLANNERS, default="auto",
+                       help="vi: enumerate the reachable MDP and solve it exactly; lao (ILAO*) "
+                            "or lrtdp: heuristic search from s0 over lazily grounded states; "
+                            f"auto (default): vi up to {AUTO_MAX_STATES:,} reachable states, "
+                            "else lao")
+    solve.add_argument("--heuristic", choices=HEURISTICS, default="hmax",
+                       help="admissible heuristic of lao/lrtdp: hmax (h_max of the all-outcomes "
+                            "determinization, default) or blind (no distance information)")
+    solve.add_argument("--dead-ends", choices=tuple(DEAD_END_RULES), default="penalty",
+                       help="SSP dead-end rule (gamma 1, horizon inf): penalty (give up at cost "
+                            "D, default) or maxprob (goal probability first, then reward; vi "
+                            "only)")
+    solve.add_argument("--dead-end-penalty", type=_positive(float), default=DEFAULT_PENALTY,
+                       metavar="D", help=f"the penalty D (default {DEFAULT_PENALTY:g})")
 
     learn = commands.add_parser(
         "learn", help="run a learning agent with a teacher (the apprenticeship protocol)",
@@ -201,9 +220,11 @@ def _check_horizon(args: argparse.Namespace) -> None:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    _check_horizon(args)
     report = solve_problem(args.domain, args.problem, gamma=args.gamma, horizon=args.horizon,
-                           epsilon=args.epsilon, max_states=args.max_states)
+                           epsilon=args.epsilon, max_states=args.max_states,
+                           planner=args.planner, heuristic=args.heuristic,
+                           dead_ends=DeadEnds(args.dead_ends, args.dead_end_penalty),
+                           seed=args.seed)
     if args.export_graph is not None:
         graph = state_graph(report.ground_mdp)
         _write_atomically(args.export_graph, "\n".join(nx.generate_graphml(graph)) + "\n")
@@ -233,28 +254,68 @@ def _solve_json(report: SolveReport, rollouts: Any) -> dict[str, Any]:
         "first_action": report.first_action,
         "seconds": report.seconds["total"],
         "timings": report.seconds,
+        "planner": report.planner,
     }
+    out.update(_planner_json(report))
     if rollouts is not None:
         out.update(episodes=len(rollouts.returns), mean_return=rollouts.mean_return,
                    return_std=rollouts.return_std, goal_rate=rollouts.goal_rate)
     return out
 
 
+def _planner_json(report: SolveReport) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if report.solution.dead_ends is not None:
+        out["dead_ends"] = report.solution.dead_ends.rule
+        out["dead_end_penalty"] = (report.solution.dead_ends.penalty
+                                   if report.solution.dead_ends.rule == "penalty" else None)
+    if report.goal_probability is not None:
+        out["goal_probability"] = report.goal_probability
+    if report.search is not None:
+        st = report.search
+        out.update(heuristic=st.heuristic, states_expanded=st.states_expanded,
+                   states_generated=st.states_generated, nodes=st.nodes,
+                   threshold=st.threshold)
+    return out
+
+
+def _print_planner(report: SolveReport) -> None:
+    s, t, st = report.solution, report.seconds, report.search
+    names = {"vi": "value iteration" if math.isinf(report.horizon) else "backward induction",
+             "lao": "ILAO*", "lrtdp": "LRTDP"}
+    criterion = (f"gamma {report.gamma:g}, horizon {_format_horizon(report.horizon)}"
+                 + (" (stochastic shortest path)" if report.ssp else ""))
+    if st is None:
+        residual = f", residual {s.residual:.3g}" if math.isinf(report.horizon) else ""
+        print(f"planning:     {names['vi']}, {criterion}: {s.iterations} iterations{residual} "
+              f"({t['planning']:.2f} s)")
+    else:
+        print(f"planning:     {names[report.planner]} ({st.heuristic}), {criterion}: "
+              f"{st.iterations} iterations, {st.backups:,} backups, residual "
+              f"{st.residual:.3g} <= {st.threshold:.3g} ({t['search']:.2f} s)")
+    if s.dead_ends is not None:
+        print(f"dead ends:    {s.dead_ends.describe()}")
+    if report.goal_probability is not None:
+        print(f"P(goal) = {report.goal_probability:.6g} (the maximum)")
+
+
 def _print_solve(report: SolveReport, rollouts: Any, rng: np.random.Generator) -> None:
-    g, s, t = report.ground_mdp, report.solution, report.seconds
+    g, t = report.ground_mdp, report.seconds
     loaded = report.loaded
     problem_path = loaded.problem_source.path if loaded.problem_source else "?"
     print(f"domain {loaded.domain.name}, problem {loaded.problem.name if loaded.problem else '?'}"
           f" ({problem_path})")
     print(f"grounding:    {len(g.task.actions):,} ground actions, {len(g.task.atoms):,} fluent "
           f"atoms ({t['parse'] + t['ground']:.2f} s)")
-    print(f"reachability: {g.mdp.n_states:,} states, {g.mdp.n_rows:,} state-action pairs, "
-          f"{g.mdp.n_entries:,} transitions, depth {g.depth} ({t['reachability']:.2f} s)")
-    method = ("value iteration" if math.isinf(report.horizon) else "backward induction")
-    residual = f", residual {s.residual:.3g}" if math.isinf(report.horizon) else ""
-    print(f"planning:     {method}, gamma {report.gamma:g}, horizon "
-          f"{_format_horizon(report.horizon)}: {s.iterations} iterations{residual} "
-          f"({t['planning']:.2f} s)")
+    if report.search is None:
+        print(f"reachability: {g.mdp.n_states:,} states, {g.mdp.n_rows:,} state-action pairs, "
+              f"{g.mdp.n_entries:,} transitions, depth {g.depth} ({t['reachability']:.2f} s)")
+    else:
+        st = report.search
+        nodes = "" if st.nodes == st.states_generated else f", {st.nodes:,} (state, steps) nodes"
+        print(f"search:       {st.states_expanded:,} states expanded of {st.states_generated:,} "
+              f"generated{nodes}; {g.mdp.n_entries:,} transitions")
+    _print_planner(report)
     print(f"V*(s0) = {report.value:.6g}")
     print(f"best first action: {report.first_action or 'none (s0 is terminal)'}")
     run = report.simulate(1, rng, record=True)

@@ -2,27 +2,45 @@
 
 Horizon and discount come from the caller, then from the problem's ``(:horizon H)`` and
 ``(:discount g)``, then from the defaults: gamma = 1 and H = 100; a discount below 1 with no
-horizon given anywhere means an infinite horizon.
+horizon given anywhere means an infinite horizon. An infinite horizon with gamma = 1 is the
+stochastic shortest path (:mod:`strips_apprentice.planning.ssp`), under a dead-end rule.
+
+Planners (:data:`PLANNERS`): ``vi`` enumerates the reachable MDP and solves it exactly (backward
+induction or value iteration); ``lao`` and ``lrtdp`` search from s0 over lazily grounded states
+(:mod:`strips_apprentice.planning.search`); ``auto`` enumerates while the reachable space has at
+most :data:`AUTO_MAX_STATES` states and otherwise searches with LAO*.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from strips_apprentice.errors import PlanningError
-from strips_apprentice.grounding import DEFAULT_MAX_STATES, GroundMDP, ground, reachable_mdp
+from strips_apprentice.errors import GroundingError, PlanningError
+from strips_apprentice.grounding import (
+    DEFAULT_MAX_STATES,
+    GroundMDP,
+    GroundTask,
+    ground,
+    reachable_mdp,
+)
+from strips_apprentice.grounding.successors import Successors
 from strips_apprentice.language import Loaded, load
 from strips_apprentice.model import Problem
 from strips_apprentice.planning import Rollouts, Solution, simulate, solve
+from strips_apprentice.planning.search import PLANNERS as SEARCH_PLANNERS
+from strips_apprentice.planning.search import SearchStats, TaskModel
+from strips_apprentice.planning.ssp import DeadEnds
 
 DEFAULT_GAMMA = 1.0
 DEFAULT_HORIZON = 100
 DEFAULT_EPSILON = 1e-6
+AUTO_MAX_STATES = 250_000
+"""``auto`` enumerates up to this many reachable states, and searches beyond."""
 
 
 def planning_settings(problem: Problem, gamma: float | None = None,
@@ -40,23 +58,35 @@ def planning_settings(problem: Problem, gamma: float | None = None,
         h = math.inf if g < 1 else DEFAULT_HORIZON
     if not math.isinf(h) and (h < 0 or int(h) != h):
         raise PlanningError(f"the horizon must be a whole number >= 0 or inf, not {h}")
-    if math.isinf(h) and g >= 1:
-        raise PlanningError("an infinite horizon needs gamma < 1 (pass --gamma or --horizon)")
     return g, h
 
 
 @dataclass(frozen=True, eq=False)
 class SolveReport:
+    """``ground_mdp`` is the reachable MDP (``vi``) or the search's explicit graph, whose states
+    are its nodes (``search`` then holds the counts: states expanded, generated...)."""
+
     loaded: Loaded
     ground_mdp: GroundMDP
     solution: Solution
     gamma: float
     horizon: float
     seconds: dict[str, float]
+    planner: str = "vi"
+    search: SearchStats | None = None
+
+    @property
+    def ssp(self) -> bool:
+        return self.gamma == 1 and math.isinf(self.horizon)
 
     @property
     def value(self) -> float:
         return self.solution.value(self.ground_mdp.mdp.initial_state)
+
+    @property
+    def goal_probability(self) -> float | None:
+        p = self.solution.goal_probability
+        return None if p is None else float(p[self.ground_mdp.mdp.initial_state])
 
     @property
     def first_action(self) -> str | None:
@@ -69,25 +99,72 @@ class SolveReport:
                         horizon=self.horizon, gamma=self.gamma, record=record)
 
 
+def _vi(task: GroundTask, g: float, h: float, epsilon: float, max_states: int,
+        dead_ends: DeadEnds | None) -> tuple[GroundMDP, Solution, float]:
+    start = time.perf_counter()
+    mdp = reachable_mdp(task, max_states=max_states)
+    reached = time.perf_counter()
+    return mdp, solve(mdp.mdp, g, h, epsilon, dead_ends=dead_ends), reached - start
+
+
 def solve_problem(domain: str | Path, problem: str | Path | None = None, *,
                   gamma: float | None = None, horizon: float | None = None,
                   epsilon: float = DEFAULT_EPSILON,
-                  max_states: int = DEFAULT_MAX_STATES) -> SolveReport:
-    """Load (paths or shipped names), ground, build the reachable MDP and solve it exactly."""
+                  max_states: int = DEFAULT_MAX_STATES, planner: str = "auto",
+                  heuristic: str = "hmax", dead_ends: DeadEnds | None = None,
+                  seed: int = 0) -> SolveReport:
+    """Load (paths or shipped names), ground, and solve with ``planner`` (module docstring).
+
+    ``dead_ends`` applies to SSPs only (default: the penalty rule); ``seed`` seeds LRTDP's trials.
+    """
+    if planner not in PLANNERS:
+        raise PlanningError(f"unknown planner '{planner}'; choose one of {', '.join(PLANNERS)}")
     start = time.perf_counter()
     loaded = load(domain, problem)
     if loaded.problem is None:
         raise PlanningError(f"{loaded.domain_source.path} holds a domain but no problem: "
                             "name a problem file too")
     g, h = planning_settings(loaded.problem, gamma, horizon)
+    ssp = g == 1 and math.isinf(h)
+    dead_ends = (dead_ends or DeadEnds()) if ssp else None
     parsed = time.perf_counter()
     task = ground(loaded.domain, loaded.problem)
     grounded = time.perf_counter()
-    mdp = reachable_mdp(task, max_states=max_states)
-    reached = time.perf_counter()
-    solution = solve(mdp.mdp, g, h, epsilon)
-    solved = time.perf_counter()
-    seconds = {"parse": parsed - start, "ground": grounded - parsed,
-               "reachability": reached - grounded, "planning": solved - reached,
-               "total": solved - start}
-    return SolveReport(loaded, mdp, solution, g, h, seconds)
+    seconds = {"parse": parsed - start, "ground": grounded - parsed}
+    chosen = planner
+    mdp = solution = None
+    if planner == "auto":
+        chosen = "vi"
+        try:
+            mdp, solution, seconds["reachability"] = _vi(
+                task, g, h, epsilon, min(max_states, AUTO_MAX_STATES), dead_ends)
+        except GroundingError:
+            if dead_ends is not None and dead_ends.rule == "maxprob":
+                raise
+            chosen = "lao"
+    elif planner == "vi":
+        mdp, solution, seconds["reachability"] = _vi(task, g, h, epsilon, max_states,
+                                                     dead_ends)
+    stats = None
+    if mdp is None or solution is None:
+        if dead_ends is not None and dead_ends.rule == "maxprob":
+            raise PlanningError("the maxprob dead-end rule needs the whole reachable MDP: use "
+                                "--planner vi, or --dead-ends penalty")
+        searched = time.perf_counter()
+        result = SEARCH_PLANNERS[chosen](
+            TaskModel(Successors(task)), g, h, epsilon, heuristic,
+            dead_end_penalty=dead_ends.penalty if dead_ends is not None else None,
+            max_states=max_states, rng=np.random.default_rng(seed))
+        solution, stats = result.solution, result.stats
+        if dead_ends is not None:
+            solution = replace(solution, dead_ends=dead_ends)
+        mdp = GroundMDP(task, result.mdp, result.states, 0)
+        seconds["search"] = time.perf_counter() - searched
+    else:
+        seconds["planning"] = time.perf_counter() - grounded - seconds["reachability"]
+    seconds["total"] = time.perf_counter() - start
+    return SolveReport(loaded, mdp, solution, g, h, seconds, chosen, stats)
+
+
+PLANNERS = ("auto", "vi", *SEARCH_PLANNERS)
+"""The ``planner`` choices of :func:`solve_problem` (the CLI's ``--planner``)."""

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -22,6 +23,9 @@ import scipy.sparse.linalg as spla
 
 from strips_apprentice.errors import PlanningError
 from strips_apprentice.grounding.mdp import ArrayMDP
+
+if TYPE_CHECKING:
+    from strips_apprentice.planning.ssp import DeadEnds
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,6 +36,8 @@ class Solution:
     policy (row per state, -1 where terminal); ``stages`` the non-stationary policy of a
     finite-horizon solve (``stages[t]`` with ``t + 1`` steps to go) when it was kept.
     ``residual`` is the last Bellman residual (value iteration) or 0 (backward induction).
+    An SSP solve (gamma = 1, infinite horizon) records its ``dead_ends`` rule and, under
+    MAXPROB, the goal probability of every state.
     """
 
     values: np.ndarray
@@ -42,6 +48,8 @@ class Solution:
     gamma: float
     horizon: float
     stages: np.ndarray | None = field(default=None, repr=False)
+    dead_ends: DeadEnds | None = None
+    goal_probability: np.ndarray | None = field(default=None, repr=False)
 
     def value(self, state: int) -> float:
         return float(self.values[state])
@@ -207,12 +215,16 @@ def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
 
 
 def solve(mdp: ArrayMDP, gamma: float, horizon: float = math.inf, epsilon: float = 1e-6,
-          initial_values: np.ndarray | None = None) -> Solution:
-    """Backward induction for a finite horizon, value iteration for an infinite one (gamma < 1)."""
+          initial_values: np.ndarray | None = None,
+          dead_ends: DeadEnds | None = None) -> Solution:
+    """Backward induction for a finite horizon, value iteration for an infinite one: discounted
+    for gamma < 1, the stochastic shortest path under ``dead_ends`` for gamma = 1
+    (:mod:`strips_apprentice.planning.ssp`)."""
     if math.isinf(horizon):
         if gamma >= 1:
-            raise PlanningError("an infinite horizon needs a discount gamma < 1 "
-                                "(give a finite horizon, or a discount below 1)")
+            from strips_apprentice.planning.ssp import ssp_value_iteration  # ssp imports us
+
+            return ssp_value_iteration(mdp, epsilon, dead_ends)
         return value_iteration(mdp, gamma, epsilon, initial_values=initial_values)
     return backward_induction(mdp, int(horizon), gamma)
 

@@ -1,0 +1,708 @@
+"""Heuristic search from s0: ILAO* and LRTDP over states grounded lazily.
+
+Only the states the search reaches are ever generated, through a :class:`SearchModel` (a ground
+task's :class:`~strips_apprentice.grounding.successors.Successors`, or any ArrayMDP). The search
+runs over *nodes*: a state for an infinite horizon (discounted, or an SSP with gamma = 1), a pair
+(state, steps to go) for a finite one, whose values are V_t(s) with V_0 = 0 (the graph is then
+acyclic and its backups exact). Values start at an admissible heuristic (an upper bound on V*,
+:mod:`strips_apprentice.planning.heuristics`), and backups keep them upper bounds.
+
+Convergence (both planners). Let r be the Bellman residual ``max |BV - V|`` over the nodes
+reachable from s0 under the greedy policy pi (all of them expanded). The search stops when
+r <= threshold, the same threshold value iteration uses: ``epsilon (1 - gamma) / (2 gamma)``
+for gamma < 1, ``epsilon`` for an SSP, 0 for a finite horizon (where backups in reverse
+topological order are exact). Since V >= V* (admissible start, monotone backups),
+``V*(s) - V_pi(s) <= V(s) - V_pi(s) <= r / (1 - gamma)`` for gamma < 1 (so pi is epsilon/2-
+optimal at the discounted threshold), and for an SSP ``<= r N_pi(s)`` with N_pi(s) the expected
+number of steps of pi from s to the goal (or to giving up, under the dead-end penalty), when pi is
+proper. LRTDP measures the residual of a node when it labels it solved (Bonet and Geffner 2003).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+import scipy.sparse as sp
+
+from strips_apprentice.errors import GroundingError, PlanningError
+from strips_apprentice.grounding.mdp import ArrayMDP
+from strips_apprentice.grounding.successors import Expansion, Successors
+from strips_apprentice.planning.heuristics import HMax, RewardBounds, value_bound
+from strips_apprentice.planning.solvers import Solution, bellman_backup
+
+INFINITE = -1
+"""Steps to go of a node of an infinite-horizon search."""
+
+
+class SearchModel(Protocol):
+    """What the search needs to know of a problem: states are rows of ``n_words`` words."""
+
+    n_words: int
+    initial_state: np.ndarray
+    action_names: tuple[str, ...]
+    bounds: RewardBounds
+
+    def is_goal(self, rows: np.ndarray) -> np.ndarray: ...
+
+    def expand(self, rows: np.ndarray) -> Expansion: ...
+
+    def distance(self, name: str, rows: np.ndarray) -> np.ndarray:
+        """Heuristic ``name``'s lower bound on the transitions to the goal (inf: unreachable)."""
+        ...
+
+
+def _blind(goal: np.ndarray) -> np.ndarray:
+    return np.where(goal, 0.0, 1.0)
+
+
+class TaskModel:
+    """A ground task searched through :class:`Successors`; ``hmax`` and ``blind`` distances."""
+
+    def __init__(self, successors: Successors) -> None:
+        self.successors = successors
+        task = successors.task
+        self.n_words = task.n_words
+        self.initial_state = task.initial_state
+        self.action_names = successors.action_names
+        best = -math.inf if not task.step_reward else 0.0  # the dead ends' self-loop pays 0
+        for action in task.actions:
+            for outcome in action.outcomes:
+                gain = outcome.changes[0].reward + sum(
+                    max(c.reward, 0.0) for c in outcome.changes[1:])
+                best = max(best, gain)
+        best = 0.0 if math.isinf(best) else best
+        step = task.step_reward + best
+        self.bounds = RewardBounds(step, step + task.goal_reward)
+        self._hmax: HMax | None = None
+
+    def is_goal(self, rows: np.ndarray) -> np.ndarray:
+        return self.successors.is_goal(rows)
+
+    def expand(self, rows: np.ndarray) -> Expansion:
+        return self.successors.expand(rows)
+
+    def distance(self, name: str, rows: np.ndarray) -> np.ndarray:
+        if name == "blind":
+            return _blind(self.is_goal(rows))
+        if self._hmax is None:
+            self._hmax = HMax(self.successors.task)
+        return self._hmax.steps(rows)
+
+
+class ArrayModel:
+    """Any :class:`ArrayMDP` as a search model: a state row is the state's id. Its terminal
+    states are the "goal" of the heuristics (nothing is paid after them), and ``hmax`` is the
+    exact distance in the all-outcomes determinization (a backward breadth-first search)."""
+
+    def __init__(self, mdp: ArrayMDP) -> None:
+        self.mdp = mdp
+        self.n_words = 1
+        self.initial_state = np.array([mdp.initial_state], dtype=np.uint64)
+        self.action_names = mdp.action_names
+        entering = mdp.terminal[mdp.next_state]
+        step = mdp.reward[~entering].max(initial=-math.inf)
+        goal = mdp.reward[entering].max(initial=-math.inf)
+        self.bounds = RewardBounds(0.0 if math.isinf(step) else float(step),
+                                   0.0 if math.isinf(goal) else float(goal))
+        self._distance: np.ndarray | None = None
+
+    def is_goal(self, rows: np.ndarray) -> np.ndarray:
+        return self.mdp.terminal[rows[:, 0].astype(np.int64)]
+
+    def expand(self, rows: np.ndarray) -> Expansion:
+        mdp = self.mdp
+        states = rows[:, 0].astype(np.int64)
+        counts = mdp.state_ptr[states + 1] - mdp.state_ptr[states]
+        r = _ranges(mdp.state_ptr[states], counts)
+        e = _ranges(mdp.row_ptr[r], mdp.row_ptr[r + 1] - mdp.row_ptr[r])
+        ne = mdp.row_ptr[r + 1] - mdp.row_ptr[r]
+        return Expansion(np.repeat(np.arange(len(states)), counts), mdp.row_action[r],
+                         np.concatenate(([0], np.cumsum(ne))).astype(np.int64),
+                         mdp.next_state[e].astype(np.uint64)[:, None], mdp.probability[e],
+                         mdp.reward[e])
+
+    def distance(self, name: str, rows: np.ndarray) -> np.ndarray:
+        if name == "blind":
+            return _blind(self.is_goal(rows))
+        if self._distance is None:
+            self._distance = self._backward_distances()
+        return self._distance[rows[:, 0].astype(np.int64)]
+
+    def _backward_distances(self) -> np.ndarray:
+        mdp = self.mdp
+        dist = np.full(mdp.n_states, math.inf)
+        dist[mdp.terminal] = 0
+        entry_state = mdp.row_state[np.repeat(np.arange(mdp.n_rows), np.diff(mdp.row_ptr))]
+        frontier = mdp.terminal.copy()
+        level = 0
+        while frontier.any():
+            level += 1
+            sources = np.unique(entry_state[frontier[mdp.next_state]])
+            sources = sources[np.isinf(dist[sources])]
+            dist[sources] = level
+            frontier = np.zeros(mdp.n_states, dtype=bool)
+            frontier[sources] = True
+        return dist
+
+
+def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """The concatenation of ``arange(starts[i], starts[i] + counts[i])``."""
+    counts = np.asarray(counts, dtype=np.int64)
+    total = int(counts.sum())
+    if not total:
+        return np.zeros(0, dtype=np.int64)
+    offsets = np.cumsum(counts) - counts
+    return np.repeat(np.asarray(starts, dtype=np.int64) - offsets, counts) + np.arange(total)
+
+
+class _Grow:
+    """An appendable numpy array (capacity doubling)."""
+
+    def __init__(self, dtype: type | np.dtype, width: int | None = None, fill: float = 0) -> None:
+        self._shape = () if width is None else (width,)
+        self._fill = fill
+        self.data = np.full((64, *self._shape), fill, dtype=dtype)
+        self.n = 0
+
+    def extend(self, values: np.ndarray) -> int:
+        start = self.n
+        self.reserve(start + len(values))
+        self.data[start:start + len(values)] = values
+        self.n += len(values)
+        return start
+
+    def reserve(self, size: int) -> None:
+        if size > len(self.data):
+            bigger = np.full((max(size, 2 * len(self.data)), *self._shape), self._fill,
+                             dtype=self.data.dtype)
+            bigger[:self.n] = self.data[:self.n]
+            self.data = bigger
+
+    @property
+    def view(self) -> np.ndarray:
+        return self.data[:self.n]
+
+
+class _Store:
+    """Rows and entries of expanded owners (states or nodes), each owner's rows contiguous."""
+
+    def __init__(self) -> None:
+        self.row0 = _Grow(np.int64, fill=-1)   # per owner; -1: not expanded
+        self.nrows = _Grow(np.int64)
+        self.action = _Grow(np.int32)          # per row
+        self.e0 = _Grow(np.int64)
+        self.ne = _Grow(np.int64)
+        self.next = _Grow(np.int64)            # per entry
+        self.prob = _Grow(np.float64)
+        self.reward = _Grow(np.float64)
+
+    def grow_owners(self, n: int) -> None:
+        for g in (self.row0, self.nrows):
+            g.reserve(n)
+            g.n = max(g.n, n)
+
+    def add(self, owners: np.ndarray, row_owner: np.ndarray, action: np.ndarray,
+            row_ptr: np.ndarray, nxt: np.ndarray, prob: np.ndarray, reward: np.ndarray) -> None:
+        """Rows sorted by owner (``row_owner`` an index into ``owners``)."""
+        counts = np.bincount(row_owner, minlength=len(owners))
+        base = self.action.extend(action)
+        self.row0.data[owners] = base + np.cumsum(counts) - counts
+        self.nrows.data[owners] = counts
+        e_base = self.next.extend(nxt)
+        self.prob.extend(prob)
+        self.reward.extend(reward)
+        self.e0.extend(e_base + row_ptr[:-1])
+        self.ne.extend(np.diff(row_ptr))
+
+
+@dataclass(frozen=True)
+class SearchStats:
+    """``states_expanded``: states whose successors were generated; ``states_generated``:
+    states seen at all; ``nodes``: search nodes (= states for infinite horizons)."""
+
+    planner: str
+    heuristic: str
+    states_expanded: int
+    states_generated: int
+    nodes: int
+    nodes_expanded: int
+    iterations: int
+    backups: int
+    residual: float
+    threshold: float
+    seconds: float
+
+
+@dataclass(frozen=True, eq=False)
+class SearchResult:
+    """The explicit graph as an :class:`ArrayMDP` over the search nodes (node 0 is the root;
+    unexpanded nodes have no rows), its :class:`Solution` (greedy policy closed from the root) and
+    ``states[i]``, the state row of node i."""
+
+    mdp: ArrayMDP
+    solution: Solution
+    states: np.ndarray
+    node_togo: np.ndarray
+    stats: SearchStats
+
+
+class _Search:
+    """The explicit graph shared by the planners: states, nodes, values and greedy rows."""
+
+    def __init__(self, model: SearchModel, gamma: float, horizon: float, heuristic: str,
+                 penalty: float | None, max_states: int) -> None:
+        if not 0 <= gamma <= 1:
+            raise PlanningError(f"gamma must be in [0, 1], not {gamma}")
+        self.model = model
+        self.gamma = gamma
+        self.finite = not math.isinf(horizon)
+        self.penalty = penalty if (not self.finite and gamma == 1) else None
+        self.heuristic = heuristic
+        self.max_states = max_states
+        self.keys: dict[object, int] = {}
+        self.rows = _Grow(np.uint64, model.n_words)
+        self.goal = _Grow(np.bool_)
+        self.dist = _Grow(np.float64)
+        self.states = _Store()
+        # nodes: in the infinite case node i is state i and ``self.nodes`` is ``self.states``
+        self.node_keys: dict[int, int] = {}
+        self.node_state = _Grow(np.int64)
+        self.node_togo = _Grow(np.int64)
+        self.value = _Grow(np.float64)
+        self.best = _Grow(np.int64, fill=-1)
+        self.nodes = self.states if not self.finite else _Store()
+        self.horizon = int(horizon) if self.finite else INFINITE
+        self.expanded_states = 0
+        self.expanded_nodes = 0
+        self.backups = 0
+        self.mark = _Grow(np.int64, fill=-1)
+        self.epoch = 0
+        self.root = int(self.node_ids(self.state_ids(model.initial_state[None, :]),
+                                      np.array([self.horizon]))[0])
+
+    # ------------------------------------------------------------------ states and nodes
+    def _key_list(self, rows: np.ndarray) -> list[object]:
+        if self.model.n_words == 1:
+            return rows[:, 0].tolist()
+        return np.ascontiguousarray(rows).view(
+            np.dtype((np.void, 8 * self.model.n_words))).ravel().tolist()
+
+    def state_ids(self, rows: np.ndarray) -> np.ndarray:
+        """Ids of the state rows, registering new ones (goal flag and heuristic distance)."""
+        keys = self._key_list(rows)
+        get = self.keys.get
+        ids = np.fromiter((get(k, -1) for k in keys), dtype=np.int64, count=len(keys))
+        missing = np.flatnonzero(ids < 0)
+        if len(missing):
+            fresh: dict[object, int] = {}
+            first = []
+            for i in missing.tolist():
+                k = keys[i]
+                if k not in fresh:
+                    fresh[k] = self.rows.n + len(fresh)
+                    first.append(i)
+                ids[i] = fresh[k]
+            if self.rows.n + len(fresh) > self.max_states:
+                raise GroundingError(
+                    f"the search generated more than {self.max_states:,} states; raise "
+                    "--max-states or use a better heuristic")
+            self.keys.update(fresh)
+            new_rows = rows[first]
+            self.rows.extend(new_rows)
+            self.goal.extend(self.model.is_goal(new_rows))
+            self.dist.extend(self.model.distance(self.heuristic, new_rows))
+            self.states.grow_owners(self.rows.n)
+        return ids
+
+    def node_ids(self, states: np.ndarray, togo: np.ndarray) -> np.ndarray:
+        """Ids of the nodes (state, steps to go), creating new ones valued by the heuristic."""
+        if not self.finite:
+            fresh = np.arange(self.value.n, self.rows.n)
+            if len(fresh):
+                self._new_nodes(fresh, np.full(len(fresh), INFINITE))
+            return states
+        stride = self.horizon + 1
+        keys = (states * stride + togo).tolist()
+        get = self.node_keys.get
+        ids = np.fromiter((get(k, -1) for k in keys), dtype=np.int64, count=len(keys))
+        missing = np.flatnonzero(ids < 0)
+        if len(missing):
+            fresh: dict[int, int] = {}
+            first = []
+            for i in missing.tolist():
+                k = keys[i]
+                if k not in fresh:
+                    fresh[k] = self.value.n + len(fresh)
+                    first.append(i)
+                ids[i] = fresh[k]
+            self.node_keys.update(fresh)
+            self._new_nodes(states[first], togo[first])
+            self.nodes.grow_owners(self.value.n)
+        return ids
+
+    def _new_nodes(self, states: np.ndarray, togo: np.ndarray) -> None:
+        self.node_state.extend(states)
+        self.node_togo.extend(togo)
+        steps_left = np.where(togo == INFINITE, math.inf, togo).astype(np.float64)
+        h = value_bound(self.dist.data[states], steps_left, self.gamma, self.model.bounds,
+                        self.penalty)
+        self.value.extend(h)
+        self.best.extend(np.full(len(states), -1))
+        self.mark.extend(np.full(len(states), -1))
+
+    def is_terminal(self, nodes: np.ndarray) -> np.ndarray:
+        """Goal nodes, nodes with no steps to go, and expanded nodes without rows."""
+        states = self.node_state.data[nodes]
+        out = self.goal.data[states] | (self.node_togo.data[nodes] == 0)
+        return out | ((self.nodes.row0.data[nodes] >= 0) & (self.nodes.nrows.data[nodes] == 0))
+
+    def is_expanded(self, nodes: np.ndarray) -> np.ndarray:
+        return self.nodes.row0.data[nodes] >= 0
+
+    # ------------------------------------------------------------------ expansion
+    def _expand_states(self, states: np.ndarray) -> None:
+        states = np.unique(states)
+        states = states[self.states.row0.data[states] < 0]
+        if not len(states):
+            return
+        exp = self.model.expand(self.rows.data[states])
+        nxt = self.state_ids(exp.next_rows)
+        self.states.add(states, exp.row_state, exp.row_action, exp.row_ptr, nxt,
+                        exp.probability, exp.reward)
+        self.expanded_states += len(states)
+
+    def expand(self, nodes: np.ndarray) -> None:
+        """Generate the successors of the (unexpanded, non-terminal) nodes."""
+        self._expand_states(self.node_state.data[nodes])
+        if self.finite:
+            st = self.states
+            states = self.node_state.data[nodes]
+            counts = st.nrows.data[states]
+            rows = _ranges(st.row0.data[states], counts)
+            entries = _ranges(st.e0.data[rows], st.ne.data[rows])
+            row_ptr = np.concatenate(([0], np.cumsum(st.ne.data[rows])))
+            owner_of_entry = np.repeat(np.repeat(np.arange(len(nodes)), counts),
+                                       st.ne.data[rows])
+            togo = self.node_togo.data[nodes][owner_of_entry] - 1
+            nxt = self.node_ids(st.next.data[entries], togo)
+            self.nodes.add(nodes, np.repeat(np.arange(len(nodes)), counts),
+                           st.action.data[rows], row_ptr, nxt, st.prob.data[entries],
+                           st.reward.data[entries])
+        else:
+            self.node_ids(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+        self.expanded_nodes += len(nodes)
+        # a dead end without rows is terminal: it earns nothing more, whatever h said
+        self.value.data[nodes[self.nodes.nrows.data[nodes] == 0]] = 0.0
+
+    # ------------------------------------------------------------------ backups
+    def backup(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """max_a Q(n, a) and the first best row of each expanded node with rows."""
+        g = self.nodes
+        counts = g.nrows.data[nodes]
+        rows = _ranges(g.row0.data[nodes], counts)
+        ne = g.ne.data[rows]
+        entries = _ranges(g.e0.data[rows], ne)
+        contrib = g.prob.data[entries] * (g.reward.data[entries]
+                                          + self.gamma * self.value.data[g.next.data[entries]])
+        q = np.add.reduceat(contrib, np.cumsum(ne) - ne)
+        starts = np.cumsum(counts) - counts
+        best_q = np.maximum.reduceat(q, starts)
+        hit = np.flatnonzero(q >= np.repeat(best_q, counts))
+        owner = np.repeat(np.arange(len(nodes)), counts)[hit]
+        first = np.ones(len(hit), dtype=bool)
+        first[1:] = owner[1:] != owner[:-1]
+        best_row = rows[hit[first]]
+        if self.penalty is not None:
+            best_q = np.maximum(best_q, -self.penalty)
+        self.backups += len(nodes)
+        return best_q, best_row
+
+    def update(self, nodes: np.ndarray) -> float:
+        """Back the nodes up in place; the largest change."""
+        if not len(nodes):
+            return 0.0
+        new, best = self.backup(nodes)
+        change = float(np.max(np.abs(new - self.value.data[nodes])))
+        self.value.data[nodes] = new
+        self.best.data[nodes] = best
+        return change
+
+    def successors_of_best(self, nodes: np.ndarray) -> np.ndarray:
+        g = self.nodes
+        rows = self.best.data[nodes]
+        return g.next.data[_ranges(g.e0.data[rows], g.ne.data[rows])]
+
+    def greedy_graph(self) -> tuple[list[np.ndarray], np.ndarray]:
+        """Breadth-first layers of the nodes reachable from the root under the greedy rows
+        (expanded non-terminal nodes only) and the unexpanded non-terminal nodes met (tips)."""
+        self.epoch += 1
+        mark = self.mark.data
+        frontier = np.array([self.root])
+        mark[self.root] = self.epoch
+        layers, tips = [], []
+        while len(frontier):
+            live = frontier[~self.is_terminal(frontier)]
+            open_ = ~self.is_expanded(live)
+            tips.append(live[open_])
+            inner = live[~open_]
+            if len(inner):
+                layers.append(inner)
+            nxt = np.unique(self.successors_of_best(inner))
+            nxt = nxt[mark[nxt] != self.epoch]
+            mark[nxt] = self.epoch
+            frontier = nxt
+        return layers, np.concatenate(tips) if tips else np.zeros(0, dtype=np.int64)
+
+    # ------------------------------------------------------------------ result
+    def result(self, planner: str, iterations: int, residual: float, threshold: float,
+               seconds: float) -> SearchResult:
+        g = self.nodes
+        n = self.value.n
+        g.grow_owners(n)
+        expanded = g.row0.data[:n] >= 0
+        counts = np.where(expanded, g.nrows.data[:n], 0)
+        rows = _ranges(np.where(expanded, g.row0.data[:n], 0), counts)
+        ne = g.ne.data[rows]
+        entries = _ranges(g.e0.data[rows], ne)
+        new_row = np.full(g.action.n, -1, dtype=np.int64)
+        new_row[rows] = np.arange(len(rows))
+        states = self.node_state.data[:n]
+        mdp = ArrayMDP(np.concatenate(([0], np.cumsum(counts))).astype(np.int64),
+                       g.action.data[rows].astype(np.int32),
+                       np.concatenate(([0], np.cumsum(ne))).astype(np.int64),
+                       g.next.data[entries].astype(np.int32), g.prob.data[entries].copy(),
+                       g.reward.data[entries].copy(), tuple(self.model.action_names), 0,
+                       self.goal.data[states].copy())
+        values = self.value.data[:n].copy()
+        values[self.is_terminal(np.arange(n))] = 0.0
+        best = self.best.data[:n]
+        policy = np.where((best >= 0) & expanded, new_row[np.maximum(best, 0)], -1)
+        policy[counts == 0] = -1
+        q = bellman_backup(mdp, values, self.gamma)
+        horizon = float(self.horizon) if self.finite else math.inf
+        solution = Solution(values, q, policy.astype(np.int32), iterations, residual,
+                            self.gamma, horizon)
+        stats = SearchStats(planner, self.heuristic, self.expanded_states, self.rows.n, n,
+                            self.expanded_nodes, iterations, self.backups, residual, threshold,
+                            seconds)
+        return SearchResult(mdp, solution, self.rows.data[states].copy(),
+                            self.node_togo.data[:n].copy(), stats)
+
+
+def search_threshold(gamma: float, horizon: float, epsilon: float) -> float:
+    """The residual at which the search stops: value iteration's (see the module docstring)."""
+    if not math.isinf(horizon):
+        return 0.0
+    if gamma == 1:
+        return epsilon
+    return epsilon * (1 - gamma) / (2 * gamma) if gamma > 0 else 0.0
+
+
+def _check(epsilon: float, heuristic: str) -> None:
+    if epsilon <= 0:
+        raise PlanningError(f"epsilon must be positive, not {epsilon}")
+    if heuristic not in HEURISTICS:
+        raise PlanningError(f"unknown heuristic '{heuristic}'; choose one of "
+                            f"{', '.join(HEURISTICS)}")
+
+
+def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: float = 1e-6,
+         heuristic: str = "hmax", dead_end_penalty: float | None = None,
+         max_states: int = 2_000_000, max_iterations: int = 1_000_000,
+         rng: np.random.Generator | None = None) -> SearchResult:
+    """ILAO* (Hansen and Zilberstein 2001), batched: every iteration expands all the tips of the
+    greedy graph at once, then backs its nodes up layer by layer from the deepest (the
+    depth-first post-order of ILAO*, by breadth-first layers). When the greedy graph has no tips
+    left, value iteration runs on it (one sub-matrix) until its residual is below the threshold;
+    the search stops when a residual check finds the greedy graph unchanged and the residual
+    below the threshold (module docstring)."""
+    _check(epsilon, heuristic)
+    start = time.perf_counter()
+    s = _Search(model, gamma, horizon, heuristic, dead_end_penalty, max_states)
+    threshold = search_threshold(gamma, horizon, epsilon)
+    residual = math.inf
+    iterations = 0
+    if s.is_terminal(np.array([s.root]))[0]:
+        return s.result("lao", 0, 0.0, threshold, time.perf_counter() - start)
+    while iterations < max_iterations:
+        iterations += 1
+        layers, tips = s.greedy_graph()
+        if len(tips):
+            s.expand(tips)
+            for layer in reversed([*layers, tips]):
+                s.update(layer[~s.is_terminal(layer)])
+            continue
+        nodes = np.concatenate(layers)
+        residual = _solve_within(s, nodes, threshold)
+        _, tips = s.greedy_graph()
+        if residual <= threshold and not len(tips) and _within(s, nodes):
+            break
+    else:
+        raise PlanningError(f"LAO* did not converge in {max_iterations} iterations")
+    return s.result("lao", iterations, residual, threshold, time.perf_counter() - start)
+
+
+def _within(s: _Search, nodes: np.ndarray) -> bool:
+    """Whether the current greedy graph lies inside ``nodes`` (the ones just checked)."""
+    layers, _ = s.greedy_graph()
+    inside = np.zeros(s.value.n, dtype=bool)
+    inside[nodes] = True
+    return all(inside[layer].all() for layer in layers)
+
+
+def _solve_within(s: _Search, nodes: np.ndarray, threshold: float,
+                  max_sweeps: int = 100_000) -> float:
+    """Value iteration restricted to ``nodes`` (values elsewhere fixed) until the residual is
+    below the threshold or the greedy rows leave ``nodes``; the last sweep's residual."""
+    g = s.nodes
+    counts = g.nrows.data[nodes]
+    rows = _ranges(g.row0.data[nodes], counts)
+    ne = g.ne.data[rows]
+    entries = _ranges(g.e0.data[rows], ne)
+    local = np.full(s.value.n, -1, dtype=np.int64)
+    local[nodes] = np.arange(len(nodes))
+    nxt = g.next.data[entries]
+    inside = local[nxt] >= 0
+    entry_row = np.repeat(np.arange(len(rows)), ne)
+    prob = g.prob.data[entries]
+    outside_value = np.where(inside, 0.0, s.value.data[nxt])
+    fixed = np.bincount(entry_row, weights=prob * (g.reward.data[entries]
+                                                   + s.gamma * outside_value),
+                        minlength=len(rows))
+    matrix = sp.csr_matrix((np.where(inside, prob, 0.0), (entry_row, np.maximum(local[nxt], 0))),
+                           shape=(len(rows), len(nodes)))
+    starts = np.cumsum(counts) - counts
+    values = s.value.data[nodes].copy()
+    residual = math.inf
+    for sweep in range(max_sweeps):
+        q = fixed + s.gamma * (matrix @ values)
+        new = np.maximum.reduceat(q, starts)
+        if s.penalty is not None:
+            new = np.maximum(new, -s.penalty)
+        residual = float(np.max(np.abs(new - values)))
+        values = new
+        if residual <= threshold or (sweep % 64 == 63 and not _greedy_inside(s, nodes, q,
+                                                                             rows, counts)):
+            break
+    s.backups += len(nodes) * (sweep + 1)
+    # store V and the greedy rows of the last sweep (greedy with respect to the V before it)
+    hit = np.flatnonzero(q >= np.repeat(np.maximum.reduceat(q, starts), counts))
+    owner = np.repeat(np.arange(len(nodes)), counts)[hit]
+    first = np.ones(len(hit), dtype=bool)
+    first[1:] = owner[1:] != owner[:-1]
+    s.value.data[nodes] = values
+    s.best.data[nodes] = rows[hit[first]]
+    return residual
+
+
+def _greedy_inside(s: _Search, nodes: np.ndarray, q: np.ndarray, rows: np.ndarray,
+                   counts: np.ndarray) -> bool:
+    """Whether the greedy rows for ``q`` keep the root's greedy graph inside ``nodes``."""
+    starts = np.cumsum(counts) - counts
+    hit = np.flatnonzero(q >= np.repeat(np.maximum.reduceat(q, starts), counts))
+    owner = np.repeat(np.arange(len(nodes)), counts)[hit]
+    first = np.ones(len(hit), dtype=bool)
+    first[1:] = owner[1:] != owner[:-1]
+    saved = s.best.data[nodes].copy()
+    s.best.data[nodes] = rows[hit[first]]
+    inside = _within(s, nodes)
+    s.best.data[nodes] = saved
+    return inside
+
+
+def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: float = 1e-6,
+          heuristic: str = "hmax", dead_end_penalty: float | None = None,
+          max_states: int = 2_000_000, max_iterations: int = 10_000_000,
+          rng: np.random.Generator | None = None) -> SearchResult:
+    """Labeled RTDP (Bonet and Geffner 2003): greedy trials from the root, outcomes drawn from
+    ``rng``, each followed by CheckSolved on its nodes in reverse; a node is labeled solved when
+    every node of its greedy graph has residual below the threshold. Stops when the root is
+    solved."""
+    _check(epsilon, heuristic)
+    start = time.perf_counter()
+    rng = rng if rng is not None else np.random.default_rng(0)
+    s = _Search(model, gamma, horizon, heuristic, dead_end_penalty, max_states)
+    threshold = search_threshold(gamma, horizon, epsilon)
+    solved: set[int] = set()
+    trials = 0
+
+    def terminal(node: int) -> bool:
+        return bool(s.is_terminal(np.array([node]))[0])
+
+    def prepare(node: int) -> bool:
+        """Expand if needed; True if the node is terminal."""
+        if terminal(node):
+            return True
+        if s.nodes.row0.data[node] < 0:
+            s.expand(np.array([node]))
+        return terminal(node)
+
+    def residual_of(node: int) -> float:
+        """The node's residual; its greedy row is refreshed (CheckSolved follows it)."""
+        new, best = s.backup(np.array([node]))
+        s.best.data[node] = best[0]
+        return abs(float(new[0]) - float(s.value.data[node]))
+
+    def check_solved(node: int) -> bool:
+        ok = True
+        open_, closed, seen = [node], [], {node}
+        while open_:
+            n = open_.pop()
+            closed.append(n)
+            if prepare(n):
+                continue
+            if residual_of(n) > threshold:
+                ok = False
+                continue
+            for m in s.successors_of_best(np.array([n])).tolist():
+                if m not in solved and m not in seen:
+                    seen.add(m)
+                    open_.append(m)
+        if ok:
+            solved.update(closed)
+        else:
+            for n in reversed(closed):
+                if not terminal(n):
+                    s.update(np.array([n]))
+        return ok
+
+    while s.root not in solved:
+        trials += 1
+        if trials > max_iterations:
+            raise PlanningError(f"LRTDP did not converge in {max_iterations} trials")
+        visited = []
+        node = s.root
+        while node not in solved:
+            visited.append(node)
+            if prepare(node):
+                break
+            s.update(np.array([node]))
+            g = s.nodes
+            row = int(s.best.data[node])
+            lo, count = int(g.e0.data[row]), int(g.ne.data[row])
+            probs = g.prob.data[lo:lo + count]
+            pick = int(np.searchsorted(np.cumsum(probs), rng.random() * probs.sum(),
+                                       side="right"))
+            node = int(g.next.data[lo + min(pick, count - 1)])
+        while visited:
+            if not check_solved(visited.pop()):
+                break
+    residual = 0.0
+    layers, _ = s.greedy_graph()
+    if layers:
+        nodes = np.concatenate(layers)
+        new, _ = s.backup(nodes)
+        residual = float(np.max(np.abs(new - s.value.data[nodes])))
+    return s.result("lrtdp", trials, residual, threshold, time.perf_counter() - start)
+
+
+SearchPlanner = Callable[..., SearchResult]
+PLANNERS: dict[str, SearchPlanner] = {"lao": ilao, "lrtdp": lrtdp}
+"""Heuristic-search planners by name (the CLI's ``--planner`` choices besides vi and auto)."""
+
+HEURISTICS = ("hmax", "blind")
