@@ -262,6 +262,12 @@ class _Search:
         self.gamma = gamma
         self.finite = not math.isinf(horizon)
         self.penalty = penalty if (not self.finite and gamma == 1) else None
+        if not self.finite and gamma == 1 and not model.bounds.step < 0:
+            raise PlanningError(
+                "heuristic search for a stochastic shortest path needs every step to cost "
+                "(a negative step reward), so that a policy that never stops is worth -inf: "
+                "otherwise a zero-reward cycle can keep an optimistic value above V*; use "
+                "--planner vi (value iteration from 0), a finite horizon or a discount")
         self.heuristic = heuristic
         self.max_states = max_states
         self.keys: dict[object, int] = {}
@@ -437,24 +443,35 @@ class _Search:
         rows = self.best.data[nodes]
         return g.next.data[_ranges(g.e0.data[rows], g.ne.data[rows])]
 
-    def greedy_graph(self) -> tuple[list[np.ndarray], np.ndarray]:
+    def greedy_graph(self, expand: int = 0) -> tuple[list[np.ndarray], np.ndarray]:
         """Breadth-first layers of the nodes reachable from the root under the greedy rows
-        (expanded non-terminal nodes only) and the unexpanded non-terminal nodes met (tips)."""
+        (expanded non-terminal nodes only) and the unexpanded non-terminal nodes met (tips).
+        With ``expand`` > 0 the tips met are expanded and backed up on the way, and the
+        traversal goes on through their greedy rows for ``expand - 1`` more layers of tips
+        (ILAO*'s depth-first traversal goes on without limit; on IPPC-2006 blocksworld p01
+        that expands almost every reachable state, where one layer expands 4%): the tips
+        returned are those expanded."""
         self.epoch += 1
-        mark = self.mark.data
         frontier = np.array([self.root])
-        mark[self.root] = self.epoch
+        self.mark.data[self.root] = self.epoch
         layers, tips = [], []
         while len(frontier):
             live = frontier[~self.is_terminal(frontier)]
             open_ = ~self.is_expanded(live)
-            tips.append(live[open_])
+            fresh = live[open_]
+            tips.append(fresh)
+            if expand and len(fresh):
+                expand -= 1
+                self.expand(fresh)
+                self.update(fresh[~self.is_terminal(fresh)])
+                live = live[~self.is_terminal(live)]
+                open_ = np.zeros(len(live), dtype=bool)
             inner = live[~open_]
             if len(inner):
                 layers.append(inner)
             nxt = np.unique(self.successors_of_best(inner))
-            nxt = nxt[mark[nxt] != self.epoch]
-            mark[nxt] = self.epoch
+            nxt = nxt[self.mark.data[nxt] != self.epoch]
+            self.mark.data[nxt] = self.epoch
             frontier = nxt
         return layers, np.concatenate(tips) if tips else np.zeros(0, dtype=np.int64)
 
@@ -481,8 +498,9 @@ class _Search:
         values = self.value.data[:n].copy()
         values[self.is_terminal(np.arange(n))] = 0.0
         best = self.best.data[:n]
-        policy = np.where((best >= 0) & expanded, new_row[np.maximum(best, 0)], -1)
-        policy[counts == 0] = -1
+        policy = np.full(n, -1, dtype=np.int64)
+        chosen = (best >= 0) & expanded & (counts > 0)
+        policy[chosen] = new_row[best[chosen]]
         q = bellman_backup(mdp, values, self.gamma)
         horizon = float(self.horizon) if self.finite else math.inf
         solution = Solution(values, q, policy.astype(np.int32), iterations, residual,
@@ -531,11 +549,10 @@ def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: f
         return s.result("lao", 0, 0.0, threshold, time.perf_counter() - start)
     while iterations < max_iterations:
         iterations += 1
-        layers, tips = s.greedy_graph()
+        layers, tips = s.greedy_graph(expand=1)
         if len(tips):
-            s.expand(tips)
-            for layer in reversed([*layers, tips]):
-                s.update(layer[~s.is_terminal(layer)])
+            for layer in reversed(layers):
+                s.update(layer)
             continue
         nodes = np.concatenate(layers)
         residual = _solve_within(s, nodes, threshold)
@@ -622,7 +639,8 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
     """Labeled RTDP (Bonet and Geffner 2003): greedy trials from the root, outcomes drawn from
     ``rng``, each followed by CheckSolved on its nodes in reverse; a node is labeled solved when
     every node of its greedy graph has residual below the threshold. Stops when the root is
-    solved."""
+    solved. A trial also ends where it meets a node it already visited (a dead end's self-loop
+    would otherwise never end it); the labels alone decide convergence."""
     _check(epsilon, heuristic)
     start = time.perf_counter()
     rng = rng if rng is not None else np.random.default_rng(0)
@@ -675,10 +693,12 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
         trials += 1
         if trials > max_iterations:
             raise PlanningError(f"LRTDP did not converge in {max_iterations} trials")
-        visited = []
+        visited: list[int] = []
+        on_trial: set[int] = set()
         node = s.root
-        while node not in solved:
+        while node not in solved and node not in on_trial:  # a cycle ends the trial too
             visited.append(node)
+            on_trial.add(node)
             if prepare(node):
                 break
             s.update(np.array([node]))

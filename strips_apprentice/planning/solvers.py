@@ -14,6 +14,7 @@ non-stationary (finite-horizon) policy is a 2-d array whose row ``t`` is the pol
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -263,7 +264,8 @@ def _policy_matrix(mdp: ArrayMDP, policy: np.ndarray) -> sp.csr_matrix:
 def evaluate_policy(mdp: ArrayMDP, policy: np.ndarray, gamma: float,
                     horizon: float = math.inf) -> np.ndarray:
     """V_pi exactly: by ``horizon`` backups for a finite horizon, by a sparse linear solve of
-    ``(I - gamma P_pi) V = r_pi`` for an infinite one (gamma < 1).
+    ``(I - gamma P_pi) V = r_pi`` for an infinite one (gamma < 1, or gamma = 1 for a proper
+    policy: one that reaches a terminal state from everywhere with probability 1).
 
     ``policy`` is deterministic (row per state), stochastic (weight per row) or, for a finite
     horizon, non-stationary (one deterministic policy per number of steps to go).
@@ -282,10 +284,17 @@ def evaluate_policy(mdp: ArrayMDP, policy: np.ndarray, gamma: float,
     p_pi = (w @ mdp.transition_matrix).tocsr()
     r_pi = w @ mdp.expected_reward
     if math.isinf(horizon):
-        if gamma >= 1:
-            raise PlanningError("an infinite horizon needs a discount gamma < 1")
+        if gamma > 1:
+            raise PlanningError(f"gamma must be at most 1, not {gamma}")
         system = sp.identity(mdp.n_states, format="csc") - gamma * p_pi.tocsc()
-        return np.asarray(spla.spsolve(system, r_pi), dtype=np.float64).reshape(-1)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", spla.MatrixRankWarning)
+            values = np.asarray(spla.spsolve(system, r_pi), dtype=np.float64).reshape(-1)
+        if not np.all(np.isfinite(values)):  # gamma = 1: a cycle that never stops
+            raise PlanningError("the policy is improper: with gamma = 1 some state never "
+                                "reaches a terminal state, so its infinite-horizon value is "
+                                "undefined")
+        return values
     values = np.zeros(mdp.n_states)
     for _ in range(int(horizon)):
         values = r_pi + gamma * (p_pi @ values)

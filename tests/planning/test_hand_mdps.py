@@ -287,14 +287,19 @@ def test_warm_start_leaves_the_callers_array_alone() -> None:
 
 
 # ---------------------------------------------------------------------- errors
-def test_an_infinite_undiscounted_horizon_is_refused() -> None:
+def test_an_infinite_undiscounted_horizon_is_the_ssp() -> None:
     mdp = safe_or_risky()
+    # gamma = 1: risky is worth 0.5 * 4 = 2 > 1; every policy stops, so it is an SSP
+    solution = solve(mdp, 1.0, math.inf, epsilon=1e-9)
+    assert solution.values[0] == pytest.approx(2.0)
+    assert solution.dead_ends is not None and solution.dead_ends.rule == "penalty"
+    assert evaluate_policy(mdp, solution.policy, 1.0, math.inf)[0] == pytest.approx(2.0)
     with pytest.raises(PlanningError, match="gamma"):
-        solve(mdp, 1.0, math.inf)
-    with pytest.raises(PlanningError, match="gamma"):
-        value_iteration(mdp, 1.0)
-    with pytest.raises(PlanningError, match="infinite horizon"):
-        evaluate_policy(mdp, solve(mdp, 0.5).policy, 1.0, math.inf)
+        value_iteration(mdp, 1.0)  # the discounted planner stays discounted
+    loop = ArrayMDP.from_table({0: {"stay": [(1.0, 0, -1.0)], "go": [(1.0, 1, -5.0)]}},
+                               n_states=2)
+    with pytest.raises(PlanningError, match="improper"):
+        evaluate_policy(loop, np.array([0, -1], dtype=np.int32), 1.0, math.inf)
 
 
 @pytest.mark.parametrize("call", [
