@@ -139,8 +139,9 @@ def solve_problem(domain: str | Path, problem: str | Path | None = None, *,
             mdp, solution, seconds["reachability"] = _vi(
                 task, g, h, epsilon, min(max_states, AUTO_MAX_STATES), dead_ends)
         except GroundingError:
-            if dead_ends is not None and dead_ends.rule == "maxprob":
-                raise
+            if max_states <= AUTO_MAX_STATES or (dead_ends is not None
+                                                 and dead_ends.rule == "maxprob"):
+                raise  # the caller's own limit, or a rule only vi has
             chosen = "lao"
     elif planner == "vi":
         mdp, solution, seconds["reachability"] = _vi(task, g, h, epsilon, max_states,

@@ -351,13 +351,40 @@ def test_bad_usage_exits_2(capsys: pytest.CaptureFixture[str], argv: list[str],
     assert "Traceback" not in err
 
 
-def test_an_infinite_undiscounted_horizon_is_bad_usage(capsys: pytest.CaptureFixture[str]) -> None:
-    # two options that contradict each other (once reported as bad input, exit 1)
+def test_an_infinite_undiscounted_horizon_is_the_ssp(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, err = run(capsys, "solve", "blocksworld", "p3", "--gamma", "1", "--horizon", "inf")
-    assert code == 2 and out == "" and "gamma" in err and "Traceback" not in err
-    # without --gamma the discount comes from the problem (here the default, 1): refused too
-    code, out, err = run(capsys, "solve", "blocksworld", "p3", "--horizon", "inf")
-    assert code != 0 and out == "" and "gamma" in err and "Traceback" not in err
+    assert code == 0, err
+    assert "value iteration, gamma 1, horizon inf (stochastic shortest path)" in out
+    assert "dead ends:    dead-end penalty 500 (give up at cost D, fSSPUDE)" in out
+    assert "V*(s0) = -5\n" in out  # 4 moves of 1.25 attempts
+    code, out, err = run(capsys, "solve", "blocksworld", "p3", "--horizon", "inf",
+                         "--dead-ends", "maxprob")
+    assert code == 0, err
+    assert "dead ends:    MAXPROB, then the best reward given the goal is reached" in out
+    assert "P(goal) = 1 (the maximum)" in out
+
+
+@pytest.mark.parametrize("planner", ["lao", "lrtdp"])
+def test_solve_with_heuristic_search(capsys: pytest.CaptureFixture[str], planner: str) -> None:
+    code, out, err = run(capsys, "solve", "blocksworld", "p4", "--planner", planner)
+    assert code == 0, err
+    match = re.search(r"search: +(\d+) states expanded of (\d+) generated, (\d+) \(state, "
+                      r"steps\) nodes", out)
+    assert match, out
+    assert int(match.group(1)) <= int(match.group(2)) < 125  # fewer than the reachable space
+    assert "horizon 100:" in out and "V*(s0) = -10\n" in out
+    data = run_json(capsys, "solve", "blocksworld", "p4", "--planner", planner,
+                    "--horizon", "inf", "--heuristic", "blind")
+    assert data["planner"] == planner and data["heuristic"] == "blind"
+    assert data["dead_ends"] == "penalty" and data["dead_end_penalty"] == 500
+    assert data["value"] == pytest.approx(-10.0, abs=1e-5)
+    assert data["states_expanded"] <= data["states_generated"] <= 125
+
+
+def test_maxprob_needs_value_iteration(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(capsys, "solve", "blocksworld", "p3", "--horizon", "inf",
+                         "--planner", "lao", "--dead-ends", "maxprob")
+    assert code == 1 and out == "" and "--planner vi" in err
 
 
 # ---------------------------------------------------------------------- --debug

@@ -1,0 +1,205 @@
+"""Heuristic search from s0 (ILAO*, LRTDP) against value iteration on the whole reachable MDP.
+
+Every planner must agree with value iteration to 1e-6 on V*(s0), over finite, discounted and SSP
+criteria, on the shipped and IPPC files small enough for both; the greedy policy it returns,
+evaluated exactly on its closed explicit graph, must be as good; and its values must stay upper
+bounds (admissible heuristics, monotone backups).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from strips_apprentice import ArrayMDP, PlanningError, evaluate_policy, ground, load, solve
+from strips_apprentice.errors import LanguageWarning
+from strips_apprentice.grounding import GroundTask, reachable_mdp
+from strips_apprentice.grounding.successors import Successors
+from strips_apprentice.planning.heuristics import HMax, RewardBounds, value_bound
+from strips_apprentice.planning.search import (
+    ArrayModel,
+    SearchResult,
+    TaskModel,
+    ilao,
+    lrtdp,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+SHIPPED = ROOT / "domains" / "blocksworld"
+IPPC = ROOT / "tests" / "fixtures" / "ippc"
+TIRE = IPPC / "ippc2008" / "triangle-tireworld"
+EPSILON = 1e-10
+AGREE = 1e-6
+
+FILES = {
+    "shipped-p3": (SHIPPED / "domain.pddl", SHIPPED / "p3.pddl"),
+    "shipped-p4": (SHIPPED / "domain.pddl", SHIPPED / "p4.pddl"),
+    "shipped-p5": (SHIPPED / "domain.pddl", SHIPPED / "p5.pddl"),
+    "tire-p01": (TIRE / "p01.pddl", None),
+    "tire-p02": (TIRE / "p02.pddl", None),
+    "tire-p02-step-reward": (TIRE / "p02-step-reward.pddl", None),
+    "zenotravel-p01": (IPPC / "ippc2006" / "zenotravel" / "domain.pddl",
+                       IPPC / "ippc2006" / "zenotravel" / "p01.pddl"),
+}
+CRITERIA = {"finite": (1.0, 10.0), "discounted": (0.9, math.inf), "ssp": (1.0, math.inf)}
+PLANNERS = {"lao": ilao, "lrtdp": lrtdp}
+
+
+@functools.cache
+def task_of(name: str) -> GroundTask:
+    domain, problem = FILES[name]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LanguageWarning)  # tireworld repeats an init atom
+        loaded = load(domain, problem) if problem else load(domain)
+    assert loaded.problem is not None
+    return ground(loaded.domain, loaded.problem)
+
+
+@functools.cache
+def optimum(name: str, criterion: str) -> float:
+    gamma, horizon = CRITERIA[criterion]
+    mdp = reachable_mdp(task_of(name)).mdp
+    return solve(mdp, gamma, horizon, EPSILON).value(0)
+
+
+def policy_value(result: SearchResult, gamma: float, horizon: float) -> float:
+    """V_pi(s0) of the returned policy, exactly, on the part of the explicit graph it reaches
+    from s0 (all expanded: the graph is closed under pi). Off that part the greedy rows of an
+    SSP need not be proper, so it is cut out first."""
+    mdp, policy = result.mdp, result.solution.policy
+    reached, frontier = {0}, [0]
+    while frontier:
+        state = frontier.pop()
+        if policy[state] >= 0:
+            for entry in mdp.entries_of(int(policy[state])):
+                nxt = int(mdp.next_state[entry])
+                if nxt not in reached:
+                    reached.add(nxt)
+                    frontier.append(nxt)
+    order = sorted(reached)
+    index = {s: i for i, s in enumerate(order)}
+    table = {index[s]: {0: [(float(mdp.probability[e]), index[int(mdp.next_state[e])],
+                             float(mdp.reward[e])) for e in mdp.entries_of(int(policy[s]))]}
+             for s in order if policy[s] >= 0}
+    sub = ArrayMDP.from_table(table, n_states=len(order))
+    rows = np.array([sub.state_ptr[i] if i in table else -1 for i in range(len(order))],
+                    dtype=np.int32)
+    return float(evaluate_policy(sub, rows, gamma, horizon)[0])
+
+
+def has_cost(name: str) -> bool:
+    return task_of(name).step_reward < 0
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+@pytest.mark.parametrize("criterion", CRITERIA)
+@pytest.mark.parametrize("name", FILES)
+def test_search_agrees_with_value_iteration(name: str, criterion: str, planner: str) -> None:
+    gamma, horizon = CRITERIA[criterion]
+    model = TaskModel(Successors(task_of(name)))
+    run = functools.partial(PLANNERS[planner], model, gamma, horizon, EPSILON, "hmax",
+                            rng=np.random.default_rng(0))
+    if criterion == "ssp" and not has_cost(name):
+        with pytest.raises(PlanningError, match="negative step reward"):
+            run()
+        return
+    result = run(dead_end_penalty=500.0 if criterion == "ssp" else None)
+    best = optimum(name, criterion)
+    value = result.solution.value(0)
+    assert value == pytest.approx(best, abs=AGREE)
+    assert value >= best - 1e-9  # an upper bound all the way
+    assert policy_value(result, gamma, horizon) == pytest.approx(best, abs=AGREE)
+    stats = result.stats
+    reachable = reachable_mdp(task_of(name)).mdp.n_states
+    assert stats.states_expanded <= stats.states_generated <= reachable
+    assert stats.residual <= stats.threshold
+
+
+def test_lao_expands_a_fraction_of_the_reachable_space() -> None:
+    task = task_of("shipped-p5")
+    reachable = reachable_mdp(task).mdp.n_states
+    model = TaskModel(Successors(task))
+    hmax = ilao(model, 1.0, math.inf, EPSILON, "hmax")
+    blind = ilao(model, 1.0, math.inf, EPSILON, "blind")
+    assert hmax.solution.value(0) == pytest.approx(blind.solution.value(0), abs=AGREE)
+    assert hmax.stats.states_expanded < reachable / 10  # 37 of 866
+    assert hmax.stats.states_expanded < blind.stats.states_expanded
+
+
+def test_finite_horizon_nodes_carry_the_steps_to_go() -> None:
+    result = ilao(TaskModel(Successors(task_of("shipped-p4"))), 1.0, 6, EPSILON)
+    togo = result.node_togo
+    assert togo[0] == 6 and togo.min() >= 0
+    mdp = result.mdp
+    # every transition goes one step down
+    sources = mdp.row_state[np.repeat(np.arange(mdp.n_rows), np.diff(mdp.row_ptr))]
+    assert np.all(togo[mdp.next_state] == togo[sources] - 1)
+    assert result.stats.nodes > result.stats.states_generated
+
+
+def test_lrtdp_is_reproducible_from_its_seed() -> None:
+    model = TaskModel(Successors(task_of("shipped-p5")))
+    a, b = (lrtdp(model, 0.9, math.inf, 1e-6, rng=np.random.default_rng(3)) for _ in range(2))
+    assert dataclasses.replace(a.stats, seconds=0) == dataclasses.replace(b.stats, seconds=0)
+    assert np.array_equal(a.solution.values, b.solution.values)
+
+
+# ---------------------------------------------------------------------- any ArrayMDP
+def random_mdp(seed: int, n: int = 16, actions: int = 3) -> ArrayMDP:
+    rng = np.random.default_rng(seed)
+    table: dict[int, dict[int, list[tuple[float, int, float]]]] = {}
+    for s in range(n - 2):  # the last two states are terminal
+        table[s] = {}
+        for a in range(actions):
+            targets = rng.choice(n, size=3, replace=False)
+            p = rng.dirichlet(np.ones(3))
+            table[s][a] = [(float(q), int(t), float(-rng.integers(1, 4)))
+                           for q, t in zip(p, targets, strict=True)]
+    return ArrayMDP.from_table(table, n_states=n)
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("criterion", CRITERIA)
+@pytest.mark.parametrize("heuristic", ["hmax", "blind"])
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_search_on_random_array_mdps(planner: str, heuristic: str, criterion: str,
+                                     seed: int) -> None:
+    gamma, horizon = CRITERIA[criterion]
+    mdp = random_mdp(seed)
+    best = solve(mdp, gamma, horizon, 1e-9).value(0)
+    result = PLANNERS[planner](ArrayModel(mdp), gamma, horizon, 1e-9, heuristic,
+                               dead_end_penalty=500.0, rng=np.random.default_rng(seed))
+    assert result.solution.value(0) == pytest.approx(best, abs=AGREE)
+
+
+# ---------------------------------------------------------------------- heuristics
+def test_hmax_is_a_lower_bound_on_the_steps_to_the_goal() -> None:
+    task = task_of("shipped-p4")
+    g = reachable_mdp(task)
+    steps = HMax(task).steps(g.states)
+    exact = ArrayModel(g.mdp).distance("hmax", np.arange(g.mdp.n_states,
+                                                         dtype=np.uint64)[:, None])
+    assert np.all(steps <= exact)
+    assert np.all((steps == 0) == g.mdp.goal)
+    assert steps.max() >= 2  # informative, not blind
+
+
+@pytest.mark.parametrize("gamma, togo", [(1.0, 10.0), (0.9, math.inf), (0.5, 3.0)])
+def test_value_bound_is_the_best_trajectory_of_its_kind(gamma: float, togo: float) -> None:
+    # a path of exactly L steps, each paying -1, then the goal reward 5 on the last one
+    bounds = RewardBounds(step=-1.0, goal=4.0)
+    for length in (1, 2, 3, 8):
+        direct = sum(-gamma**i for i in range(length - 1)) + gamma ** (length - 1) * 4.0
+        never = sum(-gamma**i for i in range(int(min(togo, 500))))
+        expected = max(direct, never) if length <= togo else never
+        got = float(value_bound(np.array([length]), togo, gamma, bounds)[0])
+        assert got == pytest.approx(expected, abs=1e-9)
+    assert value_bound(np.array([math.inf]), math.inf, 1.0, bounds, penalty=50.0)[0] == -50.0
+    with pytest.raises(PlanningError, match="no admissible"):
+        value_bound(np.array([1.0]), math.inf, 1.0, RewardBounds(1.0, 1.0))
