@@ -448,9 +448,8 @@ class _Search:
         (expanded non-terminal nodes only) and the unexpanded non-terminal nodes met (tips).
         With ``expand`` > 0 the tips met are expanded and backed up on the way, and the
         traversal goes on through their greedy rows for ``expand - 1`` more layers of tips
-        (ILAO*'s depth-first traversal goes on without limit; on IPPC-2006 blocksworld p01
-        that expands almost every reachable state, where one layer expands 4%): the tips
-        returned are those expanded."""
+        (ILAO*'s depth-first traversal goes on without limit): the tips returned are those
+        expanded."""
         self.epoch += 1
         frontier = np.array([self.root])
         self.mark.data[self.root] = self.epoch
@@ -545,11 +544,15 @@ def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: f
     threshold = search_threshold(gamma, horizon, epsilon)
     residual = math.inf
     iterations = 0
+    # through fresh tips: to the horizon when finite (acyclic: 18 iterations, not 824, on the
+    # shipped p4 with H = 100), one layer of tips when infinite (more expands nearly all of
+    # IPPC-2006 blocksworld p01)
+    lookahead = s.horizon + 1 if s.finite else 1
     if s.is_terminal(np.array([s.root]))[0]:
         return s.result("lao", 0, 0.0, threshold, time.perf_counter() - start)
     while iterations < max_iterations:
         iterations += 1
-        layers, tips = s.greedy_graph(expand=1)
+        layers, tips = s.greedy_graph(expand=lookahead)
         if len(tips):
             for layer in reversed(layers):
                 s.update(layer)
