@@ -40,9 +40,9 @@ from strips_apprentice.grounding import DEFAULT_MAX_STATES
 from strips_apprentice.grounding.graph import state_graph
 from strips_apprentice.language import load, load_teacher
 from strips_apprentice.learning import GRANULARITIES
-from strips_apprentice.resources import shipped_domains
 from strips_apprentice.planning.search import HEURISTICS
 from strips_apprentice.planning.ssp import DEAD_END_RULES, DEFAULT_PENALTY, DeadEnds
+from strips_apprentice.resources import shipped_domains
 from strips_apprentice.solving import (
     AUTO_MAX_STATES,
     DEFAULT_EPSILON,

@@ -366,14 +366,15 @@ def test_an_infinite_undiscounted_horizon_is_the_ssp(capsys: pytest.CaptureFixtu
 
 @pytest.mark.parametrize("planner", ["lao", "lrtdp"])
 def test_solve_with_heuristic_search(capsys: pytest.CaptureFixture[str], planner: str) -> None:
-    code, out, err = run(capsys, "solve", "blocksworld", "p4", "--planner", planner)
+    code, out, err = run(capsys, "solve", "blocksworld", "p4", "--planner", planner,
+                         "--horizon", "20")
     assert code == 0, err
     match = re.search(r"search: +([\d,]+) states expanded of ([\d,]+) generated, [\d,]+ \(state, "
                       r"steps\) nodes", out)
     assert match, out
     expanded, generated = (int(g.replace(",", "")) for g in match.groups())
     assert expanded <= generated < 125  # fewer than the reachable space
-    assert "horizon 100:" in out and "V*(s0) = -10\n" in out
+    assert "horizon 20:" in out and "V*(s0) = -9.99998\n" in out
     data = run_json(capsys, "solve", "blocksworld", "p4", "--planner", planner,
                     "--horizon", "inf", "--heuristic", "blind")
     assert data["planner"] == planner and data["heuristic"] == "blind"

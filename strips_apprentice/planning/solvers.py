@@ -94,28 +94,49 @@ def greedy_policy(mdp: ArrayMDP, q: np.ndarray, values: np.ndarray | None = None
 class GroupedBackup:
     """Bellman backups with the rows regrouped by how many actions their state has.
 
-    The transition matrix and rewards are copied once, rows permuted so that the n states with
-    ``c`` actions form one block, slot-major (first every state's first row, then every state's
-    second row...); a backup is then one CSR mat-vec and, per block, ``c - 1`` element-wise
-    maxima over length-n arrays (``reshape(c, n).max(axis=0)``), far cheaper than a segment
-    maximum over rows of varying length (``np.maximum.reduceat``). Each row's arithmetic is
-    unchanged, so the values are bitwise those of :func:`bellman_backup` and :func:`state_max`.
+    The transition matrix and rewards are built once from the MDP's arrays (never through
+    ``mdp.transition_matrix``, which would be a second copy), rows permuted so that the n states
+    with ``c`` actions form one block, slot-major (first every state's first row, then every
+    state's second row...); a backup is then one CSR mat-vec and, per block, ``c - 1``
+    element-wise maxima over length-n arrays, far cheaper than a segment maximum over rows of
+    varying length (``np.maximum.reduceat``). Each row's arithmetic is unchanged, so the values
+    are bitwise those of :func:`bellman_backup` and :func:`state_max`, and the argmax rows those
+    of :func:`greedy_policy` (the first best row).
     """
 
     def __init__(self, mdp: ArrayMDP) -> None:
-        self.n_states = mdp.n_states
+        self.n_states, self.n_rows = mdp.n_states, mdp.n_rows
         counts = np.diff(mdp.state_ptr)
+        index = np.int32 if max(mdp.n_rows, mdp.n_entries, mdp.n_states) < 2**31 else np.int64
         pieces, self.groups = [], []
         offset = 0
         for c in np.unique(counts[counts > 0]):
             states = np.flatnonzero(counts == c)
             rows = (mdp.state_ptr[states][None, :] + np.arange(c)[:, None]).ravel()
-            pieces.append(rows)
+            pieces.append(rows.astype(index))
             self.groups.append((offset, len(states), int(c), states))
             offset += len(rows)
-        self.permutation = np.concatenate(pieces) if pieces else np.zeros(0, dtype=np.int64)
-        self.matrix = mdp.transition_matrix[self.permutation]
-        self.reward = mdp.expected_reward[self.permutation]
+        self.permutation = np.concatenate(pieces) if pieces else np.zeros(0, dtype=index)
+        sizes = np.diff(mdp.row_ptr)[self.permutation]
+        indptr = np.zeros(len(sizes) + 1, dtype=index)
+        np.cumsum(sizes, out=indptr[1:])
+        starts = mdp.row_ptr[self.permutation]
+        entries = np.repeat(starts - indptr[:-1], sizes) + np.arange(int(indptr[-1]))
+        self.matrix = sp.csr_matrix(
+            (mdp.probability[entries], mdp.next_state[entries].astype(index, copy=False),
+             indptr), shape=(len(self.permutation), mdp.n_states))
+        del entries
+        self.reward = (np.add.reduceat(mdp.probability * mdp.reward, mdp.row_ptr[:-1])
+                       [self.permutation] if mdp.n_rows else np.zeros(0))
+
+    def q(self, values: np.ndarray, gamma: float) -> np.ndarray:
+        """Q(s, a) for every row in the MDP's own row order (as :func:`bellman_backup`)."""
+        q = self.matrix @ values
+        q *= gamma
+        q += self.reward
+        out = np.empty(self.n_rows)
+        out[self.permutation] = q
+        return out
 
     def backup(self, values: np.ndarray, gamma: float,
                policy: np.ndarray | None = None) -> np.ndarray:
@@ -129,10 +150,23 @@ class GroupedBackup:
             if policy is None:
                 new[states] = block.max(axis=0)
                 continue
-            best = block.argmax(axis=0)
-            new[states] = block[best, np.arange(n)]
-            policy[states] = self.permutation[offset + best * n + np.arange(n)]
+            # the first best slot by c - 1 comparisons of whole slots: no (c, n) argmax along
+            # the strided axis and no fancy-indexed gather of the maxima
+            best = block[0].copy()
+            slot = np.zeros(n, dtype=np.int64)
+            for k in range(1, c):
+                better = block[k] > best
+                np.maximum(best, block[k], out=best)
+                slot[better] = k
+            new[states] = best
+            policy[states] = self.permutation[offset + slot * n + np.arange(n)]
         return new
+
+    def greedy(self, values: np.ndarray, gamma: float) -> tuple[np.ndarray, np.ndarray]:
+        """(Q per row, the greedy policy: first best row per state, -1 where terminal)."""
+        policy = np.full(self.n_states, -1, dtype=np.int32)
+        self.backup(values, gamma, policy)
+        return self.q(values, gamma), policy
 
 
 def q_values(mdp: ArrayMDP, values: np.ndarray, gamma: float) -> np.ndarray:
@@ -172,8 +206,8 @@ def value_iteration(mdp: ArrayMDP, gamma: float, epsilon: float = 1e-6,
     else:
         raise PlanningError(f"value iteration did not converge in {max_iterations} sweeps "
                             f"(residual {residual:g})")
-    q = bellman_backup(mdp, values, gamma)
-    return Solution(values, q, greedy_policy(mdp, q), iterations, residual, gamma, math.inf)
+    q, policy = sweep.greedy(values, gamma)
+    return Solution(values, q, policy, iterations, residual, gamma, math.inf)
 
 
 def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
@@ -204,13 +238,12 @@ def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
         if converged:
             break
     # Q with the full horizon to go: one more backup of V_{H-1}
-    q = bellman_backup(mdp, previous, gamma) if horizon else np.zeros(mdp.n_rows)
     if stages:
-        policy = stages[-1]
+        q, policy = sweep.q(previous, gamma), stages[-1]
     elif horizon:
-        policy = greedy_policy(mdp, q, values)
+        q, policy = sweep.greedy(previous, gamma)
     else:
-        policy = np.full(mdp.n_states, -1, dtype=np.int32)
+        q, policy = np.zeros(mdp.n_rows), np.full(mdp.n_states, -1, dtype=np.int32)
     return Solution(values, q, policy, iterations, 0.0, gamma, horizon,
                     np.stack(stages) if stages else None)
 

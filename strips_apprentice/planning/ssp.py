@@ -39,7 +39,6 @@ from strips_apprentice.planning.solvers import (
     GroupedBackup,
     Solution,
     bellman_backup,
-    greedy_policy,
 )
 
 DEFAULT_PENALTY = 500.0
@@ -75,7 +74,7 @@ class DeadEnds:
 
 
 def _undiscounted_vi(mdp: ArrayMDP, epsilon: float, floor: float | None,
-                     max_iterations: int) -> tuple[np.ndarray, float, int]:
+                     max_iterations: int) -> tuple[np.ndarray, float, int, GroupedBackup]:
     values = np.zeros(mdp.n_states)
     nonterminal = ~mdp.terminal
     sweep = GroupedBackup(mdp)
@@ -87,7 +86,7 @@ def _undiscounted_vi(mdp: ArrayMDP, epsilon: float, floor: float | None,
         residual = float(np.max(np.abs(new - values))) if mdp.n_states else 0.0
         values = new
         if residual <= epsilon:
-            return values, residual, iteration
+            return values, residual, iteration, sweep
     raise PlanningError(f"SSP value iteration did not converge in {max_iterations} sweeps "
                         f"(residual {residual:g}); a zero-reward cycle or a dead end without "
                         "a penalty may keep it from converging")
@@ -95,10 +94,10 @@ def _undiscounted_vi(mdp: ArrayMDP, epsilon: float, floor: float | None,
 
 def _penalty(mdp: ArrayMDP, epsilon: float, dead_ends: DeadEnds,
              max_iterations: int) -> Solution:
-    values, residual, iterations = _undiscounted_vi(mdp, epsilon, dead_ends.floor,
-                                                    max_iterations)
-    q = bellman_backup(mdp, values, 1.0)
-    return Solution(values, q, greedy_policy(mdp, q), iterations, residual, 1.0, math.inf,
+    values, residual, iterations, sweep = _undiscounted_vi(mdp, epsilon, dead_ends.floor,
+                                                           max_iterations)
+    q, policy = sweep.greedy(values, 1.0)
+    return Solution(values, q, policy, iterations, residual, 1.0, math.inf,
                     dead_ends=dead_ends)
 
 
@@ -115,7 +114,7 @@ def _maxprob(mdp: ArrayMDP, epsilon: float, dead_ends: DeadEnds,
                                mdp.probability, entering, mdp.action_names, mdp.initial_state,
                                mdp.goal)
     tolerance = epsilon * MAXPROB_TOLERANCE
-    p, _, p_iterations = _undiscounted_vi(probability_mdp, tolerance, None, max_iterations)
+    p, _, p_iterations, _ = _undiscounted_vi(probability_mdp, tolerance, None, max_iterations)
     p_full = np.where(goal, 1.0, p)
     q_p = bellman_backup(probability_mdp, p, 1.0)
     row_state = mdp.row_state
@@ -136,9 +135,9 @@ def _maxprob(mdp: ArrayMDP, epsilon: float, dead_ends: DeadEnds,
         mdp.row_action[rows], np.concatenate(([0], np.cumsum(new_counts))).astype(np.int64),
         mdp.next_state[entries[live]], weight[live] / row_mass[entry_row[live]],
         mdp.reward[entries[live]], mdp.action_names, mdp.initial_state, mdp.goal)
-    values, residual, iterations = _undiscounted_vi(conditioned, epsilon, None, max_iterations)
-    q_kept = bellman_backup(conditioned, values, 1.0)
-    policy_kept = greedy_policy(conditioned, q_kept)
+    values, residual, iterations, sweep = _undiscounted_vi(conditioned, epsilon, None,
+                                                           max_iterations)
+    q_kept, policy_kept = sweep.greedy(values, 1.0)
     dead = ~goal & (p <= 0)
     values = np.where(dead, -math.inf, values)
     q = np.full(mdp.n_rows, -math.inf)

@@ -400,3 +400,20 @@ def test_a_table_state_outside_n_states_is_refused() -> None:
 def test_a_negative_action_index_is_refused() -> None:
     with pytest.raises(PlanningError):
         ArrayMDP.from_table({0: {-1: [(1.0, 1, 0.0)]}}, action_names=["x", "y"])
+
+
+# ---------------------------------------------------------------------- the grouped backup
+@pytest.mark.parametrize("seed", range(4))
+def test_grouped_backup_is_bitwise_the_plain_backup(seed: int) -> None:
+    from strips_apprentice.planning.solvers import GroupedBackup, greedy_policy
+
+    mdp = random_mdp(seed)
+    values = np.random.default_rng(seed).normal(size=mdp.n_states)
+    sweep = GroupedBackup(mdp)
+    plain_q = bellman_backup(mdp, values, 0.9)
+    policy = np.full(mdp.n_states, -1, dtype=np.int32)
+    assert np.array_equal(sweep.backup(values, 0.9, policy), state_max(mdp, plain_q))
+    assert np.array_equal(sweep.backup(values, 0.9), state_max(mdp, plain_q))
+    assert np.array_equal(policy, greedy_policy(mdp, plain_q))
+    q, greedy = sweep.greedy(values, 0.9)
+    assert np.array_equal(q, plain_q) and np.array_equal(greedy, policy)
