@@ -25,6 +25,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -426,6 +427,126 @@ def profile_reachability(blocks: int, top: int) -> None:
                     if line.strip() and not line.startswith("   Ordered by")))
 
 
+# ---------------------------------------------------------------------- planner table
+DEFAULT_CORPUS = Path(__file__).resolve().parents[2] / "shared" / "corpus" / "ippc"
+"""The IPPC files: ``../shared/corpus/ippc`` beside the repository, unless ``--corpus``."""
+
+PLANNER_CASES = {
+    "ippc06-bw-p01": ("ippc2006/blocksworld/domain.pddl", "ippc2006/blocksworld/p01.pddl"),
+    "ippc06-bw-p02": ("ippc2006/blocksworld/domain.pddl", "ippc2006/blocksworld/p02.pddl"),
+    "ippc06-bw-p03": ("ippc2006/blocksworld/domain.pddl", "ippc2006/blocksworld/p03.pddl"),
+    "ippc08-tire-p03": ("ippc2008/triangle-tireworld/p03.pddl", None),
+    "ippc08-tire-p04": ("ippc2008/triangle-tireworld/p04.pddl", None),
+    "ippc08-bw-p03": ("ippc2008/blocksworld/p03.pddl", None),
+    "ippc08-bw-p04": ("ippc2008/blocksworld/p04.pddl", None),
+    "ippc08-bw-p05": ("ippc2008/blocksworld/p05.pddl", None),
+    "shipped-bw-p6": ("shipped", "p6"),
+    "shipped-bw-p7": ("shipped", "p7"),
+    "shipped-bw-p8": ("shipped", "p8"),
+    "shipped-bw-p9": ("generated", "9"),
+}
+"""Every case is solved as an SSP (gamma 1, horizon inf, dead-end penalty 500) with a cost of 1
+per step: the IPPC files get ``(:step-reward -1)`` added to their domain (mdp-lib's unit cost per
+action), the shipped blocksworld has it already."""
+
+DEFAULT_PLANNER_CASES = [c for c in PLANNER_CASES if c not in ("ippc08-bw-p05",
+                                                                 "shipped-bw-p9")]
+
+
+def with_step_cost(text: str) -> str:
+    """The file with ``(:step-reward -1)`` before the domain's first action."""
+    at = text.lower().index("(:action")
+    return text[:at] + "(:step-reward -1)\n  " + text[at:]
+
+
+def case_files(case: str, folder: Path, corpus: Path) -> tuple[str, str | None]:
+    """Paths (or shipped names) of a case, modified copies written into ``folder``."""
+    domain, problem = PLANNER_CASES[case]
+    if domain == "shipped":
+        return DOMAIN, problem
+    if domain == "generated":
+        from strips_apprentice.generators import GENERATORS
+
+        path = folder / f"bw{problem}.pddl"
+        text = GENERATORS["blocksworld"](int(problem), np.random.default_rng(0))
+        path.write_text(text)
+        loaded_domain = Path(__file__).resolve().parents[1] / "domains" / DOMAIN / "domain.pddl"
+        return str(loaded_domain), str(path)
+    out = folder / Path(domain).name
+    out.write_text(with_step_cost((corpus / domain).read_text()))
+    if problem is None:
+        return str(out), None
+    target = folder / Path(problem).name
+    target.write_text((corpus / problem).read_text())
+    return str(out), str(target)
+
+
+def measure_planner(case: str, planner: str, epsilon: float, max_states: int,
+                    corpus: Path) -> dict[str, Any]:
+    import tempfile
+    import warnings
+
+    from strips_apprentice.solving import solve_problem
+
+    out: dict[str, Any] = {"case": case, "planner": planner}
+    with tempfile.TemporaryDirectory() as folder, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        domain, problem = case_files(case, Path(folder), corpus)
+        start = time.perf_counter()
+        report = solve_problem(domain, problem, gamma=1.0, horizon=math.inf, planner=planner,
+                               epsilon=epsilon, max_states=max_states)
+        seconds = time.perf_counter() - start
+    stats = report.search
+    mdp = report.ground_mdp.mdp
+    out.update(
+        value=report.value, seconds=seconds, peak_rss=peak_rss_bytes(),
+        solve_s=report.seconds.get("search", report.seconds.get("planning", 0.0))
+        + report.seconds.get("reachability", 0.0),
+        expanded=stats.states_expanded if stats else mdp.n_states,
+        generated=stats.states_generated if stats else mdp.n_states,
+        reachable=None if stats else mdp.n_states,
+        iterations=report.solution.iterations, residual=report.solution.residual)
+    return out
+
+
+def run_planner_worker(case: str, planner: str, args: argparse.Namespace) -> dict[str, Any]:
+    command = [sys.executable, __file__, "--planner-worker", case, planner,
+               "--epsilon", repr(args.epsilon), "--max-states", str(args.max_states),
+               "--corpus", str(args.corpus)]
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, check=False,
+                              timeout=args.timeout)
+    except subprocess.TimeoutExpired:
+        return {"case": case, "planner": planner, "error": f"over {args.timeout:g} s"}
+    for line in done.stdout.splitlines():
+        if line.startswith(RESULT_TAG):
+            result: dict[str, Any] = json.loads(line[len(RESULT_TAG):])
+            return result
+    last = (done.stderr.strip().splitlines() or ["?"])[-1]
+    return {"case": case, "planner": planner, "error": last[:70]}
+
+
+def print_planner_table(results: list[dict[str, Any]], args: argparse.Namespace) -> None:
+    print(f"Planner table: SSP (gamma 1, horizon inf, cost 1 per step, dead-end penalty 500), "
+          f"epsilon {args.epsilon:g}; each run in a fresh process")
+    rows = []
+    for r in results:
+        if "error" in r:
+            rows.append([r["case"], r["planner"], "failed: " + r["error"], "", "", "", ""])
+            continue
+        expanded = f"{r['expanded']:,}"
+        reach = f"{r['reachable']:,}" if r["reachable"] is not None else \
+            f"{r['generated']:,} gen."
+        rows.append([r["case"], r["planner"], expanded, reach, fmt_s(r["seconds"]),
+                     f"{r['peak_rss'] / MIB:.0f}", f"{r['value']:.8f}"])
+    print(table(["problem", "planner", "expanded", "reachable", "seconds", "peak RSS MiB",
+                 "V(s0)"], rows))
+    print("  expanded = states whose successors were generated (vi: every reachable state); "
+          "reachable = the reachable\n  states (vi) or the states the search generated; "
+          "seconds = solve_problem end to end in-process\n  (load, ground, reach or search, "
+          "solve); peak RSS = ru_maxrss of the worker process.")
+
+
 # ---------------------------------------------------------------------- entry point
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -442,7 +563,22 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         help="also cProfile reachable_mdp on the largest size")
     parser.add_argument("--profile-top", type=int, default=15, metavar="N")
     parser.add_argument("--worker", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--planners", nargs="*", metavar="CASE",
+                        help="print the planner table instead (vi, lao, lrtdp on these cases; "
+                             f"none given: {' '.join(DEFAULT_PLANNER_CASES)}; also "
+                             "ippc08-bw-p05 and shipped-bw-p9)")
+    parser.add_argument("--planner-list", nargs="+", default=["vi", "lao", "lrtdp"],
+                        metavar="PLANNER", help="planners of the planner table")
+    parser.add_argument("--timeout", type=float, default=600.0,
+                        help="seconds per planner-table run (default 600)")
+    parser.add_argument("--max-states", type=int, default=2_000_000,
+                        help="--max-states of the planner-table runs")
+    parser.add_argument("--corpus", type=Path, default=DEFAULT_CORPUS,
+                        help=f"folder of the IPPC files (default {DEFAULT_CORPUS})")
+    parser.add_argument("--planner-worker", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.planners is not None or args.planner_worker is not None:
+        args.epsilon = args.epsilon if "--epsilon" in (argv or sys.argv) else 1e-6
     if not 0 < args.gamma < 1 or args.epsilon <= 0 or args.repeat < 1:
         parser.error("need 0 < gamma < 1, epsilon > 0 and repeat >= 1")
     return args
@@ -450,6 +586,22 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
+    if args.planner_worker is not None:
+        case, planner = args.planner_worker
+        result = measure_planner(case, planner, args.epsilon, args.max_states, args.corpus)
+        print(RESULT_TAG + json.dumps(result), flush=True)
+        return 0
+    if args.planners is not None:
+        unknown = [c for c in args.planners if c not in PLANNER_CASES]
+        if unknown:
+            raise SystemExit(f"unknown case {unknown[0]}; choose from {', '.join(PLANNER_CASES)}")
+        results = []
+        for case in args.planners or DEFAULT_PLANNER_CASES:  # one at a time
+            for planner in args.planner_list:
+                print(f"{case} {planner} ...", file=sys.stderr, flush=True)
+                results.append(run_planner_worker(case, planner, args))
+        print_planner_table(results, args)
+        return 0
     if args.worker is not None:
         result = measure(args.worker, args.gamma, args.epsilon, args.repeat,
                          args.worker <= args.mdptoolbox_max_blocks)
