@@ -178,28 +178,45 @@ STUCK = "(no applicable action)"
 
 def _assemble(task: GroundTask, chunks: list[tuple[np.ndarray, ...]], n_states: int,
               is_goal: np.ndarray) -> ArrayMDP:
+    """The ArrayMDP of the chunks, rows sorted by (state, action). Consumes ``chunks``: each
+    chunk's entries are scattered into the final arrays and then dropped, so the peak is the
+    MDP plus the chunks not yet placed, not three copies of every entry."""
     names = tuple(a.name for a in task.actions)
     stuck = _dead_end_chunk(task, chunks, n_states, is_goal)
     if stuck is not None:
-        chunks = [*chunks, stuck]
+        chunks.append(stuck)
         names = (*names, STUCK)
     if not chunks:
         return ArrayMDP(np.zeros(n_states + 1, dtype=np.int64), np.zeros(0, dtype=np.int32),
                         np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int32), np.zeros(0),
                         np.zeros(0), names, 0, is_goal)
-    row_src = np.concatenate([c[0] for c in chunks])
+    # per-row arrays in 32 bits where the sizes allow (they are 5 or 6 per state)
+    small = np.int32 if n_states < 2**31 else np.int64
+    row_src = np.concatenate([c[0] for c in chunks], dtype=small)
     row_act = np.concatenate([c[1] for c in chunks])
-    counts = np.concatenate([c[2] for c in chunks])
-    nxt = np.concatenate([c[3] for c in chunks])
-    prob = np.concatenate([c[4] for c in chunks])
-    rew = np.concatenate([c[5] for c in chunks])
-    order = np.lexsort((row_act, row_src))
-    old_ptr = np.concatenate(([0], np.cumsum(counts)))
+    counts = np.concatenate([c[2] for c in chunks], dtype=small)
+    order = np.lexsort((row_act, row_src)).astype(small)
     new_counts = counts[order]
-    row_ptr = np.concatenate(([0], np.cumsum(new_counts))).astype(np.int64)
-    gather = np.repeat(old_ptr[:-1][order] - row_ptr[:-1], new_counts) + np.arange(row_ptr[-1])
-    nxt, prob, rew = nxt[gather], prob[gather], rew[gather]
-    rew = rew + task.step_reward + task.goal_reward * is_goal[nxt]
+    del counts
+    row_ptr = np.zeros(len(order) + 1, dtype=np.int64)
+    np.cumsum(new_counts, out=row_ptr[1:])
+    del new_counts
+    total = int(row_ptr[-1])
+    start_of = np.empty(len(order), dtype=np.int32 if total < 2**31 else np.int64)
+    start_of[order] = row_ptr[:-1]  # the new first entry of each chunk row
+    nxt = np.empty(total, dtype=np.int32)
+    prob = np.empty(total)
+    rew = np.empty(total)
+    first = 0
+    chunks.reverse()
+    while chunks:  # in the original order, dropping each chunk once placed
+        src, _, cnt, ids, p, r = chunks.pop()
+        dest = (np.repeat(start_of[first: first + len(src)] - (np.cumsum(cnt) - cnt), cnt)
+                + np.arange(len(ids)))
+        nxt[dest] = ids
+        prob[dest] = p
+        rew[dest] = r + task.step_reward + task.goal_reward * is_goal[ids]
+        first += len(src)
     state_ptr = np.concatenate(([0], np.cumsum(np.bincount(row_src, minlength=n_states))))
     return ArrayMDP(
         state_ptr=state_ptr.astype(np.int64),
