@@ -151,13 +151,10 @@ class ArrayModel:
 
 
 def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
-    """The concatenation of ``arange(starts[i], starts[i] + counts[i])``."""
-    counts = np.asarray(counts, dtype=np.int64)
-    total = int(counts.sum())
-    if not total:
-        return np.zeros(0, dtype=np.int64)
-    offsets = np.cumsum(counts) - counts
-    return np.repeat(np.asarray(starts, dtype=np.int64) - offsets, counts) + np.arange(total)
+    """The concatenation of ``arange(starts[i], starts[i] + counts[i])`` (int64 arrays)."""
+    ends = counts.cumsum()
+    total = int(ends[-1]) if len(ends) else 0
+    return (starts - ends + counts).repeat(counts) + np.arange(total)
 
 
 class _Grow:
@@ -281,6 +278,7 @@ class _Search:
         self.node_togo = _Grow(np.int64)
         self.value = _Grow(np.float64)
         self.best = _Grow(np.int64, fill=-1)
+        self.terminal = _Grow(np.bool_)
         self.nodes = self.states if not self.finite else _Store()
         self.horizon = int(horizon) if self.finite else INFINITE
         self.expanded_states = 0
@@ -358,14 +356,13 @@ class _Search:
         h = value_bound(self.dist.data[states], steps_left, self.gamma, self.model.bounds,
                         self.penalty)
         self.value.extend(h)
+        self.terminal.extend(self.goal.data[states] | (togo == 0))
         self.best.extend(np.full(len(states), -1))
         self.mark.extend(np.full(len(states), -1))
 
     def is_terminal(self, nodes: np.ndarray) -> np.ndarray:
         """Goal nodes, nodes with no steps to go, and expanded nodes without rows."""
-        states = self.node_state.data[nodes]
-        out = self.goal.data[states] | (self.node_togo.data[nodes] == 0)
-        return out | ((self.nodes.row0.data[nodes] >= 0) & (self.nodes.nrows.data[nodes] == 0))
+        return self.terminal.data[nodes]
 
     def is_expanded(self, nodes: np.ndarray) -> np.ndarray:
         return self.nodes.row0.data[nodes] >= 0
@@ -403,7 +400,9 @@ class _Search:
             self.node_ids(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
         self.expanded_nodes += len(nodes)
         # a dead end without rows is terminal: it earns nothing more, whatever h said
-        self.value.data[nodes[self.nodes.nrows.data[nodes] == 0]] = 0.0
+        dead = nodes[self.nodes.nrows.data[nodes] == 0]
+        self.value.data[dead] = 0.0
+        self.terminal.data[dead] = True
 
     # ------------------------------------------------------------------ backups
     def backup(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
