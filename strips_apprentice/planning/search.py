@@ -157,6 +157,18 @@ def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
     return (starts - ends + counts).repeat(counts) + np.arange(total)
 
 
+def _first_best(q: np.ndarray, counts: np.ndarray, rows: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Per segment of ``counts`` rows of ``q``: the maximum and the first row attaining it."""
+    starts = np.cumsum(counts) - counts
+    best_q = np.maximum.reduceat(q, starts)
+    hit = np.flatnonzero(q >= np.repeat(best_q, counts))
+    owner = np.repeat(np.arange(len(counts)), counts)[hit]
+    first = np.ones(len(hit), dtype=bool)
+    first[1:] = owner[1:] != owner[:-1]
+    return best_q, rows[hit[first]]
+
+
 class _Grow:
     """An appendable numpy array (capacity doubling)."""
 
@@ -415,13 +427,7 @@ class _Search:
         contrib = g.prob.data[entries] * (g.reward.data[entries]
                                           + self.gamma * self.value.data[g.next.data[entries]])
         q = np.add.reduceat(contrib, np.cumsum(ne) - ne)
-        starts = np.cumsum(counts) - counts
-        best_q = np.maximum.reduceat(q, starts)
-        hit = np.flatnonzero(q >= np.repeat(best_q, counts))
-        owner = np.repeat(np.arange(len(nodes)), counts)[hit]
-        first = np.ones(len(hit), dtype=bool)
-        first[1:] = owner[1:] != owner[:-1]
-        best_row = rows[hit[first]]
+        best_q, best_row = _first_best(q, counts, rows)
         if self.penalty is not None:
             best_q = np.maximum(best_q, -self.penalty)
         self.backups += len(nodes)
@@ -610,25 +616,16 @@ def _solve_within(s: _Search, nodes: np.ndarray, threshold: float,
             break
     s.backups += len(nodes) * (sweep + 1)
     # store V and the greedy rows of the last sweep (greedy with respect to the V before it)
-    hit = np.flatnonzero(q >= np.repeat(np.maximum.reduceat(q, starts), counts))
-    owner = np.repeat(np.arange(len(nodes)), counts)[hit]
-    first = np.ones(len(hit), dtype=bool)
-    first[1:] = owner[1:] != owner[:-1]
     s.value.data[nodes] = values
-    s.best.data[nodes] = rows[hit[first]]
+    s.best.data[nodes] = _first_best(q, counts, rows)[1]
     return residual
 
 
 def _greedy_inside(s: _Search, nodes: np.ndarray, q: np.ndarray, rows: np.ndarray,
                    counts: np.ndarray) -> bool:
     """Whether the greedy rows for ``q`` keep the root's greedy graph inside ``nodes``."""
-    starts = np.cumsum(counts) - counts
-    hit = np.flatnonzero(q >= np.repeat(np.maximum.reduceat(q, starts), counts))
-    owner = np.repeat(np.arange(len(nodes)), counts)[hit]
-    first = np.ones(len(hit), dtype=bool)
-    first[1:] = owner[1:] != owner[:-1]
     saved = s.best.data[nodes].copy()
-    s.best.data[nodes] = rows[hit[first]]
+    s.best.data[nodes] = _first_best(q, counts, rows)[1]
     inside = _within(s, nodes)
     s.best.data[nodes] = saved
     return inside
