@@ -20,6 +20,7 @@ import io
 import json
 import math
 import pstats
+import re
 import resource
 import subprocess
 import sys
@@ -446,8 +447,13 @@ PLANNER_CASES = {
     "shipped-bw-p9": ("generated", "9"),
 }
 """Every case is solved as an SSP (gamma 1, horizon inf, dead-end penalty 500) with a cost of 1
-per step: the IPPC files get ``(:step-reward -1)`` added to their domain (mdp-lib's unit cost per
-action), the shipped blocksworld has it already."""
+per step: the IPPC-2006 blocksworld and triangle-tireworld files get ``(:step-reward -1)`` added
+to their domain (mdp-lib's unit cost per action), the shipped blocksworld has it already, and the
+IPPC-2008 blocksworld files charge it themselves, as ``(decrease reward 1)`` in every action:
+that form (``reward`` without parentheses) is not in the toolkit's grammar, so it is rewritten
+``(decrease (reward) 1)``."""
+
+OWN_COSTS = ("ippc08-bw-p03", "ippc08-bw-p04", "ippc08-bw-p05")
 
 DEFAULT_PLANNER_CASES = [c for c in PLANNER_CASES if c not in ("ippc08-bw-p05",
                                                                  "shipped-bw-p9")]
@@ -473,7 +479,11 @@ def case_files(case: str, folder: Path, corpus: Path) -> tuple[str, str | None]:
         loaded_domain = Path(__file__).resolve().parents[1] / "domains" / DOMAIN / "domain.pddl"
         return str(loaded_domain), str(path)
     out = folder / Path(domain).name
-    out.write_text(with_step_cost((corpus / domain).read_text()))
+    text = (corpus / domain).read_text()
+    if case in OWN_COSTS:
+        out.write_text(re.sub(r"\((increase|decrease)\s+reward\b", r"(\1 (reward)", text))
+    else:
+        out.write_text(with_step_cost(text))
     if problem is None:
         return str(out), None
     target = folder / Path(problem).name
