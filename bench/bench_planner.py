@@ -533,6 +533,7 @@ def run_planner_worker(case: str, planner: str, args: argparse.Namespace) -> dic
             result: dict[str, Any] = json.loads(line[len(RESULT_TAG):])
             return result
     last = (done.stderr.strip().splitlines() or ["?"])[-1]
+    last = re.sub(r"^[\w.]+Error: (error: )?", "", last)  # the message, not the class
     return {"case": case, "planner": planner, "error": last[:70]}
 
 
