@@ -11,6 +11,7 @@ the next one is built, so a problem too large for memory stops with a :class:`Gr
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -178,9 +179,10 @@ STUCK = "(no applicable action)"
 
 def _assemble(task: GroundTask, chunks: list[tuple[np.ndarray, ...]], n_states: int,
               is_goal: np.ndarray) -> ArrayMDP:
-    """The ArrayMDP of the chunks, rows sorted by (state, action). Consumes ``chunks``: each
-    chunk's entries are scattered into the final arrays and then dropped, so the peak is the
-    MDP plus the chunks not yet placed, not three copies of every entry."""
+    """The ArrayMDP of the chunks, rows sorted by (state, action). Consumes ``chunks``: their
+    per-row arrays are dropped once gathered, and each entry field (reward, next state,
+    probability) is scattered chunk by chunk into its final array while the chunk's own copy is
+    dropped, so the peak stays near the size of the chunks instead of three copies of them."""
     names = tuple(a.name for a in task.actions)
     stuck = _dead_end_chunk(task, chunks, n_states, is_goal)
     if stuck is not None:
@@ -195,28 +197,36 @@ def _assemble(task: GroundTask, chunks: list[tuple[np.ndarray, ...]], n_states: 
     row_src = np.concatenate([c[0] for c in chunks], dtype=small)
     row_act = np.concatenate([c[1] for c in chunks])
     counts = np.concatenate([c[2] for c in chunks], dtype=small)
+    fields: list[list[np.ndarray | None]] = [[c[5] for c in chunks], [c[3] for c in chunks],
+                                             [c[4] for c in chunks]]
+    sizes = [len(c[0]) for c in chunks]
+    chunks.clear()  # the per-row arrays go; the entry fields live on in ``fields``
     order = np.lexsort((row_act, row_src)).astype(small)
-    new_counts = counts[order]
-    del counts
     row_ptr = np.zeros(len(order) + 1, dtype=np.int64)
-    np.cumsum(new_counts, out=row_ptr[1:])
-    del new_counts
+    np.cumsum(counts[order], out=row_ptr[1:])
     total = int(row_ptr[-1])
     start_of = np.empty(len(order), dtype=np.int32 if total < 2**31 else np.int64)
     start_of[order] = row_ptr[:-1]  # the new first entry of each chunk row
-    nxt = np.empty(total, dtype=np.int32)
-    prob = np.empty(total)
-    rew = np.empty(total)
-    first = 0
-    chunks.reverse()
-    while chunks:  # in the original order, dropping each chunk once placed
-        src, _, cnt, ids, p, r = chunks.pop()
-        dest = (np.repeat(start_of[first: first + len(src)] - (np.cumsum(cnt) - cnt), cnt)
-                + np.arange(len(ids)))
-        nxt[dest] = ids
-        prob[dest] = p
-        rew[dest] = r + task.step_reward + task.goal_reward * is_goal[ids]
-        first += len(src)
+    local = np.cumsum(counts, dtype=small) - counts  # each row's first entry in its chunk...
+    bounds = np.cumsum([0, *sizes])
+    local -= np.repeat(local[bounds[:-1]], sizes)  # ...counted from the chunk's start
+
+    def place(values: list[np.ndarray | None], dtype: type,
+              transform: Callable[[int, np.ndarray], np.ndarray] | None = None) -> np.ndarray:
+        out = np.empty(total, dtype=dtype)
+        for k, chunk in enumerate(values):
+            assert chunk is not None
+            values[k] = None  # dropped once placed
+            rows = slice(bounds[k], bounds[k + 1])
+            dest = np.repeat(start_of[rows] - local[rows], counts[rows]) + np.arange(len(chunk))
+            out[dest] = chunk if transform is None else transform(k, chunk)
+        return out
+
+    ids = fields[1]
+    rew = place(fields[0], np.float64, lambda k, r: (r + task.step_reward
+                                                       + task.goal_reward * is_goal[ids[k]]))
+    nxt = place(ids, np.int32)
+    prob = place(fields[2], np.float64)
     state_ptr = np.concatenate(([0], np.cumsum(np.bincount(row_src, minlength=n_states))))
     return ArrayMDP(
         state_ptr=state_ptr.astype(np.int64),
