@@ -39,7 +39,7 @@ from strips_apprentice.planning.ssp import DeadEnds
 DEFAULT_GAMMA = 1.0
 DEFAULT_HORIZON = 100
 DEFAULT_EPSILON = 1e-6
-AUTO_MAX_STATES = 250_000
+AUTO_MAX_STATES = 1_000_000
 """``auto`` enumerates up to this many reachable states, and searches beyond."""
 
 

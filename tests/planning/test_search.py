@@ -203,3 +203,15 @@ def test_value_bound_is_the_best_trajectory_of_its_kind(gamma: float, togo: floa
     assert value_bound(np.array([math.inf]), math.inf, 1.0, bounds, penalty=50.0)[0] == -50.0
     with pytest.raises(PlanningError, match="no admissible"):
         value_bound(np.array([1.0]), math.inf, 1.0, RewardBounds(1.0, 1.0))
+
+
+def test_auto_searches_beyond_its_enumeration_limit(monkeypatch: pytest.MonkeyPatch) -> None:
+    from strips_apprentice import solving
+
+    monkeypatch.setattr(solving, "AUTO_MAX_STATES", 50)
+    small = solving.solve_problem("blocksworld", "p3", horizon=math.inf)  # 22 states
+    large = solving.solve_problem("blocksworld", "p4", horizon=math.inf)  # 125 states
+    assert (small.planner, large.planner) == ("vi", "lao")
+    assert small.search is None and large.search is not None
+    assert large.value == pytest.approx(-10.0, abs=1e-5)
+    assert large.first_action == "(pickup b1 b4)"
