@@ -538,8 +538,10 @@ def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: f
          max_states: int = 2_000_000, max_iterations: int = 1_000_000,
          rng: np.random.Generator | None = None) -> SearchResult:
     """ILAO* (Hansen and Zilberstein 2001), batched: every iteration expands all the tips of the
-    greedy graph at once, then backs its nodes up layer by layer from the deepest (the
-    depth-first post-order of ILAO*, by breadth-first layers). When the greedy graph has no tips
+    greedy graph at once, then backs its nodes up: layer by layer from the deepest for a finite
+    horizon (the depth-first post-order of ILAO*, by breadth-first layers), all at once for an
+    infinite one (cheaper per iteration than the layers' many small calls, which pays even
+    though it takes more iterations). When the greedy graph has no tips
     left, value iteration runs on it (one sub-matrix) until its residual is below the threshold;
     the search stops when a residual check finds the greedy graph unchanged and the residual
     below the threshold (module docstring)."""
@@ -559,8 +561,11 @@ def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: f
         iterations += 1
         layers, tips = s.greedy_graph(expand=lookahead)
         if len(tips):
-            for layer in reversed(layers):
-                s.update(layer)
+            if s.finite:  # deepest layer first: exact in one pass on the acyclic graph
+                for layer in reversed(layers):
+                    s.update(layer)
+            else:  # one backup of the whole greedy graph: half the time on IPPC-2006 bw p01
+                s.update(np.concatenate(layers))
             continue
         nodes = np.concatenate(layers)
         residual = _solve_within(s, nodes, threshold)
