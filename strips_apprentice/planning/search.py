@@ -541,10 +541,11 @@ def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: f
     greedy graph at once, then backs its nodes up: layer by layer from the deepest for a finite
     horizon (the depth-first post-order of ILAO*, by breadth-first layers), all at once for an
     infinite one (cheaper per iteration than the layers' many small calls, which pays even
-    though it takes more iterations). When the greedy graph has no tips
-    left, value iteration runs on it (one sub-matrix) until its residual is below the threshold;
-    the search stops when a residual check finds the greedy graph unchanged and the residual
-    below the threshold (module docstring)."""
+    though it takes more iterations). When the greedy graph has no tips left, value iteration
+    runs on it (one sub-matrix) until its residual is below the threshold; the search stops when
+    a residual check finds the greedy graph unchanged and the residual below the threshold
+    (module docstring). Deterministic: ``rng`` is accepted for a signature shared with
+    :func:`lrtdp` and not used."""
     _check(epsilon, heuristic)
     start = time.perf_counter()
     s = _Search(model, gamma, horizon, heuristic, dead_end_penalty, max_states)
