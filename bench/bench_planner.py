@@ -558,6 +558,59 @@ def print_planner_table(results: list[dict[str, Any]], args: argparse.Namespace)
           "solve); peak RSS = ru_maxrss of the worker process.")
 
 
+# ---------------------------------------------------------------------- memory by phase
+def vm_kib(key: str) -> int:
+    """A ``/proc/self/status`` field in KiB (VmHWM: peak resident set, VmRSS: current)."""
+    with open("/proc/self/status", encoding="ascii") as status:
+        for line in status:
+            if line.startswith(key + ":"):
+                return int(line.split()[1])
+    return 0
+
+
+def memory_phases(blocks: int, horizon: float) -> None:
+    """Bytes per reachable state by phase: tracemalloc's live and peak bytes (numpy arrays
+    included) and the process's resident set (HWM, RSS), after reachability and after solving
+    (SSP value iteration for ``horizon`` inf, else backward induction)."""
+    import tracemalloc
+
+    import strips_apprentice.grounding.reachability as reachability
+    from strips_apprentice.planning import solve
+
+    task = load_and_ground(blocks)
+    marks: dict[str, tuple[int, int]] = {}
+    assemble = reachability._assemble
+
+    def timed_assemble(*args: Any) -> Any:  # the layer loop ends where _assemble starts
+        marks["layer loop"] = tracemalloc.get_traced_memory()
+        tracemalloc.reset_peak()
+        return assemble(*args)
+
+    reachability._assemble = timed_assemble  # type: ignore[assignment]
+    tracemalloc.start()
+    try:
+        ground_mdp = reachability.reachable_mdp(task, max_states=10**8)
+    finally:
+        reachability._assemble = assemble  # type: ignore[assignment]
+    marks["_assemble"] = tracemalloc.get_traced_memory()
+    after_reach = (vm_kib("VmHWM"), vm_kib("VmRSS"))
+    tracemalloc.reset_peak()
+    mdp = ground_mdp.mdp
+    solve(mdp, 1.0, horizon)
+    marks["solve"] = tracemalloc.get_traced_memory()
+    after_solve = (vm_kib("VmHWM"), vm_kib("VmRSS"))
+    tracemalloc.stop()
+    n = mdp.n_states
+    print(f"blocksworld p{blocks}: {n:,} states, {mdp.n_entries:,} entries, {mdp.n_rows:,} rows; "
+          f"the ArrayMDP's arrays {mdp.nbytes / n:.0f} B/state, the state rows "
+          f"{ground_mdp.states.nbytes / n:.0f} B/state")
+    rows = [[phase, f"{live / n:.0f}", f"{peak / n:.0f}"] for phase, (live, peak) in marks.items()]
+    print(table(["phase", "live B/state at end", "traced peak B/state"], rows))
+    print(f"  resident set: after reachability HWM {after_reach[0] * 1024 / n:.0f}, RSS "
+          f"{after_reach[1] * 1024 / n:.0f} B/state; after solving HWM "
+          f"{after_solve[0] * 1024 / n:.0f}, RSS {after_solve[1] * 1024 / n:.0f} B/state")
+
+
 # ---------------------------------------------------------------------- entry point
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -586,6 +639,10 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         help="--max-states of the planner-table runs")
     parser.add_argument("--corpus", type=Path, default=DEFAULT_CORPUS,
                         help=f"folder of the IPPC files (default {DEFAULT_CORPUS})")
+    parser.add_argument("--memory-phases", type=int, metavar="N",
+                        help="print bytes per state by phase for N blocks instead")
+    parser.add_argument("--memory-horizon", type=float, default=math.inf, metavar="H",
+                        help="horizon of --memory-phases (default inf: SSP value iteration)")
     parser.add_argument("--planner-worker", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.planners is not None or args.planner_worker is not None:
@@ -601,6 +658,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         case, planner = args.planner_worker
         result = measure_planner(case, planner, args.epsilon, args.max_states, args.corpus)
         print(RESULT_TAG + json.dumps(result), flush=True)
+        return 0
+    if args.memory_phases is not None:
+        memory_phases(args.memory_phases, args.memory_horizon)
         return 0
     if args.planners is not None:
         unknown = [c for c in args.planners if c not in PLANNER_CASES]
