@@ -26,7 +26,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
 
 from strips_apprentice.grounding import ArrayMDP
 
@@ -110,6 +109,8 @@ class StagePolicy:
         probabilities (and rewards; the layout's where None)."""
         used, n_states = self.used, self.n_states
         p = probability[used]
+        import scipy.sparse as sp  # imported when first needed: a fast start
+
         transition = sp.csr_matrix((p.ravel(), layout.next_state[used].ravel(),
                                     np.arange(len(used) + 1) * p.shape[1]),
                                    shape=(len(used), n_states))

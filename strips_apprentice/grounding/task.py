@@ -198,6 +198,23 @@ class GroundAction:
             return np.full(len(states), self.precondition)
         return self.precondition.holds(states)
 
+    def changes(self) -> Iterable[Change]:
+        """Every change any outcome of the action can make (in some state)."""
+        outcomes = self.outcomes if self.outcomes is not None else [
+            o for part in self.parts for o in part.outcomes]
+        for outcome in outcomes:
+            yield from outcome.changes
+
+    def max_reward(self) -> float:
+        """An upper bound on the reward effects of one transition: the best outcome, its
+        conditional rewards counted where positive (jointly), or the parts' bests added up."""
+        def best(outcomes: Iterable[Outcome]) -> float:
+            return max((o.changes[0].reward + sum(max(c.reward, 0.0) for c in o.changes[1:])
+                        for o in outcomes), default=0.0)
+        if self.outcomes is not None:
+            return best(self.outcomes)
+        return sum(max(best(p.outcomes), 0.0) for p in self.parts)
+
     def active_parts(self, states: np.ndarray) -> np.ndarray:
         """(N, len(parts)) bool: which parts' guards hold in each state row."""
         if not self.parts:
