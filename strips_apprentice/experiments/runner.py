@@ -198,6 +198,21 @@ def _start_worker(parent: int) -> None:
     threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
+def _quiet_broken_pool() -> None:
+    """Python 3.11's pool manager, finding its workers terminated, sets an exception on every
+    pending future, cancelled ones included, and dies printing an InvalidStateError traceback
+    (fixed in later versions). That thread's InvalidStateError is expected here: keep it off
+    stderr; any other thread exception is reported as usual."""
+    previous = threading.excepthook
+    manager = getattr(cf.process, "_ExecutorManagerThread", ())
+
+    def hook(args: threading.ExceptHookArgs) -> None:
+        if not (isinstance(args.thread, manager) and args.exc_type is cf.InvalidStateError):
+            previous(args)
+
+    threading.excepthook = hook
+
+
 @contextlib.contextmanager
 def process_pool(workers: int | None = None) -> Iterator[cf.Executor]:
     """A process pool of ``workers`` processes (default: every core)."""
@@ -208,6 +223,7 @@ def process_pool(workers: int | None = None) -> Iterator[cf.Executor]:
         yield pool
     except BaseException:
         processes = list((getattr(pool, "_processes", None) or {}).values())
+        _quiet_broken_pool()
         pool.shutdown(wait=False, cancel_futures=True)
         for process in processes:
             process.terminate()  # in-flight trials are lost anyway: do not wait for them
