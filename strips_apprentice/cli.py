@@ -109,6 +109,12 @@ def _seed(text: str) -> int:
     return value
 
 
+def _version() -> str:
+    from strips_apprentice import __version__
+
+    return __version__
+
+
 def build_parser() -> argparse.ArgumentParser:
     shipped = ", ".join(shipped_domains()) or "none"
     parser = argparse.ArgumentParser(
@@ -116,6 +122,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Stochastic STRIPS (PPDDL) planning and apprenticeship learning.",
         epilog=f"shipped domains: {shipped}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     solve = commands.add_parser(
@@ -134,7 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
                             f"(default {DEFAULT_EPSILON:g})")
     solve.add_argument("--simulate", type=_positive(int), metavar="N",
                        help="also run N simulated episodes and report their returns")
-    solve.add_argument("--seed", type=int, default=0, help="seed of the simulations (default 0)")
+    solve.add_argument("--seed", type=_seed, default=0, help="seed of the simulations (default 0)")
     solve.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES,
                        help=f"stop when more states are reachable (default {DEFAULT_MAX_STATES:,})")
     solve.add_argument("--format", choices=("text", "json"), default="text")
@@ -186,7 +193,7 @@ def build_parser() -> argparse.ArgumentParser:
                                          "recording FILE.trace to replay")
     learn.add_argument("--protocol", choices=PROTOCOLS, default="value")
     learn.add_argument("--episodes", type=_positive(int), default=20)
-    learn.add_argument("--seed", type=int, default=0)
+    learn.add_argument("--seed", type=_seed, default=0, help="seed of the run (default 0)")
     learn.add_argument("--epsilon", type=_positive(float), default=None,
                        help="the teacher's tolerance epsilon (default: 10%% of the problem's "
                             "value range V_max - V_min)")
@@ -258,7 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
                           help=f"one of: {', '.join(sorted(GENERATORS))}")
     generate.add_argument("--size", type=_positive(int), required=True,
                           help="blocks, bits or grid side")
-    generate.add_argument("--seed", type=int, default=0)
+    generate.add_argument("--seed", type=_seed, default=0)
     generate.add_argument("-o", "--output", type=Path, help="file to write (default: stdout)")
     _add_experiment_commands(commands)
     for command in commands.choices.values():  # --debug after the command name works too

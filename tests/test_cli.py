@@ -429,3 +429,25 @@ def test_subprocess_errors(tmp_path: Path) -> None:
     usage = python_m("solve", "blocksworld", "p3", "--horizon", "soon", cwd=tmp_path)
     assert usage.returncode == 2 and "usage:" in usage.stderr
     assert "Traceback" not in usage.stderr
+
+
+@pytest.mark.parametrize("argv", [["solve", "blocksworld", "p3", "--seed", "-1"],
+                                  ["learn", "blocksworld", "p3", "--seed", "-1"],
+                                  ["generate", "blocksworld", "--size", "3", "--seed", "-1"]])
+def test_a_negative_seed_is_bad_usage(argv: list[str], capsys: pytest.CaptureFixture[str]
+                                      ) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert "usage:" in err and "a seed is a whole number >= 0, not -1" in err
+    assert "Traceback" not in err
+
+
+def test_version_is_printed(capsys: pytest.CaptureFixture[str]) -> None:
+    from strips_apprentice import __version__
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--version"])
+    assert exit_info.value.code == 0
+    assert capsys.readouterr().out.strip().endswith(__version__)
