@@ -18,7 +18,7 @@ adding a learner is one class and one line in its registry.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -109,13 +109,13 @@ class AgentSettings:
     explore_dead_ends: bool = False
 
     def __post_init__(self) -> None:
-        for what, registry in (("precondition", PRECONDITION_LEARNERS),
-                               ("outcome", OUTCOME_LEARNERS), ("reward", REWARD_LEARNERS),
-                               ("granularity", GRANULARITIES)):
-            name = {"precondition": self.preconditions, "outcome": self.outcomes,
-                    "reward": self.rewards, "granularity": self.granularity}[what]
+        choices: tuple[tuple[str, str, Collection[str]], ...] = (
+            ("precondition learner", self.preconditions, PRECONDITION_LEARNERS),
+            ("outcome learner", self.outcomes, OUTCOME_LEARNERS),
+            ("reward learner", self.rewards, REWARD_LEARNERS),
+            ("granularity", self.granularity, GRANULARITIES))
+        for kind, name, registry in choices:
             if name not in registry:
-                kind = what if what == "granularity" else f"{what} learner"
                 raise ProtocolError(f"unknown {kind} '{name}' (one of {', '.join(registry)})")
         if self.epsilon_r <= 0 or self.reward_threshold <= 0:
             raise ProtocolError("epsilon_r and the reward threshold must be positive")
@@ -312,10 +312,6 @@ class Agent:
         """(rows, slots) probabilities of the mixed model (section 3.2)."""
         return self.mixed_arrays()[0]
 
-    def mixed_model(self) -> ArrayMDP:
-        """The mixed model (section 3.2) as an MDP."""
-        return self.env.layout.mdp(*self.mixed_arrays())
-
     def mixed_arrays(self) -> tuple[np.ndarray, np.ndarray | None]:
         """(rows, slots) probabilities and, where rewards are learned, rewards of the mixed model
         (section 3.2): trusted predictions as they are, every don't-know a transition to the
@@ -410,7 +406,7 @@ class Agent:
         self.counts.steps += 1
         changed = next_state != state
         truth = bool(env.applicable[state, action])
-        row = int(env.layout.row_of(np.array([state]), np.array([action]))[0])
+        row = int(env.layout.state_ptr[state]) + action  # the layout row of (state, action)
         name = self.schemas[self.schema_of_action[action]]
         # "no change" says something about the precondition only where an outcome of the
         # action would change this state or its reward (the agent knows the effects)

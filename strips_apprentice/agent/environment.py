@@ -292,22 +292,20 @@ class LearningEnvironment:
         self._fires = self.term_counts.any(axis=3)
         self.outcome_reward = self.effect_reward + step + goal_reward * reaches_goal
         # reward features: term firings, then step and goal where the task has them
-        columns = [self.term_counts.astype(np.float64)]
-        self.reward_names = [t.name for t in self.task.reward_terms]
-        self.reward_weights = [t.amount for t in self.task.reward_terms]
-        self.failure_features = np.zeros(len(self.task.reward_terms))
-        if step:
-            columns.append(np.ones((*self.successor.shape, 1)))
-            self.reward_names.append("step")
-            self.reward_weights.append(step)
-            self.failure_features = np.append(self.failure_features, 1.0)
-        if goal_reward:
-            columns.append(reaches_goal[..., None].astype(np.float64))
-            self.reward_names.append("goal")
-            self.reward_weights.append(goal_reward)
-            self.failure_features = np.append(self.failure_features, 0.0)
-        self.reward_features = (np.concatenate(columns, axis=3) if "rewards" in self.hidden
-                                else np.zeros((n_s, 0, 0, len(self.reward_names))))
+        terms = self.task.reward_terms
+        # (name, amount, its feature in a failed attempt): the step reward is paid, no goal
+        extra = [e for e in (("step", step, 1.0), ("goal", goal_reward, 0.0)) if e[1]]
+        self.reward_names = [t.name for t in terms] + [name for name, _, _ in extra]
+        self.reward_weights = [t.amount for t in terms] + [amount for _, amount, _ in extra]
+        self.failure_features = np.array([0.0] * len(terms) + [f for _, _, f in extra])
+        self.reward_features = np.zeros((n_s, 0, 0, len(self.reward_names)))
+        if "rewards" in self.hidden:  # built only where learned: (S, A, K) per feature
+            columns = [self.term_counts.astype(np.float64)]
+            if step:
+                columns.append(np.ones((*self.successor.shape, 1)))
+            if goal_reward:
+                columns.append(reaches_goal[..., None].astype(np.float64))
+            self.reward_features = np.concatenate(columns, axis=3)
         """(S, A, K, F) per slot (only when rewards are hidden): the slot's reward is
         ``reward_features @ reward_weights``; a failed attempt has ``failure_features``."""
         # the trap's rewards: the optimistic bound of agent/bounds.py, or R_max if given. With
