@@ -149,7 +149,6 @@ class AgentSettings:
 class AgentCounts:
     replans: int = 0
     steps: int = 0
-    unknown_successors: int = 0
     ambiguous_rewards: int = 0
     precondition: Tally = field(default_factory=Tally)
     outcome: Tally = field(default_factory=Tally)
