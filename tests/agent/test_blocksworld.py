@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from strips_apprentice import load, solve_problem
+from strips_apprentice import solve_problem
 from strips_apprentice.agent import (
     Agent,
     AgentSettings,
@@ -24,7 +24,6 @@ from strips_apprentice.agent import (
     Teacher,
     run,
 )
-from strips_apprentice.language import load_teacher
 
 from .trace_rule import assert_trace_rule, traces
 
@@ -33,11 +32,9 @@ VALUE = ProtocolSettings("value", epsilon=1.0, k=2)
 
 
 @pytest.fixture(scope="module")
-def world() -> tuple[LearningEnvironment, Teacher]:
-    loaded = load("blocksworld", "p4")
-    assert loaded.problem is not None
-    env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=100)
-    return env, Teacher(env, load_teacher(None, loaded))
+def world(blocks_p4: tuple[LearningEnvironment, Teacher]
+          ) -> tuple[LearningEnvironment, Teacher]:
+    return blocks_p4
 
 
 def learn(world: tuple[LearningEnvironment, Teacher], agent: str, episodes: int, seed: int

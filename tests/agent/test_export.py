@@ -27,7 +27,6 @@ from strips_apprentice.agent import (
 )
 from strips_apprentice.agent.export import export_text, lifted_outcomes
 from strips_apprentice.generators import combination_lock
-from strips_apprentice.language import load_teacher
 from strips_apprentice.model import And, Atom, Domain, Problem, TeacherSpec
 from strips_apprentice.resources import shipped_domains
 
@@ -67,11 +66,9 @@ def export(agent: Agent, path: Path, problem: Path | str) -> tuple[Domain, Probl
 
 
 @pytest.fixture(scope="module")
-def blocksworld() -> tuple[LearningEnvironment, Teacher]:
-    loaded = load("blocksworld", "p4")
-    assert loaded.problem is not None
-    env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=100)
-    return env, Teacher(env, load_teacher(None, loaded))
+def blocksworld(blocks_p4: tuple[LearningEnvironment, Teacher]
+                ) -> tuple[LearningEnvironment, Teacher]:
+    return blocks_p4
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from strips_apprentice import load, solve_problem
+from strips_apprentice import solve_problem
 from strips_apprentice.agent import (
     AGENTS,
     DEFAULT_HIDDEN,
@@ -25,8 +25,8 @@ from strips_apprentice.language import Loaded, load_teacher
 
 
 @pytest.fixture(scope="module")
-def loaded() -> Loaded:
-    return load("blocksworld", "p4")
+def loaded(blocks_p4_loaded: Loaded) -> Loaded:
+    return blocks_p4_loaded
 
 
 JOINT = [n for n, s in AGENTS.items() if s.get("granularity") != "factored"]

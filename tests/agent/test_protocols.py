@@ -27,11 +27,9 @@ from .trace_rule import assert_trace_rule, traces
 
 
 @pytest.fixture(scope="module")
-def blocks() -> tuple[LearningEnvironment, Teacher]:
-    loaded = load("blocksworld", "p4")
-    assert loaded.problem is not None
-    env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=100)
-    return env, Teacher(env, load_teacher(None, loaded))
+def blocks(blocks_p4: tuple[LearningEnvironment, Teacher]
+           ) -> tuple[LearningEnvironment, Teacher]:
+    return blocks_p4
 
 
 @pytest.fixture(scope="module")

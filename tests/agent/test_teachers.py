@@ -42,14 +42,13 @@ TEACHERS = {
 
 
 @pytest.fixture(scope="module")
-def loaded() -> Loaded:
-    return load("blocksworld", "p4")
+def loaded(blocks_p4_loaded: Loaded) -> Loaded:
+    return blocks_p4_loaded
 
 
 @pytest.fixture(scope="module")
-def env(loaded: Loaded) -> LearningEnvironment:
-    assert loaded.problem is not None
-    return LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=100)
+def env(blocks_p4: tuple[LearningEnvironment, Teacher]) -> LearningEnvironment:
+    return blocks_p4[0]
 
 
 def teacher_file(tmp_path: Path, name: str, text: str) -> Path:

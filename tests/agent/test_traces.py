@@ -37,8 +37,8 @@ def environment(problem: str) -> LearningEnvironment:
 
 
 @pytest.fixture(scope="module")
-def blocks() -> LearningEnvironment:
-    return environment("p4")
+def blocks(blocks_p4: tuple[LearningEnvironment, Teacher]) -> LearningEnvironment:
+    return blocks_p4[0]
 
 
 def learner_state(agent: Agent) -> tuple[object, ...]:

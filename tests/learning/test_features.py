@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from strips_apprentice import load
-from strips_apprentice.agent import LearningEnvironment
+from strips_apprentice.agent import LearningEnvironment, Teacher
 from strips_apprentice.learning.features import extended_states, schema_features
 from strips_apprentice.model import And, Atom, Condition, Equals, Not
 
@@ -16,10 +16,8 @@ SHIPPED = [("blocksworld", "p4"), ("combination-lock", "p8"), ("gridworld", "p3"
 
 
 @pytest.fixture(scope="module")
-def blocksworld_env() -> LearningEnvironment:
-    loaded = load("blocksworld", "p4")
-    assert loaded.problem is not None
-    return LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=100)
+def blocksworld_env(blocks_p4: tuple[LearningEnvironment, Teacher]) -> LearningEnvironment:
+    return blocks_p4[0]
 
 
 def test_pickup_literals_include_its_precondition(blocksworld_env: LearningEnvironment) -> None:

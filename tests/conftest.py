@@ -1,0 +1,28 @@
+"""Expensive fixtures shared across test modules, built once per session.
+
+They are read-only by contract: environments and teachers hold the true model, which no test may
+change (agents keep their own state). A test that needs a modified world builds its own.
+"""
+from __future__ import annotations
+
+import pytest
+
+from strips_apprentice.agent.environment import LearningEnvironment
+from strips_apprentice.agent.teachers import Teacher
+from strips_apprentice.language.loader import Loaded, load, load_teacher
+
+
+@pytest.fixture(scope="session")
+def blocks_p4_loaded() -> Loaded:
+    """The shipped 4-block blocks world, parsed."""
+    return load("blocksworld", "p4")
+
+
+@pytest.fixture(scope="session")
+def blocks_p4(blocks_p4_loaded: Loaded) -> tuple[LearningEnvironment, Teacher]:
+    """Its learning environment (undiscounted, H = 100, default hidden parts) and default
+    teacher."""
+    loaded = blocks_p4_loaded
+    assert loaded.problem is not None
+    env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=100)
+    return env, Teacher(env, load_teacher(None, loaded))
