@@ -14,7 +14,6 @@ import os
 import shlex
 import shutil
 import sys
-import tempfile
 import textwrap
 import warnings
 from collections.abc import Sequence
@@ -40,9 +39,10 @@ from strips_apprentice.agent.export import export_text
 from strips_apprentice.agent.interactive import PERSON, TeachingSession
 from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_teacher
 from strips_apprentice.errors import InputFileError, LanguageWarning, StripsApprenticeError
+from strips_apprentice.files import write_atomically
 from strips_apprentice.generators import GENERATORS
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
-from strips_apprentice.language import Loaded, load, load_teacher
+from strips_apprentice.language import Loaded, load, load_each, load_teacher
 from strips_apprentice.language.writer import write_condition
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
 from strips_apprentice.model import FALSE
@@ -296,7 +296,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
 
         from strips_apprentice.grounding.graph import state_graph
         graph = state_graph(report.ground_mdp)
-        _write_atomically(args.export_graph, "\n".join(nx.generate_graphml(graph)) + "\n")
+        write_atomically(args.export_graph, "\n".join(nx.generate_graphml(graph)) + "\n")
     rng = np.random.default_rng(args.seed)
     rollouts = report.simulate(args.simulate, rng) if args.simulate else None
     if args.format == "json":
@@ -512,7 +512,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
         print(f"{teacher.replayed} of {len(teacher.demonstrations)} recorded demonstrations "
               "replayed", file=sys.stderr)
     if args.export_model is not None:
-        _write_atomically(args.export_model, export_text(agent))
+        write_atomically(args.export_model, export_text(agent))
     if text:
         traces = sum(r.trace for r in records)
         print(f"{traces} traces in {len(records)} episodes; {agent.counts.replans} replans "
@@ -622,14 +622,23 @@ def cmd_teach(args: argparse.Namespace) -> int:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
-    loaded = load(args.domain, args.problem)
-    d, p = loaded.as_written or (loaded.domain, loaded.problem)  # the files, not the lowering
-    print(f"{loaded.domain_source.path}: domain {d.name}: {len(d.types)} types, "
+    domain, problems = load_each(args.domain, args.problem)
+    d = domain.as_written[0] if domain.as_written else domain.domain  # the file's own words
+    print(f"{domain.domain_source.path}: domain {d.name}: {len(d.types)} types, "
           f"{len(d.predicates)} predicates, {len(d.actions)} actions: ok")
-    if p is not None and loaded.problem_source is not None:
-        print(f"{loaded.problem_source.path}: problem {p.name}: {len(p.objects)} objects, "
-              f"{len(p.init)} initial atoms: ok")
-    return 0
+    failed = 0
+    for each in problems:
+        if isinstance(each, StripsApprenticeError):
+            failed += 1
+            print(str(each), file=sys.stderr)
+        elif each.problem_source is not None:
+            p = each.as_written[1] if each.as_written else each.problem
+            assert p is not None
+            print(f"{each.problem_source.path}: problem {p.name}: {len(p.objects)} objects, "
+                  f"{len(p.init)} initial atoms: ok")
+    if failed:
+        print(f"{failed} of {len(problems)} problems failed their checks", file=sys.stderr)
+    return 1 if failed else 0
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
@@ -637,30 +646,9 @@ def cmd_generate(args: argparse.Namespace) -> int:
     if args.output is None:
         sys.stdout.write(text)
         return 0
-    _write_atomically(args.output, text)
+    write_atomically(args.output, text)
     print(f"wrote {args.output}", file=sys.stderr)
     return 0
-
-
-def _write_atomically(path: Path, text: str) -> None:
-    """Write through a temporary file beside ``path``: nothing half-written is left behind."""
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise InputFileError(f"{path}: the folder {directory} does not exist")
-    try:
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
-    except OSError as error:
-        raise InputFileError(f"{path}: cannot write there: {error.strerror}") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except OSError as error:
-        Path(tmp).unlink(missing_ok=True)
-        raise InputFileError(f"{path}: cannot write: {error.strerror}") from None
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 # ---------------------------------------------------------------------- experiments
@@ -800,7 +788,7 @@ def _export_and_plot(store: Any, csv_path: Path | None, figure: Path | None,
         writer = csv.DictWriter(text, EPISODE_COLUMNS, lineterminator="\n")
         writer.writeheader()
         writer.writerows(store.episodes())
-        _write_atomically(csv_path, text.getvalue())
+        write_atomically(csv_path, text.getvalue())
         print(f"wrote {csv_path}", file=sys.stderr)
     if figure is not None:
         print(f"wrote {plot_results(store, figure, study)}", file=sys.stderr)

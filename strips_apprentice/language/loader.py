@@ -4,6 +4,7 @@ become the toolkit's own (:class:`~strips_apprentice.errors.ParseError`)."""
 from __future__ import annotations
 
 import re
+import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from strips_apprentice.errors import (
     InputFileError,
     ModelError,
     ParseError,
+    SourceLocation,
     StripsApprenticeError,
     display_path,
 )
@@ -179,21 +181,39 @@ def parse_text(text: str, path: str = "<string>",
         raise error.orig_exc from error  # a bug of the transformer: show it, not lark's wrapper
 
 
+STDIN = "-"
+"""The file argument that reads standard input."""
+
+
+def _not_utf8(shown: str, data: bytes, error: UnicodeDecodeError) -> InputFileError:
+    """The error for a byte that is not UTF-8, located by line and column (columns count
+    characters, as the parser's do)."""
+    start = data.rfind(b"\n", 0, error.start) + 1
+    end = data.find(b"\n", error.start)
+    line = data[start: len(data) if end < 0 else end].decode("utf-8", errors="replace")
+    column = len(data[start: error.start].decode("utf-8", errors="replace")) + 1
+    number = data.count(b"\n", 0, error.start) + 1
+    byte = data[error.start]
+    return InputFileError(f"not UTF-8 text: the byte 0x{byte:02x} here cannot be decoded",
+                          SourceLocation(shown, number, column, line.removesuffix("\r")))
+
+
 def read_source(path: Path) -> Source:
+    """A file's text (``-`` reads standard input); a UTF-8 byte-order mark is dropped."""
+    shown = "<stdin>" if str(path) == STDIN else display_path(path)
     try:
-        data = path.read_bytes()
+        data = sys.stdin.buffer.read() if str(path) == STDIN else path.read_bytes()
     except FileNotFoundError:
-        raise InputFileError(f"{display_path(path)}: no such file") from None
+        raise InputFileError(f"{shown}: no such file") from None
     except IsADirectoryError:
-        raise InputFileError(f"{display_path(path)}: is a directory, not a file") from None
+        raise InputFileError(f"{shown}: is a directory, not a file") from None
     except OSError as error:
-        raise InputFileError(f"{display_path(path)}: cannot read: {error.strerror}") from None
+        raise InputFileError(f"{shown}: cannot read: {error.strerror}") from None
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as error:
-        raise InputFileError(
-            f"{display_path(path)}: not a text file (byte {error.start} is not UTF-8)") from None
-    return Source(display_path(path), text)
+        raise _not_utf8(shown, data, error) from None
+    return Source(shown, text.removeprefix("\ufeff"))
 
 
 @dataclass(frozen=True)
@@ -213,28 +233,41 @@ class Loaded:
     problem_source: Source | None
     domain_file: Path | None = None
     as_written: tuple[Domain, Problem | None] | None = None
+    given: str | None = None
+    """The domain argument as the user wrote it (a shipped name, a path)."""
 
     def require_problem(self) -> Problem:
-        """The problem, or an error that names the problems shipped beside the domain."""
+        """The problem, or an error that names the problems beside the domain."""
         if self.problem is not None:
             return self.problem
+        where = self.given if self.given is not None else self.domain_source.path
         names = problem_names(self.domain_file) if self.domain_file is not None else []
-        listing = (f": name one of the problems beside it ({', '.join(names)})" if names
+        listing = (f": name one of its problems too: {', '.join(names)}" if names
                    else ": name a problem file too")
-        raise InputFileError(f"{self.domain_source.path} holds a domain but no problem"
-                             f"{listing}")
+        raise InputFileError(f"{where} holds a domain but no problem{listing}")
 
 
 def _definitions(source: Source) -> list[Domain | Problem]:
     return [d for d in parse_text(source.text, source.path) if isinstance(d, Domain | Problem)]
 
 
+def _probe(path: Path, test: str) -> bool:
+    """``path.is_dir()`` or another such test, with an unreadable folder a clean error."""
+    try:
+        return bool(getattr(path, test)())
+    except OSError as error:
+        raise InputFileError(f"{display_path(path)}: cannot read: {error.strerror}") from None
+
+
 def resolve_domain(arg: str | Path) -> Path:
-    """A domain argument: a file, a folder holding ``domain.pddl``, or a shipped domain's name."""
+    """A domain argument: a file, a folder holding ``domain.pddl``, a shipped domain's name, or
+    ``-`` (standard input)."""
+    if str(arg) == STDIN:
+        return Path(STDIN)
     path = Path(arg)
-    if path.is_dir() and (path / "domain.pddl").is_file():
+    if _probe(path, "is_dir") and _probe(path / "domain.pddl", "is_file"):
         return path / "domain.pddl"
-    if path.exists():
+    if _probe(path, "exists"):
         return path
     shipped = shipped_domains()
     if str(arg) in shipped:
@@ -245,16 +278,26 @@ def resolve_domain(arg: str | Path) -> Path:
 
 
 def problem_names(domain_file: Path) -> list[str]:
-    """The problem files beside a domain file, by name (held-out subfolders included)."""
+    """The problem files beside a domain file, by name (held-out subfolders, one level down,
+    included; the domain file itself and any ``domain.pddl`` left out)."""
     folder = domain_file.parent
-    found = sorted(p for p in folder.rglob("*.pddl") if p.name != "domain.pddl")
+    if str(domain_file) == STDIN or not folder.is_dir():
+        return []
+    try:
+        found = sorted(p for p in [*folder.glob("*.pddl"), *folder.glob("*/*.pddl")]
+                       if p.name.lower() != "domain.pddl" and p.resolve() != domain_file.resolve())
+    except OSError:
+        return []
     return [str(p.relative_to(folder).with_suffix("")) for p in found]
 
 
 def resolve_problem(arg: str | Path, domain_file: Path) -> Path:
-    """A problem argument: a file, or the name of a problem in the domain's folder."""
+    """A problem argument: a file (``-`` standard input, ``/dev/stdin`` and other special files
+    too), or the name of a problem in the domain's folder."""
+    if str(arg) == STDIN:
+        return Path(STDIN)
     path = Path(arg)
-    if path.is_file():
+    if _probe(path, "exists") and not _probe(path, "is_dir"):
         return path
     folder = domain_file.parent
     for candidate in (folder / f"{arg}.pddl", folder / str(arg)):
@@ -268,15 +311,21 @@ def resolve_problem(arg: str | Path, domain_file: Path) -> Path:
         f"{display_path(domain_file)}{hint}{listing}")
 
 
-def load(domain_arg: str | Path, problem_arg: str | Path | None = None,
-         problem_name: str | None = None) -> Loaded:
-    """Load and check a domain and (optionally) a problem.
+@dataclass(frozen=True)
+class _Read:
+    """A domain file read and checked, with the problems found for it (unchecked)."""
 
-    ``domain_arg`` is a path or a shipped domain's name; a single file holding both the domain and
-    its problem (as the IPPC-2008 files do) needs no ``problem_arg``. ``problem_arg`` is a path or
-    the name of a problem beside the domain file. When a file holds several problems,
-    ``problem_name`` picks one (the first by default).
-    """
+    domain: Domain
+    source: Source
+    path: Path
+    problems: list[tuple[Problem, Source]]
+    given: str
+
+
+def _read(domain_arg: str | Path, problem_arg: str | Path | None) -> _Read:
+    if str(domain_arg) == STDIN and problem_arg is not None and str(problem_arg) == STDIN:
+        raise InputFileError("only one of the domain and the problem can be read from standard "
+                             "input ('-')")
     domain_path = resolve_domain(domain_arg)
     domain_source = read_source(domain_path)
     definitions = _definitions(domain_source)
@@ -298,9 +347,22 @@ def load(domain_arg: str | Path, problem_arg: str | Path | None = None,
                          domain_source.location(domains[1].span))
     domain = domains[0]
     check_domain(domain, domain_source)
-    problem_source: Source | None = None
-    if problem_arg is not None:
-        problem_source = read_source(resolve_problem(problem_arg, domain_path))
+    in_file = {p.name.lower() for p, _ in problems}
+    if problem_arg is not None and str(problem_arg).lower() in in_file:
+        # the name of a problem of the domain's own file
+        problems = [(p, s) for p, s in problems if p.name.lower() == str(problem_arg).lower()]
+    elif problem_arg is not None:
+        try:
+            problem_path = resolve_problem(problem_arg, domain_path)
+        except InputFileError:
+            if not problems:
+                raise
+            names = [p.name for p, _ in problems]
+            raise InputFileError(
+                f"{problem_arg}: no such file, and no problem of that name in "
+                f"{domain_source.path}{suggest(str(problem_arg).lower(), names)} (problems "
+                f"there: {', '.join(names)})") from None
+        problem_source = read_source(problem_path)
         parsed = _definitions(problem_source)
         if any(isinstance(d, Domain) for d in parsed) and problem_source.path != domain_source.path:
             raise ParseError("a problem file may not define a second domain",
@@ -310,21 +372,57 @@ def load(domain_arg: str | Path, problem_arg: str | Path | None = None,
         if not problems:
             raise ParseError("the file defines no problem (expected '(define (problem ...')",
                              problem_source.location(None, 1, 1))
-    domain_file = domain_path.resolve()
-    if not problems:
-        lowered, _ = lower(domain, None, domain_source)
-        return Loaded(lowered, None, domain_source, None, domain_file, (domain, None))
-    chosen = problems[0]
+    path = domain_path if str(domain_path) == STDIN else domain_path.resolve()
+    return _Read(domain, domain_source, path, problems, str(domain_arg))
+
+
+def _loaded(read: _Read, chosen: tuple[Problem, Source] | None) -> Loaded:
+    domain = read.domain
+    if chosen is None:
+        lowered, _ = lower(domain, None, read.source)
+        return Loaded(lowered, None, read.source, None, read.path, (domain, None), read.given)
+    problem, problem_source = chosen
+    check_problem(problem, domain, problem_source)
+    lowered_domain, lowered_problem = lower(domain, problem, read.source, problem_source)
+    return Loaded(lowered_domain, lowered_problem, read.source, problem_source, read.path,
+                  (domain, problem), read.given)
+
+
+def load(domain_arg: str | Path, problem_arg: str | Path | None = None,
+         problem_name: str | None = None) -> Loaded:
+    """Load and check a domain and (optionally) a problem.
+
+    ``domain_arg`` is a path, a shipped domain's name or ``-`` (standard input); a single file
+    holding both the domain and its problem (as the IPPC-2008 files do) needs no
+    ``problem_arg``. ``problem_arg`` is a path, the name of a problem beside the domain file, or
+    the name of a problem in the domain's own file. When a file holds several problems,
+    ``problem_name`` picks one (the first by default).
+    """
+    read = _read(domain_arg, problem_arg)
+    if not read.problems:
+        return _loaded(read, None)
+    chosen = read.problems[0]
     if problem_name is not None:
-        by_name = {p.name: (p, s) for p, s in problems}
+        by_name = {p.name: (p, s) for p, s in read.problems}
         if problem_name not in by_name:
             raise InputFileError(f"no problem '{problem_name}'{suggest(problem_name, by_name)}")
         chosen = by_name[problem_name]
-    problem, problem_source = chosen
-    check_problem(problem, domain, problem_source)
-    lowered_domain, lowered_problem = lower(domain, problem, domain_source, problem_source)
-    return Loaded(lowered_domain, lowered_problem, domain_source, problem_source, domain_file,
-                  (domain, problem))
+    return _loaded(read, chosen)
+
+
+def load_each(domain_arg: str | Path, problem_arg: str | Path | None = None
+              ) -> tuple[Loaded, list[Loaded | StripsApprenticeError]]:
+    """What ``check`` reports: the domain alone, and every problem of the files checked against
+    it, a problem that fails its checks standing as its error. An error of the domain itself is
+    raised."""
+    read = _read(domain_arg, problem_arg)
+    found: list[Loaded | StripsApprenticeError] = []
+    for chosen in read.problems:
+        try:
+            found.append(_loaded(read, chosen))
+        except StripsApprenticeError as error:
+            found.append(error)
+    return _loaded(read, None), found
 
 
 def load_domain(arg: str | Path) -> Domain:

@@ -187,8 +187,8 @@ def test_non_utf8_file_is_an_input_error(tmp_path: Path) -> None:
     latin1.write_bytes("(define (domain caf\u00e9))\n".encode("latin-1"))
     with pytest.raises(InputFileError, match="not UTF-8") as info:
         load(latin1)
-    assert "latin1.pddl" in str(info.value)
-    assert "byte 19" in str(info.value)
+    assert "latin1.pddl:1:20:" in str(info.value)  # located by line and column (was: byte 19)
+    assert "0xe9" in str(info.value)
 
 
 def test_unknown_shipped_domain_suggests_the_close_one() -> None:
