@@ -38,11 +38,12 @@ from strips_apprentice.agent.agents import PRECONDITION_LEARNERS
 from strips_apprentice.agent.export import export_text
 from strips_apprentice.agent.interactive import PERSON, TeachingSession
 from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_teacher
-from strips_apprentice.errors import InputFileError, LanguageWarning, StripsApprenticeError
+from strips_apprentice.errors import LanguageWarning, StripsApprenticeError
 from strips_apprentice.files import write_atomically
 from strips_apprentice.generators import GENERATORS
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
 from strips_apprentice.language import Loaded, load, load_each, load_teacher
+from strips_apprentice.language.source import shorten
 from strips_apprentice.language.writer import write_condition
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
 from strips_apprentice.model import FALSE
@@ -71,30 +72,57 @@ def _horizon(text: str) -> float:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"expected a whole number or 'inf', not '{text}'") from None
+            f"expected a whole number or 'inf', not '{shorten(text)}'") from None
     if value < 0:
-        raise argparse.ArgumentTypeError(f"the horizon must be >= 0, not {value}")
+        raise argparse.ArgumentTypeError(f"the horizon must be >= 0, not {shorten(text)}")
     return value
 
 
-def _fraction(text: str) -> float:
+def _number(text: str) -> float:
+    """A finite float: 'nan' and 'inf' are no values an option can mean."""
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, not '{text}'") from None
-    if not 0 <= value <= 1:
-        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], not {text}")
+        raise argparse.ArgumentTypeError(f"expected a number, not '{shorten(text)}'") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, not {shorten(text)}")
+    return value
+
+
+def _interval(low: float, high: float, open_low: bool = False) -> Any:
+    """A number in [low, high], or (low, high] with ``open_low``."""
+    def parse(text: str) -> float:
+        value = _number(text)
+        if not (low < value if open_low else low <= value) or value > high:
+            interval = f"{'(' if open_low else '['}{low:g}, {high:g}]"
+            raise argparse.ArgumentTypeError(
+                f"expected a number in {interval}, not {shorten(text)}")
+        return value
+    return parse
+
+
+_fraction = _interval(0, 1)
+_probability = _interval(0, 1, open_low=True)
+
+
+def _below_one(text: str) -> float:
+    value = _number(text)
+    if not 0 < value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 1), not {shorten(text)}")
     return value
 
 
 def _positive(kind: type) -> Any:
+    noun = "whole number" if kind is int else "number"
+
     def parse(text: str) -> Any:
         try:
             value = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a {kind.__name__}, not '{text}'") from None
-        if value <= 0:
-            raise argparse.ArgumentTypeError(f"expected a positive {kind.__name__}, not {text}")
+            raise argparse.ArgumentTypeError(f"expected a {noun}, not '{shorten(text)}'") from None
+        if not value > 0 or not math.isfinite(value):
+            raise argparse.ArgumentTypeError(
+                f"expected a finite positive {noun}, not {shorten(text)}")
         return value
     return parse
 
@@ -103,10 +131,20 @@ def _seed(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, not '{text}'") from None
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number, not '{shorten(text)}'") from None
     if value < 0:
-        raise argparse.ArgumentTypeError(f"a seed is a whole number >= 0, not {value}")
+        raise argparse.ArgumentTypeError(f"a seed is a whole number >= 0, not {shorten(text)}")
     return value
+
+
+def _hidden(text: str) -> tuple[str, ...]:
+    hidden = tuple(h.strip() for h in text.split(",") if h.strip())
+    unknown = [h for h in hidden if h not in HIDDEN]
+    if unknown:
+        raise argparse.ArgumentTypeError(
+            f"takes {', '.join(HIDDEN)}, comma separated, not '{shorten(unknown[0])}'")
+    return hidden
 
 
 def _version() -> str:
@@ -115,10 +153,22 @@ def _version() -> str:
     return __version__
 
 
-def build_parser() -> argparse.ArgumentParser:
+DEFAULT_HIDDEN = ("preconditions", "probabilities")
+
+
+def program_name(argv0: str | None = None) -> str:
+    """The program as it was invoked: ``strips-apprentice`` (the installed script, or whatever
+    it is called), or ``python -m strips_apprentice``."""
+    name = os.path.basename(sys.argv[0] if argv0 is None else argv0)
+    if name in ("", "-c", "__main__.py") or name.endswith(".py"):
+        return "python -m strips_apprentice"
+    return name
+
+
+def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     shipped = ", ".join(shipped_domains()) or "none"
     parser = argparse.ArgumentParser(
-        prog="python -m strips_apprentice",
+        prog=prog or program_name(),
         description="Stochastic STRIPS (PPDDL) planning and apprenticeship learning.",
         epilog=f"shipped domains: {shipped}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
@@ -141,10 +191,12 @@ def build_parser() -> argparse.ArgumentParser:
                             f"(default {DEFAULT_EPSILON:g})")
     solve.add_argument("--simulate", type=_positive(int), metavar="N",
                        help="also run N simulated episodes and report their returns")
-    solve.add_argument("--seed", type=_seed, default=0, help="seed of the simulations (default 0)")
+    solve.add_argument("--seed", type=_seed,
+                       help="seed of the simulated runs and of LRTDP's trials (default 0)")
     solve.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES,
                        help=f"stop when more states are reachable (default {DEFAULT_MAX_STATES:,})")
-    solve.add_argument("--format", choices=("text", "json"), default="text")
+    solve.add_argument("--format", choices=("text", "json"), default="text",
+                       help="text for people (default) or json for programs")
     solve.add_argument("--export-graph", type=Path, metavar="FILE",
                        help="also write the reachable state graph as GraphML (networkx)")
     # planners and stochastic shortest paths (gamma 1, horizon inf)
@@ -168,31 +220,40 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run a model-learning agent on DOMAIN/PROBLEM: it is told the outcomes' "
                     "effects and the rewards, and learns what is hidden (preconditions and "
                     "outcome probabilities by default).")
-    learn.add_argument("domain", metavar="DOMAIN")
-    learn.add_argument("problem", metavar="PROBLEM", nargs="?")
+    learn.add_argument("domain", metavar="DOMAIN", help="domain file, or a shipped domain's name")
+    learn.add_argument("problem", metavar="PROBLEM", nargs="?",
+                       help="problem file, or the name of a problem beside the domain")
     learn.add_argument("--agent", choices=sorted(AGENTS), default="kwik-mbp",
                        help="kwik, mbp, kwik-mbp (default; the blocks-world mix of Figure 2) or "
                             "kwik-mbp-dbn (MBP factored transitions with KWIK rewards; the "
                             "Wumpus mix)")
     learn.add_argument("--preconditions", choices=PRECONDITION_LEARNERS,
-                       help="override the agent's precondition learner")
+                       help="override the agent's precondition learner (default: the agent's)")
     learn.add_argument("--outcomes", choices=OUTCOME_LEARNERS,
-                       help="override the agent's outcome-probability learner")
+                       help="override the agent's outcome-probability learner (default: the "
+                            "agent's)")
     learn.add_argument("--rewards", choices=REWARD_LEARNERS,
-                       help="override the agent's reward learner (used with --hidden rewards)")
+                       help="override the agent's reward learner, used with --hidden rewards "
+                            "(default: the agent's)")
     learn.add_argument("--granularity", choices=GRANULARITIES,
                        help="outcome parameters per action schema (default), per state and "
                             "ground action (tabular), or per part of an effect, a factor of "
-                            "its DBN (factored; the default of kwik-mbp-dbn)")
-    learn.add_argument("--hidden", default="preconditions,probabilities",
+                            "its DBN (factored; the default of kwik-mbp-dbn) (default: the "
+                            "agent's)")
+    learn.add_argument("--hidden", type=_hidden, default="preconditions,probabilities",
                        help="what the agent must learn, comma separated, of preconditions, "
                             "probabilities and rewards (the amounts; their structure is told) "
                             "(default preconditions,probabilities)")
     learn.add_argument("--teacher", help="teacher file, the name of a teacher beside the "
                                          "domain (default: the domain's only teacher), or a "
                                          "recording FILE.trace to replay")
-    learn.add_argument("--protocol", choices=PROTOCOLS, default="value")
-    learn.add_argument("--episodes", type=_positive(int), default=20)
+    learn.add_argument("--protocol", choices=PROTOCOLS, default="value",
+                       help="value: the teacher demonstrates when the agent's expected value "
+                            "falls short of its own (Algorithm 1, default); no-communication: "
+                            "after an episode whose return fell short; observation: after "
+                            "watching --observe-episodes episodes; autonomous: no teacher")
+    learn.add_argument("--episodes", type=_positive(int), default=20,
+                       help="episodes to run (default 20)")
     learn.add_argument("--seed", type=_seed, default=0, help="seed of the run (default 0)")
     learn.add_argument("--epsilon", type=_positive(float), default=None,
                        help="the teacher's tolerance epsilon (default: 10%% of the problem's "
@@ -200,28 +261,33 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--k", type=_positive(float), default=None,
                        help="accuracy factor k (default 2; 4 for the observation protocol)")
     learn.add_argument("--observe-episodes", type=_positive(int), default=5,
-                       help="episodes per observation phase (observation protocol)")
+                       help="episodes per observation phase (observation protocol; default 5)")
     learn.add_argument("--samples", type=_positive(int),
                        help="m, samples per outcome parameter (default: Hoeffding of "
                             "--epsilon-t and --delta)")
-    learn.add_argument("--epsilon-t", type=_fraction, default=0.2,
+    learn.add_argument("--epsilon-t", type=_below_one, default=0.2,
                        help="accuracy of the outcome probabilities (default 0.2)")
-    learn.add_argument("--delta", type=_fraction, default=0.05)
-    learn.add_argument("--min-effect-probability", type=_fraction, default=0.1,
+    learn.add_argument("--delta", type=_below_one, default=0.05,
+                       help="confidence: the learners may be wrong with probability delta "
+                            "(default 0.05)")
+    learn.add_argument("--min-effect-probability", type=_probability, default=0.1,
                        help="smallest probability of an effect, for KWIK negatives (default 0.1)")
     learn.add_argument("--accuracy", choices=("practical", "theory"), default="practical",
                        help="practical defaults, or section 3.2's epsilon_T and m derived from "
-                            "--epsilon, --delta, gamma (< 1) and k")
+                            "--epsilon, --delta, gamma (< 1) and k (default practical)")
     learn.add_argument("--kwik-size", type=_positive(int),
                        help="largest KWIK conjunction (default: as large as 200,000 "
                             "hypotheses allow)")
-    learn.add_argument("--rmax", type=float,
+    learn.add_argument("--rmax", type=_number,
                        help="R_max: the trap pays it on entry and at every step (default: the "
                             "optimistic bound from the rewards, the horizon and gamma)")
-    learn.add_argument("--gamma", type=_fraction)
-    learn.add_argument("--horizon", type=_horizon)
-    learn.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES)
-    learn.add_argument("--format", choices=("text", "json"), default="text")
+    learn.add_argument("--gamma", type=_fraction, help="discount (default: the problem's, else 1)")
+    learn.add_argument("--horizon", type=_horizon,
+                       help="steps, or 'inf' (default: the problem's, else 100; inf if gamma<1)")
+    learn.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES,
+                       help=f"stop when more states are reachable (default {DEFAULT_MAX_STATES:,})")
+    learn.add_argument("--format", choices=("text", "json"), default="text",
+                       help="text for people (default) or json for programs")
     learn.add_argument("--export-model", type=Path, metavar="FILE",
                        help="write what the agent learned as a domain file")
     learn.add_argument("--record-traces", type=Path, metavar="FILE",
@@ -242,10 +308,11 @@ def build_parser() -> argparse.ArgumentParser:
     teach.add_argument("--preconditions", choices=PRECONDITION_LEARNERS)
     teach.add_argument("--outcomes", choices=OUTCOME_LEARNERS)
     teach.add_argument("--granularity", choices=GRANULARITIES)
-    teach.add_argument("--hidden", default="preconditions,probabilities")
+    teach.add_argument("--hidden", type=_hidden, default="preconditions,probabilities",
+                       help="what the agent must learn (default preconditions,probabilities)")
     teach.add_argument("--samples", type=_positive(int),
                        help="m, samples per outcome parameter (default: Hoeffding's)")
-    teach.add_argument("--rmax", type=float)
+    teach.add_argument("--rmax", type=_number)
     teach.add_argument("--gamma", type=_fraction)
     teach.add_argument("--horizon", type=_horizon)
     teach.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES)
@@ -256,21 +323,34 @@ def build_parser() -> argparse.ArgumentParser:
                        help="trace file to write (default: PROBLEM.trace here, never "
                             "overwriting one)")
 
-    check = commands.add_parser("check", help="validate a domain (and problem) without solving")
-    check.add_argument("domain", metavar="DOMAIN")
-    check.add_argument("problem", metavar="PROBLEM", nargs="?")
+    check = commands.add_parser(
+        "check", help="validate a domain (and problem) without solving",
+        description="Parse and check DOMAIN, and every problem of PROBLEM (or of DOMAIN's own "
+                    "file when it holds problems too), without grounding: each error is "
+                    "reported with its file, line and column. Exit status 1 when any fails.")
+    check.add_argument("domain", metavar="DOMAIN",
+                       help="domain file, a shipped domain's name, or - (standard input)")
+    check.add_argument("problem", metavar="PROBLEM", nargs="?",
+                       help="problem file, the name of a problem beside the domain, or -")
 
-    generate = commands.add_parser("generate", help="write a new problem for a shipped domain")
+    generate = commands.add_parser(
+        "generate", help="write a new problem for a shipped domain",
+        description="Write a problem of the given size (the combination lock and the Wumpus "
+                    "world: a domain and its problem in one file). The same seed writes the "
+                    "same bytes.")
     generate.add_argument("generator", metavar="DOMAIN", choices=sorted(GENERATORS),
                           help=f"one of: {', '.join(sorted(GENERATORS))}")
     generate.add_argument("--size", type=_positive(int), required=True,
                           help="blocks, bits or grid side")
-    generate.add_argument("--seed", type=_seed, default=0)
-    generate.add_argument("-o", "--output", type=Path, help="file to write (default: stdout)")
+    generate.add_argument("--seed", type=_seed, default=0,
+                          help="seed of the random layout (default 0)")
+    generate.add_argument("-o", "--output", type=Path, metavar="FILE",
+                          help="file to write, atomically (default: stdout)")
     _add_experiment_commands(commands)
     for command in commands.choices.values():  # --debug after the command name works too
         command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
-                             help=argparse.SUPPRESS)
+                             help="show tracebacks on errors")
+        command.set_defaults(subparser=command)  # its usage line for errors found after argparse
     return parser
 
 
@@ -405,14 +485,6 @@ def _print_solve(report: SolveReport, rollouts: Any, rng: np.random.Generator) -
               + (f", goal rate {rollouts.goal_rate:.3f}" if has_goal else ""))
 
 
-def _hidden(text: str) -> tuple[str, ...]:
-    hidden = tuple(h.strip() for h in text.split(",") if h.strip())
-    unknown = [h for h in hidden if h not in HIDDEN]
-    if unknown:
-        raise UsageError(f"--hidden takes {', '.join(HIDDEN)}, not '{unknown[0]}'")
-    return hidden
-
-
 def _learning_environment(args: argparse.Namespace, loaded: Loaded, hidden: tuple[str, ...],
                           gamma: float, horizon: float
                           ) -> tuple[LearningEnvironment, dict[str, Any]]:
@@ -430,7 +502,7 @@ def _learning_environment(args: argparse.Namespace, loaded: Loaded, hidden: tupl
 
 def cmd_learn(args: argparse.Namespace) -> int:
     _check_horizon(args)
-    hidden = _hidden(args.hidden)
+    hidden = args.hidden
     if args.protocol == "observation" and args.k is not None and args.k < 4:
         raise UsageError("the observation protocol needs --k 4 or more (section 5)")
     if args.protocol == "autonomous" and args.teacher is not None:
@@ -578,22 +650,22 @@ def _free_path(name: str) -> Path:
 
 def _replay_command(args: argparse.Namespace, path: Path) -> str:
     """The ``learn`` command that replays a ``teach`` session's recording with its settings."""
-    words = ["python -m strips_apprentice learn", args.domain,
+    words = [f"{program_name()} learn", args.domain,
              *([args.problem] if args.problem else []), "--agent", args.agent]
     for option in ("preconditions", "outcomes", "samples", "rmax", "gamma", "horizon"):
         if getattr(args, option) is not None:
             words += [f"--{option}", str(getattr(args, option))]
     if args.granularity is not None:
         words += ["--granularity", args.granularity]
-    if args.hidden != "preconditions,probabilities":
-        words += ["--hidden", args.hidden]
+    if args.hidden != DEFAULT_HIDDEN:
+        words += ["--hidden", ",".join(args.hidden)]
     words += ["--teacher", str(path), "--seed", str(args.seed)]
     return " ".join(shlex.quote(w) if i > 0 else w for i, w in enumerate(words))
 
 
 def cmd_teach(args: argparse.Namespace) -> int:
     _check_horizon(args)
-    hidden = _hidden(args.hidden)
+    hidden = args.hidden
     loaded = load(args.domain, args.problem)
     problem = loaded.require_problem()
     gamma, horizon = planning_settings(problem, args.gamma, args.horizon)
@@ -808,8 +880,10 @@ def _show_warning(message: Warning | str, category: type[Warning], filename: str
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    # the program's name as invoked when run as a program; the module's when called with argv
+    parser = build_parser(None if argv is None else "python -m strips_apprentice")
     args = parser.parse_args(argv)
+    args.prog = parser.prog
     shown = warnings.showwarning
     warnings.showwarning = _show_warning  # restored in `finally`: nothing global stays changed
     try:
@@ -819,8 +893,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(str(error), file=sys.stderr)
         return 1
-    except UsageError as error:
-        print(f"{parser.prog}: error: {error}", file=sys.stderr)
+    except UsageError as error:  # as argparse reports its own: the usage line, then the error
+        command = getattr(args, "subparser", parser)
+        print(f"{command.format_usage()}{command.prog}: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

@@ -169,6 +169,11 @@ def test_a_protocol_the_settings_cannot_run_is_an_error(capsys: pytest.CaptureFi
     code, _, err = learn(capsys, "blocksworld", "p4", "--protocol", "observation", "--k", "2")
     assert code == 2
     assert "needs --k 4 or more" in err and "Traceback" not in err
-    code, _, err = learn(capsys, "blocksworld", "p4", "--hidden", "rewards,costs")
-    assert code == 2
-    assert "--hidden takes preconditions, probabilities, rewards, not 'costs'" in err
+    # a bad option value is found by argparse: exit 2 with the usage line
+    with pytest.raises(SystemExit) as exit_info:
+        main(["learn", "blocksworld", "p4", "--hidden", "rewards,costs"])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("usage: ")
+    assert "--hidden: takes preconditions, probabilities, rewards, comma separated, not 'costs'" \
+        in err

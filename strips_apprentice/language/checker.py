@@ -418,11 +418,12 @@ def check_teacher(teacher: TeacherSpec, domain: Domain, problem: Problem | None,
         if len(rule.action.args) != len(action.parameters):
             raise checker.error(f"action '{action.name}' takes {len(action.parameters)} "
                                 f"arguments, given {len(rule.action.args)}", rule.action.span)
-        for arg, param in zip(rule.action.args, action.parameters, strict=True):
-            arg_type = checker.term_type(arg, scope, names, rule.action.span)
+        for i, (arg, param) in enumerate(zip(rule.action.args, action.parameters, strict=True)):
+            at_arg = source.word(rule.action.span, i + 1)  # the argument, not the action's name
+            arg_type = checker.term_type(arg, scope, names, at_arg)
             if not checker.is_subtype(arg_type, param.type):
                 raise checker.error(f"'{arg}' is of type '{arg_type}', but '{action.name}' "
-                                    f"expects '{param.type}'", rule.action.span)
+                                    f"expects '{param.type}'", at_arg)
 
 
 def _find_word(source: Source, start: Span | None, word: str) -> Span | None:

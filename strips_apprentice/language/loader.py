@@ -28,7 +28,7 @@ from strips_apprentice.errors import (
 from strips_apprentice.language.checker import check_domain, check_problem, check_teacher
 from strips_apprentice.language.grammar import parser
 from strips_apprentice.language.lowering import lower
-from strips_apprentice.language.source import Source
+from strips_apprentice.language.source import Source, shorten
 from strips_apprentice.language.suggest import suggest
 from strips_apprentice.language.transformer import ModelBuilder
 from strips_apprentice.model import Domain, Problem, Recording, Span, TeacherSpec
@@ -70,7 +70,7 @@ def _describe_terminal(name: str) -> str:
 def _describe_token(token: Token) -> str:
     if token.type == "$END":
         return "the end of the file"
-    return f"'{token}'"
+    return f"'{shorten(str(token))}'"
 
 
 def _expected(names: set[str]) -> str:
@@ -92,11 +92,21 @@ def _end_of_input(source: Source) -> tuple[int, int] | None:
     return None
 
 
-def _eof_error(expected: set[str], source: Source) -> ParseError:
+# what an empty file of each kind should hold
+_EMPTY = {
+    "teacher_file": "the file is empty: a teacher file holds '(define (teacher NAME) (:domain "
+                    "NAME) ...)' with a :policy, :noise, :rule, :actions, :ignore-rewards or "
+                    ":recording section",
+    "trace_file": "the file is empty: expected '(trace :domain NAME :problem NAME)'",
+}
+_EMPTY_PDDL = ("the file is empty: expected '(define (domain NAME) ...)' or "
+               "'(define (problem NAME) ...)'")
+
+
+def _eof_error(expected: set[str], source: Source, start: str = "pddl_file") -> ParseError:
     end = _end_of_input(source)
     if end is None:
-        return ParseError("the file is empty: expected '(define (domain NAME) ...)' or "
-                          "'(define (problem NAME) ...)'", source.location(None, 1, 1))
+        return ParseError(_EMPTY.get(start, _EMPTY_PDDL), source.location(None, 1, 1))
     hint = " (is a ')' missing?)" if "RPAR" in expected else ""
     return ParseError(f"unexpected end of file: expected {_expected(expected)}{hint}",
                       source.location(None, *end))
@@ -167,9 +177,8 @@ def parse_text(text: str, path: str = "<string>",
     semantic checks."""
     source = Source(path, text)
     _check_nesting(source)
-    if start == "trace_file" and _end_of_input(source) is None:
-        raise ParseError("the file is empty: expected '(trace :domain NAME :problem NAME)'",
-                         source.location(None, 1, 1))
+    if start in _EMPTY and _end_of_input(source) is None:
+        raise _eof_error(set(), source, start)
     try:
         tree = parser().parse(text, start=start)
         return list(ModelBuilder(source).transform(tree))

@@ -14,6 +14,12 @@ from strips_apprentice.model.span import Span
 _WORD = re.compile(r";[^\n]*|[()]|[^\s();]+")
 
 
+def shorten(text: str, width: int = 40) -> str:
+    """A word of the input as echoed in a message: a long one cut, with an ellipsis and its
+    length (a 5000-digit number is not repeated whole)."""
+    return text if len(text) <= width else f"{text[:width - 3]}... ({len(text):,} characters)"
+
+
 @dataclass(frozen=True)
 class Source:
     path: str

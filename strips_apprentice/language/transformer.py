@@ -7,6 +7,7 @@ name, a probability that is no number...) are raised as :class:`ModelError` with
 
 from __future__ import annotations
 
+import sys
 import warnings
 from dataclasses import replace
 from fractions import Fraction
@@ -17,7 +18,7 @@ from lark.tree import Meta
 
 from strips_apprentice.errors import LanguageWarning, ModelError
 from strips_apprentice.language.requirements import REQUIREMENTS
-from strips_apprentice.language.source import Source
+from strips_apprentice.language.source import Source, shorten
 from strips_apprentice.language.suggest import suggest
 from strips_apprentice.model import (
     FALSE,
@@ -150,7 +151,9 @@ class ModelBuilder(Transformer):
         try:
             return Fraction(str(token))
         except (ValueError, ZeroDivisionError):
-            raise self._error(f"'{token}' is not a number", token_span(token)) from None
+            many = " (too many digits)" if len(token) > sys.get_int_max_str_digits() else ""
+            raise self._error(f"'{shorten(token)}' is not a number{many}",
+                              token_span(token)) from None
 
     def _real(self, token: Token) -> float:
         """A reward: a number that must fit a float (``float(Fraction)`` overflows otherwise)."""
