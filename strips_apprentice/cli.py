@@ -49,7 +49,7 @@ from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_L
 from strips_apprentice.model import FALSE
 from strips_apprentice.planning.search import HEURISTICS
 from strips_apprentice.planning.ssp import DEAD_END_RULES, DEFAULT_PENALTY, DeadEnds
-from strips_apprentice.progress import progress_bar
+from strips_apprentice.progress import Phases, progress_bar
 from strips_apprentice.resources import shipped_domains
 from strips_apprentice.solving import (
     AUTO_MAX_STATES,
@@ -366,23 +366,34 @@ def _check_horizon(args: argparse.Namespace) -> None:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
-    report = solve_problem(args.domain, args.problem, gamma=args.gamma, horizon=args.horizon,
-                           epsilon=args.epsilon, max_states=args.max_states,
-                           planner=args.planner, heuristic=args.heuristic,
-                           dead_ends=DeadEnds(args.dead_ends, args.dead_end_penalty),
-                           seed=args.seed)
-    if args.export_graph is not None:
-        import networkx as nx  # only here: networkx takes a tenth of a second to import
+    text = args.format == "text"
+    with Phases() as phases:
+        phases.phase("parsing")
+        loaded = load(args.domain, args.problem)
+        problem = loaded.require_problem()
+        if text:  # at once: the phases after it may take long
+            path = loaded.problem_source.path if loaded.problem_source else "?"
+            phases.write(f"domain {loaded.domain.name}, problem {problem.name} ({path})")
+        report = solve_problem(loaded, gamma=args.gamma, horizon=args.horizon,
+                               epsilon=args.epsilon, max_states=args.max_states,
+                               planner=args.planner, heuristic=args.heuristic,
+                               dead_ends=DeadEnds(args.dead_ends, args.dead_end_penalty),
+                               seed=args.seed or 0, progress=phases)
+        if args.export_graph is not None:
+            phases.phase("writing the graph")
+            import networkx as nx  # only here: networkx takes a tenth of a second to import
 
-        from strips_apprentice.grounding.graph import state_graph
-        graph = state_graph(report.ground_mdp)
-        write_atomically(args.export_graph, "\n".join(nx.generate_graphml(graph)) + "\n")
-    rng = np.random.default_rng(args.seed)
-    rollouts = report.simulate(args.simulate, rng) if args.simulate else None
-    if args.format == "json":
+            from strips_apprentice.grounding.graph import state_graph
+            graph = state_graph(report.ground_mdp)
+            write_atomically(args.export_graph, "\n".join(nx.generate_graphml(graph)) + "\n")
+        if args.simulate:
+            phases.phase("simulating", "episodes")
+        rng = np.random.default_rng(args.seed or 0)
+        rollouts = report.simulate(args.simulate, rng) if args.simulate else None
+    if not text:
         print(json.dumps(_solve_json(report, rollouts), indent=2))
         return 0
-    _print_solve(report, rollouts, np.random.default_rng(args.seed))
+    _print_solve(report, rollouts, args.seed)
     return 0
 
 
@@ -435,8 +446,7 @@ def _print_planner(report: SolveReport) -> None:
     criterion = (f"gamma {report.gamma:g}, horizon {_format_horizon(report.horizon)}"
                  + (" (stochastic shortest path)" if report.ssp else ""))
     if st is None:
-        residual = f", residual {s.residual:.3g}" if math.isinf(report.horizon) else ""
-        print(f"planning:     {names['vi']}, {criterion}: {s.iterations} iterations{residual} "
+        print(f"planning:     {names['vi']}, {criterion}: {_sweeps(report)} "
               f"({t['planning']:.2f} s)")
     else:
         print(f"planning:     {names[report.planner]} ({st.heuristic}), {criterion}: "
@@ -448,12 +458,22 @@ def _print_planner(report: SolveReport) -> None:
         print(f"P(goal) = {report.goal_probability:.6g} (the maximum)")
 
 
-def _print_solve(report: SolveReport, rollouts: Any, rng: np.random.Generator) -> None:
+def _sweeps(report: SolveReport) -> str:
+    """What the exact planner's iterations mean."""
+    s = report.solution
+    if math.isinf(report.horizon):
+        return f"{_count(s.iterations, 'iteration')}, residual {s.residual:.3g}"
+    horizon = int(report.horizon)
+    if s.iterations < horizon:  # backward induction stopped once the values repeated
+        return (f"{s.iterations} of {horizon} backups (converged: backup {s.iterations} "
+                f"changed no value, so the other {horizon - s.iterations} stages repeat it)")
+    return f"{_count(s.iterations, 'backup')}, one per step of the horizon"
+
+
+def _print_solve(report: SolveReport, rollouts: Any, seed: int | None) -> None:
     g, t = report.ground_mdp, report.seconds
     loaded = report.loaded
-    problem_path = loaded.problem_source.path if loaded.problem_source else "?"
-    print(f"domain {loaded.domain.name}, problem {loaded.problem.name if loaded.problem else '?'}"
-          f" ({problem_path})")
+    rng = np.random.default_rng(seed or 0)
     print(f"grounding:    {len(g.task.actions):,} ground actions, {len(g.task.atoms):,} fluent "
           f"atoms ({t['parse'] + t['ground']:.2f} s)")
     if report.search is None:
@@ -470,7 +490,8 @@ def _print_solve(report: SolveReport, rollouts: Any, rng: np.random.Generator) -
     run = report.simulate(1, rng, record=True)
     has_goal = loaded.problem is not None and loaded.problem.goal != FALSE
     reached = ("reached" if run.reached_goal[0] else "not reached") if has_goal else "none"
-    print(f"one simulated run (seed from --seed): return {run.returns[0]:.6g}, "
+    origin = f"--seed {seed}" if seed is not None else "seed 0, the default"
+    print(f"one simulated run ({origin}): return {run.returns[0]:.6g}, "
           f"{run.steps[0]} steps, goal {reached}")
     shown = run.trajectory[:30]
     for i, step in enumerate(shown, 1):
@@ -537,7 +558,6 @@ def cmd_learn(args: argparse.Namespace) -> int:
         recorder = TraceRecorder(args.record_traces, env, teacher.spec.name)
     rng = np.random.default_rng(args.seed)
     text = args.format == "text"
-    bar = progress_bar(args.episodes, "episode", "episodes")
     v_t = teacher.value() if teacher is not None else None
     threshold = protocol.trace_threshold(v_t)
     notes = settings_warnings(env, protocol, settings, v_t)
@@ -561,14 +581,16 @@ def cmd_learn(args: argparse.Namespace) -> int:
         print(f"{'episode':>7} {'U_A(s0)':>10} {'V_T(s0)':>10} {'trace':>5} {'return':>9} "
               f"{'steps':>6} {'K':>6} {'M':>6} {'P':>6}")
 
+    bar = progress_bar(args.episodes, "episode", "episodes")  # after the header: below it
+
     def show(record: EpisodeRecord) -> None:
-        bar.update(1)
-        if text:
+        if text:  # above the bar, not into its line
             v_t = "-" if record.teacher_value is None else f"{record.teacher_value:.4g}"
-            print(f"{record.episode:>7} {record.expected_utility:>10.4g} {v_t:>10} "
+            bar.write(f"{record.episode:>7} {record.expected_utility:>10.4g} {v_t:>10} "
                   f"{'yes' if record.trace else 'no':>5} {record.return_:>9.4g} "
                   f"{record.steps:>6} {record.dont_knows:>6} {record.mistakes:>6} "
-                  f"{record.pessimistic:>6}")
+                  f"{record.pessimistic:>6}", file=sys.stdout)
+        bar.update(1)
 
     try:
         with bar:
@@ -578,7 +600,8 @@ def cmd_learn(args: argparse.Namespace) -> int:
         if recorder is not None:
             recorder.close()
     if recorder is not None:
-        print(f"{recorder.demonstrations} traces ({recorder.steps} steps) recorded in "
+        print(f"{_count(recorder.demonstrations, 'trace')} ({_count(recorder.steps, 'step')}) "
+              f"recorded in "
               f"{args.record_traces}", file=sys.stderr)
     if isinstance(teacher, ReplayTeacher):
         print(f"{teacher.replayed} of {len(teacher.demonstrations)} recorded demonstrations "
@@ -587,8 +610,9 @@ def cmd_learn(args: argparse.Namespace) -> int:
         write_atomically(args.export_model, export_text(agent))
     if text:
         traces = sum(r.trace for r in records)
-        print(f"{traces} traces in {len(records)} episodes; {agent.counts.replans} replans "
-              f"over {agent.counts.steps} observed steps")
+        print(f"{_count(traces, 'trace')} in {_count(len(records), 'episode')}; "
+              f"{_count(agent.counts.replans, 'replan')} over "
+              f"{_count(agent.counts.steps, 'observed step')}")
         return 0
     print(json.dumps({
         "domain": loaded.domain.name, "problem": problem.name,

@@ -17,6 +17,7 @@ import math
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -35,6 +36,9 @@ from strips_apprentice.planning import Rollouts, Solution, simulate, solve
 from strips_apprentice.planning.search import PLANNERS as SEARCH_PLANNERS
 from strips_apprentice.planning.search import SearchStats, TaskModel
 from strips_apprentice.planning.ssp import DeadEnds
+
+if TYPE_CHECKING:
+    from strips_apprentice.progress import Phases
 
 DEFAULT_GAMMA = 1.0
 DEFAULT_HORIZON = 100
@@ -100,32 +104,44 @@ class SolveReport:
 
 
 def _vi(task: GroundTask, g: float, h: float, epsilon: float, max_states: int,
-        dead_ends: DeadEnds | None) -> tuple[GroundMDP, Solution, float]:
+        dead_ends: DeadEnds | None, progress: Phases | None = None
+        ) -> tuple[GroundMDP, Solution, float]:
     start = time.perf_counter()
-    mdp = reachable_mdp(task, max_states=max_states)
+    if progress is not None:
+        progress.phase("reachable states", "states")
+    mdp = reachable_mdp(task, max_states=max_states,
+                        progress=progress.count if progress is not None else None)
     reached = time.perf_counter()
-    return mdp, solve(mdp.mdp, g, h, epsilon, dead_ends=dead_ends), reached - start
+    if progress is not None:
+        progress.phase("planning", "sweeps", None if math.isinf(h) else int(h))
+    return mdp, solve(mdp.mdp, g, h, epsilon, dead_ends=dead_ends,
+                      progress=progress.sweep if progress is not None else None), \
+        reached - start
 
 
-def solve_problem(domain: str | Path, problem: str | Path | None = None, *,
+def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None, *,
                   gamma: float | None = None, horizon: float | None = None,
                   epsilon: float = DEFAULT_EPSILON,
                   max_states: int = DEFAULT_MAX_STATES, planner: str = "auto",
                   heuristic: str = "hmax", dead_ends: DeadEnds | None = None,
-                  seed: int = 0) -> SolveReport:
-    """Load (paths or shipped names), ground, and solve with ``planner`` (module docstring).
+                  seed: int = 0, progress: Phases | None = None) -> SolveReport:
+    """Load (paths or shipped names; or take what was loaded), ground, and solve with
+    ``planner`` (module docstring).
 
-    ``dead_ends`` applies to SSPs only (default: the penalty rule); ``seed`` seeds LRTDP's trials.
+    ``dead_ends`` applies to SSPs only (default: the penalty rule); ``seed`` seeds LRTDP's trials;
+    ``progress`` follows the phases (grounding, reachable states, planning).
     """
     if planner not in PLANNERS:
         raise PlanningError(f"unknown planner '{planner}'; choose one of {', '.join(PLANNERS)}")
     start = time.perf_counter()
-    loaded = load(domain, problem)
+    loaded = domain if isinstance(domain, Loaded) else load(domain, problem)
     the_problem = loaded.require_problem()
     g, h = planning_settings(the_problem, gamma, horizon)
     ssp = g == 1 and math.isinf(h)
     dead_ends = (dead_ends or DeadEnds()) if ssp else None
     parsed = time.perf_counter()
+    if progress is not None:
+        progress.phase("grounding")
     task = ground(loaded.domain, the_problem)
     grounded = time.perf_counter()
     seconds = {"parse": parsed - start, "ground": grounded - parsed}
@@ -135,7 +151,7 @@ def solve_problem(domain: str | Path, problem: str | Path | None = None, *,
         chosen = "vi"
         try:
             mdp, solution, seconds["reachability"] = _vi(
-                task, g, h, epsilon, min(max_states, AUTO_MAX_STATES), dead_ends)
+                task, g, h, epsilon, min(max_states, AUTO_MAX_STATES), dead_ends, progress)
         except GroundingError:
             if max_states <= AUTO_MAX_STATES or (dead_ends is not None
                                                  and dead_ends.rule == "maxprob"):
@@ -143,13 +159,15 @@ def solve_problem(domain: str | Path, problem: str | Path | None = None, *,
             chosen = "lao"
     elif planner == "vi":
         mdp, solution, seconds["reachability"] = _vi(task, g, h, epsilon, max_states,
-                                                     dead_ends)
+                                                     dead_ends, progress)
     stats = None
     if mdp is None or solution is None:
         if dead_ends is not None and dead_ends.rule == "maxprob":
             raise PlanningError("the maxprob dead-end rule needs the whole reachable MDP: use "
                                 "--planner vi, or --dead-ends penalty")
         searched = time.perf_counter()
+        if progress is not None:
+            progress.phase(f"searching ({chosen})")
         result = SEARCH_PLANNERS[chosen](
             TaskModel(Successors(task)), g, h, epsilon, heuristic,
             dead_end_penalty=dead_ends.penalty if dead_ends is not None else None,

@@ -324,7 +324,7 @@ def test_a_domain_without_a_problem_cannot_be_solved(capsys: pytest.CaptureFixtu
 
 def test_max_states_stops_with_an_error(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, err = run(capsys, "solve", "blocksworld", "p3", "--max-states", "10")
-    assert code == 1 and out == ""
+    assert code == 1 and out.startswith("domain blocksworld") and len(out.splitlines()) == 1
     assert "more than 10 reachable states" in err and "--max-states" in err
 
 
@@ -386,7 +386,7 @@ def test_solve_with_heuristic_search(capsys: pytest.CaptureFixture[str], planner
 def test_maxprob_needs_value_iteration(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, err = run(capsys, "solve", "blocksworld", "p3", "--horizon", "inf",
                          "--planner", "lao", "--dead-ends", "maxprob")
-    assert code == 1 and out == "" and "--planner vi" in err
+    assert code == 1 and out.startswith("domain blocksworld") and "--planner vi" in err
 
 
 # ---------------------------------------------------------------------- --debug

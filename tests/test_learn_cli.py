@@ -78,7 +78,7 @@ def test_text_rows(capsys: pytest.CaptureFixture[str]) -> None:
         assert [int(v) for v in row[5:]] == [record.steps, record.dont_knows, record.mistakes,
                                              record.pessimistic]
     traces = sum(r.trace for r in records)
-    assert lines[9].startswith(f"{traces} traces in 4 episodes;")
+    assert lines[9].startswith(f"{traces} trace{'' if traces == 1 else 's'} in 4 episodes;")
     assert len(lines) == 10
 
 

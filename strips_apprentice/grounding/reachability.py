@@ -96,8 +96,10 @@ class GroundMDP:
         return " ".join(map(str, atoms)) or "(no fluent true)"
 
 
-def reachable_mdp(task: GroundTask, max_states: int = DEFAULT_MAX_STATES) -> GroundMDP:
-    """Breadth-first expansion from ``task.initial_state`` into an :class:`ArrayMDP`."""
+def reachable_mdp(task: GroundTask, max_states: int = DEFAULT_MAX_STATES,
+                  progress: Callable[[int], None] | None = None) -> GroundMDP:
+    """Breadth-first expansion from ``task.initial_state`` into an :class:`ArrayMDP`;
+    ``progress(n_states)`` is called after every layer with the number of states found so far."""
     index = StateIndex(task.n_words)
     index.add(task.initial_state[None, :])
     goal_flags = [task.is_goal(task.initial_state[None, :])]
@@ -119,6 +121,8 @@ def reachable_mdp(task: GroundTask, max_states: int = DEFAULT_MAX_STATES) -> Gro
             break
         all_next = np.concatenate([n.reshape(-1, task.n_words) for _, _, n, _, _ in layer])
         new_ids, next_ids = index.add(all_next)
+        if progress is not None:
+            progress(index.count)
         if index.count > max_states:
             raise GroundingError(
                 f"more than {max_states:,} reachable states (found {index.count:,} within "

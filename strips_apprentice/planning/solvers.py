@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -177,8 +178,10 @@ def q_values(mdp: ArrayMDP, values: np.ndarray, gamma: float) -> np.ndarray:
 
 def value_iteration(mdp: ArrayMDP, gamma: float, epsilon: float = 1e-6,
                     max_iterations: int = 1_000_000,
-                    initial_values: np.ndarray | None = None) -> Solution:
-    """Discounted value iteration (gamma < 1), from ``initial_values`` (warm start) or 0.
+                    initial_values: np.ndarray | None = None,
+                    progress: Callable[[int, float], None] | None = None) -> Solution:
+    """Discounted value iteration (gamma < 1), from ``initial_values`` (warm start) or 0;
+    ``progress(iteration, residual)`` is called after every sweep.
 
     Stops when the Bellman residual ``||V_{k+1} - V_k||_inf`` falls below
     ``epsilon * (1 - gamma) / (2 * gamma)``, which makes the greedy policy epsilon-optimal and
@@ -203,6 +206,8 @@ def value_iteration(mdp: ArrayMDP, gamma: float, epsilon: float = 1e-6,
         residual = float(np.max(np.abs(new - values))) if mdp.n_states else 0.0
         values = new
         iterations += 1
+        if progress is not None:
+            progress(iterations, residual)
         if residual <= threshold:
             break
     else:
@@ -213,12 +218,14 @@ def value_iteration(mdp: ArrayMDP, gamma: float, epsilon: float = 1e-6,
 
 
 def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
-                       keep_stages: bool = True) -> Solution:
+                       keep_stages: bool = True,
+                       progress: Callable[[int, float], None] | None = None) -> Solution:
     """Finite-horizon optimal values ``V_H`` by ``H`` backups from ``V_0 = 0`` (0 <= gamma <= 1).
 
     With ``keep_stages`` the non-stationary optimal policy is kept (``stages[t]`` for ``t + 1``
     steps to go). Once a backup leaves the values unchanged every later stage is the same, so the
     induction stops there (``iterations`` tells how many backups were made).
+    ``progress(iteration, residual)`` is called after every backup (residual max |V_k - V_{k-1}|).
     """
     if horizon < 0 or int(horizon) != horizon:
         raise PlanningError(f"the horizon must be a whole number >= 0, not {horizon}")
@@ -236,6 +243,8 @@ def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
         if stage is not None:
             stages.append(stage)
         converged = np.array_equal(new, values)
+        if progress is not None:
+            progress(iterations, float(np.max(np.abs(new - values), initial=0.0)))
         previous, values = values, new
         if converged:
             break
@@ -252,17 +261,21 @@ def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
 
 def solve(mdp: ArrayMDP, gamma: float, horizon: float = math.inf, epsilon: float = 1e-6,
           initial_values: np.ndarray | None = None,
-          dead_ends: DeadEnds | None = None) -> Solution:
+          dead_ends: DeadEnds | None = None,
+          progress: Callable[[int, float], None] | None = None) -> Solution:
     """Backward induction for a finite horizon (a whole number: 2.5 is refused, not rounded),
     value iteration for an infinite one: discounted for gamma < 1, the stochastic shortest path
-    under ``dead_ends`` for gamma = 1 (:mod:`strips_apprentice.planning.ssp`)."""
+    under ``dead_ends`` for gamma = 1 (:mod:`strips_apprentice.planning.ssp`).
+    ``progress(iteration, residual)`` follows the sweeps (not those of the SSP solvers)."""
     if math.isinf(horizon):
         if gamma >= 1:
             from strips_apprentice.planning.ssp import ssp_value_iteration  # ssp imports us
 
             return ssp_value_iteration(mdp, epsilon, dead_ends)
-        return value_iteration(mdp, gamma, epsilon, initial_values=initial_values)
-    return backward_induction(mdp, horizon, gamma)  # type: ignore[arg-type]  # checks it
+        return value_iteration(mdp, gamma, epsilon, initial_values=initial_values,
+                               progress=progress)
+    return backward_induction(mdp, horizon, gamma,  # type: ignore[arg-type]  # checks it
+                              progress=progress)
 
 
 # ---------------------------------------------------------------------- policy evaluation
