@@ -40,7 +40,7 @@ from strips_apprentice.agent.interactive import PERSON, TeachingSession
 from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_teacher
 from strips_apprentice.errors import LanguageWarning, StripsApprenticeError
 from strips_apprentice.files import write_atomically
-from strips_apprentice.generators import GENERATORS
+from strips_apprentice.generators import GENERATORS, LARGE_FILE, estimated_bytes
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
 from strips_apprentice.language import Loaded, load, load_each, load_teacher
 from strips_apprentice.language.source import shorten
@@ -738,6 +738,11 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
+    size = estimated_bytes(args.generator, args.size)
+    if size > LARGE_FILE:  # before building the text, not after
+        print(f"warning: {args.generator} --size {args.size} writes about "
+              f"{size / 1000**2:,.0f} MB (grounding it may well exceed --max-states)",
+              file=sys.stderr, flush=True)
     text = GENERATORS[args.generator](args.size, np.random.default_rng(args.seed))
     if args.output is None:
         sys.stdout.write(text)

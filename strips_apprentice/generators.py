@@ -207,3 +207,43 @@ GENERATORS: dict[str, Callable[..., str]] = {
     "gridworld": gridworld,
     "wumpus": wumpus,
 }
+
+
+def _digits(n: int) -> int:
+    """The digits of 1, 2, ..., n written out (e.g. 192 for n = 100)."""
+    total, width, low = 0, 1, 1
+    while low <= n:
+        high = min(n, low * 10 - 1)
+        total += (high - low + 1) * width
+        low, width = low * 10, width + 1
+    return total
+
+
+def _average_digits(n: int) -> float:
+    return _digits(n) / max(n, 1)
+
+
+def _gridworld_bytes(n: int) -> int:
+    # n^2 cells named c-R-C, each in the objects and in 4 adjacency lines of 18 + two names
+    names = 3 * n * n + 2 * n * _digits(n)
+    return 75 * n * n + 9 * names + 150
+
+
+ESTIMATES: dict[str, Callable[[int], int]] = {
+    # per block, bit or location: a constant and a share per digit of the names (fitted to the
+    # generators' output: within 25% from size 10 on, 6% from size 30 on; gridworld's is exact
+    # within 16 bytes)
+    "blocksworld": lambda n: int(200 + n * (38.6 + 5.2 * _average_digits(n))),
+    "combination-lock": lambda n: int(700 + n * (14 + 2 * _average_digits(n))),
+    "gridworld": _gridworld_bytes,
+    "wumpus": lambda n: int(3000 + n * (970 + 60 * _average_digits(n))),
+}
+"""Generator name -> the size in bytes of what it writes for a size, estimated without writing
+it (``generate`` warns before a file over :data:`LARGE_FILE`)."""
+
+LARGE_FILE = 100 * 1000**2
+"""100 MB."""
+
+
+def estimated_bytes(name: str, size: int) -> int:
+    return ESTIMATES[name](size)

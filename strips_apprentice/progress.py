@@ -36,8 +36,7 @@ def on_terminal() -> bool:
 class Phases:
     """The progress line of a command made of phases. ``enabled`` None: when :func:`on_terminal`.
 
-    ``phase(name)`` starts a phase (a counter when ``unit`` is given, a bar when ``total`` is
-    too); :meth:`count` and :meth:`sweep` are the progress hooks of
+    ``phase(name)`` starts a phase (with a counter when asked); :meth:`count` and :meth:`sweep` are the progress hooks of
     :func:`~strips_apprentice.grounding.reachable_mdp` (``progress(n_states)``) and of the exact
     planners (``progress(iteration, residual)``). Disabled, every call costs nothing.
     """
@@ -46,18 +45,17 @@ class Phases:
         self.enabled = on_terminal() if enabled is None else enabled
         self._bar: tqdm | None = None
 
-    def phase(self, name: str, unit: str | None = None, total: int | None = None) -> None:
+    def phase(self, name: str, counter: str | None = None, total: int | None = None) -> None:
+        """Start phase ``name``; ``counter`` shows the count ``n`` (``"{n:,} states"``,
+        ``"sweep {n:,}"``), out of ``total`` when given."""
         self.close()
         if not self.enabled:
             return
-        if unit is None:
-            form = "{desc} ... ({elapsed})"
-        elif total is None:
-            form = "{desc}: {n_fmt} {unit} ({elapsed}, {rate_fmt}){postfix}"
-        else:
-            form = "{desc}: {n_fmt}/{total_fmt} {unit} |{bar}| ({elapsed}){postfix}"
-        self._bar = tqdm(total=total, desc=name, unit=unit or "it", file=sys.stderr,
-                         leave=False, dynamic_ncols=True, bar_format=form, mininterval=0.2)
+        # no clock without a counter: tqdm redraws only when the count changes
+        form = "{desc} ..." if counter is None else (
+            "{desc}: " + counter + (" of {total:,}" if total else "") + "{postfix} ({elapsed})")
+        self._bar = tqdm(total=total, desc=name, file=sys.stderr, leave=False,
+                         dynamic_ncols=True, bar_format=form, mininterval=0.2)
 
     def count(self, n: int) -> None:
         """The count so far of the current phase (e.g. the states found)."""
@@ -69,7 +67,7 @@ class Phases:
         if self._bar is None:
             return
         if not math.isnan(residual):
-            self._bar.set_postfix_str(f"residual {residual:.3g}", refresh=False)
+            self._bar.postfix = f"residual {residual:.3g}"  # tqdm puts a comma before
         self._bar.update(iteration - self._bar.n)
 
     def write(self, text: str) -> None:

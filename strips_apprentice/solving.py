@@ -108,12 +108,13 @@ def _vi(task: GroundTask, g: float, h: float, epsilon: float, max_states: int,
         ) -> tuple[GroundMDP, Solution, float]:
     start = time.perf_counter()
     if progress is not None:
-        progress.phase("reachable states", "states")
+        progress.phase("reachable states", "{n:,} found")
     mdp = reachable_mdp(task, max_states=max_states,
                         progress=progress.count if progress is not None else None)
     reached = time.perf_counter()
     if progress is not None:
-        progress.phase("planning", "sweeps", None if math.isinf(h) else int(h))
+        progress.phase("planning", "sweep {n:,}" if math.isinf(h) else "backup {n:,}",
+                       None if math.isinf(h) else int(h))
     return mdp, solve(mdp.mdp, g, h, epsilon, dead_ends=dead_ends,
                       progress=progress.sweep if progress is not None else None), \
         reached - start
