@@ -741,7 +741,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
     size = estimated_bytes(args.generator, args.size)
     if size > LARGE_FILE:  # before building the text, not after
         print(f"warning: {args.generator} --size {args.size} writes about "
-              f"{size / 1000**2:,.0f} MB (grounding it may well exceed --max-states)",
+              f"{size / 1000**2:,.0f} MB",
               file=sys.stderr, flush=True)
     text = GENERATORS[args.generator](args.size, np.random.default_rng(args.seed))
     if args.output is None:

@@ -36,9 +36,10 @@ def on_terminal() -> bool:
 class Phases:
     """The progress line of a command made of phases. ``enabled`` None: when :func:`on_terminal`.
 
-    ``phase(name)`` starts a phase (with a counter when asked); :meth:`count` and :meth:`sweep` are the progress hooks of
-    :func:`~strips_apprentice.grounding.reachable_mdp` (``progress(n_states)``) and of the exact
-    planners (``progress(iteration, residual)``). Disabled, every call costs nothing.
+    ``phase(name)`` starts a phase (with a counter when asked); :meth:`count` and :meth:`sweep`
+    are the progress hooks of :func:`~strips_apprentice.grounding.reachable_mdp`
+    (``progress(n_states)``) and of the exact planners (``progress(iteration, residual)``).
+    Disabled, every call costs nothing.
     """
 
     def __init__(self, enabled: bool | None = None) -> None:
