@@ -1,0 +1,374 @@
+"""The command line's rough edges (issue 11, item 4, and item 2's warning before a large file):
+each test failed before its fix."""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import os
+import re
+import shutil
+import stat
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from strips_apprentice.cli import build_parser, main, program_name
+from strips_apprentice.files import write_atomically
+from strips_apprentice.generators import GENERATORS, estimated_bytes
+
+ROOT = Path(__file__).resolve().parents[1]
+BLOCKS = ROOT / "domains" / "blocksworld"
+
+
+def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def usage_error(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
+    with pytest.raises(SystemExit) as exit_info:
+        main(list(argv))
+    assert exit_info.value.code == 2
+    return capsys.readouterr().err
+
+
+def python_m(*argv: str, **options: object) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "strips_apprentice", *argv], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120, **options)  # type: ignore
+
+
+def subcommands() -> dict[str, argparse.ArgumentParser]:
+    parser = build_parser("python -m strips_apprentice")
+    (action,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    return dict(action.choices)
+
+
+# ---------------------------------------------------------------------- one rule for bad values
+@pytest.mark.parametrize("argv", [
+    ["learn", "blocksworld", "p3", "--rmax", "nan"],
+    ["learn", "blocksworld", "p3", "--rmax", "inf"],
+    ["learn", "blocksworld", "p3", "--epsilon", "nan"],
+    ["learn", "blocksworld", "p3", "--epsilon", "inf"],
+    ["solve", "blocksworld", "p3", "--epsilon", "nan"],
+    ["solve", "blocksworld", "p3", "--dead-end-penalty", "inf"],
+    ["learn", "blocksworld", "p3", "--delta", "0"],
+    ["learn", "blocksworld", "p3", "--delta", "2"],
+    ["learn", "blocksworld", "p3", "--epsilon-t", "0"],
+    ["learn", "blocksworld", "p3", "--min-effect-probability", "0"],
+    ["learn", "blocksworld", "p3", "--k", "nan"],
+    ["learn", "blocksworld", "p3", "--hidden", "foo"],
+    ["teach", "blocksworld", "p3", "--rmax", "nan"],
+    ["teach", "blocksworld", "p3", "--hidden", "foo"],
+], ids=lambda argv: " ".join(argv[0:1] + argv[3:]))
+def test_every_bad_option_value_is_a_usage_error_with_the_usage_line(
+        capsys: pytest.CaptureFixture[str], argv: list[str]) -> None:
+    err = usage_error(capsys, *argv)
+    assert err.startswith(f"usage: python -m strips_apprentice {argv[0]} ")
+    assert f"error: argument {argv[3]}: " in err and "Traceback" not in err
+
+
+def test_settings_refused_after_argparse_show_the_usage_line_too(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(capsys, "learn", "blocksworld", "p3", "--protocol", "observation",
+                       "--k", "2")
+    assert code == 2
+    assert err.startswith("usage: python -m strips_apprentice learn ")
+    assert "python -m strips_apprentice learn: error: the observation protocol needs --k 4" in err
+
+
+# ---------------------------------------------------------------------- help
+def test_debug_is_listed_in_every_subcommands_help() -> None:
+    for name, command in subcommands().items():
+        assert "--debug" in command.format_help(), name
+        assert "show tracebacks" in command.format_help(), name
+
+
+def test_every_subcommand_has_a_description() -> None:
+    for name, command in subcommands().items():
+        assert command.description, name
+    assert "every problem" in subcommands()["check"].format_help()
+
+
+def test_every_option_of_learn_shows_help_and_default() -> None:
+    learn = subcommands()["learn"]
+    for action in learn._actions:
+        if action.dest in ("help", "debug") or action.help == argparse.SUPPRESS:
+            continue
+        assert action.help, action.dest
+        if action.option_strings and action.metavar != "FILE":  # FILE: written only if given
+            assert "default" in action.help, action.option_strings
+
+
+def test_the_program_name_follows_how_it_was_invoked() -> None:
+    assert program_name("/usr/local/bin/strips-apprentice") == "strips-apprentice"
+    assert program_name("/src/strips_apprentice/__main__.py") == "python -m strips_apprentice"
+    script = ("import sys; sys.argv[0] = '/opt/venv/bin/strips-apprentice'; "
+              "from strips_apprentice.cli import main; sys.exit(main())")
+    as_script = subprocess.run([sys.executable, "-c", script, "check", "--help"], cwd=ROOT,
+                               capture_output=True, text=True, timeout=60)
+    assert as_script.stdout.startswith("usage: strips-apprentice check ")
+    as_module = python_m("check", "--help")
+    assert as_module.stdout.startswith("usage: python -m strips_apprentice check ")
+
+
+def test_readme_documents_export_graph() -> None:
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert "--export-graph" in readme
+
+
+# ---------------------------------------------------------------------- files read
+def test_an_unreadable_folder_as_domain_is_a_clean_error(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    folder = tmp_path / "locked"
+    folder.mkdir()
+    real_stat = Path.stat
+
+    def stat_denied(self: Path, **kwargs: object) -> os.stat_result:
+        if self == folder / "domain.pddl":  # as for a folder without the x permission
+            raise PermissionError(13, "Permission denied", str(self))
+        return real_stat(self, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(Path, "stat", stat_denied)
+    code, out, err = run(capsys, "check", str(folder))
+    assert code == 1 and out == ""
+    assert "cannot read: Permission denied" in err and "Traceback" not in err
+
+
+MULTI = (BLOCKS / "domain.pddl").read_text() + (BLOCKS / "p3.pddl").read_text()
+
+
+def test_check_reports_every_problem_of_a_file(capsys: pytest.CaptureFixture[str],
+                                               tmp_path: Path) -> None:
+    second = (BLOCKS / "p4.pddl").read_text().replace("blocksworld-4", "second")
+    broken = second.replace("second", "third").replace("(clear b1)", "(clr b1)")
+    path = tmp_path / "all.pddl"
+    path.write_text(MULTI + second + broken)
+    code, out, err = run(capsys, "check", str(path))
+    assert code == 1
+    assert "problem blocksworld-3" in out and "problem second" in out and "third" not in out
+    assert "undeclared predicate 'clr'" in err and "1 of 3 problems failed" in err
+    path.write_text(MULTI + second)
+    assert run(capsys, "check", str(path))[0] == 0
+
+
+def test_solve_picks_a_problem_of_the_file_by_name(capsys: pytest.CaptureFixture[str],
+                                                   tmp_path: Path) -> None:
+    second = (BLOCKS / "p4.pddl").read_text().replace("blocksworld-4", "second")
+    path = tmp_path / "both.pddl"
+    path.write_text(MULTI + second)
+    code, out, err = run(capsys, "solve", str(path), "second", "--format", "json")
+    assert code == 0, err
+    assert json.loads(out)["problem"] == "second" and json.loads(out)["states"] == 125
+    code, _, err = run(capsys, "solve", str(path), "secnd")
+    assert code == 1 and "did you mean 'second'?" in err
+    assert "problems there: blocksworld-3, second" in err
+
+
+def test_standard_input_as_problem(capsys: pytest.CaptureFixture[str],
+                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    text = (BLOCKS / "p3.pddl").read_bytes()
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(text)))
+    code, out, err = run(capsys, "check", "blocksworld", "-")
+    assert code == 0, err
+    assert "<stdin>: problem blocksworld-3" in out
+    piped = python_m("solve", "blocksworld", "/dev/stdin", "--format", "json", input=text.decode())
+    assert piped.returncode == 0, piped.stderr
+    assert json.loads(piped.stdout)["states"] == 22
+    both = python_m("check", "-", "-", input="")
+    assert both.returncode == 1 and "only one of" in both.stderr
+
+
+def test_a_byte_order_mark_is_accepted_and_a_bad_byte_located(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    bom = tmp_path / "bom.pddl"
+    bom.write_bytes(b"\xef\xbb\xbf" + (BLOCKS / "p3.pddl").read_bytes())
+    assert run(capsys, "check", "blocksworld", str(bom))[0] == 0
+    latin = tmp_path / "latin.pddl"
+    latin.write_bytes(b"(define (problem x)\n  (:domain blocksworld) ; caf\xe9\n)")
+    code, _, err = run(capsys, "check", "blocksworld", str(latin))
+    assert code == 1
+    assert err.startswith(f"{latin}:2:30: error: not UTF-8 text: the byte 0xe9")
+
+
+def test_a_huge_number_is_not_echoed_whole(capsys: pytest.CaptureFixture[str],
+                                           tmp_path: Path) -> None:
+    digits = "9" * 5000
+    path = tmp_path / "big.pddl"
+    path.write_text("(define (problem x) (:domain blocksworld) (:objects b1 - block) "
+                    f"(:init (clear b1)) (:goal (clear b1)) (:horizon {digits}))\n")
+    code, _, err = run(capsys, "check", "blocksworld", str(path))
+    assert code == 1 and "(5,000 characters)" in err and "too many digits" in err
+    assert len(err) < 600
+    err = usage_error(capsys, "solve", "blocksworld", "p3", "--seed", digits)
+    assert "(5,000 characters)" in err and len(err) < 1500
+
+
+def test_a_domain_without_a_problem_lists_the_problems_by_name(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    code, _, err = run(capsys, "solve", "blocksworld")
+    assert code == 1
+    assert err.strip() == ("error: blocksworld holds a domain but no problem: name one of its "
+                           "problems too: p3, p4, p5, p6, p7, p8")
+    local = tmp_path / "mine"
+    local.mkdir()
+    shutil.copy(BLOCKS / "domain.pddl", local / "bw-domain.pddl")
+    shutil.copy(BLOCKS / "p3.pddl", local / "first.pddl")
+    code, _, err = run(capsys, "solve", str(local / "bw-domain.pddl"))
+    assert code == 1 and err.strip().endswith("name one of its problems too: first")
+
+
+# ---------------------------------------------------------------------- words
+def test_counts_are_pluralised_and_the_seed_told(capsys: pytest.CaptureFixture[str],
+                                                 tmp_path: Path) -> None:
+    code, out, err = run(capsys, "learn", "blocksworld", "p3", "--episodes", "1",
+                         "--record-traces", str(tmp_path / "one.trace"))
+    assert code == 0
+    assert out.splitlines()[-1].startswith("1 trace in 1 episode; ")
+    assert re.search(r"^1 trace \(\d+ steps\) recorded in ", err, re.M)
+    _, out, _ = run(capsys, "solve", "blocksworld", "p3")
+    assert "one simulated run (seed 0, the default)" in out and "--seed" not in out
+    _, out, _ = run(capsys, "solve", "blocksworld", "p3", "--seed", "7")
+    assert "one simulated run (--seed 7)" in out
+
+
+def test_backward_induction_says_what_its_iterations_mean(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    _, out, _ = run(capsys, "solve", "blocksworld", "p3")
+    match = re.search(r"horizon 100: (\d+) of 100 backups \(converged: backup \1 changed no "
+                      r"value, so the other (\d+) stages repeat it\)", out)
+    assert match, out
+    n = int(match.group(1))
+    assert n + int(match.group(2)) == 100
+    # what it claims: a horizon of n - 1 steps already has the values of 100
+    short = json.loads(run(capsys, "solve", "blocksworld", "p3", "--horizon", str(n - 1),
+                           "--format", "json")[1])
+    assert short["value"] == json.loads(run(capsys, "solve", "blocksworld", "p3", "--format",
+                                            "json")[1])["value"]
+    _, out, _ = run(capsys, "solve", "blocksworld", "p3", "--horizon", "3")
+    assert "3 backups, one per step of the horizon" in out
+
+
+def test_a_teacher_rule_error_points_at_the_argument(capsys: pytest.CaptureFixture[str],
+                                                     tmp_path: Path) -> None:
+    rule = ":action (putdown table ?x)"
+    teacher = tmp_path / "bad.teacher"
+    teacher.write_text("(define (teacher t) (:domain blocksworld)\n  (:policy optimal)\n"
+                       f"  (:rule :parameters (?x - block) :condition (holding ?x) {rule}))\n")
+    code, _, err = run(capsys, "learn", "blocksworld", "p3", "--teacher", str(teacher))
+    assert code == 1
+    line = teacher.read_text().splitlines()[2]
+    column = line.index("table ?x") + 1
+    assert f"bad.teacher:3:{column}: error: 'table' is of type 'table'" in err
+    caret = err.splitlines()[2]
+    assert caret.index("^") - 4 == column - 1
+
+
+def test_an_empty_teacher_file_says_what_it_may_hold(capsys: pytest.CaptureFixture[str],
+                                                     tmp_path: Path) -> None:
+    empty = tmp_path / "empty.teacher"
+    empty.write_text("; nothing yet\n")
+    code, _, err = run(capsys, "learn", "blocksworld", "p3", "--teacher", str(empty))
+    assert code == 1
+    assert "a teacher file holds '(define (teacher NAME)" in err and ":rule" in err
+    assert "domain NAME) ...)' or" not in err  # not the domain-or-problem message
+
+
+# ---------------------------------------------------------------------- files written
+def written_modes(tmp_path: Path, write: object) -> dict[str, int]:
+    """The modes ``write(path)`` leaves: a new file under umasks 022 and 027, an existing file of
+    mode 0600 and 0755."""
+    modes = {}
+    old = os.umask(0o022)
+    try:
+        for mask in (0o022, 0o027):
+            os.umask(mask)
+            path = tmp_path / f"new-{mask:o}"
+            write(path)  # type: ignore[operator]
+            modes[f"umask {mask:03o}"] = stat.S_IMODE(path.stat().st_mode)
+    finally:
+        os.umask(old)
+    for mode in (0o600, 0o755):
+        path = tmp_path / f"old-{mode:o}"
+        path.write_text("old\n")
+        path.chmod(mode)
+        write(path)  # type: ignore[operator]
+        assert path.read_text() != "old\n"
+        modes[f"existing {mode:o}"] = stat.S_IMODE(path.stat().st_mode)
+    return modes
+
+
+EXPECTED_MODES = {"umask 022": 0o644, "umask 027": 0o640, "existing 600": 0o600,
+                  "existing 755": 0o755}
+
+
+@pytest.mark.parametrize("command", ["generate", "export-graph", "export-model"])
+def test_written_files_follow_the_umask_or_keep_their_mode(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path, command: str) -> None:
+    argv = {"generate": ["generate", "blocksworld", "--size", "3", "-o"],
+            "export-graph": ["solve", "blocksworld", "p3", "--export-graph"],
+            "export-model": ["learn", "blocksworld", "p3", "--episodes", "1",
+                             "--export-model"]}[command]
+
+    def write(path: Path) -> None:
+        assert main([*argv, str(path)]) == 0
+        capsys.readouterr()
+
+    assert written_modes(tmp_path, write) == EXPECTED_MODES
+
+
+def test_writing_goes_through_a_symlink_atomically(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    real = tmp_path / "real"
+    real.mkdir()
+    target = real / "problem.pddl"
+    target.write_text("old\n")
+    target.chmod(0o640)
+    links = tmp_path / "links"
+    links.mkdir()
+    link = links / "p.pddl"
+    link.symlink_to(target)
+    assert main(["generate", "blocksworld", "--size", "3", "-o", str(link)]) == 0
+    assert link.is_symlink() and link.resolve() == target.resolve()
+    assert target.read_text().startswith("(define (problem blocksworld-3)")
+    assert stat.S_IMODE(target.stat().st_mode) == 0o640
+    assert sorted(p.name for p in real.iterdir()) == ["problem.pddl"]  # no temporary left
+    assert sorted(p.name for p in links.iterdir()) == ["p.pddl"]
+    dangling = links / "new.pddl"
+    dangling.symlink_to(real / "made.pddl")
+    assert write_atomically(dangling, "x\n") == (real / "made.pddl").resolve()
+    assert dangling.is_symlink() and (real / "made.pddl").read_text() == "x\n"
+    capsys.readouterr()
+
+
+# ---------------------------------------------------------------------- item 2: large files
+@pytest.mark.parametrize("name", sorted(GENERATORS))
+def test_the_size_estimate_is_close(name: str) -> None:
+    for size in (30, 120):
+        written = len(GENERATORS[name](size, np.random.default_rng(1)).encode())
+        assert abs(estimated_bytes(name, size) - written) <= 0.1 * written, size
+
+
+def test_generate_warns_before_writing_a_file_over_100_mb(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # the estimate of gridworld 2000 (656 MB when written), then no text built: the generator is
+    # replaced by one that stops the command, so the warning came before the work
+    assert 640e6 < estimated_bytes("gridworld", 2000) < 670e6
+    code, _, err = run(capsys, "generate", "gridworld", "--size", "20")
+    assert code == 0 and "warning" not in err
+
+    def stop(*_: object) -> str:
+        raise KeyboardInterrupt
+
+    monkeypatch.setitem(GENERATORS, "gridworld", stop)
+    code, out, err = run(capsys, "generate", "gridworld", "--size", "2000",
+                         "-o", str(tmp_path / "g.pddl"))
+    assert code == 130 and out == "" and list(tmp_path.iterdir()) == []
+    assert err.startswith("warning: gridworld --size 2000 writes about 656 MB\n")
