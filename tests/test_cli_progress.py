@@ -95,11 +95,13 @@ def test_no_progress_without_a_terminal(capsys: pytest.CaptureFixture[str]) -> N
 
 
 def on_a_terminal(*argv: str) -> str:
-    """Run the CLI with stdout and stderr on one pseudo-terminal (120 columns); its raw bytes."""
+    """Run the CLI with stdout and stderr on one pseudo-terminal (120 columns); its raw bytes.
+    Every bar redraws at every update (``TQDM_MININTERVAL=0``, tqdm >= 4.66)."""
     master, slave = pty.openpty()
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 120, 0, 0))
     process = subprocess.Popen([sys.executable, "-m", "strips_apprentice", *argv], cwd=ROOT,
-                               stdin=subprocess.DEVNULL, stdout=slave, stderr=slave)
+                               stdin=subprocess.DEVNULL, stdout=slave, stderr=slave,
+                               env={**os.environ, "TQDM_MININTERVAL": "0"})
     os.close(slave)
     chunks = []
     while True:
@@ -142,6 +144,7 @@ def test_learn_prints_its_rows_above_the_bar_on_a_terminal() -> None:
     raw = on_a_terminal("learn", "blocksworld", "p3", "--episodes", "12")
     assert "episodes:" in raw and "12/12" in raw  # the bar was there
     visible = [line.rsplit("\r", 1)[-1] for line in _lines(raw)]
+    assert visible[0].startswith("domain blocksworld, problem blocksworld-3: ")  # not the bar's
     rows = [line for line in visible if re.match(r"^\s+\d+\s+-?[\d.]+\s", line)]
     # every row whole, at the start of its line (before: after the bar's text)
     assert [int(row.split()[0]) for row in rows] == list(range(1, 13))
