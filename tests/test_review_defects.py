@@ -125,8 +125,7 @@ def test_a_domain_without_a_problem_lists_the_shipped_problems(
     with pytest.raises(InputFileError, match=r"p3, p4, p5"):
         solve_problem("blocksworld")
     assert main([command, "blocksworld"]) == 1
-    assert "name one of the problems beside it (p3, p4, p5, p6, p7, p8)" in (
-        capsys.readouterr().err)
+    assert "name one of its problems too: p3, p4, p5, p6, p7, p8" in capsys.readouterr().err
 
 
 def test_main_restores_the_warning_printer(capsys: pytest.CaptureFixture[str]) -> None:

@@ -196,7 +196,7 @@ def test_learn_records_its_traces_and_replays_them(capsys: pytest.CaptureFixture
     captured = capsys.readouterr()
     given = sum(e["trace"] for e in json.loads(captured.out)["episodes"])
     assert given >= 1
-    assert f"{given} traces" in captured.err
+    assert f"{given} trace{'' if given == 1 else 's'} (" in captured.err
     recording = parse_text(path.read_text(encoding="utf-8"), str(path), start="trace_file")[0]
     assert isinstance(recording, Recording) and len(recording.demonstrations) == given
     assert main([*common, "--agent", "mbp", "--teacher", str(path)]) == 0
