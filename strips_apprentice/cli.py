@@ -40,7 +40,12 @@ from strips_apprentice.agent.interactive import PERSON, TeachingSession
 from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_teacher
 from strips_apprentice.errors import LanguageWarning, StripsApprenticeError
 from strips_apprentice.files import write_atomically
-from strips_apprentice.generators import GENERATORS, LARGE_FILE, estimated_bytes
+from strips_apprentice.generators import (
+    GENERATORS,
+    LARGE_FILE,
+    MINIMUM_SIZE,
+    estimated_bytes,
+)
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
 from strips_apprentice.language import Loaded, load, load_each, load_teacher
 from strips_apprentice.language.source import shorten
@@ -113,18 +118,29 @@ def _below_one(text: str) -> float:
 
 
 def _positive(kind: type) -> Any:
-    noun = "whole number" if kind is int else "number"
+    noun = "whole number" if kind is int else "finite number"
 
     def parse(text: str) -> Any:
         try:
             value = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a {noun}, not '{shorten(text)}'") from None
+            value = _whole(text) if kind is int else None  # 1e6 for a count
+            if value is None:
+                raise argparse.ArgumentTypeError(
+                    f"expected a {noun}, not '{shorten(text)}'") from None
         if not value > 0 or not math.isfinite(value):
-            raise argparse.ArgumentTypeError(
-                f"expected a finite positive {noun}, not {shorten(text)}")
+            raise argparse.ArgumentTypeError(f"expected a positive {noun}, not {shorten(text)}")
         return value
     return parse
+
+
+def _whole(text: str) -> int | None:
+    """A whole number written as a float (``1e6``), else None."""
+    try:
+        value = float(text)
+    except ValueError:
+        return None
+    return int(value) if math.isfinite(value) and value.is_integer() else None
 
 
 def _seed(text: str) -> int:
@@ -486,7 +502,8 @@ def _print_solve(report: SolveReport, rollouts: Any, seed: int | None) -> None:
               f"generated{nodes}; {g.mdp.n_entries:,} transitions")
     _print_planner(report)
     print(f"V*(s0) = {report.value:.6g}")
-    print(f"best first action: {report.first_action or 'none (s0 is terminal)'}")
+    none = "none (horizon 0)" if report.horizon == 0 else "none (s0 is terminal)"
+    print(f"best first action: {report.first_action or none}")
     run = report.simulate(1, rng, record=True)
     has_goal = loaded.problem is not None and loaded.problem.goal != FALSE
     reached = ("reached" if run.reached_goal[0] else "not reached") if has_goal else "none"
@@ -738,6 +755,9 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
+    if args.size < MINIMUM_SIZE[args.generator]:
+        raise UsageError(f"argument --size: {args.generator} needs a size of at least "
+                         f"{MINIMUM_SIZE[args.generator]}, not {args.size}")
     size = estimated_bytes(args.generator, args.size)
     if size > LARGE_FILE:  # before building the text, not after
         print(f"warning: {args.generator} --size {args.size} writes about "

@@ -14,7 +14,7 @@ import stat
 import tempfile
 from pathlib import Path
 
-from strips_apprentice.errors import InputFileError, display_path
+from strips_apprentice.errors import InputFileError
 
 
 def _umask() -> int:
@@ -27,10 +27,10 @@ def write_atomically(path: str | Path, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically; return the file written (links resolved)."""
     given = Path(path)
     target = Path(os.path.realpath(given))  # through every link, dangling or not
-    shown = display_path(given)
+    shown = str(given)  # as the user gave it
     directory = target.parent
     if not directory.is_dir():
-        raise InputFileError(f"{shown}: the folder {display_path(given.parent)} does not exist")
+        raise InputFileError(f"{shown}: the folder {given.parent} does not exist")
     if target.is_dir():
         raise InputFileError(f"{shown}: is a folder, not a file")
     try:

@@ -241,6 +241,9 @@ ESTIMATES: dict[str, Callable[[int], int]] = {
 """Generator name -> the size in bytes of what it writes for a size, estimated without writing
 it (``generate`` warns before a file over :data:`LARGE_FILE`)."""
 
+MINIMUM_SIZE = {"blocksworld": 1, "combination-lock": 1, "gridworld": 2, "wumpus": 3}
+"""The smallest size each generator takes (blocks, bits, grid side, locations)."""
+
 LARGE_FILE = 100 * 1000**2
 """100 MB."""
 

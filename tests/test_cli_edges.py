@@ -372,3 +372,25 @@ def test_generate_warns_before_writing_a_file_over_100_mb(
                          "-o", str(tmp_path / "g.pddl"))
     assert code == 130 and out == "" and list(tmp_path.iterdir()) == []
     assert err.startswith("warning: gridworld --size 2000 writes about 656 MB\n")
+
+
+# ---------------------------------------------------------------------- found trying it as a user
+def test_what_a_new_user_met_besides(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    # a size too small for the generator is a bad option value like any other
+    err = usage_error(capsys, "generate", "gridworld", "--size", "1")
+    assert err.startswith("usage: ") and "gridworld needs a size of at least 2, not 1" in err
+    # a problem name in the wrong case gets its suggestion
+    code, _, err = run(capsys, "solve", "blocksworld", "P3")
+    assert code == 1 and "did you mean 'p3'?" in err
+    # a teacher file where the domain belongs says so
+    code, _, err = run(capsys, "check", str(BLOCKS / "half-unreliable.teacher"))
+    assert code == 1 and "this is a teacher file: give it to learn --teacher FILE" in err
+    # a count written as 1e6 is a count; 1.5 is not
+    code, out, _ = run(capsys, "solve", "blocksworld", "p3", "--max-states", "1e6",
+                       "--horizon", "0")
+    assert code == 0 and "best first action: none (horizon 0)" in out  # s0 is not terminal
+    assert "expected a whole number, not '1.5'" in usage_error(
+        capsys, "solve", "blocksworld", "p3", "--max-states", "1.5")
+    # a folder as the file to write: named as given
+    code, _, err = run(capsys, "generate", "blocksworld", "--size", "3", "-o", str(tmp_path))
+    assert code == 1 and err.strip() == f"error: {tmp_path}: is a folder, not a file"

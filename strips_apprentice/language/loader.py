@@ -138,6 +138,8 @@ def _syntax_error(error: UnexpectedInput, source: Source) -> ParseError:
         match = _OPEN_HEAD.search(source.text[: token.start_pos])
         if match and match.group(1).lower() not in _KEYWORDS:
             hint = suggest(match.group(1).lower(), _KEYWORDS)
+    if not hint and str(token).lower() == "teacher":
+        hint = " (this is a teacher file: give it to learn --teacher FILE)"
     if not hint and token.type == "NUMBER" and "NAME" in expected:
         hint = " (a name starts with a letter)"
     if not hint and "RPAR" in expected and str(token).startswith(":"):
