@@ -377,8 +377,9 @@ def test_generate_warns_before_writing_a_file_over_100_mb(
 # ---------------------------------------------------------------------- found trying it as a user
 def test_what_a_new_user_met_besides(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     # a size too small for the generator is a bad option value like any other
-    err = usage_error(capsys, "generate", "gridworld", "--size", "1")
-    assert err.startswith("usage: ") and "gridworld needs a size of at least 2, not 1" in err
+    code, _, err = run(capsys, "generate", "gridworld", "--size", "1")
+    assert code == 2 and err.startswith("usage: ")
+    assert "gridworld needs a size of at least 2, not 1" in err
     # a problem name in the wrong case gets its suggestion
     code, _, err = run(capsys, "solve", "blocksworld", "P3")
     assert code == 1 and "did you mean 'p3'?" in err
