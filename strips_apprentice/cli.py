@@ -48,6 +48,7 @@ from strips_apprentice.generators import (
 )
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
 from strips_apprentice.language import Loaded, load, load_each, load_teacher
+from strips_apprentice.language.loader import STDIN
 from strips_apprentice.language.source import shorten
 from strips_apprentice.language.writer import write_condition
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
@@ -403,7 +404,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             graph = state_graph(report.ground_mdp)
             write_atomically(args.export_graph, "\n".join(nx.generate_graphml(graph)) + "\n")
         if args.simulate:
-            phases.phase("simulating", "episodes")
+            phases.phase("simulating")
         rng = np.random.default_rng(args.seed or 0)
         rollouts = report.simulate(args.simulate, rng) if args.simulate else None
     if not text:
@@ -691,7 +692,7 @@ def _free_path(name: str) -> Path:
 
 def _replay_command(args: argparse.Namespace, path: Path) -> str:
     """The ``learn`` command that replays a ``teach`` session's recording with its settings."""
-    words = [f"{program_name()} learn", args.domain,
+    words = [f"{args.prog} learn", args.domain,
              *([args.problem] if args.problem else []), "--agent", args.agent]
     for option in ("preconditions", "outcomes", "samples", "rmax", "gamma", "horizon"):
         if getattr(args, option) is not None:
@@ -706,6 +707,9 @@ def _replay_command(args: argparse.Namespace, path: Path) -> str:
 
 def cmd_teach(args: argparse.Namespace) -> int:
     _check_horizon(args)
+    if STDIN in (args.domain, args.problem):
+        raise UsageError("teach reads your answers from standard input: give DOMAIN and PROBLEM "
+                         "as files, not '-'")
     hidden = args.hidden
     loaded = load(args.domain, args.problem)
     problem = loaded.require_problem()

@@ -183,6 +183,9 @@ def test_standard_input_as_problem(capsys: pytest.CaptureFixture[str],
     assert json.loads(piped.stdout)["states"] == 22
     both = python_m("check", "-", "-", input="")
     assert both.returncode == 1 and "only one of" in both.stderr
+    # teach reads the teacher's answers there
+    code, _, err = run(capsys, "teach", "blocksworld", "-")
+    assert code == 2 and "teach reads your answers from standard input" in err
 
 
 def test_a_byte_order_mark_is_accepted_and_a_bad_byte_located(
