@@ -407,11 +407,24 @@ def cmd_solve(args: argparse.Namespace) -> int:
             phases.phase("simulating")
         rng = np.random.default_rng(args.seed or 0)
         rollouts = report.simulate(args.simulate, rng) if args.simulate else None
+    for note in _unused_solve_options(args, report):
+        print(f"warning: {note}", file=sys.stderr)
     if not text:
         print(json.dumps(_solve_json(report, rollouts), indent=2))
         return 0
     _print_solve(report, rollouts, args.seed)
     return 0
+
+
+def _unused_solve_options(args: argparse.Namespace, report: SolveReport) -> list[str]:
+    """Options given that the solve did not use (they would otherwise be silently ignored)."""
+    notes = []
+    if not report.ssp and (args.dead_ends != "penalty" or args.dead_end_penalty != DEFAULT_PENALTY):
+        notes.append("--dead-ends and --dead-end-penalty apply to stochastic shortest paths only "
+                     "(gamma 1, horizon inf): not used")
+    if report.planner == "vi" and args.heuristic != "hmax":
+        notes.append("--heuristic guides lao and lrtdp only: not used by vi")
+    return notes
 
 
 def _solve_json(report: SolveReport, rollouts: Any) -> dict[str, Any]:

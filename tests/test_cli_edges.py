@@ -398,3 +398,16 @@ def test_what_a_new_user_met_besides(capsys: pytest.CaptureFixture[str], tmp_pat
     # a folder as the file to write: named as given
     code, _, err = run(capsys, "generate", "blocksworld", "--size", "3", "-o", str(tmp_path))
     assert code == 1 and err.strip() == f"error: {tmp_path}: is a folder, not a file"
+
+
+def test_options_a_solve_does_not_use_are_warned_about(capsys: pytest.CaptureFixture[str]
+                                                       ) -> None:
+    code, _, err = run(capsys, "solve", "blocksworld", "p3", "--dead-ends", "maxprob")
+    assert code == 0 and "--dead-ends and --dead-end-penalty apply to stochastic shortest" in err
+    code, _, err = run(capsys, "solve", "blocksworld", "p3", "--heuristic", "blind")
+    assert code == 0 and "--heuristic guides lao and lrtdp only" in err
+    code, _, err = run(capsys, "solve", "blocksworld", "p3", "--horizon", "inf",
+                       "--dead-ends", "maxprob")
+    assert code == 0 and err == ""
+    code, _, err = run(capsys, "check", "blocksworld", "gridworld")
+    assert code == 1 and "'gridworld' is a shipped domain: a problem goes here" in err

@@ -316,6 +316,8 @@ def resolve_problem(arg: str | Path, domain_file: Path) -> Path:
             return candidate
     names = problem_names(domain_file)
     hint = suggest(str(arg), names)
+    if not hint and str(arg) in shipped_domains():
+        hint = f" ('{arg}' is a shipped domain: a problem goes here)"
     listing = f" (problems there: {', '.join(names)})" if names and len(names) <= 20 else ""
     raise InputFileError(
         f"{arg}: no such file, and no problem of that name beside "
