@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 from lark import Lark
 
@@ -26,13 +27,17 @@ def _cache_file(grammar: str) -> str | bool:
 
 
 @cache
-def parser(grammar: str = "ppddl.lark") -> Lark:
+def parser(grammar: str = "ppddl.lark", transformer: Any = None) -> Lark:
     """LALR(1) parser with a contextual lexer; positions propagated for error messages.
 
     The compiled tables are cached in a file, which starts with a hash of the grammar, the
     options and the lark and Python versions: a new process loads them instead of building them
     (a quarter of a second); lark rebuilds them where the hash differs or the file cannot be
-    read, and carries on without the file where it cannot write it."""
+    read, and carries on without the file where it cannot write it.
+
+    ``transformer`` (hashable, one instance per process) is called by the parser on every
+    reduction instead of building a tree (lark's ``transformer=`` option; the tables and their
+    cache are the same)."""
     return Lark(
         grammar_path(grammar).read_text(encoding="utf-8"),
         parser="lalr",
@@ -41,4 +46,5 @@ def parser(grammar: str = "ppddl.lark") -> Lark:
         propagate_positions=True,
         maybe_placeholders=False,
         cache=_cache_file(grammar),
+        transformer=transformer,
     )

@@ -13,14 +13,12 @@ from lark.exceptions import (
     UnexpectedEOF,
     UnexpectedInput,
     UnexpectedToken,
-    VisitError,
 )
 
 from strips_apprentice.errors import (
     InputFileError,
     ModelError,
     ParseError,
-    StripsApprenticeError,
     display_path,
 )
 from strips_apprentice.language.checker import check_domain, check_problem, check_teacher
@@ -28,7 +26,7 @@ from strips_apprentice.language.grammar import parser
 from strips_apprentice.language.lowering import lower
 from strips_apprentice.language.source import Source
 from strips_apprentice.language.suggest import suggest
-from strips_apprentice.language.transformer import ModelBuilder
+from strips_apprentice.language.transformer import build
 from strips_apprentice.model import Domain, Problem, Recording, Span, TeacherSpec
 from strips_apprentice.resources import shipped_domains
 
@@ -169,14 +167,9 @@ def parse_text(text: str, path: str = "<string>",
         raise ParseError("the file is empty: expected '(trace :domain NAME :problem NAME)'",
                          source.location(None, 1, 1))
     try:
-        tree = parser().parse(text, start=start)
-        return list(ModelBuilder(source).transform(tree))
+        return build(source, start)
     except UnexpectedInput as error:
         raise _syntax_error(error, source) from None
-    except VisitError as error:
-        if isinstance(error.orig_exc, StripsApprenticeError):
-            raise error.orig_exc from None
-        raise error.orig_exc from error  # a bug of the transformer: show it, not lark's wrapper
 
 
 def read_source(path: Path) -> Source:

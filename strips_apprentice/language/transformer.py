@@ -1,21 +1,26 @@
-"""Parse tree -> model values (:mod:`strips_apprentice.model`).
+"""Source text -> model values (:mod:`strips_apprentice.model`), built while the parser reduces.
 
-Methods carry the names of the grammar rules they build. Names are folded to lower case (the
+Methods carry the names of the grammar rules they build. :func:`build` runs them inside the LALR
+parser (no parse tree is held: memory is the model's, not a tree's ten times larger; see
+:class:`_Pending`). Names are folded to lower case (the
 language is case-insensitive). Errors found while building (a parameter list holding an object
 name, a probability that is no number...) are raised as :class:`ModelError` with their location.
 """
 
 from __future__ import annotations
 
+import sys
 import warnings
+from contextvars import ContextVar
 from dataclasses import replace
 from fractions import Fraction
 from typing import Any
 
-from lark import Token, Transformer, v_args
+from lark import Token, Transformer, Tree, v_args
 from lark.tree import Meta
 
 from strips_apprentice.errors import LanguageWarning, ModelError
+from strips_apprentice.language.grammar import parser
 from strips_apprentice.language.requirements import REQUIREMENTS
 from strips_apprentice.language.source import Source
 from strips_apprentice.language.suggest import suggest
@@ -129,7 +134,7 @@ class ModelBuilder(Transformer):
     def _name(self, token: Token) -> str:
         """A name, lower-cased; the first one that starts with a digit is remembered (a warning
         once per file: PDDL names start with a letter, but other planners accept these)."""
-        text = str(token).lower()
+        text = sys.intern(str(token).lower())  # one string per name, not one per use
         if text[:1].isdigit() or token.type == "NUMBER":
             if self.digit_name is None:
                 self.digit_name = token
@@ -361,7 +366,7 @@ class ModelBuilder(Transformer):
 
     def _atom(self, children: list[Token]) -> Atom:
         name = children[0]
-        return Atom(str(name).lower(), tuple(self._name(t) for t in children[1:]),
+        return Atom(sys.intern(str(name).lower()), tuple(self._name(t) for t in children[1:]),
                     token_span(name))
 
     # ------------------------------------------------------------------ numeric expressions
@@ -704,3 +709,63 @@ class ModelBuilder(Transformer):
     def step_delete(self, meta: Meta, children: list[Atom]) -> _Section:
         return _Section("delete", tuple(children), meta_span(meta))
 
+
+
+# ---------------------------------------------------------------------- building while parsing
+class _Pending(Tree):
+    """A reduced rule waiting to be built: lark gives a node its position (``meta``, from the
+    children it was reduced from) only after the rule's callback has returned, and the methods
+    above need it, so a node is built one reduction late, when the rule above it is reduced.
+    Only the nodes on the parser's stack are ever pending; the rest is model values."""
+
+    __slots__ = ()
+
+
+_BUILDER: ContextVar[ModelBuilder] = ContextVar("strips_apprentice_model_builder")
+
+
+def _value(node: _Pending) -> Any:
+    """The model value of a node whose position is known."""
+    method = getattr(_BUILDER.get(), node.data, None)
+    if method is None:  # a rule without a method (none today): kept as a tree, as lark does
+        return Tree(node.data, node.children, node.meta)
+    return method(node.meta, node.children)
+
+
+class _Reduce:
+    """lark's callbacks for every rule (``Lark(transformer=...)`` calls ``__default__``)."""
+
+    def __default__(self, data: str, children: list[Any], meta: Any) -> _Pending:
+        if data.startswith("_"):
+            # a helper rule of `x*` or `x+`, which lark flattens into the rule above; each
+            # reduction adds one item, last: build it now (so that a list of a million atoms
+            # is a list of atoms), and the rule above finds the rest built
+            last = children[-1]
+            if type(last) is _Pending and not last.data.startswith("_"):
+                children[-1] = _value(last)
+        else:
+            for i, child in enumerate(children):
+                if type(child) is _Pending:
+                    children[i] = _value(child)
+        return _Pending(data, children)
+
+    def __hash__(self) -> int:  # one instance per process: the parser cache is keyed by it
+        return 0
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, _Reduce)
+
+
+_REDUCE = _Reduce()
+
+
+def build(source: Source, start: str) -> list[Any]:
+    """The definitions of ``source`` (a list, as the ``*_file`` methods return), built while
+    parsing from the start symbol ``start``. Raises lark's ``UnexpectedInput`` for a syntax
+    error and :class:`ModelError` for what the methods refuse, whichever comes first."""
+    token = _BUILDER.set(ModelBuilder(source))
+    try:
+        root = parser(transformer=_REDUCE).parse(source.text, start=start)
+        return list(_value(root))
+    finally:
+        _BUILDER.reset(token)
