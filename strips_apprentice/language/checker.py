@@ -112,12 +112,15 @@ class _Checker:
                 )
 
     # ------------------------------------------------------------------ names and types
-    def check_type(self, type_: TypeRef, span: Span | None) -> None:
+    def check_type(self, type_: TypeRef, span: Span | None, of_name: bool = False) -> None:
+        """``of_name``: ``span`` is the typed name's, and the type is found after it only where
+        a message needs it (looking costs more than the check, on a file of a million names)."""
         for name in type_names(type_):
             if name not in self.parents:
-                raise self.error(f"undeclared type '{name}'{suggest(name, self.parents)}", span)
-            if name != OBJECT_TYPE:
-                self.use("typing", span)
+                where = self.source.type_of(span) if of_name else span
+                raise self.error(f"undeclared type '{name}'{suggest(name, self.parents)}", where)
+            if name != OBJECT_TYPE and "typing" not in self.used:
+                self.use("typing", self.source.type_of(span) if of_name else span)
 
     def is_subtype(self, child: TypeRef, ancestor: TypeRef) -> bool:
         return is_subtype(self.parents, child, ancestor)
@@ -138,7 +141,7 @@ class _Checker:
                 raise self.error(f"duplicate {what} '{item.name}'{owner}", item.span)
             if what.startswith(("object", "constant")):
                 self.named_type(item, what.split()[0])
-            self.check_type(item.type, self.source.type_of(item.span))
+            self.check_type(item.type, item.span, of_name=True)
             seen[item.name] = item.type
         return seen
 
@@ -150,7 +153,7 @@ class _Checker:
             seen.add(t.name)
         for t in self.domain.types:
             self.named_type(t, "type")
-            self.check_type(t.type, self.source.type_of(t.span))
+            self.check_type(t.type, t.span, of_name=True)
             node, path = t.name, []
             while node != OBJECT_TYPE:
                 if node in path:

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import sys
 import warnings
+from collections.abc import Callable
 from contextvars import ContextVar
 from dataclasses import replace
 from fractions import Fraction
 from typing import Any
 
-from lark import Token, Transformer, Tree, v_args
+from lark import Token, Tree
 from lark.tree import Meta
 
 from strips_apprentice.errors import LanguageWarning, ModelError
@@ -123,10 +124,11 @@ class _Section:
         self.span = span
 
 
-@v_args(meta=True)
-class ModelBuilder(Transformer):
+class ModelBuilder:
+    """The methods, one per grammar rule, take the node's position (lark's ``meta``) and its
+    children (tokens and model values), and return a model value."""
+
     def __init__(self, source: Source) -> None:
-        super().__init__(visit_tokens=False)
         self.source = source
         self.name_spans: dict[str, Span] = {}  # where teacher files name action schemas
         self.digit_name: Token | None = None  # the first name that starts with a digit
@@ -724,12 +726,18 @@ class _Pending(Tree):
 _BUILDER: ContextVar[ModelBuilder] = ContextVar("strips_apprentice_model_builder")
 
 
+_METHODS: dict[str, Callable[..., Any]] = {
+    name: value for name, value in vars(ModelBuilder).items()
+    if not name.startswith("_") and callable(value)}
+"""rule -> the function that builds it (looked up once: an attribute access per node costs)"""
+
+
 def _value(node: _Pending) -> Any:
     """The model value of a node whose position is known."""
-    method = getattr(_BUILDER.get(), node.data, None)
+    method = _METHODS.get(node.data)
     if method is None:  # a rule without a method (none today): kept as a tree, as lark does
         return Tree(node.data, node.children, node.meta)
-    return method(node.meta, node.children)
+    return method(_BUILDER.get(), node.meta, node.children)
 
 
 class _Reduce:
