@@ -43,6 +43,7 @@ from strips_apprentice.errors import InputFileError, LanguageWarning, StripsAppr
 from strips_apprentice.generators import GENERATORS
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
 from strips_apprentice.language import Loaded, load, load_teacher
+from strips_apprentice.language.transformer import DEFAULT_MAX_FILE_SIZE, max_file_size
 from strips_apprentice.language.writer import write_condition
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
 from strips_apprentice.model import FALSE
@@ -271,7 +272,32 @@ def build_parser() -> argparse.ArgumentParser:
     for command in commands.choices.values():  # --debug after the command name works too
         command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                              help=argparse.SUPPRESS)
+    _add_max_file_size(commands)
     return parser
+
+
+# ---------------------------------------------------------------------- --max-file-size
+def _file_size(text: str) -> int | None:
+    """``200M``, ``2G``, ``500k`` or a number of bytes; ``0`` for no limit."""
+    units = {"k": 10**3, "m": 10**6, "g": 10**9}
+    number, unit = (text[:-1], units[text[-1].lower()]) if text[-1:].lower() in units else (
+        text, 1)
+    try:
+        value = float(number)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a size such as 200M, 2G or 0 (no limit), not '{text}'") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"a size is a number >= 0, not '{text}'")
+    return int(value * unit) or None
+
+
+def _add_max_file_size(commands: Any) -> None:
+    for name in ("solve", "learn", "teach", "check"):
+        commands.choices[name].add_argument(
+            "--max-file-size", type=_file_size, default=DEFAULT_MAX_FILE_SIZE, metavar="SIZE",
+            help=f"refuse to parse a file above SIZE (default {DEFAULT_MAX_FILE_SIZE // 10**6}M;"
+                 " parsing holds about 40 bytes of memory per byte of input; 0: no limit)")
 
 
 # ---------------------------------------------------------------------- commands
@@ -825,7 +851,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     shown = warnings.showwarning
     warnings.showwarning = _show_warning  # restored in `finally`: nothing global stays changed
     try:
-        return COMMANDS[args.command](args)
+        with max_file_size(getattr(args, "max_file_size", DEFAULT_MAX_FILE_SIZE)):
+            return COMMANDS[args.command](args)
     except StripsApprenticeError as error:
         if args.debug:
             raise

@@ -26,7 +26,7 @@ from strips_apprentice.language.grammar import parser
 from strips_apprentice.language.lowering import lower
 from strips_apprentice.language.source import Source
 from strips_apprentice.language.suggest import suggest
-from strips_apprentice.language.transformer import build
+from strips_apprentice.language.transformer import build, check_size
 from strips_apprentice.model import Domain, Problem, Recording, Span, TeacherSpec
 from strips_apprentice.resources import shipped_domains
 
@@ -161,6 +161,7 @@ def parse_text(text: str, path: str = "<string>",
     """Parse ``text`` into the definitions it holds (domains and problems, teachers with
     ``start="teacher_file"``, one recording with ``start="trace_file"``), in order, without
     semantic checks."""
+    check_size(path, text)
     source = Source(path, text)
     _check_nesting(source)
     if start == "trace_file" and _end_of_input(source) is None:
