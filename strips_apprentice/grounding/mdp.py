@@ -16,10 +16,11 @@ learned or written by hand (:meth:`ArrayMDP.from_table`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -117,49 +118,77 @@ class ArrayMDP:
     @classmethod
     def from_table(
         cls,
-        table: Mapping[int, Mapping[int | str, Sequence[tuple[float, int, float]]]],
+        table: Mapping[int, Any] | Sequence[Any],
         n_states: int | None = None,
         action_names: Sequence[str] | None = None,
         initial_state: int = 0,
+        tolerance: float = 1e-6,
     ) -> ArrayMDP:
-        """Build from a Gymnasium-style table ``P[s][a] = [(prob, next_state, reward), ...]``.
+        """Build from a Gymnasium-style table, ``P[s][a] = [(prob, next_state, reward, done),
+        ...]`` as FrozenLake's ``env.unwrapped.P`` holds it, or without ``done``
+        (``(prob, next_state, reward)``).
 
-        States missing from the table (or with no actions) are terminal. Actions may be ints
-        (indices into ``action_names``) or names.
+        ``P`` and each ``P[s]`` may be mappings or lists (a list's index is the state or the
+        action). States missing from the table, or with no actions, are terminal (worth 0).
+        Actions are ints (indices into ``action_names``, which grow as needed) or names.
+
+        ``done`` is Gymnasium's ``terminated``: the episode ends on that transition, after its
+        reward. The transition then leads to an absorbing terminal: ``next_state`` itself where
+        it is terminal in the table, else a terminal copy of it, appended after the table's
+        states (``n_states`` or the table's size), one per such state in the order first met.
+        So a FrozenLake hole keeps its self-loops, and the values of the table's states are those
+        of ``Q(s, a) = sum p (r + gamma (1 - done) V(s'))``.
+
+        Checked, each error naming the entry (``P[s][a][i]``): every probability finite and in
+        [0, 1], each action's summing to 1 within ``tolerance`` (then scaled to sum
+        to 1), rewards finite, states whole numbers in range, ``done`` a bool.
         """
         names: list[str] = list(action_names or [])
         index = {n: i for i, n in enumerate(names)}
+        states = _table_items(table, "P")
         size = n_states if n_states is not None else 1 + max(
-            [s for s in table] + [t for acts in table.values() for outs in acts.values()
-                                  for _, t, _ in outs], default=-1)
-        outside = [s for s in table if not 0 <= s < size]
+            [s for s, _ in states] + [_int(o[1], f"P[{s}][{a!r}][{i}]: the next state")
+                                       for s, acts in states for a, outs in _actions(acts, s)
+                                       for i, o in enumerate(outs) if _is_outcome(o)],
+            default=-1)
+        by_state = dict(states)
+        outside = [s for s in by_state if not 0 <= s < size]
         if outside:
             raise PlanningError(f"state {outside[0]} of the table is outside the {size} states")
+        rows = {s: list(_actions(by_state[s], s)) if s in by_state else [] for s in range(size)}
+        terminal = {s for s, acts in rows.items() if not acts}
+        copies: dict[int, int] = {}  # a state a done transition enters -> its terminal copy
         state_ptr, row_action, row_ptr = [0], [], [0]
-        next_state, prob, reward = [], [], []
+        next_state: list[int] = []
+        prob: list[float] = []
+        reward: list[float] = []
         for s in range(size):
-            for a, outcomes in table.get(s, {}).items():
+            for a, outcomes in rows[s]:
+                where = f"P[{s}][{a!r}]"
                 if isinstance(a, str):
                     if a not in index:
                         index[a] = len(names)
                         names.append(a)
                     a = index[a]
-                elif a < 0:
-                    raise PlanningError(f"state {s}: action index {a} is negative")
                 elif a >= len(names):
                     names.extend(str(i) for i in range(len(names), a + 1))
-                if not outcomes:
-                    raise PlanningError(f"state {s}, action {a}: no outcomes")
-                total = sum(p for p, _, _ in outcomes)
-                if abs(total - 1) > 1e-9 or any(p < 0 for p, _, _ in outcomes):
-                    raise PlanningError(f"state {s}, action {a}: probabilities sum to {total}")
-                for p, t, r in outcomes:
+                entries = [_outcome(o, f"{where}[{i}]", size) for i, o in enumerate(outcomes)]
+                if not entries:
+                    raise PlanningError(f"{where}: no outcomes")
+                total = math.fsum(p for p, _, _, _ in entries)
+                if abs(total - 1) > tolerance:
+                    raise PlanningError(f"{where}: the probabilities sum to {total:.9g}, not 1 "
+                                        f"(within {tolerance:g})")
+                for p, t, r, done in entries:
+                    if done and t not in terminal:
+                        t = copies.setdefault(t, size + len(copies))
                     next_state.append(t)
-                    prob.append(p)
+                    prob.append(p / total)
                     reward.append(r)
                 row_action.append(a)
                 row_ptr.append(len(next_state))
             state_ptr.append(len(row_action))
+        state_ptr.extend([len(row_action)] * len(copies))  # the copies have no rows
         return cls(
             state_ptr=np.asarray(state_ptr, dtype=np.int64),
             row_action=np.asarray(row_action, dtype=np.int32),
@@ -170,3 +199,66 @@ class ArrayMDP:
             action_names=tuple(names),
             initial_state=initial_state,
         )
+
+
+# ---------------------------------------------------------------------- reading a table
+def _table_items(table: Any, where: str) -> list[tuple[Any, Any]]:
+    """``(key, value)`` of a mapping, or ``(index, value)`` of a list."""
+    if isinstance(table, Mapping):
+        return list(table.items())
+    if isinstance(table, Sequence) and not isinstance(table, str | bytes):
+        return list(enumerate(table))
+    raise PlanningError(f"{where}: expected a mapping or a list, not {type(table).__name__}")
+
+
+def _actions(actions: Any, state: int) -> list[tuple[int | str, Any]]:
+    """The ``(action, outcomes)`` of ``P[state]``, actions checked."""
+    if not isinstance(state, int | np.integer) or isinstance(state, bool):
+        raise PlanningError(f"P[{state!r}]: a state is a whole number, not "
+                            f"{type(state).__name__}")
+    items = _table_items(actions, f"P[{state}]")
+    for a, outcomes in items:
+        if isinstance(a, bool) or not isinstance(a, int | np.integer | str):
+            raise PlanningError(f"P[{state}][{a!r}]: an action is a whole number or a name")
+        if not isinstance(a, str) and a < 0:
+            raise PlanningError(f"P[{state}][{a}]: action index {a} is negative")
+        if not isinstance(outcomes, Sequence) or isinstance(outcomes, str | bytes):
+            raise PlanningError(f"P[{state}][{a}]: expected a list of (prob, next_state, reward"
+                                f"[, done]) outcomes, not {type(outcomes).__name__}")
+    return [(a if isinstance(a, str) else int(a), outcomes) for a, outcomes in items]
+
+
+def _is_outcome(outcome: Any) -> bool:
+    return isinstance(outcome, Sequence) and len(outcome) in (3, 4)
+
+
+def _int(value: Any, what: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise PlanningError(f"{what} must be a whole number, not {value!r}")
+    return int(value)
+
+
+def _real(value: Any, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise PlanningError(f"{what} must be a number, not {value!r}")
+    if not math.isfinite(value):
+        raise PlanningError(f"{what} is {value}: it must be finite")
+    return float(value)
+
+
+def _outcome(outcome: Any, where: str, size: int) -> tuple[float, int, float, bool]:
+    """``(prob, next_state, reward, done)`` of one entry, checked."""
+    if not _is_outcome(outcome):
+        raise PlanningError(f"{where}: expected (prob, next_state, reward) or (prob, "
+                            f"next_state, reward, done), not {outcome!r}")
+    p = _real(outcome[0], f"{where}: the probability")
+    if not 0 <= p <= 1:
+        raise PlanningError(f"{where}: the probability {p:g} is outside [0, 1]")
+    t = _int(outcome[1], f"{where}: the next state")
+    if not 0 <= t < size:
+        raise PlanningError(f"{where}: next state {t} is outside the states (0 to {size - 1})")
+    r = _real(outcome[2], f"{where}: the reward")
+    done = outcome[3] if len(outcome) == 4 else False
+    if not isinstance(done, bool | np.bool_) and done not in (0, 1):
+        raise PlanningError(f"{where}: done must be a bool, not {done!r}")
+    return p, t, r, bool(done)

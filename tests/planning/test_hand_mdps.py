@@ -338,7 +338,8 @@ def test_bad_policies_raise_planning_error(policy: np.ndarray, horizon: float,
 
 @pytest.mark.parametrize("table, kwargs, message", [
     ({0: {"a": [(0.5, 1, 0.0), (0.4, 1, 0.0)]}}, {}, "sum to 0.9"),
-    ({0: {"a": [(1.2, 1, 0.0), (-0.2, 1, 0.0)]}}, {}, "probabilities"),
+    ({0: {"a": [(1.2, 1, 0.0), (-0.2, 1, 0.0)]}}, {}, r"P\[0\]\['a'\]\[0\]: the probability 1.2 is "
+                                                       r"outside \[0, 1\]"),
     ({0: {"a": []}}, {}, "no outcomes"),
     ({0: {"a": [(1.0, 5, 0.0)]}}, {"n_states": 2}, "outside the states"),
     ({0: {"a": [(1.0, -1, 0.0)]}}, {}, "outside the states"),
