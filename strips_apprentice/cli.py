@@ -47,6 +47,7 @@ from strips_apprentice.language.transformer import DEFAULT_MAX_FILE_SIZE, max_fi
 from strips_apprentice.language.writer import write_condition
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
 from strips_apprentice.model import FALSE
+from strips_apprentice.planning.fond import FOND_PLANNERS
 from strips_apprentice.planning.search import HEURISTICS
 from strips_apprentice.planning.ssp import DEAD_END_RULES, DEFAULT_PENALTY, DeadEnds
 from strips_apprentice.progress import progress_bar
@@ -149,11 +150,12 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--export-graph", type=Path, metavar="FILE",
                        help="also write the reachable state graph as GraphML (networkx)")
     # planners and stochastic shortest paths (gamma 1, horizon inf)
-    solve.add_argument("--planner", choices=PLANNERS, default="auto",
+    solve.add_argument("--planner", choices=(*PLANNERS, *FOND_PLANNERS), default="auto",
                        help="vi: enumerate the reachable MDP and solve it exactly; lao (ILAO*) "
                             "or lrtdp: heuristic search from s0 over lazily grounded states; "
                             f"auto (default): vi up to {AUTO_MAX_STATES:,} reachable states, "
-                            "else lao")
+                            "else lao; strong-cyclic: FOND, a policy that reaches the goal "
+                            "whatever branch each oneof takes (rewards ignored)")
     solve.add_argument("--heuristic", choices=HEURISTICS, default="hmax",
                        help="admissible heuristic of lao/lrtdp: hmax (h_max of the all-outcomes "
                             "determinization, default) or blind (no distance information)")
@@ -312,6 +314,8 @@ def _check_horizon(args: argparse.Namespace) -> None:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
+    if args.planner in FOND_PLANNERS:
+        return _solve_fond(args)
     report = solve_problem(args.domain, args.problem, gamma=args.gamma, horizon=args.horizon,
                            epsilon=args.epsilon, max_states=args.max_states,
                            planner=args.planner, heuristic=args.heuristic,
@@ -329,6 +333,69 @@ def cmd_solve(args: argparse.Namespace) -> int:
         print(json.dumps(_solve_json(report, rollouts), indent=2))
         return 0
     _print_solve(report, rollouts, np.random.default_rng(args.seed))
+    return 0
+
+
+# ---------------------------------------------------------------------- --planner strong-cyclic
+_FOND_ANSWERS = {
+    "goal": "s0 is a goal state",
+    "strong": "strong solution: the goal in at most {steps} steps whatever the branches",
+    "strong-cyclic": "strong-cyclic solution: the goal is reached whatever the branches, as long "
+                     "as no branch is starved forever (no bound on the steps)",
+    "none": "no strong-cyclic solution: whatever the policy, some branches lead to a dead end",
+}
+
+
+def _solve_fond(args: argparse.Namespace) -> int:
+    import time
+
+    from strips_apprentice.grounding import ground, reachable_mdp
+    from strips_apprentice.planning import simulate
+    from strips_apprentice.planning.fond import UNSOLVED, strong_cyclic_plan
+
+    start = time.perf_counter()
+    loaded = load(args.domain, args.problem)
+    problem = loaded.require_problem()
+    g = reachable_mdp(ground(loaded.domain, problem), max_states=args.max_states)
+    mdp = g.mdp
+    plan = strong_cyclic_plan(mdp)
+    s0 = mdp.initial_state
+    kind = plan.kind(s0)
+    steps = int(plan.worst_case_steps[s0]) if plan.worst_case_steps[s0] != UNSOLVED else None
+    row = int(plan.policy[s0])
+    first = None if row < 0 else mdp.action_names[mdp.row_action[row]]
+    seconds = time.perf_counter() - start
+    rollouts = None
+    if args.simulate and kind != "none":
+        # the branches drawn with the probabilities the loader gives them (1/n for oneof)
+        rollouts = simulate(mdp, plan.policy, np.random.default_rng(args.seed),
+                            episodes=args.simulate)
+    counts = {"strong_cyclic_states": int(plan.strong_cyclic.sum()),
+              "strong_states": int((plan.worst_case_steps != UNSOLVED).sum())}
+    if args.format == "json":
+        out: dict[str, Any] = {
+            "domain": loaded.domain.name, "problem": problem.name, "planner": args.planner,
+            "states": mdp.n_states, "ground_actions": len(g.task.actions),
+            "state_action_pairs": mdp.n_rows, "transitions": mdp.n_entries,
+            "solution": kind, "worst_case_steps": steps, **counts,
+            "iterations": plan.iterations, "first_action": first, "seconds": seconds}
+        if rollouts is not None:
+            out.update(episodes=len(rollouts.returns), goal_rate=rollouts.goal_rate,
+                       mean_steps=float(np.mean(rollouts.steps)))
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"domain {loaded.domain.name}, problem {problem.name}")
+    print(f"reachability: {mdp.n_states:,} states, {mdp.n_rows:,} state-action pairs, "
+          f"{mdp.n_entries:,} transitions")
+    print(f"planning:     strong-cyclic (FOND: every branch of an action may happen; rewards, "
+          f"gamma and horizon ignored): {plan.iterations} rounds ({seconds:.2f} s in all)")
+    print(f"states:       {counts['strong_cyclic_states']:,} with a strong-cyclic solution, "
+          f"{counts['strong_states']:,} of them strong (goals included)")
+    print(_FOND_ANSWERS[kind].format(steps=steps))
+    print(f"first action: {first or 'none'}")
+    if rollouts is not None:
+        print(f"{len(rollouts.returns)} simulated episodes (branches drawn 1/n): goal rate "
+              f"{rollouts.goal_rate:.3f}, mean steps {np.mean(rollouts.steps):.3g}")
     return 0
 
 
