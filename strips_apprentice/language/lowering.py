@@ -299,7 +299,8 @@ def _lower_oneof(domain: Domain, source: Source) -> Domain:
         return domain
     warnings.warn(LanguageWarning(
         "oneof is non-deterministic (FOND): planned as if each of its n branches had "
-        "probability 1/n (no strong-cyclic planner is built in)", source.location(first[0])),
+        "probability 1/n (solve --planner strong-cyclic plans for any branch instead)",
+        source.location(first[0])),
         stacklevel=3)
     return replace(domain, actions=actions)
 
