@@ -1,10 +1,10 @@
 """Source text -> model values (:mod:`strips_apprentice.model`), built while the parser reduces.
 
 Methods carry the names of the grammar rules they build. :func:`build` runs them inside the LALR
-parser (no parse tree is held: memory is the model's, not a tree's ten times larger; see
-:class:`_Pending`). Names are folded to lower case (the
-language is case-insensitive). Errors found while building (a parameter list holding an object
-name, a probability that is no number...) are raised as :class:`ModelError` with their location.
+parser: no parse tree is held, whose nodes took three to five times the memory of the model
+(:class:`_Pending`). Names are folded to lower case (the language is case-insensitive). Errors
+found while building (a parameter list holding an object name, a probability that is no
+number...) are raised as :class:`ModelError` with their location.
 """
 
 from __future__ import annotations
@@ -760,14 +760,8 @@ class _Reduce:
                     children[i] = _value(child)
         return _Pending(data, children)
 
-    def __hash__(self) -> int:  # one instance per process: the parser cache is keyed by it
-        return 0
 
-    def __eq__(self, other: object) -> bool:
-        return isinstance(other, _Reduce)
-
-
-_REDUCE = _Reduce()
+_REDUCE = _Reduce()  # one instance: parser() is cached by its arguments
 
 
 DEFAULT_MAX_FILE_SIZE = 100 * MB
