@@ -12,8 +12,9 @@ Kinds (the shapes of issue 11's files):
 - ``init``: a problem whose ``:init`` lists ``(on b12 b7)`` atoms over 1,000 objects.
 
 Each file is loaded as ``check`` does (parse, check, lower) in a fresh interpreter, so that one
-row's peak RSS (``ru_maxrss``, a high-water mark) is not a leftover of another. ``B/B`` is the
-peak RSS above the interpreter's after its imports, divided by the file's size. Run it under the
+row's peak RSS (``ru_maxrss``, a high-water mark) is not a leftover of another; wall and CPU
+seconds are printed (the CPU time is less inflated by a busy machine). ``B/B`` is the peak RSS
+above the interpreter's after its imports, divided by the file's size. Run it under the
 heavy lock: the 20 MB rows of an old checkout take gigabytes.
 """
 
@@ -81,7 +82,7 @@ def worker(kind: str, path: str, domain: str | None) -> None:
     from strips_apprentice.language import load
 
     base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the init files list some atoms twice
         try:
@@ -92,9 +93,10 @@ def worker(kind: str, path: str, domain: str | None) -> None:
             outcome = "ok"
         except Exception as error:  # noqa: BLE001 - a refusal is a row of the table
             outcome = f"{type(error).__name__}: {str(error).splitlines()[0][:60]}"
-    seconds = time.perf_counter() - start
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    print(json.dumps({"seconds": seconds, "peak": peak, "base": base, "outcome": outcome}))
+    print(json.dumps({"seconds": seconds, "cpu": cpu, "peak": peak, "base": base,
+                      "outcome": outcome}))
 
 
 def main() -> None:
@@ -115,8 +117,8 @@ def main() -> None:
     env = {**os.environ, "PYTHONPATH": str(args.source.resolve())}
     load_average = ", ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"source: {args.source.resolve()}; load average {load_average}")
-    print(f"{'kind':<11} {'MB':>5} {'seconds':>8} {'s/MB':>6} {'peak RSS MB':>12} "
-          f"{'B/B':>6}  outcome")
+    print(f"{'kind':<11} {'MB':>5} {'seconds':>8} {'cpu s':>7} {'cpu s/MB':>8} "
+          f"{'peak RSS MB':>12} {'B/B':>6}  outcome")
     for kind in args.kinds:
         for size in args.sizes:
             path = folder / f"{kind}-{size:g}.pddl"
@@ -129,13 +131,13 @@ def main() -> None:
             path.unlink()
             if run.returncode != 0:
                 tail = (run.stderr.strip().splitlines() or ["?"])[-1]
-                print(f"{kind:<11} {n_bytes / MB:>5.1f} {'-':>8} {'-':>6} {'-':>12} {'-':>6}  "
-                      f"died ({run.returncode}): {tail[:60]}")
+                print(f"{kind:<11} {n_bytes / MB:>5.1f} {'-':>8} {'-':>7} {'-':>8} {'-':>12} "
+                      f"{'-':>6}  died ({run.returncode}): {tail[:60]}")
                 continue
             row = json.loads(run.stdout.strip().splitlines()[-1])
             per_byte = (row["peak"] - row["base"]) / n_bytes
-            print(f"{kind:<11} {n_bytes / MB:>5.1f} {row['seconds']:>8.1f} "
-                  f"{row['seconds'] / (n_bytes / MB):>6.2f} {row['peak'] / MB:>12.0f} "
+            print(f"{kind:<11} {n_bytes / MB:>5.1f} {row['seconds']:>8.1f} {row['cpu']:>7.1f} "
+                  f"{row['cpu'] / (n_bytes / MB):>8.2f} {row['peak'] / MB:>12.0f} "
                   f"{per_byte:>6.0f}  {row['outcome']}", flush=True)
     domain.unlink()
     folder.rmdir()
