@@ -299,7 +299,7 @@ def _add_max_file_size(commands: Any) -> None:
         commands.choices[name].add_argument(
             "--max-file-size", type=_file_size, default=DEFAULT_MAX_FILE_SIZE, metavar="SIZE",
             help=f"refuse to parse a file above SIZE (default {DEFAULT_MAX_FILE_SIZE // 10**6}M;"
-                 " parsing holds about 40 bytes of memory per byte of input; 0: no limit)")
+                 " parsing holds up to 50 bytes of memory per byte of input; 0: no limit)")
 
 
 # ---------------------------------------------------------------------- commands

@@ -766,8 +766,8 @@ _REDUCE = _Reduce()  # one instance: parser() is cached by its arguments
 
 DEFAULT_MAX_FILE_SIZE = 100 * MB
 """The largest source parsed unless raised (``--max-file-size``, :func:`max_file_size`), in
-characters (bytes, for ASCII): parsing holds about 40 bytes of memory per byte of input and takes
-a few seconds per MB (``bench/bench_parse.py``), so 100 MB is about 4 GB and several minutes."""
+characters (bytes, for ASCII): parsing holds 15 to 50 bytes of memory per byte of input and takes
+3 to 8 CPU seconds per MB (``bench/bench_parse.py``), so 100 MB is up to 5 GB and 15 minutes."""
 
 _MAX_FILE_SIZE: ContextVar[int | None] = ContextVar("strips_apprentice_max_file_size",
                                                     default=DEFAULT_MAX_FILE_SIZE)
@@ -791,7 +791,7 @@ def check_size(path: str, text: str) -> None:
     if limit is not None and len(text) > limit:
         raise InputFileError(
             f"{path}: {len(text) / MB:.1f} MB, above the limit of {limit / MB:g} MB for a file "
-            f"(parsing holds about 40 bytes of memory per byte); raise it with "
+            f"(parsing holds up to 50 bytes of memory per byte); raise it with "
             f"--max-file-size, e.g. --max-file-size {max(2 * limit, len(text) + MB) // MB}M, "
             "or 0 for no limit")
 
