@@ -50,9 +50,11 @@ from strips_apprentice.grounding import DEFAULT_MAX_STATES
 from strips_apprentice.language import Loaded, load, load_each, load_teacher
 from strips_apprentice.language.loader import STDIN
 from strips_apprentice.language.source import shorten
+from strips_apprentice.language.transformer import DEFAULT_MAX_FILE_SIZE, max_file_size
 from strips_apprentice.language.writer import write_condition
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
 from strips_apprentice.model import FALSE
+from strips_apprentice.planning.fond import FOND_PLANNERS
 from strips_apprentice.planning.search import HEURISTICS
 from strips_apprentice.planning.ssp import DEAD_END_RULES, DEFAULT_PENALTY, DeadEnds
 from strips_apprentice.progress import Phases, progress_bar
@@ -217,11 +219,12 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     solve.add_argument("--export-graph", type=Path, metavar="FILE",
                        help="also write the reachable state graph as GraphML (networkx)")
     # planners and stochastic shortest paths (gamma 1, horizon inf)
-    solve.add_argument("--planner", choices=PLANNERS, default="auto",
+    solve.add_argument("--planner", choices=(*PLANNERS, *FOND_PLANNERS), default="auto",
                        help="vi: enumerate the reachable MDP and solve it exactly; lao (ILAO*) "
                             "or lrtdp: heuristic search from s0 over lazily grounded states; "
                             f"auto (default): vi up to {AUTO_MAX_STATES:,} reachable states, "
-                            "else lao")
+                            "else lao; strong-cyclic: FOND, a policy that reaches the goal "
+                            "whatever branch each oneof takes (rewards ignored)")
     solve.add_argument("--heuristic", choices=HEURISTICS, default="hmax",
                        help="admissible heuristic of lao/lrtdp: hmax (h_max of the all-outcomes "
                             "determinization, default) or blind (no distance information)")
@@ -368,7 +371,32 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
         command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                              help="show tracebacks on errors")
         command.set_defaults(subparser=command)  # its usage line for errors found after argparse
+    _add_max_file_size(commands)
     return parser
+
+
+# ---------------------------------------------------------------------- --max-file-size
+def _file_size(text: str) -> int | None:
+    """``200M``, ``2G``, ``500k`` or a number of bytes; ``0`` for no limit."""
+    units = {"k": 10**3, "m": 10**6, "g": 10**9}
+    number, unit = (text[:-1], units[text[-1].lower()]) if text[-1:].lower() in units else (
+        text, 1)
+    try:
+        value = float(number)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a size such as 200M, 2G or 0 (no limit), not '{text}'") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"a size is a number >= 0, not '{text}'")
+    return int(value * unit) or None
+
+
+def _add_max_file_size(commands: Any) -> None:
+    for name in ("solve", "learn", "teach", "check"):
+        commands.choices[name].add_argument(
+            "--max-file-size", type=_file_size, default=DEFAULT_MAX_FILE_SIZE, metavar="SIZE",
+            help=f"refuse to parse a file above SIZE (default {DEFAULT_MAX_FILE_SIZE // 10**6}M;"
+                 " parsing holds up to 50 bytes of memory per byte of input; 0: no limit)")
 
 
 # ---------------------------------------------------------------------- commands
@@ -383,6 +411,8 @@ def _check_horizon(args: argparse.Namespace) -> None:
 
 
 def cmd_solve(args: argparse.Namespace) -> int:
+    if args.planner in FOND_PLANNERS:
+        return _solve_fond(args)
     text = args.format == "text"
     with Phases() as phases:
         phases.phase("parsing")
@@ -425,6 +455,69 @@ def _unused_solve_options(args: argparse.Namespace, report: SolveReport) -> list
     if report.planner == "vi" and args.heuristic != "hmax":
         notes.append("--heuristic guides lao and lrtdp only: not used by vi")
     return notes
+
+
+# ---------------------------------------------------------------------- --planner strong-cyclic
+_FOND_ANSWERS = {
+    "goal": "s0 is a goal state",
+    "strong": "strong solution: the goal in at most {steps} steps whatever the branches",
+    "strong-cyclic": "strong-cyclic solution: the goal is reached whatever the branches, as long "
+                     "as no branch is starved forever (no bound on the steps)",
+    "none": "no strong-cyclic solution: whatever the policy, some branches lead to a dead end",
+}
+
+
+def _solve_fond(args: argparse.Namespace) -> int:
+    import time
+
+    from strips_apprentice.grounding import ground, reachable_mdp
+    from strips_apprentice.planning import simulate
+    from strips_apprentice.planning.fond import UNSOLVED, strong_cyclic_plan
+
+    start = time.perf_counter()
+    loaded = load(args.domain, args.problem)
+    problem = loaded.require_problem()
+    g = reachable_mdp(ground(loaded.domain, problem), max_states=args.max_states)
+    mdp = g.mdp
+    plan = strong_cyclic_plan(mdp)
+    s0 = mdp.initial_state
+    kind = plan.kind(s0)
+    steps = int(plan.worst_case_steps[s0]) if plan.worst_case_steps[s0] != UNSOLVED else None
+    row = int(plan.policy[s0])
+    first = None if row < 0 else mdp.action_names[mdp.row_action[row]]
+    seconds = time.perf_counter() - start
+    rollouts = None
+    if args.simulate and kind != "none":
+        # the branches drawn with the probabilities the loader gives them (1/n for oneof)
+        rollouts = simulate(mdp, plan.policy, np.random.default_rng(args.seed or 0),
+                            episodes=args.simulate)
+    counts = {"strong_cyclic_states": int(plan.strong_cyclic.sum()),
+              "strong_states": int((plan.worst_case_steps != UNSOLVED).sum())}
+    if args.format == "json":
+        out: dict[str, Any] = {
+            "domain": loaded.domain.name, "problem": problem.name, "planner": args.planner,
+            "states": mdp.n_states, "ground_actions": len(g.task.actions),
+            "state_action_pairs": mdp.n_rows, "transitions": mdp.n_entries,
+            "solution": kind, "worst_case_steps": steps, **counts,
+            "iterations": plan.iterations, "first_action": first, "seconds": seconds}
+        if rollouts is not None:
+            out.update(episodes=len(rollouts.returns), goal_rate=rollouts.goal_rate,
+                       mean_steps=float(np.mean(rollouts.steps)))
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"domain {loaded.domain.name}, problem {problem.name}")
+    print(f"reachability: {mdp.n_states:,} states, {mdp.n_rows:,} state-action pairs, "
+          f"{mdp.n_entries:,} transitions")
+    print(f"planning:     strong-cyclic (FOND: every branch of an action may happen; rewards, "
+          f"gamma and horizon ignored): {plan.iterations} rounds ({seconds:.2f} s in all)")
+    print(f"states:       {counts['strong_cyclic_states']:,} with a strong-cyclic solution, "
+          f"{counts['strong_states']:,} of them strong (goals included)")
+    print(_FOND_ANSWERS[kind].format(steps=steps))
+    print(f"first action: {first or 'none'}")
+    if rollouts is not None:
+        print(f"{len(rollouts.returns)} simulated episodes (branches drawn 1/n): goal rate "
+              f"{rollouts.goal_rate:.3f}, mean steps {np.mean(rollouts.steps):.3g}")
+    return 0
 
 
 def _solve_json(report: SolveReport, rollouts: Any) -> dict[str, Any]:
@@ -953,7 +1046,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     shown = warnings.showwarning
     warnings.showwarning = _show_warning  # restored in `finally`: nothing global stays changed
     try:
-        return COMMANDS[args.command](args)
+        with max_file_size(getattr(args, "max_file_size", DEFAULT_MAX_FILE_SIZE)):
+            return COMMANDS[args.command](args)
     except StripsApprenticeError as error:
         if args.debug:
             raise

@@ -14,7 +14,6 @@ from lark.exceptions import (
     UnexpectedEOF,
     UnexpectedInput,
     UnexpectedToken,
-    VisitError,
 )
 
 from strips_apprentice.errors import (
@@ -30,7 +29,7 @@ from strips_apprentice.language.grammar import parser
 from strips_apprentice.language.lowering import lower
 from strips_apprentice.language.source import Source, shorten
 from strips_apprentice.language.suggest import suggest
-from strips_apprentice.language.transformer import ModelBuilder
+from strips_apprentice.language.transformer import build, check_size
 from strips_apprentice.model import Domain, Problem, Recording, Span, TeacherSpec
 from strips_apprentice.resources import shipped_domains
 
@@ -177,19 +176,15 @@ def parse_text(text: str, path: str = "<string>",
     """Parse ``text`` into the definitions it holds (domains and problems, teachers with
     ``start="teacher_file"``, one recording with ``start="trace_file"``), in order, without
     semantic checks."""
+    check_size(path, text)
     source = Source(path, text)
     _check_nesting(source)
     if start in _EMPTY and _end_of_input(source) is None:
         raise _eof_error(set(), source, start)
     try:
-        tree = parser().parse(text, start=start)
-        return list(ModelBuilder(source).transform(tree))
+        return build(source, start)
     except UnexpectedInput as error:
         raise _syntax_error(error, source) from None
-    except VisitError as error:
-        if isinstance(error.orig_exc, StripsApprenticeError):
-            raise error.orig_exc from None
-        raise error.orig_exc from error  # a bug of the transformer: show it, not lark's wrapper
 
 
 STDIN = "-"

@@ -1,22 +1,28 @@
-"""Parse tree -> model values (:mod:`strips_apprentice.model`).
+"""Source text -> model values (:mod:`strips_apprentice.model`), built while the parser reduces.
 
-Methods carry the names of the grammar rules they build. Names are folded to lower case (the
-language is case-insensitive). Errors found while building (a parameter list holding an object
-name, a probability that is no number...) are raised as :class:`ModelError` with their location.
+Methods carry the names of the grammar rules they build. :func:`build` runs them inside the LALR
+parser: no parse tree is held, whose nodes took three to five times the memory of the model
+(:class:`_Pending`). Names are folded to lower case (the language is case-insensitive). Errors
+found while building (a parameter list holding an object name, a probability that is no
+number...) are raised as :class:`ModelError` with their location.
 """
 
 from __future__ import annotations
 
 import sys
 import warnings
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from dataclasses import replace
 from fractions import Fraction
 from typing import Any
 
-from lark import Token, Transformer, v_args
+from lark import Token, Tree
 from lark.tree import Meta
 
-from strips_apprentice.errors import LanguageWarning, ModelError
+from strips_apprentice.errors import InputFileError, LanguageWarning, ModelError
+from strips_apprentice.language.grammar import parser
 from strips_apprentice.language.requirements import REQUIREMENTS
 from strips_apprentice.language.source import Source, shorten
 from strips_apprentice.language.suggest import suggest
@@ -61,6 +67,8 @@ from strips_apprentice.model import (
     TypedName,
     UniversalEffect,
 )
+
+MB = 1_000_000
 
 
 def token_span(token: Token) -> Span:
@@ -119,10 +127,11 @@ class _Section:
         self.span = span
 
 
-@v_args(meta=True)
-class ModelBuilder(Transformer):
+class ModelBuilder:
+    """The methods, one per grammar rule, take the node's position (lark's ``meta``) and its
+    children (tokens and model values), and return a model value."""
+
     def __init__(self, source: Source) -> None:
-        super().__init__(visit_tokens=False)
         self.source = source
         self.name_spans: dict[str, Span] = {}  # where teacher files name action schemas
         self.digit_name: Token | None = None  # the first name that starts with a digit
@@ -130,7 +139,7 @@ class ModelBuilder(Transformer):
     def _name(self, token: Token) -> str:
         """A name, lower-cased; the first one that starts with a digit is remembered (a warning
         once per file: PDDL names start with a letter, but other planners accept these)."""
-        text = str(token).lower()
+        text = sys.intern(str(token).lower())  # one string per name, not one per use
         if text[:1].isdigit() or token.type == "NUMBER":
             if self.digit_name is None:
                 self.digit_name = token
@@ -364,7 +373,7 @@ class ModelBuilder(Transformer):
 
     def _atom(self, children: list[Token]) -> Atom:
         name = children[0]
-        return Atom(str(name).lower(), tuple(self._name(t) for t in children[1:]),
+        return Atom(sys.intern(str(name).lower()), tuple(self._name(t) for t in children[1:]),
                     token_span(name))
 
     # ------------------------------------------------------------------ numeric expressions
@@ -707,3 +716,97 @@ class ModelBuilder(Transformer):
     def step_delete(self, meta: Meta, children: list[Atom]) -> _Section:
         return _Section("delete", tuple(children), meta_span(meta))
 
+
+
+# ---------------------------------------------------------------------- building while parsing
+class _Pending(Tree):
+    """A reduced rule waiting to be built: lark gives a node its position (``meta``, from the
+    children it was reduced from) only after the rule's callback has returned, and the methods
+    above need it, so a node is built one reduction late, when the rule above it is reduced.
+    Only the nodes on the parser's stack are ever pending; the rest is model values."""
+
+    __slots__ = ()
+
+
+_BUILDER: ContextVar[ModelBuilder] = ContextVar("strips_apprentice_model_builder")
+
+
+_METHODS: dict[str, Callable[..., Any]] = {
+    name: value for name, value in vars(ModelBuilder).items()
+    if not name.startswith("_") and callable(value)}
+"""rule -> the function that builds it (looked up once: an attribute access per node costs)"""
+
+
+def _value(node: _Pending) -> Any:
+    """The model value of a node whose position is known."""
+    method = _METHODS.get(node.data)
+    if method is None:  # a rule without a method (none today): kept as a tree, as lark does
+        return Tree(node.data, node.children, node.meta)
+    return method(_BUILDER.get(), node.meta, node.children)
+
+
+class _Reduce:
+    """lark's callbacks for every rule (``Lark(transformer=...)`` calls ``__default__``)."""
+
+    def __default__(self, data: str, children: list[Any], meta: Any) -> _Pending:
+        if data.startswith("_"):
+            # a helper rule of `x*` or `x+`, which lark flattens into the rule above; each
+            # reduction adds one item, last: build it now (so that a list of a million atoms
+            # is a list of atoms), and the rule above finds the rest built
+            last = children[-1]
+            if type(last) is _Pending and not last.data.startswith("_"):
+                children[-1] = _value(last)
+        else:
+            for i, child in enumerate(children):
+                if type(child) is _Pending:
+                    children[i] = _value(child)
+        return _Pending(data, children)
+
+
+_REDUCE = _Reduce()  # one instance: parser() is cached by its arguments
+
+
+DEFAULT_MAX_FILE_SIZE = 100 * MB
+"""The largest source parsed unless raised (``--max-file-size``, :func:`max_file_size`), in
+characters (bytes, for ASCII): parsing holds 15 to 50 bytes of memory per byte of input and takes
+3 to 8 CPU seconds per MB (``bench/bench_parse.py``), so 100 MB is up to 5 GB and 15 minutes."""
+
+_MAX_FILE_SIZE: ContextVar[int | None] = ContextVar("strips_apprentice_max_file_size",
+                                                    default=DEFAULT_MAX_FILE_SIZE)
+
+
+@contextmanager
+def max_file_size(limit: int | None) -> Iterator[None]:
+    """Parse sources up to ``limit`` characters inside the block (``None``: no limit)."""
+    if limit is not None and limit < 1:
+        raise ValueError(f"a file size limit is a positive number of bytes, not {limit}")
+    token = _MAX_FILE_SIZE.set(limit)
+    try:
+        yield
+    finally:
+        _MAX_FILE_SIZE.reset(token)
+
+
+def check_size(path: str, text: str) -> None:
+    """Refuse ``text`` above the size limit (:func:`max_file_size`), before any work on it."""
+    limit = _MAX_FILE_SIZE.get()
+    if limit is not None and len(text) > limit:
+        raise InputFileError(
+            f"{path}: {len(text) / MB:.1f} MB, above the limit of {limit / MB:g} MB for a file "
+            f"(parsing holds up to 50 bytes of memory per byte); raise it with "
+            f"--max-file-size, e.g. --max-file-size {max(2 * limit, len(text) + MB) // MB}M, "
+            "or 0 for no limit")
+
+
+def build(source: Source, start: str) -> list[Any]:
+    """The definitions of ``source`` (a list, as the ``*_file`` methods return), built while
+    parsing from the start symbol ``start``. Raises lark's ``UnexpectedInput`` for a syntax
+    error and :class:`ModelError` for what the methods refuse, whichever comes first, and
+    :class:`InputFileError` for a source above the size limit (:func:`max_file_size`)."""
+    check_size(source.path, source.text)
+    token = _BUILDER.set(ModelBuilder(source))
+    try:
+        root = parser(transformer=_REDUCE).parse(source.text, start=start)
+        return list(_value(root))
+    finally:
+        _BUILDER.reset(token)
