@@ -42,11 +42,13 @@ def words_for(n_bits: int) -> int:
     return max(1, -(-n_bits // WORD))
 
 
-def mask(bits: frozenset[int] | set[int], n_words: int) -> np.ndarray:
-    out = np.zeros(n_words, dtype=np.uint64)
+def mask(bits: Iterable[int], n_words: int) -> np.ndarray:
+    """A new row of ``n_words`` words with exactly ``bits`` set (built as one Python integer:
+    a numpy operation per bit costs far more)."""
+    value = 0
     for bit in bits:
-        out[bit // WORD] |= np.uint64(1) << np.uint64(bit % WORD)
-    return out
+        value |= 1 << bit
+    return np.frombuffer(value.to_bytes(8 * n_words, "little"), dtype="<u8").astype(np.uint64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,21 +109,67 @@ class ConditionCompiler:
         self.static_true = static_true
         self.objects_of = objects_of
         self.n_words = n_words
+        # atoms as (predicate, args) keys: cheaper to build and hash than Atom values
+        self._bit = {(a.predicate, a.args): i for a, i in bit_of.items()}
+        self._static = {(a.predicate, a.args) for a in static_true}
+        self._masks: dict[frozenset[int], np.ndarray] = {}
+        self._plans: dict[int, tuple[Condition, _Literals | None]] = {}
+
+    def bit(self, key: tuple[str, tuple[str, ...]]) -> int:
+        """The bit of the fluent atom ``(predicate, args)``."""
+        return self._bit[key]
+
+    def mask(self, bits: frozenset[int]) -> np.ndarray:
+        """The mask of ``bits``, shared by every caller that asks for the same bits (read-only)."""
+        out = self._masks.get(bits)
+        if out is None:
+            out = self._masks[bits] = mask(bits, self.n_words)
+            out.flags.writeable = False
+        return out
 
     def compile(self, cond: Condition, binding: Mapping[str, str]) -> Compiled:
-        return self._compile(cond, dict(binding), True)
+        """``cond`` under ``binding``. A conjunction of literals (the STRIPS case) is taken
+        apart once per lifted condition and then only looked up per binding."""
+        entry = self._plans.get(id(cond))
+        if entry is None:  # keyed by id, the condition kept alive beside its plan
+            entry = self._plans[id(cond)] = (cond, _literals(cond))
+        plan = entry[1]
+        if plan is None:
+            return self._compile(cond, dict(binding), True)
+        pos: set[int] = set()
+        neg: set[int] = set()
+        for positive, predicate, args in plan:
+            if predicate is None:  # (= left right)
+                if (binding.get(args[0], args[0]) == binding.get(args[1], args[1])) != positive:
+                    return False
+                continue
+            key = (predicate, tuple([binding.get(a, a) for a in args]))
+            bit = self._bit.get(key)
+            if bit is None:
+                if (key in self._static) != positive:
+                    return False
+            elif positive:
+                pos.add(bit)
+            else:
+                neg.add(bit)
+        if pos & neg:
+            return False
+        if not pos and not neg:
+            return True
+        return self.make(pos, neg, [])
 
     def make(self, pos: set[int], neg: set[int],
              disjunctions: list[tuple[GroundCondition, ...]]) -> GroundCondition:
-        return GroundCondition(frozenset(pos), frozenset(neg), tuple(disjunctions),
-                               mask(pos, self.n_words), mask(neg, self.n_words))
+        pos_bits, neg_bits = frozenset(pos), frozenset(neg)
+        return GroundCondition(pos_bits, neg_bits, tuple(disjunctions), self.mask(pos_bits),
+                               self.mask(neg_bits))
 
     def _compile(self, cond: Condition, binding: dict[str, str], positive: bool) -> Compiled:
         if isinstance(cond, Atom):
-            atom = Atom(cond.predicate, tuple(binding.get(a, a) for a in cond.args))
-            bit = self.bit_of.get(atom)
+            key = (cond.predicate, tuple([binding.get(a, a) for a in cond.args]))
+            bit = self._bit.get(key)
             if bit is None:
-                return (atom in self.static_true) == positive
+                return (key in self._static) == positive
             return self.make({bit}, set(), []) if positive else self.make(set(), {bit}, [])
         if isinstance(cond, Equals):
             same = binding.get(cond.left, cond.left) == binding.get(cond.right, cond.right)
@@ -174,3 +222,28 @@ class ConditionCompiler:
         if len(members) == 1:
             return members[0]
         return self.make(set(), set(), [tuple(members)])
+
+
+_Literals = tuple[tuple[bool, str | None, tuple[str, ...]], ...]
+"""A conjunction of literals: (positive, predicate or None for ``=``, terms) each."""
+
+
+def _literals(cond: Condition) -> _Literals | None:
+    """``cond`` as a conjunction of literals, or None where it is not one."""
+    out: list[tuple[bool, str | None, tuple[str, ...]]] = []
+    stack = [cond]
+    while stack:
+        part = stack.pop()
+        if isinstance(part, And):
+            stack.extend(reversed(part.parts))
+            continue
+        positive = True
+        if isinstance(part, Not):
+            positive, part = False, part.body
+        if isinstance(part, Atom):
+            out.append((positive, part.predicate, part.args))
+        elif isinstance(part, Equals):
+            out.append((positive, None, (part.left, part.right)))
+        else:
+            return None
+    return tuple(out)

@@ -508,9 +508,9 @@ class _Grounder:
         if isinstance(effect, AtomEffect):
             atom = effect.atom.substitute(binding)
             adds, deletes = ({atom}, set()) if effect.positive else (set(), {atom})
-            return [(Fraction(1), [RawChange((), adds, deletes, 0.0)])]
+            return [(ONE, [RawChange((), adds, deletes, 0.0)])]
         if isinstance(effect, RewardEffect):
-            return [(Fraction(1), [RawChange((), set(), set(), effect.amount,
+            return [(ONE, [RawChange((), set(), set(), effect.amount,
                                              (self.term_of[id(effect)],))])]
         if isinstance(effect, AndEffect | UniversalEffect):
             if isinstance(effect, AndEffect):
@@ -518,9 +518,9 @@ class _Grounder:
             else:
                 parts = [self.expand(effect.effect, {**binding, **inst}, where)
                          for inst in typed_bindings(effect.parameters, self.objects_of)]
-            out: list[RawOutcome] = [(Fraction(1), [])]
+            out: list[RawOutcome] = [(ONE, [])]
             for part in parts:
-                out = [(p * q, a + b) for p, a in out for q, b in part]
+                out = [(_times(p, q), a + b) for p, a in out for q, b in part]
                 if len(out) > MAX_OUTCOMES:
                     raise GroundingError(f"{where} has more than {MAX_OUTCOMES} outcomes")
             return out
@@ -536,6 +536,25 @@ class _Grounder:
             return [(p, [_guarded(c, (guard,)) for c in changes])
                     for p, changes in self.expand(effect.effect, binding, where)]
         raise TypeError(f"not an effect: {effect!r}")
+
+    def effect_atoms(self, effect: Effect, binding: dict[str, str],
+                     out: set[tuple[str, tuple[str, ...]]]) -> None:
+        """Add to ``out`` every atom the effect may add or delete under ``binding``, as a
+        (predicate, args) key."""
+        if isinstance(effect, AtomEffect):
+            atom = effect.atom
+            out.add((atom.predicate, tuple([binding.get(a, a) for a in atom.args])))
+        elif isinstance(effect, AndEffect):
+            for part in effect.parts:
+                self.effect_atoms(part, binding, out)
+        elif isinstance(effect, ProbabilisticEffect):
+            for _, branch in effect.branches:
+                self.effect_atoms(branch, binding, out)
+        elif isinstance(effect, ConditionalEffect):
+            self.effect_atoms(effect.effect, binding, out)
+        elif isinstance(effect, UniversalEffect):
+            for inst in typed_bindings(effect.parameters, self.objects_of):
+                self.effect_atoms(effect.effect, {**binding, **inst}, out)
 
     def parts(self, effect: Effect, binding: dict[str, str], where: str,
               guards: tuple[tuple[Condition, dict[str, str]], ...] = ()) -> list[RawPart]:
@@ -559,6 +578,15 @@ class _Grounder:
             terms.append(RewardTerm(action.name, position, effect.amount))
 
 
+ONE = Fraction(1)
+
+
+def _times(p: Fraction, q: Fraction) -> Fraction:
+    """``p * q``, without the cost of a Fraction product where one of them is one (the
+    deterministic effects, nearly all of them)."""
+    return q if p is ONE else p if q is ONE else p * q
+
+
 def _guarded(change: RawChange, guards: tuple[tuple[Condition, dict[str, str]], ...]
              ) -> RawChange:
     return RawChange((*guards, *change.conditions), change.adds, change.deletes, change.reward,
@@ -568,11 +596,11 @@ def _guarded(change: RawChange, guards: tuple[tuple[Condition, dict[str, str]], 
 def joint(parts: Sequence[RawPart], where: str) -> list[RawOutcome] | None:
     """The parts' product with the guards moved onto the changes (the joint outcome
     distribution, the same in every state), or None past :data:`MAX_OUTCOMES` outcomes."""
-    out: list[RawOutcome] = [(Fraction(1), [])]
+    out: list[RawOutcome] = [(ONE, [])]
     for guards, _, outcomes in parts:
         guarded = [(q, [_guarded(c, guards) for c in b]) for q, b in outcomes] if guards \
             else outcomes
-        out = [(p * q, a + b) for p, a in out for q, b in guarded]
+        out = [(_times(p, q), a + b) for p, a in out for q, b in guarded]
         if len(out) > MAX_JOINT_OUTCOMES:
             return None
     return out
@@ -603,45 +631,60 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) ->
     preconditions and may attempt any of them.
     """
     g = _Grounder(domain, problem, prune=not keep_inapplicable)
-    raw: list[tuple[Action, dict[str, str], list[RawPart], list[RawOutcome] | None]] = []
-    effect_atoms: set[Atom] = set()
+    # first pass: the bindings and the atoms their effects touch (the fluents), as
+    # (predicate, args) keys; the effects are expanded only for the bindings whose
+    # precondition survives the fluents' compilation
+    bound: list[tuple[Action, list[Effect] | None, list[dict[str, str]]]] = []
+    effect_keys: set[tuple[str, tuple[str, ...]]] = set()
+    n_bindings = 0
     terms: list[RewardTerm] = []
     for action in domain.actions:
         g.number_terms(action, terms)
-        for binding in g.bindings(action):
-            args = tuple(binding[p.name] for p in action.parameters)
-            where = f"action ({' '.join((action.name, *args))})"
-            parts = g.parts(action.effect, binding, where)
-            for _, _, outcomes in parts:
-                for _, changes in outcomes:
-                    for change in changes:
-                        effect_atoms |= change.adds | change.deletes
-            raw.append((action, binding, parts, joint(parts, where)))
-            if len(raw) > MAX_GROUND_ACTIONS:
-                raise GroundingError(f"more than {MAX_GROUND_ACTIONS} ground actions")
-    atoms = tuple(sorted(effect_atoms, key=lambda a: (a.predicate, a.args)))
+        bindings = list(g.bindings(action))
+        n_bindings += len(bindings)
+        if n_bindings > MAX_GROUND_ACTIONS:
+            raise GroundingError(f"more than {MAX_GROUND_ACTIONS} ground actions")
+        flat = _flat_leaves(action.effect)
+        if flat is None:
+            for binding in bindings:
+                g.effect_atoms(action.effect, binding, effect_keys)
+        else:
+            lifted = [(e.atom.predicate, e.atom.args) for e in flat if isinstance(e, AtomEffect)]
+            for binding in bindings:
+                for predicate, terms_ in lifted:
+                    effect_keys.add((predicate, tuple([binding.get(t, t) for t in terms_])))
+        bound.append((action, flat, bindings))
+    atoms = tuple(Atom(predicate, args) for predicate, args in sorted(effect_keys))
     bit_of = {a: i for i, a in enumerate(atoms)}
     n_words = words_for(len(atoms))
     static_true = frozenset(a for a in g.init if a not in bit_of)
     compiler = ConditionCompiler(bit_of, static_true, g.objects_of, n_words)
+    shared_parts: dict[tuple[object, ...], EffectPart] = {}
 
     actions: list[GroundAction] = []
-    for action, binding, parts, joint_outcomes in raw:
-        pre = compiler.compile(action.precondition, binding)
-        if pre is False and not keep_inapplicable:
-            continue
-        compiled = (None if joint_outcomes is None
-                    else _compile_outcomes(joint_outcomes, compiler, bit_of, n_words))
+    for action, flat, bindings in bound:
         leaves = {id(leaf): i for i, leaf in enumerate(effect_parts(action.effect))}
-        ground_parts = []
-        for guards, leaf, part_outcomes in parts:
-            guard = compiler.conjoin([compiler.compile(c, b) for c, b in guards])
-            lifted = leaves[leaf]
-            if guard is not False:
-                ground_parts.append(EffectPart(guard, _compile_outcomes(
-                    part_outcomes, compiler, bit_of, n_words), lifted))
-        args = tuple(binding[p.name] for p in action.parameters)
-        actions.append(GroundAction(action.name, args, pre, compiled, tuple(ground_parts)))
+        for binding in bindings:
+            pre = compiler.compile(action.precondition, binding)
+            if pre is False and not keep_inapplicable:
+                continue
+            args = tuple(binding[p.name] for p in action.parameters)
+            if flat is not None:
+                actions.append(_strips_action(action, args, pre, flat, binding, compiler,
+                                              g.term_of, shared_parts))
+                continue
+            where = f"action ({' '.join((action.name, *args))})"
+            parts = g.parts(action.effect, binding, where)
+            joint_outcomes = joint(parts, where)
+            compiled = (None if joint_outcomes is None
+                        else _compile_outcomes(joint_outcomes, compiler, bit_of))
+            ground_parts = []
+            for guards, leaf, part_outcomes in parts:
+                guard = compiler.conjoin([compiler.compile(c, b) for c, b in guards])
+                if guard is not False:
+                    ground_parts.append(EffectPart(guard, _compile_outcomes(
+                        part_outcomes, compiler, bit_of), leaves[leaf]))
+            actions.append(GroundAction(action.name, args, pre, compiled, tuple(ground_parts)))
 
     goal_reward, step_reward = reward_semantics(domain, problem)
     initial = mask({bit_of[a] for a in g.init if a in bit_of}, n_words)
@@ -662,8 +705,58 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) ->
     )
 
 
+def _flat_leaves(effect: Effect) -> list[Effect] | None:
+    """The leaves of an effect that is a conjunction of atom and reward effects (the STRIPS
+    case), or None for any other effect."""
+    if all(isinstance(e, AndEffect | AtomEffect | RewardEffect) for e in walk_effect(effect)):
+        return effect_parts(effect)
+    return None
+
+
+def _strips_action(action: Action, args: tuple[str, ...], pre: Compiled, leaves: list[Effect],
+                   binding: dict[str, str], compiler: ConditionCompiler, term_of: dict[int, int],
+                   shared: dict[tuple[object, ...], EffectPart]) -> GroundAction:
+    """The ground action of a conjunctive effect without expanding it: one outcome of
+    probability 1, one deterministic part per leaf (parts equal in value shared between
+    actions, as ``shared`` keeps them)."""
+    adds: set[int] = set()
+    deletes: set[int] = set()
+    reward = 0.0
+    terms: list[int] = []
+    parts: list[EffectPart] = []
+    for lifted, leaf in enumerate(leaves):
+        if isinstance(leaf, AtomEffect):
+            atom = leaf.atom
+            bit = compiler.bit((atom.predicate, tuple([binding.get(a, a) for a in atom.args])))
+            (adds if leaf.positive else deletes).add(bit)
+            key: tuple[object, ...] = (lifted, leaf.positive, bit)
+        else:
+            assert isinstance(leaf, RewardEffect)
+            term = term_of[id(leaf)]
+            reward += leaf.amount
+            terms.append(term)
+            key = (lifted, None, term)
+        part = shared.get(key)
+        if part is None:
+            if isinstance(leaf, AtomEffect):
+                bits = frozenset((key[2],))
+                change = (Change(None, compiler.mask(bits), compiler.mask(frozenset()), 0.0,
+                                 bits, frozenset()) if leaf.positive else
+                          Change(None, compiler.mask(frozenset()), compiler.mask(bits), 0.0,
+                                 frozenset(), bits))
+            else:
+                change = Change(None, compiler.mask(frozenset()), compiler.mask(frozenset()),
+                                leaf.amount, terms=(term,))
+            part = shared[key] = EffectPart(True, (Outcome(1.0, (change,)),), lifted)
+        parts.append(part)
+    add_bits, delete_bits = frozenset(adds), frozenset(deletes)
+    base = Change(None, compiler.mask(add_bits), compiler.mask(delete_bits), reward, add_bits,
+                  delete_bits, tuple(terms))
+    return GroundAction(action.name, args, pre, (Outcome(1.0, (base,)),), tuple(parts))
+
+
 def _compile_outcomes(outcomes: Sequence[RawOutcome], compiler: ConditionCompiler,
-                      bit_of: dict[Atom, int], n_words: int) -> tuple[Outcome, ...]:
+                      bit_of: dict[Atom, int]) -> tuple[Outcome, ...]:
     result: list[Outcome] = []
     for probability, changes in outcomes:
         base_add: set[int] = set()
@@ -672,9 +765,10 @@ def _compile_outcomes(outcomes: Sequence[RawOutcome], compiler: ConditionCompile
         base_terms: list[int] = []
         conditional: list[Change] = []
         for change in changes:
-            add_bits = frozenset(bit_of[a] for a in change.adds)
-            del_bits = frozenset(bit_of[a] for a in change.deletes)
-            guard = compiler.conjoin([compiler.compile(c, b) for c, b in change.conditions])
+            add_bits = frozenset([bit_of[a] for a in change.adds])
+            del_bits = frozenset([bit_of[a] for a in change.deletes])
+            guard = (True if not change.conditions else
+                     compiler.conjoin([compiler.compile(c, b) for c, b in change.conditions]))
             if guard is False:
                 continue
             if guard is True:
@@ -683,9 +777,10 @@ def _compile_outcomes(outcomes: Sequence[RawOutcome], compiler: ConditionCompile
                 base_reward += change.reward
                 base_terms.extend(change.terms)
             else:
-                conditional.append(Change(guard, mask(add_bits, n_words), mask(del_bits, n_words),
+                conditional.append(Change(guard, compiler.mask(add_bits), compiler.mask(del_bits),
                                           change.reward, add_bits, del_bits, change.terms))
-        base = Change(None, mask(base_add, n_words), mask(base_del, n_words), base_reward,
-                      frozenset(base_add), frozenset(base_del), tuple(base_terms))
+        adds, deletes = frozenset(base_add), frozenset(base_del)
+        base = Change(None, compiler.mask(adds), compiler.mask(deletes), base_reward, adds,
+                      deletes, tuple(base_terms))
         result.append(Outcome(float(probability), (base, *conditional)))
     return tuple(result)

@@ -1,0 +1,144 @@
+"""Grounding time against pyperplan's grounder, same files, same process.
+
+    python bench/bench_grounding.py                     # tests/fixtures/corpus/ipc
+    python bench/bench_grounding.py --corpus ../shared/corpus/ipc --repeat 7
+    python bench/bench_grounding.py --scaling           # also the generated gridworlds
+
+What each side's seconds include (parsing is excluded on both sides: each file is parsed once,
+before the clock starts):
+
+- ours: ``strips_apprentice.grounding.ground(domain, problem)``: typed bindings pruned by the
+  static atoms, the fluent atoms, preconditions compiled to bit masks, effects expanded into
+  outcome distributions and their independent parts, the goal compiled;
+- pyperplan: ``pyperplan.grounding.ground(problem)`` with its defaults: static atoms, typed
+  bindings pruned by the static atoms, operators as sets of fact strings, its relevance analysis
+  (which drops operators that cannot matter for the goal; ours keeps them, so its action counts
+  can be smaller) and the removal of static facts.
+
+Seconds are the best of ``--repeat`` runs; the ratio is ours / pyperplan's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import sys
+import time
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from strips_apprentice.grounding import ground  # noqa: E402
+from strips_apprentice.language import load  # noqa: E402
+
+CORPUS = ROOT / "tests" / "fixtures" / "corpus" / "ipc"
+
+
+def best(repeat: int, run: Callable[[], Any]) -> tuple[float, Any]:
+    times, result = [], None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        result = run()
+        times.append(time.perf_counter() - start)
+    return min(times), result
+
+
+def ours(domain: Path, problem: Path, repeat: int) -> tuple[float, int]:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        loaded = load(domain, problem)
+    assert loaded.problem is not None
+    seconds, task = best(repeat, lambda: ground(loaded.domain, loaded.problem))
+    return seconds, len(task.actions)
+
+
+def pyperplan(domain: Path, problem: Path, repeat: int) -> tuple[float, int] | str:
+    try:
+        from pyperplan.grounding import ground as pp_ground
+        from pyperplan.pddl.parser import Parser
+    except ImportError:
+        return "not installed"
+    logging.disable(logging.CRITICAL)
+    try:
+        parser = Parser(str(domain), str(problem))
+        parsed = parser.parse_problem(parser.parse_domain())
+        seconds, task = best(repeat, lambda: pp_ground(parsed))
+        return seconds, len(task.operators)
+    except BaseException as error:  # noqa: BLE001 - pyperplan exits or raises on what it lacks
+        return f"refused ({type(error).__name__})"
+
+
+def tasks(corpus: Path) -> list[tuple[str, Path, Path]]:
+    out = []
+    for folder in sorted(p for p in corpus.iterdir() if (p / "domain.pddl").is_file()):
+        for problem in sorted(folder.glob("task*.pddl")):
+            out.append((f"{folder.name}/{problem.stem}", folder / "domain.pddl", problem))
+    return out
+
+
+def grounding_table(corpus: Path, repeat: int) -> list[float]:
+    print(f"grounding {corpus} (seconds, best of {repeat}; parsing excluded on both sides)")
+    print(f"{'task':<22} {'actions':>8} {'pyperplan':>10} | {'seconds':>8} {'pyperplan':>10} | "
+          f"{'ratio':>6}")
+    ratios = []
+    for name, domain, problem in tasks(corpus):
+        seconds, n = ours(domain, problem, repeat)
+        theirs = pyperplan(domain, problem, repeat)
+        if isinstance(theirs, str):
+            print(f"{name:<22} {n:>8} {theirs:>10} | {seconds:>8.4f}")
+            continue
+        ratio = seconds / max(theirs[0], 1e-9)
+        ratios.append(ratio)
+        print(f"{name:<22} {n:>8} {theirs[1]:>10} | {seconds:>8.4f} {theirs[0]:>10.4f} | "
+              f"{ratio:>6.2f}")
+    if ratios:
+        print(f"{'largest ratio':<22} {'':>8} {'':>10} | {'':>8} {'':>10} | {max(ratios):>6.2f}")
+    print()
+    return ratios
+
+
+def scaling_table(repeat: int) -> None:
+    """The generated gridworlds: grounding, then the reachable states."""
+    import tempfile
+
+    from strips_apprentice.generators import generate
+    from strips_apprentice.grounding import reachable_mdp
+    print("generated gridworld (seconds: ground, then reachable states)")
+    print(f"{'size':>5} {'actions':>9} {'ground':>8} {'states':>8} {'reach':>8}")
+    for size in (10, 20, 40, 80):
+        with tempfile.TemporaryDirectory() as folder:
+            path = Path(folder) / "grid.pddl"
+            path.write_text(generate("gridworld", size, seed=0))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                loaded = load(path)
+        assert loaded.problem is not None
+        seconds, task = best(repeat, lambda: ground(loaded.domain, loaded.problem))
+        reach, g = best(1, lambda: reachable_mdp(task))
+        print(f"{size:>5} {len(task.actions):>9} {seconds:>8.3f} {g.mdp.n_states:>8} "
+              f"{reach:>8.3f}")
+    print()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--corpus", type=Path, action="append",
+                        help=f"a folder of DOMAIN/domain.pddl and DOMAIN/task*.pddl (default "
+                             f"{CORPUS.relative_to(ROOT)}); may be repeated")
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--scaling", action="store_true", help="also the generated gridworlds")
+    args = parser.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores\n")
+    for corpus in args.corpus or [CORPUS]:
+        grounding_table(corpus, args.repeat)
+    if args.scaling:
+        scaling_table(min(args.repeat, 2))
+
+
+if __name__ == "__main__":
+    main()
