@@ -27,6 +27,7 @@ from strips_apprentice.model import (
 )
 
 WORD = 64
+_WORDS = np.dtype(np.uint64).newbyteorder("<")  # little-endian words: == np.uint64 on x86/arm
 
 
 def typed_bindings(parameters: Iterable[tuple[str, TypeRef]],
@@ -110,21 +111,32 @@ class ConditionCompiler:
         self.objects_of = objects_of
         self.n_words = n_words
         # atoms as (predicate, args) keys: cheaper to build and hash than Atom values
-        self._bit = {(a.predicate, a.args): i for a, i in bit_of.items()}
+        self.bit_of_key = {(a.predicate, a.args): i for a, i in bit_of.items()}
+        """The fluents' bits by (predicate, args) key."""
         self._static = {(a.predicate, a.args) for a in static_true}
-        self._masks: dict[frozenset[int], np.ndarray] = {}
+        self._masks: dict[frozenset[int], np.ndarray] = {frozenset(): mask((), n_words)}
+        # the masks of one bit, rows of one array built at once
+        bits = np.arange(len(bit_of))
+        self._unit = np.zeros((len(bit_of), n_words), dtype=np.uint64)
+        self._unit[bits, bits // WORD] = np.left_shift(np.uint64(1), (bits % WORD).astype(np.uint64))
+        self._unit.flags.writeable = False
+        self._masks[frozenset()].flags.writeable = False
         self._plans: dict[int, tuple[Condition, _Literals | None]] = {}
-
-    def bit(self, key: tuple[str, tuple[str, ...]]) -> int:
-        """The bit of the fluent atom ``(predicate, args)``."""
-        return self._bit[key]
 
     def mask(self, bits: frozenset[int]) -> np.ndarray:
         """The mask of ``bits``, shared by every caller that asks for the same bits (read-only)."""
         out = self._masks.get(bits)
         if out is None:
-            out = self._masks[bits] = mask(bits, self.n_words)
-            out.flags.writeable = False
+            if len(bits) == 1:
+                (bit,) = bits
+                out = self._unit[bit]
+            else:
+                value = 0
+                for bit in bits:
+                    value |= 1 << bit
+                # read-only over the bytes, no copy
+                out = np.frombuffer(value.to_bytes(8 * self.n_words, "little"), dtype=_WORDS)
+            self._masks[bits] = out
         return out
 
     def compile(self, cond: Condition, binding: Mapping[str, str]) -> Compiled:
@@ -144,7 +156,7 @@ class ConditionCompiler:
                     return False
                 continue
             key = (predicate, tuple([binding.get(a, a) for a in args]))
-            bit = self._bit.get(key)
+            bit = self.bit_of_key.get(key)
             if bit is None:
                 if (key in self._static) != positive:
                     return False
@@ -167,7 +179,7 @@ class ConditionCompiler:
     def _compile(self, cond: Condition, binding: dict[str, str], positive: bool) -> Compiled:
         if isinstance(cond, Atom):
             key = (cond.predicate, tuple([binding.get(a, a) for a in cond.args]))
-            bit = self._bit.get(key)
+            bit = self.bit_of_key.get(key)
             if bit is None:
                 return (key in self._static) == positive
             return self.make({bit}, set(), []) if positive else self.make(set(), {bit}, [])

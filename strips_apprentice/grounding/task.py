@@ -16,8 +16,9 @@ The mapping (names on the left are the lifted model's, on the right the task's):
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from fractions import Fraction
 
 import numpy as np
@@ -185,9 +186,18 @@ class GroundAction:
     args: tuple[str, ...]
     precondition: GroundCondition | bool  # a constant where no fluent decides it
     outcomes: tuple[Outcome, ...] | None
-    parts: tuple[EffectPart, ...] = ()
+    _parts: tuple[EffectPart, ...] | Callable[[], tuple[EffectPart, ...]] = ()
     _products: dict[bytes, tuple[Outcome, ...]] = field(default_factory=dict, compare=False,
                                                         repr=False)
+
+    @property
+    def parts(self) -> tuple[EffectPart, ...]:
+        """The independent parts of the effect (built on first use where the grounder left a
+        function: the factored learners need them, planning does not)."""
+        if callable(self._parts):
+            object.__setattr__(self, "_parts", self._parts())
+        assert isinstance(self._parts, tuple)
+        return self._parts
 
     @property
     def name(self) -> str:
@@ -659,19 +669,22 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) ->
     n_words = words_for(len(atoms))
     static_true = frozenset(a for a in g.init if a not in bit_of)
     compiler = ConditionCompiler(bit_of, static_true, g.objects_of, n_words)
-    shared_parts: dict[tuple[object, ...], EffectPart] = {}
+    shared_outcomes: dict[tuple[bool | None, int], tuple[Outcome, ...]] = {}
 
     actions: list[GroundAction] = []
     for action, flat, bindings in bound:
         leaves = {id(leaf): i for i, leaf in enumerate(effect_parts(action.effect))}
+        strips = None if flat is None else _StripsEffect(flat, compiler, g.term_of,
+                                                         shared_outcomes)
+        names = [p.name for p in action.parameters]
         for binding in bindings:
             pre = compiler.compile(action.precondition, binding)
             if pre is False and not keep_inapplicable:
                 continue
-            args = tuple(binding[p.name] for p in action.parameters)
-            if flat is not None:
-                actions.append(_strips_action(action, args, pre, flat, binding, compiler,
-                                              g.term_of, shared_parts))
+            args = tuple([binding[p] for p in names])
+            if strips is not None:
+                outcomes, effect_parts_ = strips.outcomes(binding)
+                actions.append(GroundAction(action.name, args, pre, outcomes, effect_parts_))
                 continue
             where = f"action ({' '.join((action.name, *args))})"
             parts = g.parts(action.effect, binding, where)
@@ -713,46 +726,70 @@ def _flat_leaves(effect: Effect) -> list[Effect] | None:
     return None
 
 
-def _strips_action(action: Action, args: tuple[str, ...], pre: Compiled, leaves: list[Effect],
-                   binding: dict[str, str], compiler: ConditionCompiler, term_of: dict[int, int],
-                   shared: dict[tuple[object, ...], EffectPart]) -> GroundAction:
-    """The ground action of a conjunctive effect without expanding it: one outcome of
-    probability 1, one deterministic part per leaf (parts equal in value shared between
-    actions, as ``shared`` keeps them)."""
-    adds: set[int] = set()
-    deletes: set[int] = set()
-    reward = 0.0
-    terms: list[int] = []
-    parts: list[EffectPart] = []
-    for lifted, leaf in enumerate(leaves):
-        if isinstance(leaf, AtomEffect):
-            atom = leaf.atom
-            bit = compiler.bit((atom.predicate, tuple([binding.get(a, a) for a in atom.args])))
-            (adds if leaf.positive else deletes).add(bit)
-            key: tuple[object, ...] = (lifted, leaf.positive, bit)
-        else:
-            assert isinstance(leaf, RewardEffect)
-            term = term_of[id(leaf)]
-            reward += leaf.amount
-            terms.append(term)
-            key = (lifted, None, term)
-        part = shared.get(key)
-        if part is None:
-            if isinstance(leaf, AtomEffect):
-                bits = frozenset((key[2],))
-                change = (Change(None, compiler.mask(bits), compiler.mask(frozenset()), 0.0,
-                                 bits, frozenset()) if leaf.positive else
-                          Change(None, compiler.mask(frozenset()), compiler.mask(bits), 0.0,
-                                 frozenset(), bits))
+class _StripsEffect:
+    """A conjunctive effect grounded without expansion: one outcome of probability 1 and one
+    deterministic part per leaf. Parts equal in value are shared between the ground actions of
+    one task."""
+
+    def __init__(self, leaves: list[Effect], compiler: ConditionCompiler,
+                 term_of: dict[int, int],
+                 shared_outcomes: dict[tuple[bool | None, int], tuple[Outcome, ...]]) -> None:
+        self.compiler = compiler
+        self.bit_of = compiler.bit_of_key
+        # (lifted index, positive or None for a reward, predicate, terms, reward, term)
+        self.leaves: list[tuple[int, bool | None, str, tuple[str, ...], float, int]] = [
+            (i, leaf.positive, leaf.atom.predicate, leaf.atom.args, 0.0, -1)
+            if isinstance(leaf, AtomEffect) else
+            (i, None, "", (), leaf.amount, term_of[id(leaf)])  # type: ignore[attr-defined]
+            for i, leaf in enumerate(leaves)]
+        self.shared: dict[tuple[int, int], EffectPart] = {}
+        self.shared_outcomes = shared_outcomes
+
+    def outcomes(self, binding: dict[str, str]
+                 ) -> tuple[tuple[Outcome, ...], Callable[[], tuple[EffectPart, ...]]]:
+        """The joint outcomes under ``binding``, and a function that builds the parts."""
+        bit_of = self.bit_of
+        adds: set[int] = set()
+        deletes: set[int] = set()
+        reward = 0.0
+        terms: list[int] = []
+        values: list[int] = []  # per leaf, its bit or reward term
+        for _, positive, predicate, args, amount, term in self.leaves:
+            if positive is None:
+                reward += amount
+                terms.append(term)
+                values.append(term)
             else:
-                change = Change(None, compiler.mask(frozenset()), compiler.mask(frozenset()),
-                                leaf.amount, terms=(term,))
-            part = shared[key] = EffectPart(True, (Outcome(1.0, (change,)),), lifted)
-        parts.append(part)
-    add_bits, delete_bits = frozenset(adds), frozenset(deletes)
-    base = Change(None, compiler.mask(add_bits), compiler.mask(delete_bits), reward, add_bits,
-                  delete_bits, tuple(terms))
-    return GroundAction(action.name, args, pre, (Outcome(1.0, (base,)),), tuple(parts))
+                bit = bit_of[(predicate, tuple([binding.get(a, a) for a in args]))]
+                (adds if positive else deletes).add(bit)
+                values.append(bit)
+        mask, add_bits, delete_bits = self.compiler.mask, frozenset(adds), frozenset(deletes)
+        base = Change(None, mask(add_bits), mask(delete_bits), reward, add_bits, delete_bits,
+                      tuple(terms))
+        return (Outcome(1.0, (base,)),), partial(self.parts, values)
+
+    def parts(self, values: list[int]) -> tuple[EffectPart, ...]:
+        out = []
+        for (lifted, positive, _, _, amount, _), value in zip(self.leaves, values, strict=True):
+            part = self.shared.get((lifted, value))
+            if part is None:
+                part = self.shared[(lifted, value)] = self._part(lifted, positive, value, amount)
+            out.append(part)
+        return tuple(out)
+
+    def _part(self, lifted: int, positive: bool | None, value: int, amount: float
+              ) -> EffectPart:
+        outcomes = self.shared_outcomes.get((positive, value))
+        if outcomes is None:
+            mask, none, bits = self.compiler.mask, frozenset[int](), frozenset((value,))
+            if positive is None:
+                change = Change(None, mask(none), mask(none), amount, terms=(value,))
+            elif positive:
+                change = Change(None, mask(bits), mask(none), 0.0, bits, none)
+            else:
+                change = Change(None, mask(none), mask(bits), 0.0, none, bits)
+            outcomes = self.shared_outcomes[(positive, value)] = (Outcome(1.0, (change,)),)
+        return EffectPart(True, outcomes, lifted)
 
 
 def _compile_outcomes(outcomes: Sequence[RawOutcome], compiler: ConditionCompiler,
