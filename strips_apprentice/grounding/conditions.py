@@ -118,7 +118,8 @@ class ConditionCompiler:
         # the masks of one bit, rows of one array built at once
         bits = np.arange(len(bit_of))
         self._unit = np.zeros((len(bit_of), n_words), dtype=np.uint64)
-        self._unit[bits, bits // WORD] = np.left_shift(np.uint64(1), (bits % WORD).astype(np.uint64))
+        self._unit[bits, bits // WORD] = np.left_shift(np.uint64(1),
+                                                       (bits % WORD).astype(np.uint64))
         self._unit.flags.writeable = False
         self._masks[frozenset()].flags.writeable = False
         self._plans: dict[int, tuple[Condition, _Literals | None]] = {}

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
-from functools import partial
 from fractions import Fraction
+from functools import partial
 
 import numpy as np
 
@@ -354,9 +354,11 @@ class _Grounder:
         parents = domain.type_parents()
         self.objects_of_cache: dict[TypeRef, tuple[str, ...]] = {}
         self.parents = parents
+        # every action's sub-effects, walked once
+        self.sub_effects = {id(a): list(walk_effect(a.effect)) for a in domain.actions}
         changed: set[str] = set()
-        for action in domain.actions:
-            for e in walk_effect(action.effect):
+        for effects in self.sub_effects.values():
+            for e in effects:
                 if isinstance(e, AtomEffect):
                     changed.add(e.atom.predicate)
         self.fluent_predicates = frozenset(changed)
@@ -401,6 +403,9 @@ class _Grounder:
                 positive.append(body)
             elif isinstance(body, Atom | Equals):
                 later.append((body, value))
+        if not positive and not later:  # nothing static to prune by
+            yield from self._product(params, domains, {})
+            return
         order = self._join_order(params, domains, positive)
         position = {p: i for i, p in enumerate(order)}
         # per step: the candidate sets, from each static atom holding this parameter
@@ -473,6 +478,8 @@ class _Grounder:
 
     def _join_order(self, params: list[str], domains: dict[str, tuple[str, ...]],
                     atoms: list[Atom]) -> list[str]:
+        if not atoms or len(params) < 2:
+            return sorted(params, key=lambda p: len(domains[p]))  # as below, stable
         order: list[str] = []
         left = list(params)
         while left:
@@ -582,7 +589,7 @@ class _Grounder:
 
     def number_terms(self, action: Action, terms: list[RewardTerm]) -> None:
         """Give each reward effect of ``action`` its index in ``terms`` (appended)."""
-        rewards = [e for e in walk_effect(action.effect) if isinstance(e, RewardEffect)]
+        rewards = [e for e in self.sub_effects[id(action)] if isinstance(e, RewardEffect)]
         for position, effect in enumerate(rewards):
             self.term_of[id(effect)] = len(terms)
             terms.append(RewardTerm(action.name, position, effect.amount))
@@ -654,7 +661,7 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) ->
         n_bindings += len(bindings)
         if n_bindings > MAX_GROUND_ACTIONS:
             raise GroundingError(f"more than {MAX_GROUND_ACTIONS} ground actions")
-        flat = _flat_leaves(action.effect)
+        flat = _flat_leaves(action.effect, g.sub_effects[id(action)])
         if flat is None:
             for binding in bindings:
                 g.effect_atoms(action.effect, binding, effect_keys)
@@ -718,10 +725,10 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) ->
     )
 
 
-def _flat_leaves(effect: Effect) -> list[Effect] | None:
+def _flat_leaves(effect: Effect, sub_effects: list[Effect]) -> list[Effect] | None:
     """The leaves of an effect that is a conjunction of atom and reward effects (the STRIPS
     case), or None for any other effect."""
-    if all(isinstance(e, AndEffect | AtomEffect | RewardEffect) for e in walk_effect(effect)):
+    if all(isinstance(e, AndEffect | AtomEffect | RewardEffect) for e in sub_effects):
         return effect_parts(effect)
     return None
 

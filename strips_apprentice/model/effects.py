@@ -100,19 +100,19 @@ Effect = (AtomEffect | RewardEffect | AndEffect | ProbabilisticEffect | OneOfEff
 
 
 def walk_effect(effect: Effect) -> Iterator[Effect]:
-    """Every sub-effect, the effect itself first."""
-    yield effect
-    if isinstance(effect, AndEffect):
-        for part in effect.parts:
-            yield from walk_effect(part)
-    elif isinstance(effect, ProbabilisticEffect):
-        for _, branch in effect.branches:
-            yield from walk_effect(branch)
-    elif isinstance(effect, OneOfEffect):
-        for branch in effect.branches:
-            yield from walk_effect(branch)
-    elif isinstance(effect, ConditionalEffect | UniversalEffect):
-        yield from walk_effect(effect.effect)
+    """Every sub-effect, the effect itself first (depth first, parts in order)."""
+    stack = [effect]
+    while stack:
+        effect = stack.pop()
+        yield effect
+        if isinstance(effect, AndEffect):
+            stack.extend(reversed(effect.parts))
+        elif isinstance(effect, ProbabilisticEffect):
+            stack.extend(branch for _, branch in reversed(effect.branches))
+        elif isinstance(effect, OneOfEffect):
+            stack.extend(reversed(effect.branches))
+        elif isinstance(effect, ConditionalEffect | UniversalEffect):
+            stack.append(effect.effect)
 
 
 def effect_parts(effect: Effect) -> list[Effect]:
