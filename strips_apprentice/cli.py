@@ -42,6 +42,7 @@ from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_te
 from strips_apprentice.errors import InputFileError, LanguageWarning, StripsApprenticeError
 from strips_apprentice.generators import GENERATORS
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
+from strips_apprentice.grounding.task import MAX_GROUND_ACTIONS
 from strips_apprentice.language import Loaded, load, load_teacher
 from strips_apprentice.language.writer import write_condition
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
@@ -144,6 +145,9 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--seed", type=_seed, default=0, help="seed of the simulations (default 0)")
     solve.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES,
                        help=f"stop when more states are reachable (default {DEFAULT_MAX_STATES:,})")
+    solve.add_argument("--max-actions", type=_positive(int), default=MAX_GROUND_ACTIONS,
+                       metavar="N", help="refuse, before grounding, a problem with more ground "
+                                         f"actions (default {MAX_GROUND_ACTIONS:,})")
     solve.add_argument("--format", choices=("text", "json"), default="text")
     solve.add_argument("--export-graph", type=Path, metavar="FILE",
                        help="also write the reachable state graph as GraphML (networkx)")
@@ -288,7 +292,8 @@ def _check_horizon(args: argparse.Namespace) -> None:
 def cmd_solve(args: argparse.Namespace) -> int:
     report = solve_problem(args.domain, args.problem, gamma=args.gamma, horizon=args.horizon,
                            epsilon=args.epsilon, max_states=args.max_states,
-                           planner=args.planner, heuristic=args.heuristic,
+                           max_actions=args.max_actions, planner=args.planner,
+                           heuristic=args.heuristic,
                            dead_ends=DeadEnds(args.dead_ends, args.dead_end_penalty),
                            seed=args.seed)
     if args.export_graph is not None:

@@ -29,6 +29,7 @@ from strips_apprentice.grounding import (
     reachable_mdp,
 )
 from strips_apprentice.grounding.successors import Successors
+from strips_apprentice.grounding.task import MAX_GROUND_ACTIONS
 from strips_apprentice.language import Loaded, load
 from strips_apprentice.model import Problem
 from strips_apprentice.planning import Rollouts, Solution, simulate, solve
@@ -110,7 +111,8 @@ def _vi(task: GroundTask, g: float, h: float, epsilon: float, max_states: int,
 def solve_problem(domain: str | Path, problem: str | Path | None = None, *,
                   gamma: float | None = None, horizon: float | None = None,
                   epsilon: float = DEFAULT_EPSILON,
-                  max_states: int = DEFAULT_MAX_STATES, planner: str = "auto",
+                  max_states: int = DEFAULT_MAX_STATES,
+                  max_actions: int = MAX_GROUND_ACTIONS, planner: str = "auto",
                   heuristic: str = "hmax", dead_ends: DeadEnds | None = None,
                   seed: int = 0) -> SolveReport:
     """Load (paths or shipped names), ground, and solve with ``planner`` (module docstring).
@@ -126,7 +128,7 @@ def solve_problem(domain: str | Path, problem: str | Path | None = None, *,
     ssp = g == 1 and math.isinf(h)
     dead_ends = (dead_ends or DeadEnds()) if ssp else None
     parsed = time.perf_counter()
-    task = ground(loaded.domain, the_problem)
+    task = ground(loaded.domain, the_problem, max_actions=max_actions)
     grounded = time.perf_counter()
     seconds = {"parse": parsed - start, "ground": grounded - parsed}
     chosen = planner

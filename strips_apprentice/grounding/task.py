@@ -16,6 +16,7 @@ The mapping (names on the left are the lifted model's, on the right the task's):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -343,6 +344,96 @@ def reward_semantics(domain: Domain, problem: Problem) -> tuple[float, float]:
     return 0.0, step
 
 
+class _Enough(Exception):
+    """Raised inside a count that has passed its limit."""
+
+
+@dataclass
+class _Join:
+    """The static join of one action's parameters (see :meth:`_Grounder.bindings`)."""
+
+    order: list[str]
+    domains: dict[str, tuple[str, ...]]
+    steps: list[list[tuple[tuple[str, ...], dict[tuple[str, ...], set[str]]]]]
+    checks: list[list[tuple[Atom | Equals, bool]]]
+    init: frozenset[Atom]
+    empty: bool
+    """A ground static atom of the precondition is false: no binding at all."""
+    typed: list[set[str]] = field(init=False)
+    """Per step, the objects of its parameter's type."""
+
+    def __post_init__(self) -> None:
+        self.typed = [set(self.domains[v]) for v in self.order]
+
+    def holds(self, binding: dict[str, str], depth: int) -> bool:
+        for body, value in self.checks[depth]:
+            if isinstance(body, Atom):
+                truth = body.substitute(binding) in self.init
+            else:
+                truth = binding.get(body.left, body.left) == binding.get(body.right, body.right)
+            if truth != value:
+                return False
+        return True
+
+    def candidates(self, binding: dict[str, str], depth: int) -> Iterable[str]:
+        """The objects of the parameter bound at ``depth`` that agree with every static atom
+        (not yet filtered by type)."""
+        var = self.order[depth]
+        found: set[str] | None = None
+        for before, index in self.steps[depth]:
+            allowed = index.get(tuple(binding[v] for v in before))
+            if not allowed:
+                return ()
+            found = allowed if found is None else found & allowed
+        return self.domains[var] if found is None else found
+
+    def extend(self, binding: dict[str, str], depth: int) -> Iterable[dict[str, str]]:
+        """Every binding extending ``binding`` (the same dict, changed in place)."""
+        if self.empty or not self.holds(binding, depth):
+            return
+        if depth == len(self.order):
+            yield binding
+            return
+        var, typed = self.order[depth], self.typed[depth]
+        for obj in self.candidates(binding, depth):
+            if obj in typed:
+                binding[var] = obj
+                yield from self.extend(binding, depth + 1)
+        binding.pop(var, None)
+
+    def count(self, limit: int) -> int:
+        if self.empty:
+            return 0
+        n = 0
+        last, typed = len(self.order) - 1, self.typed
+
+        def walk(binding: dict[str, str], depth: int) -> None:
+            nonlocal n
+            if not self.holds(binding, depth):
+                return
+            if depth > last:
+                n += 1
+            elif depth == last and not self.checks[depth + 1]:
+                candidates = self.candidates(binding, depth)
+                n += (len(candidates) if candidates is self.domains[self.order[depth]]
+                      else sum(1 for o in candidates if o in typed[depth]))
+            else:
+                var = self.order[depth]
+                for obj in self.candidates(binding, depth):
+                    if obj in typed[depth]:
+                        binding[var] = obj
+                        walk(binding, depth + 1)
+                binding.pop(var, None)
+            if n > limit:
+                raise _Enough
+
+        try:
+            walk({}, 0)
+        except _Enough:
+            return limit + 1
+        return n
+
+
 class _Grounder:
     def __init__(self, domain: Domain, problem: Problem, prune: bool = True) -> None:
         self.prune = prune
@@ -388,9 +479,37 @@ class _Grounder:
         are checked once their last variable is bound."""
         params = [p.name for p in action.parameters]
         domains = {p.name: self.objects_of(p.type) for p in action.parameters}
-        if not self.prune:
+        join = self._join(action, params, domains)
+        if join is None:
             yield from self._product(params, domains, {})
             return
+        found: list[tuple[int, ...]] = []
+        rank = {p: {o: i for i, o in enumerate(domains[p])} for p in params}  # also: typed
+        for binding in join.extend({}, 0):
+            found.append(tuple(rank[p][binding[p]] for p in params))
+        found.sort()
+        for key in found:
+            yield {p: domains[p][i] for p, i in zip(params, key, strict=True)}
+
+    def count(self, action: Action, limit: int) -> tuple[int, bool]:
+        """How many bindings :meth:`bindings` yields, without building them, and whether that
+        is exact: the typed product where nothing static prunes (exact); else the join, with
+        the candidates of its last parameter counted, not bound, where no check waits for it,
+        stopped at ``limit + 1`` (then not exact)."""
+        params = [p.name for p in action.parameters]
+        domains = {p.name: self.objects_of(p.type) for p in action.parameters}
+        upper = math.prod(len(d) for d in domains.values())
+        join = self._join(action, params, domains) if upper > limit else None
+        if join is None:
+            return upper, True  # at most ``limit`` where the join was not asked for
+        n = join.count(limit)
+        return n, n <= limit
+
+    def _join(self, action: Action, params: list[str], domains: dict[str, tuple[str, ...]]
+              ) -> _Join | None:
+        """The join of :meth:`bindings`, or None where the bindings are the typed product."""
+        if not self.prune:
+            return None
         positive: list[Atom] = []
         later: list[tuple[Atom | Equals, bool]] = []
         for part in conjuncts(action.precondition):
@@ -404,18 +523,17 @@ class _Grounder:
             elif isinstance(body, Atom | Equals):
                 later.append((body, value))
         if not positive and not later:  # nothing static to prune by
-            yield from self._product(params, domains, {})
-            return
+            return None
         order = self._join_order(params, domains, positive)
         position = {p: i for i, p in enumerate(order)}
         # per step: the candidate sets, from each static atom holding this parameter
         steps: list[list[tuple[tuple[str, ...], dict[tuple[str, ...], set[str]]]]] = [
             [] for _ in order]
+        empty = False
         for atom in positive:
             variables = [a for a in dict.fromkeys(atom.args) if a in position]
             if not variables:
-                if atom not in self.init:
-                    return
+                empty = empty or atom not in self.init
                 continue
             for var in variables:
                 before = tuple(v for v in variables if position[v] < position[var])
@@ -425,45 +543,7 @@ class _Grounder:
             terms = body.args if isinstance(body, Atom) else (body.left, body.right)
             depth = max((position[t] + 1 for t in terms if t in position), default=0)
             checks[depth].append((body, value))
-
-        def holds(binding: dict[str, str], depth: int) -> bool:
-            for body, value in checks[depth]:
-                if isinstance(body, Atom):
-                    truth = body.substitute(binding) in self.init
-                else:
-                    truth = binding.get(body.left, body.left) == binding.get(body.right,
-                                                                             body.right)
-                if truth != value:
-                    return False
-            return True
-
-        found: list[tuple[int, ...]] = []
-        rank = {p: {o: i for i, o in enumerate(domains[p])} for p in params}  # also: typed
-
-        def extend(binding: dict[str, str], depth: int) -> None:
-            if not holds(binding, depth):
-                return
-            if depth == len(order):
-                found.append(tuple(rank[p][binding[p]] for p in params))
-                return
-            var = order[depth]
-            candidates: set[str] | None = None
-            for before, index in steps[depth]:
-                allowed = index.get(tuple(binding[v] for v in before))
-                if not allowed:
-                    return
-                candidates = allowed if candidates is None else candidates & allowed
-            typed = rank[var]
-            for obj in domains[var] if candidates is None else candidates:
-                if obj in typed:
-                    binding[var] = obj
-                    extend(binding, depth + 1)
-            binding.pop(var, None)
-
-        extend({}, 0)
-        found.sort()
-        for key in found:
-            yield {p: domains[p][i] for p, i in zip(params, key, strict=True)}
+        return _Join(order, domains, steps, checks, self.init, empty)
 
     def _product(self, params: list[str], domains: dict[str, tuple[str, ...]],
                  binding: dict[str, str]) -> Iterable[dict[str, str]]:
@@ -502,13 +582,14 @@ class _Grounder:
         if cached is not None:
             return cached
         index: dict[tuple[str, ...], set[str]] = {}
+        terms = [(term, is_variable(term)) for term in atom.args]
         for fact in self.init_by_predicate.get(atom.predicate, ()):
-            if len(fact.args) != len(atom.args):
+            if len(fact.args) != len(terms):
                 continue
             value: dict[str, str] = {}
             agrees = True
-            for term, obj in zip(atom.args, fact.args, strict=True):
-                if not is_variable(term):
+            for (term, variable), obj in zip(terms, fact.args):  # noqa: B905 - same length
+                if not variable:
                     agrees = term == obj
                 elif value.setdefault(term, obj) != obj:
                     agrees = False
@@ -640,33 +721,36 @@ RawPart = tuple[tuple[tuple[Condition, dict[str, str]], ...], int, list[RawOutco
 """(guards, id of the lifted leaf effect, the leaf's outcomes)"""
 
 
-def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) -> GroundTask:
+def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False,
+           max_actions: int = MAX_GROUND_ACTIONS) -> GroundTask:
     """Ground a checked domain and problem (see the module docstring for the mapping).
 
     With ``keep_inapplicable`` every typed binding of every action is kept, its precondition
     compiled but nothing pruned: the ground actions of a learning agent, which is not told the
     preconditions and may attempt any of them.
+
+    A problem with more than ``max_actions`` bindings (typed, pruned by the static atoms) is
+    refused before any is built: the bindings are counted first (:meth:`_Grounder.count`).
     """
     g = _Grounder(domain, problem, prune=not keep_inapplicable)
+    _check_size(g, domain, problem, max_actions)
     # first pass: the bindings and the atoms their effects touch (the fluents), as
     # (predicate, args) keys; the effects are expanded only for the bindings whose
     # precondition survives the fluents' compilation
     bound: list[tuple[Action, list[Effect] | None, list[dict[str, str]]]] = []
     effect_keys: set[tuple[str, tuple[str, ...]]] = set()
-    n_bindings = 0
     terms: list[RewardTerm] = []
     for action in domain.actions:
         g.number_terms(action, terms)
         bindings = list(g.bindings(action))
-        n_bindings += len(bindings)
-        if n_bindings > MAX_GROUND_ACTIONS:
-            raise GroundingError(f"more than {MAX_GROUND_ACTIONS} ground actions")
-        flat = _flat_leaves(action.effect, g.sub_effects[id(action)])
+        sub_effects = g.sub_effects[id(action)]
+        flat = _unguarded_leaves(sub_effects, action.effect)
         if flat is None:
             for binding in bindings:
                 g.effect_atoms(action.effect, binding, effect_keys)
         else:
-            lifted = [(e.atom.predicate, e.atom.args) for e in flat if isinstance(e, AtomEffect)]
+            lifted = {(e.atom.predicate, e.atom.args) for e in sub_effects
+                      if isinstance(e, AtomEffect)}
             for binding in bindings:
                 for predicate, terms_ in lifted:
                     effect_keys.add((predicate, tuple([binding.get(t, t) for t in terms_])))
@@ -676,22 +760,24 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) ->
     n_words = words_for(len(atoms))
     static_true = frozenset(a for a in g.init if a not in bit_of)
     compiler = ConditionCompiler(bit_of, static_true, g.objects_of, n_words)
-    shared_outcomes: dict[tuple[bool | None, int], tuple[Outcome, ...]] = {}
+    shared: dict[tuple[int, bool | None, int], EffectPart] = {}
 
     actions: list[GroundAction] = []
     for action, flat, bindings in bound:
         leaves = {id(leaf): i for i, leaf in enumerate(effect_parts(action.effect))}
-        strips = None if flat is None else _StripsEffect(flat, compiler, g.term_of,
-                                                         shared_outcomes)
+        template: _LiftedEffect | None = None
         names = [p.name for p in action.parameters]
         for binding in bindings:
             pre = compiler.compile(action.precondition, binding)
             if pre is False and not keep_inapplicable:
                 continue
             args = tuple([binding[p] for p in names])
-            if strips is not None:
-                outcomes, effect_parts_ = strips.outcomes(binding)
-                actions.append(GroundAction(action.name, args, pre, outcomes, effect_parts_))
+            if flat is not None:
+                if template is None:
+                    where = f"action ({' '.join((action.name, *args))})"  # as any other
+                    template = _LiftedEffect(g, flat, compiler, where, shared)
+                outcomes, lazy_parts = template.outcomes(binding)
+                actions.append(GroundAction(action.name, args, pre, outcomes, lazy_parts))
                 continue
             where = f"action ({' '.join((action.name, *args))})"
             parts = g.parts(action.effect, binding, where)
@@ -725,78 +811,104 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) ->
     )
 
 
-def _flat_leaves(effect: Effect, sub_effects: list[Effect]) -> list[Effect] | None:
-    """The leaves of an effect that is a conjunction of atom and reward effects (the STRIPS
-    case), or None for any other effect."""
-    if all(isinstance(e, AndEffect | AtomEffect | RewardEffect) for e in sub_effects):
+def _check_size(g: _Grounder, domain: Domain, problem: Problem, max_actions: int) -> None:
+    """Refuse, before building any, a problem whose actions have more than ``max_actions``
+    bindings in all, naming the action schema with the most."""
+    counts: list[tuple[int, bool, Action]] = []
+    total = 0
+    for action in domain.actions:
+        n, exact = g.count(action, max(max_actions - total, 0))
+        counts.append((n, exact, action))
+        total += n
+        if total > max_actions:
+            break
+    if total <= max_actions:
+        return
+    n, exact, action = max(counts, key=lambda c: c[0])
+    line = f" (line {action.span.line} of the domain)" if action.span is not None else ""
+    raise GroundingError(
+        f"problem '{problem.name}' has more than {max_actions:,} ground actions, counted "
+        f"before building any: action '{action.name}'{line} alone has "
+        f"{'' if exact else 'more than '}{n - (not exact):,}; raise the bound with "
+        "--max-actions N (max_actions= in the library) or solve a smaller problem")
+
+
+def _unguarded_leaves(sub_effects: list[Effect], effect: Effect) -> list[Effect] | None:
+    """The leaves of an effect without ``when`` and ``forall`` (its parts are the same for
+    every binding), or None for any other effect."""
+    if all(isinstance(e, AndEffect | AtomEffect | RewardEffect | ProbabilisticEffect)
+           for e in sub_effects):
         return effect_parts(effect)
     return None
 
 
-class _StripsEffect:
-    """A conjunctive effect grounded without expansion: one outcome of probability 1 and one
-    deterministic part per leaf. Parts equal in value are shared between the ground actions of
-    one task."""
+_Key = tuple[str, tuple[str, ...]]
+_Plan = tuple[float, list[_Key], list[_Key], float, tuple[int, ...]]
+"""A lifted outcome: probability, the atoms it adds and deletes (lifted, as (predicate, args)
+keys), its reward and reward terms."""
 
-    def __init__(self, leaves: list[Effect], compiler: ConditionCompiler,
-                 term_of: dict[int, int],
-                 shared_outcomes: dict[tuple[bool | None, int], tuple[Outcome, ...]]) -> None:
+
+class _LiftedEffect:
+    """An effect without ``when`` and ``forall``, expanded once for its action schema: its
+    outcomes and its parts' outcomes are the same lifted distributions for every binding, only
+    their atoms are substituted per binding. The deterministic parts of one atom or one reward
+    equal in value are shared between the ground actions of one task."""
+
+    def __init__(self, grounder: _Grounder, leaves: list[Effect], compiler: ConditionCompiler,
+                 where: str, shared: dict[tuple[int, bool | None, int], EffectPart]) -> None:
         self.compiler = compiler
         self.bit_of = compiler.bit_of_key
-        # (lifted index, positive or None for a reward, predicate, terms, reward, term)
-        self.leaves: list[tuple[int, bool | None, str, tuple[str, ...], float, int]] = [
-            (i, leaf.positive, leaf.atom.predicate, leaf.atom.args, 0.0, -1)
-            if isinstance(leaf, AtomEffect) else
-            (i, None, "", (), leaf.amount, term_of[id(leaf)])  # type: ignore[attr-defined]
-            for i, leaf in enumerate(leaves)]
-        self.shared: dict[tuple[int, int], EffectPart] = {}
-        self.shared_outcomes = shared_outcomes
+        self.shared = shared
+        self.term_of = grounder.term_of
+        lifted = [grounder.expand(leaf, {}, where) for leaf in leaves]
+        self.leaves = [(i, leaf, [self._plan(o) for o in outcomes])
+                       for i, (leaf, outcomes) in enumerate(zip(leaves, lifted, strict=True))]
+        outcomes = joint([((), i, o) for i, o in enumerate(lifted)], where)
+        self.joint = None if outcomes is None else [self._plan(o) for o in outcomes]
+
+    @staticmethod
+    def _plan(outcome: RawOutcome) -> _Plan:
+        probability, changes = outcome
+        adds = [(a.predicate, a.args) for c in changes for a in c.adds]
+        deletes = [(a.predicate, a.args) for c in changes for a in c.deletes]
+        return (float(probability), adds, deletes, sum(c.reward for c in changes),
+                tuple(t for c in changes for t in c.terms))
+
+    def _outcome(self, plan: _Plan, binding: dict[str, str]) -> Outcome:
+        bit_of, mask = self.bit_of, self.compiler.mask
+        probability, adds, deletes, reward, terms = plan
+        add_bits = frozenset([bit_of[(p, tuple([binding.get(a, a) for a in args]))]
+                              for p, args in adds])
+        delete_bits = frozenset([bit_of[(p, tuple([binding.get(a, a) for a in args]))]
+                                 for p, args in deletes])
+        return Outcome(probability, (Change(None, mask(add_bits), mask(delete_bits), reward,
+                                            add_bits, delete_bits, terms),))
 
     def outcomes(self, binding: dict[str, str]
-                 ) -> tuple[tuple[Outcome, ...], Callable[[], tuple[EffectPart, ...]]]:
-        """The joint outcomes under ``binding``, and a function that builds the parts."""
-        bit_of = self.bit_of
-        adds: set[int] = set()
-        deletes: set[int] = set()
-        reward = 0.0
-        terms: list[int] = []
-        values: list[int] = []  # per leaf, its bit or reward term
-        for _, positive, predicate, args, amount, term in self.leaves:
-            if positive is None:
-                reward += amount
-                terms.append(term)
-                values.append(term)
-            else:
-                bit = bit_of[(predicate, tuple([binding.get(a, a) for a in args]))]
-                (adds if positive else deletes).add(bit)
-                values.append(bit)
-        mask, add_bits, delete_bits = self.compiler.mask, frozenset(adds), frozenset(deletes)
-        base = Change(None, mask(add_bits), mask(delete_bits), reward, add_bits, delete_bits,
-                      tuple(terms))
-        return (Outcome(1.0, (base,)),), partial(self.parts, values)
+                 ) -> tuple[tuple[Outcome, ...] | None, Callable[[], tuple[EffectPart, ...]]]:
+        """The joint outcomes under ``binding`` (None past :data:`MAX_JOINT_OUTCOMES`), and a
+        function that builds the parts."""
+        joint_outcomes = (None if self.joint is None else
+                          tuple([self._outcome(plan, binding) for plan in self.joint]))
+        return joint_outcomes, partial(self.parts, binding)
 
-    def parts(self, values: list[int]) -> tuple[EffectPart, ...]:
+    def parts(self, binding: dict[str, str]) -> tuple[EffectPart, ...]:
         out = []
-        for (lifted, positive, _, _, amount, _), value in zip(self.leaves, values, strict=True):
-            part = self.shared.get((lifted, value))
+        for lifted, leaf, plans in self.leaves:
+            key: tuple[int, bool | None, int] | None = None
+            if isinstance(leaf, AtomEffect):
+                atom = leaf.atom
+                key = (lifted, leaf.positive,
+                       self.bit_of[(atom.predicate, tuple([binding.get(a, a) for a in atom.args]))])
+            elif isinstance(leaf, RewardEffect):
+                key = (lifted, None, self.term_of[id(leaf)])
+            part = None if key is None else self.shared.get(key)
             if part is None:
-                part = self.shared[(lifted, value)] = self._part(lifted, positive, value, amount)
+                part = EffectPart(True, tuple([self._outcome(p, binding) for p in plans]), lifted)
+                if key is not None:
+                    self.shared[key] = part
             out.append(part)
         return tuple(out)
-
-    def _part(self, lifted: int, positive: bool | None, value: int, amount: float
-              ) -> EffectPart:
-        outcomes = self.shared_outcomes.get((positive, value))
-        if outcomes is None:
-            mask, none, bits = self.compiler.mask, frozenset[int](), frozenset((value,))
-            if positive is None:
-                change = Change(None, mask(none), mask(none), amount, terms=(value,))
-            elif positive:
-                change = Change(None, mask(bits), mask(none), 0.0, bits, none)
-            else:
-                change = Change(None, mask(none), mask(bits), 0.0, none, bits)
-            outcomes = self.shared_outcomes[(positive, value)] = (Outcome(1.0, (change,)),)
-        return EffectPart(True, outcomes, lifted)
 
 
 def _compile_outcomes(outcomes: Sequence[RawOutcome], compiler: ConditionCompiler,
