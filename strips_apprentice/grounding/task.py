@@ -413,10 +413,8 @@ class _Join:
                 return
             if depth > last:
                 n += 1
-            elif depth == last and not self.checks[depth + 1]:
-                candidates = self.candidates(binding, depth)
-                n += (len(candidates) if candidates is self.domains[self.order[depth]]
-                      else sum(1 for o in candidates if o in typed[depth]))
+            elif depth == last and all(isinstance(b, Equals) for b, _ in self.checks[depth + 1]):
+                n += self._count_last(binding, typed[depth])
             else:
                 var = self.order[depth]
                 for obj in self.candidates(binding, depth):
@@ -432,6 +430,32 @@ class _Join:
         except _Enough:
             return limit + 1
         return n
+
+    def _count_last(self, binding: dict[str, str], typed: set[str]) -> int:
+        """The values of the last parameter that complete ``binding``, counted: its candidates
+        of its type, less those its (in)equalities exclude (the only checks left for it)."""
+        var = self.order[-1]
+        candidates = self.candidates(binding, len(self.order) - 1)
+        required: set[str] | None = None
+        excluded: set[str] = set()
+        for body, value in self.checks[-1]:
+            assert isinstance(body, Equals)
+            left, right = (binding.get(t, t) for t in (body.left, body.right))
+            if body.left == var and body.right == var:
+                if not value:
+                    return 0
+                continue
+            other = right if body.left == var else left
+            if value:
+                required = {other} if required is None else required & {other}
+            else:
+                excluded.add(other)
+        if required is not None:
+            return sum(1 for o in required - excluded if o in typed and o in set(candidates))
+        if candidates is self.domains[var]:
+            return len(candidates) - sum(1 for o in excluded if o in typed)
+        return sum(1 for o in candidates if o in typed) - sum(
+            1 for o in excluded if o in typed and o in candidates)
 
 
 class _Grounder:
@@ -491,6 +515,10 @@ class _Grounder:
         for key in found:
             yield {p: domains[p][i] for p, i in zip(params, key, strict=True)}
 
+    def upper_bound(self, action: Action) -> int:
+        """The typed product: at least as many as :meth:`bindings` yields."""
+        return math.prod(len(self.objects_of(p.type)) for p in action.parameters)
+
     def count(self, action: Action, limit: int) -> tuple[int, bool]:
         """How many bindings :meth:`bindings` yields, without building them, and whether that
         is exact: the typed product where nothing static prunes (exact); else the join, with
@@ -498,10 +526,9 @@ class _Grounder:
         stopped at ``limit + 1`` (then not exact)."""
         params = [p.name for p in action.parameters]
         domains = {p.name: self.objects_of(p.type) for p in action.parameters}
-        upper = math.prod(len(d) for d in domains.values())
-        join = self._join(action, params, domains) if upper > limit else None
+        join = self._join(action, params, domains)
         if join is None:
-            return upper, True  # at most ``limit`` where the join was not asked for
+            return math.prod(len(d) for d in domains.values()), True
         n = join.count(limit)
         return n, n <= limit
 
@@ -814,6 +841,8 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False,
 def _check_size(g: _Grounder, domain: Domain, problem: Problem, max_actions: int) -> None:
     """Refuse, before building any, a problem whose actions have more than ``max_actions``
     bindings in all, naming the action schema with the most."""
+    if sum(g.upper_bound(a) for a in domain.actions) <= max_actions:
+        return
     counts: list[tuple[int, bool, Action]] = []
     total = 0
     for action in domain.actions:
