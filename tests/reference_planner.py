@@ -37,6 +37,7 @@ from strips_apprentice.model import (
     AtomEffect,
     Condition,
     ConditionalEffect,
+    DerivedPredicate,
     Domain,
     Effect,
     Equals,
@@ -82,10 +83,13 @@ class ReferenceModel:
         for typed in (*domain.constants, *problem.objects):
             self.type_of.setdefault(typed.name, typed.type)
         self.parent_of: dict[str, str] = {t.name: t.type for t in domain.types}
-        self.initial_state: State = frozenset((a.predicate, *a.args) for a in problem.init)
+        self.strata = _strata(domain)
+        self.initial_state: State = self.derive(frozenset((a.predicate, *a.args)
+                                                          for a in problem.init))
         self.goal_reward, self.step_reward = self._rewards()
         self.changed_predicates = {e.atom.predicate for a in domain.actions
                                    for e in _effects(a.effect) if isinstance(e, AtomEffect)}
+        self.changed_predicates |= {a.name for a in domain.derived}
         self.ground_actions = [
             (action, binding)
             for action in domain.actions
@@ -111,6 +115,24 @@ class ReferenceModel:
         names = [name for name, _ in parameters]
         for values in itertools.product(*(self.objects(t) for _, t in parameters)):
             yield dict(zip(names, values, strict=True))
+
+    # ------------------------------------------------------------------ derived predicates
+    def derive(self, state: State) -> State:
+        """``state`` with its derived atoms recomputed: stratum by stratum (lowest first), each
+        stratum's axioms applied until nothing new holds (the least fixpoint)."""
+        derived = {a.name for a in self.domain.derived}
+        state = frozenset(atom for atom in state if atom[0] not in derived)
+        for stratum in self.strata:
+            while True:
+                new = {(axiom.name, *binding.values())
+                       for axiom in stratum
+                       for binding in self.instances(tuple((p.name, p.type)
+                                                           for p in axiom.parameters))
+                       if self.holds(axiom.condition, binding, state)}
+                if new <= state:
+                    break
+                state = state | new
+        return state
 
     # ------------------------------------------------------------------ rewards
     def _rewards(self) -> tuple[float, float]:
@@ -203,7 +225,7 @@ class ReferenceModel:
             for o in outcomes:
                 if o.probability == 0:
                     continue
-                after = (state - o.deletes) | o.adds
+                after = self.derive((state - o.deletes) | o.adds)
                 reward = o.reward + self.step_reward + (self.goal_reward if self.is_goal(after)
                                                          else 0.0)
                 merged[after, reward] = merged.get((after, reward), Fraction(0)) + o.probability
@@ -290,6 +312,42 @@ def optimal_value(domain: Domain, problem: Problem, horizon: int, gamma: float =
 
 
 # ---------------------------------------------------------------------- small pieces
+def _strata(domain: Domain) -> list[list[DerivedPredicate]]:
+    """The axioms grouped by stratum number, lowest first: a predicate's stratum is at least
+    that of each derived predicate it uses, and above that of each it uses under negation."""
+    names = {a.name for a in domain.derived}
+    level = dict.fromkeys(names, 0)
+    for _ in range(len(names) + 1):
+        changed = False
+        for axiom in domain.derived:
+            for used, positive in _polarities(axiom.condition, True):
+                if used in names:
+                    least = level[used] + (0 if positive else 1)
+                    if level[axiom.name] < least:
+                        level[axiom.name], changed = least, True
+        if not changed:
+            break
+    else:
+        raise ValueError("derived predicates not stratifiable")
+    return [[a for a in domain.derived if level[a.name] == k]
+            for k in sorted(set(level.values()))]
+
+
+def _polarities(cond: Condition, positive: bool) -> Iterator[tuple[str, bool]]:
+    if isinstance(cond, Atom):
+        yield cond.predicate, positive
+    elif isinstance(cond, Not):
+        yield from _polarities(cond.body, not positive)
+    elif isinstance(cond, And | Or):
+        for part in cond.parts:
+            yield from _polarities(part, positive)
+    elif isinstance(cond, Imply):
+        yield from _polarities(cond.antecedent, not positive)
+        yield from _polarities(cond.consequent, positive)
+    elif isinstance(cond, Exists | Forall):
+        yield from _polarities(cond.body, positive)
+
+
 def _product(parts: list[list[RawOutcome]]) -> list[RawOutcome]:
     out = [NO_CHANGE]
     for part in parts:

@@ -26,6 +26,7 @@ import numpy as np
 
 from strips_apprentice.errors import GroundingError
 from strips_apprentice.grounding.conditions import (
+    WORD,
     Compiled,
     ConditionCompiler,
     GroundCondition,
@@ -54,6 +55,7 @@ from strips_apprentice.model import (
     is_variable,
 )
 from strips_apprentice.model.effects import effect_parts, walk_effect
+from strips_apprentice.model.structure import derived_strata
 
 MAX_OUTCOMES = 4096
 """Outcomes one ground action may have in one state after expanding nested probabilistic
@@ -92,6 +94,8 @@ class Outcome:
 
     probability: float
     changes: tuple[Change, ...]
+    axioms: Axioms | None = None
+    """The recursive derived predicates, re-evaluated in every next state (None: none)."""
 
     @property
     def unconditional(self) -> Change:
@@ -105,7 +109,9 @@ class Outcome:
         """Next states and rewards for every row of ``states``: delete first, then add."""
         base = self.changes[0]
         if not self.is_conditional:
-            return (states & ~base.delete) | base.add, np.full(len(states), base.reward)
+            nexts = (states & ~base.delete) | base.add
+            return (nexts if self.axioms is None else self.axioms.close(nexts),
+                    np.full(len(states), base.reward))
         delete = np.broadcast_to(base.delete, states.shape).copy()
         add = np.broadcast_to(base.add, states.shape).copy()
         reward = np.full(len(states), base.reward)
@@ -115,7 +121,8 @@ class Outcome:
             delete[holds] |= change.delete
             add[holds] |= change.add
             reward[holds] += change.reward
-        return (states & ~delete) | add, reward
+        nexts = (states & ~delete) | add
+        return nexts if self.axioms is None else self.axioms.close(nexts), reward
 
     def term_counts(self, states: np.ndarray, n_terms: int) -> np.ndarray:
         """(N, n_terms): how often each reward term fires in this outcome, per state row."""
@@ -128,6 +135,40 @@ class Outcome:
             for term in change.terms:
                 counts[holds, term] += 1
         return counts
+
+
+@dataclass(frozen=True, eq=False)
+class Axioms:
+    """Recursive derived predicates (PDDL 2.2 axioms) grounded: their atoms have bits of the
+    state like the fluents (``mask``), and :meth:`close` recomputes them from the rest of the
+    state. ``strata`` holds, stratum by stratum (each after those it uses), the ground rules
+    ``(head bit, body)``: a derived atom holds iff the body of one of its rules does, in the
+    least fixpoint of its stratum; a body reads lower strata (already closed) and, positively
+    only, its own."""
+
+    strata: tuple[tuple[tuple[int, GroundCondition | bool], ...], ...]
+    mask: np.ndarray
+
+    def close(self, states: np.ndarray) -> np.ndarray:
+        """The rows of ``states`` with their derived bits recomputed (a new array)."""
+        states = states & ~self.mask
+        for rules in self.strata:
+            # naive iteration to the least fixpoint, vectorised over the rows: each round
+            # adds every head whose body holds; it stops when a round adds nothing
+            changed = True
+            while changed:
+                changed = False
+                for head, body in rules:
+                    word, bit = divmod(head, WORD)
+                    flag = np.uint64(1) << np.uint64(bit)
+                    missing = (states[:, word] & flag) == 0
+                    if not missing.any():
+                        continue
+                    new = missing if body is True else missing & body.holds(states)
+                    if new.any():
+                        states[new, word] |= flag
+                        changed = True
+        return states
 
 
 def product(parts: Sequence[tuple[Outcome, ...]], n_words: int) -> tuple[Outcome, ...]:
@@ -148,8 +189,9 @@ def product(parts: Sequence[tuple[Outcome, ...]], n_words: int) -> tuple[Outcome
                         frozenset().union(*(c.add_bits for c in base)),
                         frozenset().union(*(c.delete_bits for c in base)),
                         tuple(t for c in base for t in c.terms))
+        axioms = next((o.axioms for outcomes in parts for o in outcomes), None)
         result.append(Outcome(probability, (merged, *(c for c in changes
-                                                      if c.condition is not None))))
+                                                      if c.condition is not None)), axioms))
     return tuple(result)
 
 
@@ -283,6 +325,8 @@ class GroundTask:
     step_reward: float
     bit_of: dict[Atom, int] = field(repr=False)
     reward_terms: tuple[RewardTerm, ...] = ()
+    axioms: Axioms | None = None
+    """The recursive derived predicates (their atoms are among ``atoms``); None: none."""
 
     @property
     def n_words(self) -> int:
@@ -305,7 +349,8 @@ class GroundTask:
             if atom not in self.bit_of:
                 raise GroundingError(f"{atom} is not a fluent atom of this task")
             bits.add(self.bit_of[atom])
-        return mask(bits, self.n_words)
+        state = mask(bits, self.n_words)
+        return state if self.axioms is None else self.axioms.close(state[None, :])[0]
 
 
 @dataclass(frozen=True)
@@ -476,7 +521,8 @@ class _Grounder:
             for e in effects:
                 if isinstance(e, AtomEffect):
                     changed.add(e.atom.predicate)
-        self.fluent_predicates = frozenset(changed)
+        # derived atoms change with the state: never pruned against the initial state
+        self.fluent_predicates = frozenset(changed | {a.name for a in domain.derived})
         self.init = frozenset(problem.init)
         self.term_of: dict[int, int] = {}  # id of a lifted reward effect -> its term
         self.init_by_predicate: dict[str, list[Atom]] = {}
@@ -782,6 +828,10 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False,
                 for predicate, terms_ in lifted:
                     effect_keys.add((predicate, tuple([binding.get(t, t) for t in terms_])))
         bound.append((action, flat, bindings))
+    for axiom in domain.derived:  # the derived atoms, as the axioms' parameters allow
+        for binding in typed_bindings([(p.name, p.type) for p in axiom.parameters],
+                                      g.objects_of):
+            effect_keys.add((axiom.name, tuple(binding.values())))
     atoms = tuple(Atom(predicate, args) for predicate, args in sorted(effect_keys))
     bit_of = {a: i for i, a in enumerate(atoms)}
     n_words = words_for(len(atoms))
@@ -819,8 +869,13 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False,
                         part_outcomes, compiler, bit_of), leaves[leaf]))
             actions.append(GroundAction(action.name, args, pre, compiled, tuple(ground_parts)))
 
+    axioms = _ground_axioms(domain, g, compiler)
+    if axioms is not None:
+        actions = [_with_axioms(a, axioms) for a in actions]
     goal_reward, step_reward = reward_semantics(domain, problem)
     initial = mask({bit_of[a] for a in g.init if a in bit_of}, n_words)
+    if axioms is not None:
+        initial = axioms.close(initial[None, :])[0]
     return GroundTask(
         domain=domain,
         problem=problem,
@@ -835,7 +890,39 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False,
         step_reward=step_reward,
         bit_of=bit_of,
         reward_terms=tuple(terms),
+        axioms=axioms,
     )
+
+
+def _ground_axioms(domain: Domain, g: _Grounder, compiler: ConditionCompiler) -> Axioms | None:
+    """The recursive derived predicates that lowering left as axioms, grounded in strata."""
+    if not domain.derived:
+        return None
+    strata = []
+    heads: set[int] = set()
+    for names in derived_strata(domain.derived):
+        rules = []
+        for axiom in (a for a in domain.derived if a.name in names):
+            params = [(p.name, p.type) for p in axiom.parameters]
+            for binding in typed_bindings(params, g.objects_of):
+                body = compiler.compile(axiom.condition, binding)
+                head = compiler.bit_of_key[(axiom.name, tuple(binding[p] for p, _ in params))]
+                heads.add(head)
+                if body is not False:
+                    rules.append((head, body))
+        strata.append(tuple(rules))
+    return Axioms(tuple(strata), mask(heads, compiler.n_words))
+
+
+def _with_axioms(action: GroundAction, axioms: Axioms) -> GroundAction:
+    """The action with the axioms re-evaluated after each of its outcomes."""
+    def outcomes(os: tuple[Outcome, ...]) -> tuple[Outcome, ...]:
+        return tuple(Outcome(o.probability, o.changes, axioms) for o in os)
+
+    return GroundAction(action.schema, action.args, action.precondition,
+                        None if action.outcomes is None else outcomes(action.outcomes),
+                        tuple(EffectPart(p.guard, outcomes(p.outcomes), p.lifted)
+                              for p in action.parts))
 
 
 def _check_size(g: _Grounder, domain: Domain, problem: Problem, max_actions: int) -> None:

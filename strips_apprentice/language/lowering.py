@@ -6,8 +6,12 @@ effects). The rules, stated once (the README's semantics section repeats them):
 
 - **derived predicates** (PDDL 2.2 axioms): a non-recursive axiom is its definition, so every use
   of a derived atom is replaced by the disjunction of its axioms' conditions (bound variables
-  renamed apart). Stratified programs without recursion are exactly these; a recursive axiom (a
-  predicate that depends on itself) is refused with its location.
+  renamed apart). Recursive ones (a predicate that depends on itself, through others or not) stay
+  axioms, their bodies with the non-recursive ones replaced: the grounder evaluates them in every
+  state, stratum by stratum, as the least fixpoint of each stratum (a stratum is a set of
+  predicates that depend on each other). Negation may apply only to a lower stratum: a program
+  where a predicate depends negatively on its own stratum is not stratifiable and is refused
+  with the location of the axiom and the cycle.
 - **oneof** (FOND, ``:non-deterministic``): planned as if each branch had probability ``1/n``, with
   a warning once per file. The choice is the environment's in the standard; a strong-cyclic or
   worst-case planner over the same ground model is the alternative FOND users expect, not built.
@@ -90,6 +94,7 @@ from strips_apprentice.model import (
 from strips_apprentice.model.conditions import walk
 from strips_apprentice.model.effects import walk_effect
 from strips_apprentice.model.numeric import evaluate, function_terms
+from strips_apprentice.model.structure import derived_strata
 
 _COMPARE: dict[str, Callable[[Fraction, Fraction], bool]] = {
     "<": lambda a, b: a < b, "<=": lambda a, b: a <= b, "=": lambda a, b: a == b,
@@ -225,42 +230,85 @@ def _expand_derived(domain: Domain, source: Source
             return type(cond)(cond.parameters, substitute(cond.body), cond.span)
         return cond
 
-    for name in _axiom_order(axioms, source):
-        definitions[name] = [replace(a, condition=substitute(a.condition)) for a in axioms[name]]
-    derived = set(axioms)
+    recursive: list[DerivedPredicate] = []
+    for names in _axiom_strata(axioms, source):
+        if len(names) == 1 and not _depends_on(axioms[names[0]], set(names)):
+            definitions[names[0]] = [replace(a, condition=substitute(a.condition))
+                                     for a in axioms[names[0]]]
+        else:
+            recursive.extend(replace(a, condition=substitute(a.condition))
+                             for name in names for a in axioms[name])
+    inlined = set(definitions)
     lowered = _map_actions(domain, substitute)
-    return replace(lowered, derived=(), predicates=tuple(
-        p for p in domain.predicates if p.name not in derived)), substitute
+    return replace(lowered, derived=tuple(recursive), predicates=tuple(
+        p for p in domain.predicates if p.name not in inlined)), substitute
+
+
+def _depends_on(axioms: list[DerivedPredicate], names: set[str]) -> bool:
+    return any(used in names for a in axioms for used in _uses(a.condition))
 
 
 def _uses(cond: Condition) -> Iterable[str]:
     return (c.predicate for c in walk(cond) if isinstance(c, Atom))
 
 
-def _axiom_order(axioms: dict[str, list[DerivedPredicate]], source: Source) -> list[str]:
-    """The derived predicates, each after those its axioms use; a cycle is refused."""
-    order: list[str] = []
-    state: dict[str, int] = {}  # 1: being visited, 2: done
+def _polarities(cond: Condition, positive: bool = True) -> Iterable[tuple[str, bool]]:
+    """(predicate, whether it occurs positively) for every atom of ``cond``."""
+    if isinstance(cond, Atom):
+        yield cond.predicate, positive
+    elif isinstance(cond, Not):
+        yield from _polarities(cond.body, not positive)
+    elif isinstance(cond, And | Or):
+        for part in cond.parts:
+            yield from _polarities(part, positive)
+    elif isinstance(cond, Imply):
+        yield from _polarities(cond.antecedent, not positive)
+        yield from _polarities(cond.consequent, positive)
+    elif isinstance(cond, Exists | Forall):
+        yield from _polarities(cond.body, positive)
 
-    def visit(name: str, path: list[str]) -> None:
-        if state.get(name) == 2:
-            return
-        if state.get(name) == 1:
-            cycle = " -> ".join([*path[path.index(name):], name])
-            raise ModelError(f"derived predicate '{name}' is recursive ({cycle}): only "
-                             "non-recursive axioms are supported", source.location(
-                                 axioms[name][0].span))
-        state[name] = 1
-        for axiom in axioms[name]:
-            for used in _uses(axiom.condition):
-                if used in axioms:
-                    visit(used, [*path, name])
-        state[name] = 2
-        order.append(name)
 
-    for name in axioms:
-        visit(name, [])
-    return order
+def _axiom_strata(axioms: dict[str, list[DerivedPredicate]], source: Source
+                  ) -> list[list[str]]:
+    """The derived predicates in strata (:func:`derived_strata`); a predicate used under
+    negation within its own stratum is refused."""
+    strata = derived_strata([a for group in axioms.values() for a in group])
+    uses = {name: sorted({u for a in group for u in _uses(a.condition) if u in axioms})
+            for name, group in axioms.items()}
+    for stratum in strata:
+        members = set(stratum)
+        for name in stratum:
+            for axiom in axioms[name]:
+                for used, positive in _polarities(axiom.condition):
+                    if used in members and not positive:
+                        cycle = " -> ".join(_path(uses, name, used, members) + [name])
+                        raise ModelError(
+                            f"derived predicates not stratifiable: '{name}' depends on the "
+                            f"negation of '{used}', which depends on '{name}' ({cycle}); "
+                            "negation may only apply to a lower stratum", source.location(
+                                axiom.span))
+    return strata
+
+
+def _path(uses: dict[str, list[str]], start: str, via: str, members: set[str]) -> list[str]:
+    """``start``, then a shortest chain of uses from ``via`` back to ``start`` (in one
+    stratum)."""
+    previous: dict[str, str] = {}
+    queue = [via]
+    seen = {via}
+    while queue:
+        name = queue.pop(0)
+        if name == start:
+            break
+        for used in uses[name]:
+            if used in members and used not in seen:
+                seen.add(used)
+                previous[used] = name
+                queue.append(used)
+    chain = [start]
+    while chain[-1] != via:
+        chain.append(previous[chain[-1]])
+    return [start, *reversed(chain[1:])] if len(chain) > 1 else [start]
 
 
 # ---------------------------------------------------------------------- numeric fluents

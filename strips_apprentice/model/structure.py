@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
-from strips_apprentice.model.conditions import FALSE, TRUE, Atom, Condition
+from strips_apprentice.model.conditions import FALSE, TRUE, Atom, Condition, walk
 from strips_apprentice.model.effects import AndEffect, Effect
 from strips_apprentice.model.numeric import FunctionTerm
 from strips_apprentice.model.span import Span
@@ -58,6 +59,43 @@ class DerivedPredicate:
     parameters: tuple[TypedName, ...]
     condition: Condition
     span: Span | None = field(default=None, compare=False, repr=False)
+
+
+def derived_strata(axioms: Sequence[DerivedPredicate]) -> list[list[str]]:
+    """The derived predicates in strata: the strongly connected components of "an axiom of
+    one uses the other", each after those it uses (members in the order of their first axiom).
+    A stratum of one predicate that does not use itself is non-recursive."""
+    order = list(dict.fromkeys(a.name for a in axioms))
+    uses: dict[str, list[str]] = {name: [] for name in order}
+    for axiom in axioms:
+        for cond in walk(axiom.condition):
+            if isinstance(cond, Atom) and cond.predicate in uses \
+                    and cond.predicate not in uses[axiom.name]:
+                uses[axiom.name].append(cond.predicate)
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    strata: list[list[str]] = []
+
+    def connect(name: str) -> None:  # Tarjan's: a component comes out after those it uses
+        index[name] = low[name] = len(index)
+        stack.append(name)
+        for used in uses[name]:
+            if used not in index:
+                connect(used)
+                low[name] = min(low[name], low[used])
+            elif used in stack:
+                low[name] = min(low[name], index[used])
+        if low[name] == index[name]:
+            component: list[str] = []
+            while not component or component[-1] != name:
+                component.append(stack.pop())
+            strata.append(sorted(component, key=order.index))
+
+    for name in order:
+        if name not in index:
+            connect(name)
+    return strata
 
 
 @dataclass(frozen=True, slots=True)
