@@ -2,7 +2,7 @@
 
     python bench/bench_grounding.py                     # tests/fixtures/corpus/ipc
     python bench/bench_grounding.py --corpus ../shared/corpus/ipc --repeat 7
-    python bench/bench_grounding.py --scaling           # also the generated gridworlds
+    python bench/bench_grounding.py --scaling 40 80     # also generated gridworlds
 
 What each side's seconds include (parsing is excluded on both sides: each file is parsed once,
 before the clock starts):
@@ -102,26 +102,30 @@ def grounding_table(corpus: Path, repeat: int) -> list[float]:
     return ratios
 
 
-def scaling_table(repeat: int) -> None:
-    """The generated gridworlds: grounding, then the reachable states."""
+def scaling_table(sizes: list[int]) -> None:
+    """The generated gridworlds (4 ground actions per cell): parsing, grounding, and the
+    reachable states (one run each)."""
     import tempfile
 
-    from strips_apprentice.generators import generate
+    import numpy as np
+
+    from strips_apprentice.generators import GENERATORS
     from strips_apprentice.grounding import reachable_mdp
-    print("generated gridworld (seconds: ground, then reachable states)")
-    print(f"{'size':>5} {'actions':>9} {'ground':>8} {'states':>8} {'reach':>8}")
-    for size in (10, 20, 40, 80):
+    print("generated gridworld (seconds, one run each)")
+    print(f"{'size':>5} {'actions':>9} {'parse':>8} {'ground':>8} {'states':>8} {'reach':>8}")
+    for size in sizes:
         with tempfile.TemporaryDirectory() as folder:
             path = Path(folder) / "grid.pddl"
-            path.write_text(generate("gridworld", size, seed=0))
+            path.write_text(GENERATORS["gridworld"](size, np.random.default_rng(0)))
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                loaded = load(path)
-        assert loaded.problem is not None
-        seconds, task = best(repeat, lambda: ground(loaded.domain, loaded.problem))
-        reach, g = best(1, lambda: reachable_mdp(task))
-        print(f"{size:>5} {len(task.actions):>9} {seconds:>8.3f} {g.mdp.n_states:>8} "
-              f"{reach:>8.3f}")
+                parse, loaded = best(1, lambda p=path: load("gridworld", p))
+        problem = loaded.problem
+        assert problem is not None
+        seconds, task = best(1, lambda d=loaded.domain, p=problem: ground(d, p))
+        reach, g = best(1, lambda t=task: reachable_mdp(t))
+        print(f"{size:>5} {len(task.actions):>9} {parse:>8.2f} {seconds:>8.2f} "
+              f"{g.mdp.n_states:>8} {reach:>8.2f}")
     print()
 
 
@@ -131,13 +135,14 @@ def main() -> None:
                         help=f"a folder of DOMAIN/domain.pddl and DOMAIN/task*.pddl (default "
                              f"{CORPUS.relative_to(ROOT)}); may be repeated")
     parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--scaling", action="store_true", help="also the generated gridworlds")
+    parser.add_argument("--scaling", type=int, nargs="*", metavar="SIZE",
+                        help="also the generated gridworlds of these sizes (default 10 20 40 80)")
     args = parser.parse_args()
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores\n")
     for corpus in args.corpus or [CORPUS]:
         grounding_table(corpus, args.repeat)
-    if args.scaling:
-        scaling_table(min(args.repeat, 2))
+    if args.scaling is not None:
+        scaling_table(args.scaling or [10, 20, 40, 80])
 
 
 if __name__ == "__main__":

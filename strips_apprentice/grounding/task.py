@@ -183,11 +183,10 @@ def product(parts: Sequence[tuple[Outcome, ...]], n_words: int) -> tuple[Outcome
     result = []
     for probability, changes in joint:
         base = [c for c in changes if c.condition is None]
-        add = np.bitwise_or.reduce([c.add for c in base] + [np.zeros(n_words, np.uint64)])
-        delete = np.bitwise_or.reduce([c.delete for c in base] + [np.zeros(n_words, np.uint64)])
-        merged = Change(None, add, delete, sum(c.reward for c in base),
-                        frozenset().union(*(c.add_bits for c in base)),
-                        frozenset().union(*(c.delete_bits for c in base)),
+        add_bits = frozenset().union(*(c.add_bits for c in base))
+        delete_bits = frozenset().union(*(c.delete_bits for c in base))
+        merged = Change(None, mask(add_bits, n_words), mask(delete_bits, n_words),
+                        sum(c.reward for c in base), add_bits, delete_bits,
                         tuple(t for c in base for t in c.terms))
         axioms = next((o.axioms for outcomes in parts for o in outcomes), None)
         result.append(Outcome(probability, (merged, *(c for c in changes
@@ -304,10 +303,36 @@ class GroundAction:
         rewards = np.zeros((len(states), k))
         for i, outcomes in enumerate(groups):
             rows = np.flatnonzero(inverse == i)
-            for o, outcome in enumerate(outcomes):
-                nexts[rows, o], rewards[rows, o] = outcome.apply(states[rows])
-                probs[rows, o] = outcome.probability
+            n = len(outcomes)
+            nexts[rows, :n], rewards[rows, :n] = _apply_all(outcomes, states[rows])
+            probs[rows, :n] = [o.probability for o in outcomes]
         return nexts, probs, rewards
+
+
+def _apply_all(outcomes: Sequence[Outcome], states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every outcome applied to every row at once: next rows ``(n, K, W)`` and reward effects
+    ``(n, K)``, as :meth:`Outcome.apply` gives them one outcome at a time (each distinct
+    condition of a conditional change evaluated once)."""
+    n, k = len(states), len(outcomes)
+    delete = np.repeat(np.stack([o.changes[0].delete for o in outcomes])[None], n, axis=0)
+    add = np.repeat(np.stack([o.changes[0].add for o in outcomes])[None], n, axis=0)
+    reward = np.repeat(np.array([[o.changes[0].reward for o in outcomes]]), n, axis=0)
+    holds: dict[int, np.ndarray] = {}
+    for j, outcome in enumerate(outcomes):
+        for change in outcome.changes[1:]:
+            assert change.condition is not None
+            key = id(change.condition)
+            if key not in holds:
+                holds[key] = change.condition.holds(states)
+            rows = holds[key]
+            delete[rows, j] |= change.delete
+            add[rows, j] |= change.add
+            reward[rows, j] += change.reward
+    nexts = (states[:, None, :] & ~delete) | add
+    axioms = outcomes[0].axioms if k else None
+    if axioms is not None:
+        nexts = axioms.close(nexts.reshape(n * k, -1)).reshape(n, k, -1)
+    return nexts, reward
 
 
 @dataclass(frozen=True, eq=False)
