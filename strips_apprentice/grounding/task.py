@@ -471,14 +471,19 @@ class _Join:
                 yield from self.extend(binding, depth + 1)
         binding.pop(var, None)
 
-    def count(self, limit: int) -> int:
+    def count(self, limit: int, steps: int | None = None) -> int:
+        """The bindings, counted up to ``limit + 1``; with ``steps``, -1 past that many
+        partial bindings visited."""
         if self.empty:
             return 0
-        n = 0
+        n = visited = 0
         last, typed = len(self.order) - 1, self.typed
 
         def walk(binding: dict[str, str], depth: int) -> None:
-            nonlocal n
+            nonlocal n, visited
+            visited += 1
+            if steps is not None and visited > steps:
+                raise _Enough
             if not self.holds(binding, depth):
                 return
             if depth > last:
@@ -498,7 +503,7 @@ class _Join:
         try:
             walk({}, 0)
         except _Enough:
-            return limit + 1
+            return limit + 1 if steps is None or visited <= steps else -1
         return n
 
     def _count_last(self, binding: dict[str, str], typed: set[str]) -> int:
@@ -590,16 +595,20 @@ class _Grounder:
         """The typed product: at least as many as :meth:`bindings` yields."""
         return math.prod(len(self.objects_of(p.type)) for p in action.parameters)
 
-    def count(self, action: Action, limit: int) -> tuple[int, bool]:
+    def count(self, action: Action, limit: int, steps: int | None = None) -> tuple[int, bool]:
         """How many bindings :meth:`bindings` yields, without building them, and whether that
         is exact: the typed product where nothing static prunes (exact); else the join, with
         the candidates of its last parameter counted, not bound, where no check waits for it,
-        stopped at ``limit + 1`` (then not exact)."""
+        stopped at ``limit + 1`` (then not exact). With ``steps``, the count goes on past the
+        limit for at most that many partial bindings: exact if it ends, else ``(-1, False)``."""
         params = [p.name for p in action.parameters]
         domains = {p.name: self.objects_of(p.type) for p in action.parameters}
         join = self._join(action, params, domains)
         if join is None:
             return math.prod(len(d) for d in domains.values()), True
+        if steps is not None:
+            n = join.count(math.inf, steps)  # type: ignore[arg-type]
+            return n, n >= 0
         n = join.count(limit)
         return n, n <= limit
 
@@ -966,6 +975,9 @@ def _check_size(g: _Grounder, domain: Domain, problem: Problem, max_actions: int
     if total <= max_actions:
         return
     n, exact, action = max(counts, key=lambda c: c[0])
+    if not exact:  # name the count where it takes no more than a bounded walk of the join
+        total, done = g.count(action, max_actions, steps=max_actions)
+        n, exact = (total, True) if done else (n, False)
     line = f" (line {action.span.line} of the domain)" if action.span is not None else ""
     raise GroundingError(
         f"problem '{problem.name}' has more than {max_actions:,} ground actions, counted "

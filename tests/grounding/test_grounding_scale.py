@@ -127,14 +127,14 @@ def test_the_bound_is_a_parameter(tmp_path: Path) -> None:
 
 
 def test_solve_refuses_a_huge_problem_at_once(tmp_path: Path) -> None:
-    """Before the count, 1,500 blocks (9 M typed bindings) built two million ground actions
+    """Before the count, 1,500 blocks (9 M bindings) built two million ground actions
     for minutes before the error; now the count refuses it before grounding."""
     path = blocksworld_file(tmp_path, 1500)
     result = subprocess.run([sys.executable, "-m", "strips_apprentice", "solve", "blocksworld",
                              str(path)], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert result.returncode == 1, result.stderr
     assert "more than 2,000,000 ground actions" in result.stderr
-    assert "alone has more than 2,000,000" in result.stderr and "--max-actions" in result.stderr
+    assert "alone has 2,250,000" in result.stderr and "--max-actions" in result.stderr
     assert "Traceback" not in result.stderr
     small = subprocess.run([sys.executable, "-m", "strips_apprentice", "solve", "blocksworld",
                             "p3", "--max-actions", "5"], cwd=ROOT, capture_output=True,
