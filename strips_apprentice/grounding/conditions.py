@@ -44,12 +44,17 @@ def words_for(n_bits: int) -> int:
 
 
 def mask(bits: Iterable[int], n_words: int) -> np.ndarray:
-    """A new row of ``n_words`` words with exactly ``bits`` set (built as one Python integer:
-    a numpy operation per bit costs far more)."""
+    """A new row of ``n_words`` words with exactly ``bits`` set."""
+    return _row(bits, n_words).astype(np.uint64)
+
+
+def _row(bits: Iterable[int], n_words: int) -> np.ndarray:
+    """The row of ``bits``, read-only over the bytes of one Python integer (a numpy operation
+    per bit costs far more)."""
     value = 0
     for bit in bits:
         value |= 1 << bit
-    return np.frombuffer(value.to_bytes(8 * n_words, "little"), dtype="<u8").astype(np.uint64)
+    return np.frombuffer(value.to_bytes(8 * n_words, "little"), dtype=_WORDS)
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,14 +119,13 @@ class ConditionCompiler:
         self.bit_of_key = {(a.predicate, a.args): i for a, i in bit_of.items()}
         """The fluents' bits by (predicate, args) key."""
         self._static = {(a.predicate, a.args) for a in static_true}
-        self._masks: dict[frozenset[int], np.ndarray] = {frozenset(): mask((), n_words)}
+        self._masks: dict[frozenset[int], np.ndarray] = {frozenset(): _row((), n_words)}
         # the masks of one bit, rows of one array built at once
         bits = np.arange(len(bit_of))
         self._unit = np.zeros((len(bit_of), n_words), dtype=np.uint64)
         self._unit[bits, bits // WORD] = np.left_shift(np.uint64(1),
                                                        (bits % WORD).astype(np.uint64))
         self._unit.flags.writeable = False
-        self._masks[frozenset()].flags.writeable = False
         self._plans: dict[int, tuple[Condition, _Literals | None]] = {}
 
     def mask(self, bits: frozenset[int]) -> np.ndarray:
@@ -132,11 +136,7 @@ class ConditionCompiler:
                 (bit,) = bits
                 out = self._unit[bit]
             else:
-                value = 0
-                for bit in bits:
-                    value |= 1 << bit
-                # read-only over the bytes, no copy
-                out = np.frombuffer(value.to_bytes(8 * self.n_words, "little"), dtype=_WORDS)
+                out = _row(bits, self.n_words)
             self._masks[bits] = out
         return out
 
