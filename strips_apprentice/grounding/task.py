@@ -148,6 +148,8 @@ class Axioms:
 
     strata: tuple[tuple[tuple[int, GroundCondition | bool], ...], ...]
     mask: np.ndarray
+    bits: frozenset[int] = frozenset()
+    """The derived atoms' bits (those of ``mask``)."""
 
     def close(self, states: np.ndarray) -> np.ndarray:
         """The rows of ``states`` with their derived bits recomputed (a new array)."""
@@ -945,7 +947,7 @@ def _ground_axioms(domain: Domain, g: _Grounder, compiler: ConditionCompiler) ->
                 if body is not False:
                     rules.append((head, body))
         strata.append(tuple(rules))
-    return Axioms(tuple(strata), mask(heads, compiler.n_words))
+    return Axioms(tuple(strata), mask(heads, compiler.n_words), frozenset(heads))
 
 
 def _with_axioms(action: GroundAction, axioms: Axioms) -> GroundAction:

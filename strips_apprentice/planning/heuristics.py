@@ -100,9 +100,11 @@ class HMax:
         live = [a for a in task.actions if a.precondition is not False]
         pre = np.zeros((len(live), self.n_atoms), dtype=np.float32)
         add = np.zeros((len(live), self.n_atoms), dtype=np.float32)
+        # derived atoms (recursive axioms) no action adds: relaxed to free, which keeps h admissible
+        derived = frozenset() if task.axioms is None else task.axioms.bits
         for i, action in enumerate(live):
             if not isinstance(action.precondition, bool):
-                pre[i, list(action.precondition.pos_bits)] = 1
+                pre[i, list(action.precondition.pos_bits - derived)] = 1
             for change in action.changes():
                 add[i, list(change.add_bits)] = 1
         self._pre_t = np.ascontiguousarray(pre.T)
@@ -110,7 +112,7 @@ class HMax:
         self._add = add
         goal = task.goal
         self._unreachable = goal is False
-        self._goal_atoms = (np.asarray(sorted(goal.pos_bits), dtype=np.int64)
+        self._goal_atoms = (np.asarray(sorted(goal.pos_bits - derived), dtype=np.int64)
                             if not isinstance(goal, bool) else np.zeros(0, dtype=np.int64))
         self._is_goal = task.is_goal
 

@@ -4,12 +4,14 @@ reference planner of tests/."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
 
 from strips_apprentice import ModelError, ground, load, reachable_mdp, solve
 from strips_apprentice.model import Atom
+from strips_apprentice.solving import solve_problem
 from tests.reference_planner import optimal_value
 
 DOMAIN = """
@@ -121,3 +123,17 @@ def test_negation_through_recursion_is_refused_with_the_cycle(tmp_path: Path) ->
                                          r"on 'r' \(r -> p -> q -> r\)") as error:
         load(path)
     assert error.value.location is not None and error.value.location.line == 6
+
+
+@pytest.mark.parametrize("planner", ["lao", "lrtdp"])
+def test_heuristic_search_treats_derived_goals_as_reachable(tmp_path: Path, planner: str) -> None:
+    """h_max relaxes the derived atoms (no action adds them); before, a goal on one was a dead
+    end for LAO* and LRTDP (V = -500, the penalty) where value iteration found -6."""
+    path = tmp_path / "task.pddl"
+    path.write_text(DOMAIN.replace("(:types block)", "(:types block) (:step-reward -1)")
+                    .replace(":derived-predicates", ":derived-predicates :rewards")
+                    + problem("(above c a)"), encoding="utf-8")
+    vi = solve_problem(path, gamma=1.0, horizon=math.inf, planner="vi")
+    search = solve_problem(path, gamma=1.0, horizon=math.inf, planner=planner)
+    assert vi.value == pytest.approx(-6.0)
+    assert search.value == pytest.approx(vi.value)
