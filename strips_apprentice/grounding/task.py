@@ -1015,11 +1015,26 @@ class _LiftedEffect:
         self.bit_of = compiler.bit_of_key
         self.shared = shared
         self.term_of = grounder.term_of
-        lifted = [grounder.expand(leaf, {}, where) for leaf in leaves]
-        self.leaves = [(i, leaf, [self._plan(o) for o in outcomes])
-                       for i, (leaf, outcomes) in enumerate(zip(leaves, lifted, strict=True))]
-        outcomes = joint([((), i, o) for i, o in enumerate(lifted)], where)
-        self.joint = None if outcomes is None else [self._plan(o) for o in outcomes]
+        if all(isinstance(leaf, AtomEffect | RewardEffect) for leaf in leaves):
+            # deterministic: one outcome, the leaves' changes together (no expansion needed)
+            plans = [[self._leaf_plan(leaf)] for leaf in leaves]
+            self.joint: list[_Plan] | None = [(
+                1.0, [k for (plan,) in plans for k in plan[1]],
+                [k for (plan,) in plans for k in plan[2]], sum(plan[3] for (plan,) in plans),
+                tuple(t for (plan,) in plans for t in plan[4]))]
+        else:
+            lifted = [grounder.expand(leaf, {}, where) for leaf in leaves]
+            plans = [[self._plan(o) for o in outcomes] for outcomes in lifted]
+            outcomes = joint([((), i, o) for i, o in enumerate(lifted)], where)
+            self.joint = None if outcomes is None else [self._plan(o) for o in outcomes]
+        self.leaves = [(i, leaf, leaf_plans)
+                       for i, (leaf, leaf_plans) in enumerate(zip(leaves, plans, strict=True))]
+
+    def _leaf_plan(self, leaf: AtomEffect | RewardEffect) -> _Plan:
+        if isinstance(leaf, RewardEffect):
+            return (1.0, [], [], leaf.amount, (self.term_of[id(leaf)],))
+        key = (leaf.atom.predicate, leaf.atom.args)
+        return (1.0, [key], [], 0.0, ()) if leaf.positive else (1.0, [], [key], 0.0, ())
 
     @staticmethod
     def _plan(outcome: RawOutcome) -> _Plan:
