@@ -166,7 +166,7 @@ class Axioms:
                     missing = (states[:, word] & flag) == 0
                     if not missing.any():
                         continue
-                    new = missing if body is True else missing & body.holds(states)
+                    new = missing if isinstance(body, bool) else missing & body.holds(states)
                     if new.any():
                         states[new, word] |= flag
                         changed = True
@@ -1030,9 +1030,10 @@ class _LiftedEffect:
         self.leaves = [(i, leaf, leaf_plans)
                        for i, (leaf, leaf_plans) in enumerate(zip(leaves, plans, strict=True))]
 
-    def _leaf_plan(self, leaf: AtomEffect | RewardEffect) -> _Plan:
+    def _leaf_plan(self, leaf: Effect) -> _Plan:
         if isinstance(leaf, RewardEffect):
             return (1.0, [], [], leaf.amount, (self.term_of[id(leaf)],))
+        assert isinstance(leaf, AtomEffect)
         key = (leaf.atom.predicate, leaf.atom.args)
         return (1.0, [key], [], 0.0, ()) if leaf.positive else (1.0, [], [key], 0.0, ())
 
