@@ -47,6 +47,7 @@ from strips_apprentice.generators import (
     estimated_bytes,
 )
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
+from strips_apprentice.grounding.task import MAX_GROUND_ACTIONS
 from strips_apprentice.language import Loaded, load, load_each, load_teacher
 from strips_apprentice.language.loader import STDIN
 from strips_apprentice.language.source import shorten
@@ -214,6 +215,9 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
                        help="seed of the simulated runs and of LRTDP's trials (default 0)")
     solve.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES,
                        help=f"stop when more states are reachable (default {DEFAULT_MAX_STATES:,})")
+    solve.add_argument("--max-actions", type=_positive(int), default=MAX_GROUND_ACTIONS,
+                       metavar="N", help="refuse, before grounding, a problem with more ground "
+                                         f"actions (default {MAX_GROUND_ACTIONS:,})")
     solve.add_argument("--format", choices=("text", "json"), default="text",
                        help="text for people (default) or json for programs")
     solve.add_argument("--export-graph", type=Path, metavar="FILE",
@@ -423,6 +427,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
             phases.write(f"domain {loaded.domain.name}, problem {problem.name} ({path})")
         report = solve_problem(loaded, gamma=args.gamma, horizon=args.horizon,
                                epsilon=args.epsilon, max_states=args.max_states,
+                               max_actions=args.max_actions,
                                planner=args.planner, heuristic=args.heuristic,
                                dead_ends=DeadEnds(args.dead_ends, args.dead_end_penalty),
                                seed=args.seed or 0, progress=phases)
@@ -477,7 +482,8 @@ def _solve_fond(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     loaded = load(args.domain, args.problem)
     problem = loaded.require_problem()
-    g = reachable_mdp(ground(loaded.domain, problem), max_states=args.max_states)
+    g = reachable_mdp(ground(loaded.domain, problem, max_actions=args.max_actions),
+                      max_states=args.max_states)
     mdp = g.mdp
     plan = strong_cyclic_plan(mdp)
     s0 = mdp.initial_state

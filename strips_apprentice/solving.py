@@ -30,6 +30,7 @@ from strips_apprentice.grounding import (
     reachable_mdp,
 )
 from strips_apprentice.grounding.successors import Successors
+from strips_apprentice.grounding.task import MAX_GROUND_ACTIONS
 from strips_apprentice.language import Loaded, load
 from strips_apprentice.model import Problem
 from strips_apprentice.planning import Rollouts, Solution, simulate, solve
@@ -125,7 +126,8 @@ def _vi(task: GroundTask, g: float, h: float, epsilon: float, max_states: int,
 def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None, *,
                   gamma: float | None = None, horizon: float | None = None,
                   epsilon: float = DEFAULT_EPSILON,
-                  max_states: int = DEFAULT_MAX_STATES, planner: str = "auto",
+                  max_states: int = DEFAULT_MAX_STATES,
+                  max_actions: int = MAX_GROUND_ACTIONS, planner: str = "auto",
                   heuristic: str = "hmax", dead_ends: DeadEnds | None = None,
                   seed: int = 0, progress: Phases | None = None) -> SolveReport:
     """Load (paths or shipped names; or take what was loaded), ground, and solve with
@@ -145,7 +147,7 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
     parsed = time.perf_counter()
     if progress is not None:
         progress.phase("grounding")
-    task = ground(loaded.domain, the_problem)
+    task = ground(loaded.domain, the_problem, max_actions=max_actions)
     grounded = time.perf_counter()
     seconds = {"parse": parsed - start, "ground": grounded - parsed}
     chosen = planner

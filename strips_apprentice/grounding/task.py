@@ -16,14 +16,17 @@ The mapping (names on the left are the lifted model's, on the right the task's):
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+import math
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
+from functools import partial
 
 import numpy as np
 
 from strips_apprentice.errors import GroundingError
 from strips_apprentice.grounding.conditions import (
+    WORD,
     Compiled,
     ConditionCompiler,
     GroundCondition,
@@ -52,6 +55,7 @@ from strips_apprentice.model import (
     is_variable,
 )
 from strips_apprentice.model.effects import effect_parts, walk_effect
+from strips_apprentice.model.structure import derived_strata
 
 MAX_OUTCOMES = 4096
 """Outcomes one ground action may have in one state after expanding nested probabilistic
@@ -90,6 +94,8 @@ class Outcome:
 
     probability: float
     changes: tuple[Change, ...]
+    axioms: Axioms | None = None
+    """The recursive derived predicates, re-evaluated in every next state (None: none)."""
 
     @property
     def unconditional(self) -> Change:
@@ -103,7 +109,9 @@ class Outcome:
         """Next states and rewards for every row of ``states``: delete first, then add."""
         base = self.changes[0]
         if not self.is_conditional:
-            return (states & ~base.delete) | base.add, np.full(len(states), base.reward)
+            nexts = (states & ~base.delete) | base.add
+            return (nexts if self.axioms is None else self.axioms.close(nexts),
+                    np.full(len(states), base.reward))
         delete = np.broadcast_to(base.delete, states.shape).copy()
         add = np.broadcast_to(base.add, states.shape).copy()
         reward = np.full(len(states), base.reward)
@@ -113,7 +121,8 @@ class Outcome:
             delete[holds] |= change.delete
             add[holds] |= change.add
             reward[holds] += change.reward
-        return (states & ~delete) | add, reward
+        nexts = (states & ~delete) | add
+        return nexts if self.axioms is None else self.axioms.close(nexts), reward
 
     def term_counts(self, states: np.ndarray, n_terms: int) -> np.ndarray:
         """(N, n_terms): how often each reward term fires in this outcome, per state row."""
@@ -128,6 +137,42 @@ class Outcome:
         return counts
 
 
+@dataclass(frozen=True, eq=False)
+class Axioms:
+    """Recursive derived predicates (PDDL 2.2 axioms) grounded: their atoms have bits of the
+    state like the fluents (``mask``), and :meth:`close` recomputes them from the rest of the
+    state. ``strata`` holds, stratum by stratum (each after those it uses), the ground rules
+    ``(head bit, body)``: a derived atom holds iff the body of one of its rules does, in the
+    least fixpoint of its stratum; a body reads lower strata (already closed) and, positively
+    only, its own."""
+
+    strata: tuple[tuple[tuple[int, GroundCondition | bool], ...], ...]
+    mask: np.ndarray
+    bits: frozenset[int] = frozenset()
+    """The derived atoms' bits (those of ``mask``)."""
+
+    def close(self, states: np.ndarray) -> np.ndarray:
+        """The rows of ``states`` with their derived bits recomputed (a new array)."""
+        states = states & ~self.mask
+        for rules in self.strata:
+            # naive iteration to the least fixpoint, vectorised over the rows: each round
+            # adds every head whose body holds; it stops when a round adds nothing
+            changed = True
+            while changed:
+                changed = False
+                for head, body in rules:
+                    word, bit = divmod(head, WORD)
+                    flag = np.uint64(1) << np.uint64(bit)
+                    missing = (states[:, word] & flag) == 0
+                    if not missing.any():
+                        continue
+                    new = missing if isinstance(body, bool) else missing & body.holds(states)
+                    if new.any():
+                        states[new, word] |= flag
+                        changed = True
+        return states
+
+
 def product(parts: Sequence[tuple[Outcome, ...]], n_words: int) -> tuple[Outcome, ...]:
     """The joint distribution of independent parts: probabilities multiply, changes add up.
     The first change of each joint outcome merges the parts' unconditional changes."""
@@ -140,14 +185,14 @@ def product(parts: Sequence[tuple[Outcome, ...]], n_words: int) -> tuple[Outcome
     result = []
     for probability, changes in joint:
         base = [c for c in changes if c.condition is None]
-        add = np.bitwise_or.reduce([c.add for c in base] + [np.zeros(n_words, np.uint64)])
-        delete = np.bitwise_or.reduce([c.delete for c in base] + [np.zeros(n_words, np.uint64)])
-        merged = Change(None, add, delete, sum(c.reward for c in base),
-                        frozenset().union(*(c.add_bits for c in base)),
-                        frozenset().union(*(c.delete_bits for c in base)),
+        add_bits = frozenset().union(*(c.add_bits for c in base))
+        delete_bits = frozenset().union(*(c.delete_bits for c in base))
+        merged = Change(None, mask(add_bits, n_words), mask(delete_bits, n_words),
+                        sum(c.reward for c in base), add_bits, delete_bits,
                         tuple(t for c in base for t in c.terms))
+        axioms = next((o.axioms for outcomes in parts for o in outcomes), None)
         result.append(Outcome(probability, (merged, *(c for c in changes
-                                                      if c.condition is not None))))
+                                                      if c.condition is not None)), axioms))
     return tuple(result)
 
 
@@ -185,9 +230,18 @@ class GroundAction:
     args: tuple[str, ...]
     precondition: GroundCondition | bool  # a constant where no fluent decides it
     outcomes: tuple[Outcome, ...] | None
-    parts: tuple[EffectPart, ...] = ()
+    _parts: tuple[EffectPart, ...] | Callable[[], tuple[EffectPart, ...]] = ()
     _products: dict[bytes, tuple[Outcome, ...]] = field(default_factory=dict, compare=False,
                                                         repr=False)
+
+    @property
+    def parts(self) -> tuple[EffectPart, ...]:
+        """The independent parts of the effect (built on first use where the grounder left a
+        function: the factored learners need them, planning does not)."""
+        if callable(self._parts):
+            object.__setattr__(self, "_parts", self._parts())
+        assert isinstance(self._parts, tuple)
+        return self._parts
 
     @property
     def name(self) -> str:
@@ -251,10 +305,36 @@ class GroundAction:
         rewards = np.zeros((len(states), k))
         for i, outcomes in enumerate(groups):
             rows = np.flatnonzero(inverse == i)
-            for o, outcome in enumerate(outcomes):
-                nexts[rows, o], rewards[rows, o] = outcome.apply(states[rows])
-                probs[rows, o] = outcome.probability
+            n = len(outcomes)
+            nexts[rows, :n], rewards[rows, :n] = _apply_all(outcomes, states[rows])
+            probs[rows, :n] = [o.probability for o in outcomes]
         return nexts, probs, rewards
+
+
+def _apply_all(outcomes: Sequence[Outcome], states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every outcome applied to every row at once: next rows ``(n, K, W)`` and reward effects
+    ``(n, K)``, as :meth:`Outcome.apply` gives them one outcome at a time (each distinct
+    condition of a conditional change evaluated once)."""
+    n, k = len(states), len(outcomes)
+    delete = np.repeat(np.stack([o.changes[0].delete for o in outcomes])[None], n, axis=0)
+    add = np.repeat(np.stack([o.changes[0].add for o in outcomes])[None], n, axis=0)
+    reward = np.repeat(np.array([[o.changes[0].reward for o in outcomes]]), n, axis=0)
+    holds: dict[int, np.ndarray] = {}
+    for j, outcome in enumerate(outcomes):
+        for change in outcome.changes[1:]:
+            assert change.condition is not None
+            key = id(change.condition)
+            if key not in holds:
+                holds[key] = change.condition.holds(states)
+            rows = holds[key]
+            delete[rows, j] |= change.delete
+            add[rows, j] |= change.add
+            reward[rows, j] += change.reward
+    nexts = (states[:, None, :] & ~delete) | add
+    axioms = outcomes[0].axioms if k else None
+    if axioms is not None:
+        nexts = axioms.close(nexts.reshape(n * k, -1)).reshape(n, k, -1)
+    return nexts, reward
 
 
 @dataclass(frozen=True, eq=False)
@@ -272,6 +352,8 @@ class GroundTask:
     step_reward: float
     bit_of: dict[Atom, int] = field(repr=False)
     reward_terms: tuple[RewardTerm, ...] = ()
+    axioms: Axioms | None = None
+    """The recursive derived predicates (their atoms are among ``atoms``); None: none."""
 
     @property
     def n_words(self) -> int:
@@ -294,7 +376,8 @@ class GroundTask:
             if atom not in self.bit_of:
                 raise GroundingError(f"{atom} is not a fluent atom of this task")
             bits.add(self.bit_of[atom])
-        return mask(bits, self.n_words)
+        state = mask(bits, self.n_words)
+        return state if self.axioms is None else self.axioms.close(state[None, :])[0]
 
 
 @dataclass(frozen=True)
@@ -333,6 +416,125 @@ def reward_semantics(domain: Domain, problem: Problem) -> tuple[float, float]:
     return 0.0, step
 
 
+class _Enough(Exception):
+    """Raised inside a count that has passed its limit."""
+
+
+@dataclass
+class _Join:
+    """The static join of one action's parameters (see :meth:`_Grounder.bindings`)."""
+
+    order: list[str]
+    domains: dict[str, tuple[str, ...]]
+    steps: list[list[tuple[tuple[str, ...], dict[tuple[str, ...], set[str]]]]]
+    checks: list[list[tuple[Atom | Equals, bool]]]
+    init: frozenset[Atom]
+    empty: bool
+    """A ground static atom of the precondition is false: no binding at all."""
+    typed: list[set[str]] = field(init=False)
+    """Per step, the objects of its parameter's type."""
+
+    def __post_init__(self) -> None:
+        self.typed = [set(self.domains[v]) for v in self.order]
+
+    def holds(self, binding: dict[str, str], depth: int) -> bool:
+        for body, value in self.checks[depth]:
+            if isinstance(body, Atom):
+                truth = body.substitute(binding) in self.init
+            else:
+                truth = binding.get(body.left, body.left) == binding.get(body.right, body.right)
+            if truth != value:
+                return False
+        return True
+
+    def candidates(self, binding: dict[str, str], depth: int) -> Iterable[str]:
+        """The objects of the parameter bound at ``depth`` that agree with every static atom
+        (not yet filtered by type)."""
+        var = self.order[depth]
+        found: set[str] | None = None
+        for before, index in self.steps[depth]:
+            allowed = index.get(tuple(binding[v] for v in before))
+            if not allowed:
+                return ()
+            found = allowed if found is None else found & allowed
+        return self.domains[var] if found is None else found
+
+    def extend(self, binding: dict[str, str], depth: int) -> Iterable[dict[str, str]]:
+        """Every binding extending ``binding`` (the same dict, changed in place)."""
+        if self.empty or not self.holds(binding, depth):
+            return
+        if depth == len(self.order):
+            yield binding
+            return
+        var, typed = self.order[depth], self.typed[depth]
+        for obj in self.candidates(binding, depth):
+            if obj in typed:
+                binding[var] = obj
+                yield from self.extend(binding, depth + 1)
+        binding.pop(var, None)
+
+    def count(self, limit: int, steps: int | None = None) -> int:
+        """The bindings, counted up to ``limit + 1``; with ``steps``, -1 past that many
+        partial bindings visited."""
+        if self.empty:
+            return 0
+        n = visited = 0
+        last, typed = len(self.order) - 1, self.typed
+
+        def walk(binding: dict[str, str], depth: int) -> None:
+            nonlocal n, visited
+            visited += 1
+            if steps is not None and visited > steps:
+                raise _Enough
+            if not self.holds(binding, depth):
+                return
+            if depth > last:
+                n += 1
+            elif depth == last and all(isinstance(b, Equals) for b, _ in self.checks[depth + 1]):
+                n += self._count_last(binding, typed[depth])
+            else:
+                var = self.order[depth]
+                for obj in self.candidates(binding, depth):
+                    if obj in typed[depth]:
+                        binding[var] = obj
+                        walk(binding, depth + 1)
+                binding.pop(var, None)
+            if n > limit:
+                raise _Enough
+
+        try:
+            walk({}, 0)
+        except _Enough:
+            return limit + 1 if steps is None or visited <= steps else -1
+        return n
+
+    def _count_last(self, binding: dict[str, str], typed: set[str]) -> int:
+        """The values of the last parameter that complete ``binding``, counted: its candidates
+        of its type, less those its (in)equalities exclude (the only checks left for it)."""
+        var = self.order[-1]
+        candidates = self.candidates(binding, len(self.order) - 1)
+        required: set[str] | None = None
+        excluded: set[str] = set()
+        for body, value in self.checks[-1]:
+            assert isinstance(body, Equals)
+            left, right = (binding.get(t, t) for t in (body.left, body.right))
+            if body.left == var and body.right == var:
+                if not value:
+                    return 0
+                continue
+            other = right if body.left == var else left
+            if value:
+                required = {other} if required is None else required & {other}
+            else:
+                excluded.add(other)
+        if required is not None:
+            return sum(1 for o in required - excluded if o in typed and o in set(candidates))
+        if candidates is self.domains[var]:
+            return len(candidates) - sum(1 for o in excluded if o in typed)
+        return sum(1 for o in candidates if o in typed) - sum(
+            1 for o in excluded if o in typed and o in candidates)
+
+
 class _Grounder:
     def __init__(self, domain: Domain, problem: Problem, prune: bool = True) -> None:
         self.prune = prune
@@ -344,12 +546,15 @@ class _Grounder:
         parents = domain.type_parents()
         self.objects_of_cache: dict[TypeRef, tuple[str, ...]] = {}
         self.parents = parents
+        # every action's sub-effects, walked once
+        self.sub_effects = {id(a): list(walk_effect(a.effect)) for a in domain.actions}
         changed: set[str] = set()
-        for action in domain.actions:
-            for e in walk_effect(action.effect):
+        for effects in self.sub_effects.values():
+            for e in effects:
                 if isinstance(e, AtomEffect):
                     changed.add(e.atom.predicate)
-        self.fluent_predicates = frozenset(changed)
+        # derived atoms change with the state: never pruned against the initial state
+        self.fluent_predicates = frozenset(changed | {a.name for a in domain.derived})
         self.init = frozenset(problem.init)
         self.term_of: dict[int, int] = {}  # id of a lifted reward effect -> its term
         self.init_by_predicate: dict[str, list[Atom]] = {}
@@ -376,9 +581,44 @@ class _Grounder:
         are checked once their last variable is bound."""
         params = [p.name for p in action.parameters]
         domains = {p.name: self.objects_of(p.type) for p in action.parameters}
-        if not self.prune:
+        join = self._join(action, params, domains)
+        if join is None:
             yield from self._product(params, domains, {})
             return
+        found: list[tuple[int, ...]] = []
+        rank = {p: {o: i for i, o in enumerate(domains[p])} for p in params}  # also: typed
+        for binding in join.extend({}, 0):
+            found.append(tuple(rank[p][binding[p]] for p in params))
+        found.sort()
+        for key in found:
+            yield {p: domains[p][i] for p, i in zip(params, key, strict=True)}
+
+    def upper_bound(self, action: Action) -> int:
+        """The typed product: at least as many as :meth:`bindings` yields."""
+        return math.prod(len(self.objects_of(p.type)) for p in action.parameters)
+
+    def count(self, action: Action, limit: int, steps: int | None = None) -> tuple[int, bool]:
+        """How many bindings :meth:`bindings` yields, without building them, and whether that
+        is exact: the typed product where nothing static prunes (exact); else the join, with
+        the candidates of its last parameter counted, not bound, where no check waits for it,
+        stopped at ``limit + 1`` (then not exact). With ``steps``, the count goes on past the
+        limit for at most that many partial bindings: exact if it ends, else ``(-1, False)``."""
+        params = [p.name for p in action.parameters]
+        domains = {p.name: self.objects_of(p.type) for p in action.parameters}
+        join = self._join(action, params, domains)
+        if join is None:
+            return math.prod(len(d) for d in domains.values()), True
+        if steps is not None:
+            n = join.count(math.inf, steps)  # type: ignore[arg-type]
+            return n, n >= 0
+        n = join.count(limit)
+        return n, n <= limit
+
+    def _join(self, action: Action, params: list[str], domains: dict[str, tuple[str, ...]]
+              ) -> _Join | None:
+        """The join of :meth:`bindings`, or None where the bindings are the typed product."""
+        if not self.prune:
+            return None
         positive: list[Atom] = []
         later: list[tuple[Atom | Equals, bool]] = []
         for part in conjuncts(action.precondition):
@@ -391,16 +631,18 @@ class _Grounder:
                 positive.append(body)
             elif isinstance(body, Atom | Equals):
                 later.append((body, value))
+        if not positive and not later:  # nothing static to prune by
+            return None
         order = self._join_order(params, domains, positive)
         position = {p: i for i, p in enumerate(order)}
         # per step: the candidate sets, from each static atom holding this parameter
         steps: list[list[tuple[tuple[str, ...], dict[tuple[str, ...], set[str]]]]] = [
             [] for _ in order]
+        empty = False
         for atom in positive:
             variables = [a for a in dict.fromkeys(atom.args) if a in position]
             if not variables:
-                if atom not in self.init:
-                    return
+                empty = empty or atom not in self.init
                 continue
             for var in variables:
                 before = tuple(v for v in variables if position[v] < position[var])
@@ -410,45 +652,7 @@ class _Grounder:
             terms = body.args if isinstance(body, Atom) else (body.left, body.right)
             depth = max((position[t] + 1 for t in terms if t in position), default=0)
             checks[depth].append((body, value))
-
-        def holds(binding: dict[str, str], depth: int) -> bool:
-            for body, value in checks[depth]:
-                if isinstance(body, Atom):
-                    truth = body.substitute(binding) in self.init
-                else:
-                    truth = binding.get(body.left, body.left) == binding.get(body.right,
-                                                                             body.right)
-                if truth != value:
-                    return False
-            return True
-
-        found: list[tuple[int, ...]] = []
-        rank = {p: {o: i for i, o in enumerate(domains[p])} for p in params}  # also: typed
-
-        def extend(binding: dict[str, str], depth: int) -> None:
-            if not holds(binding, depth):
-                return
-            if depth == len(order):
-                found.append(tuple(rank[p][binding[p]] for p in params))
-                return
-            var = order[depth]
-            candidates: set[str] | None = None
-            for before, index in steps[depth]:
-                allowed = index.get(tuple(binding[v] for v in before))
-                if not allowed:
-                    return
-                candidates = allowed if candidates is None else candidates & allowed
-            typed = rank[var]
-            for obj in domains[var] if candidates is None else candidates:
-                if obj in typed:
-                    binding[var] = obj
-                    extend(binding, depth + 1)
-            binding.pop(var, None)
-
-        extend({}, 0)
-        found.sort()
-        for key in found:
-            yield {p: domains[p][i] for p, i in zip(params, key, strict=True)}
+        return _Join(order, domains, steps, checks, self.init, empty)
 
     def _product(self, params: list[str], domains: dict[str, tuple[str, ...]],
                  binding: dict[str, str]) -> Iterable[dict[str, str]]:
@@ -463,6 +667,8 @@ class _Grounder:
 
     def _join_order(self, params: list[str], domains: dict[str, tuple[str, ...]],
                     atoms: list[Atom]) -> list[str]:
+        if not atoms or len(params) < 2:
+            return sorted(params, key=lambda p: len(domains[p]))  # as below, stable
         order: list[str] = []
         left = list(params)
         while left:
@@ -485,13 +691,14 @@ class _Grounder:
         if cached is not None:
             return cached
         index: dict[tuple[str, ...], set[str]] = {}
+        terms = [(term, is_variable(term)) for term in atom.args]
         for fact in self.init_by_predicate.get(atom.predicate, ()):
-            if len(fact.args) != len(atom.args):
+            if len(fact.args) != len(terms):
                 continue
             value: dict[str, str] = {}
             agrees = True
-            for term, obj in zip(atom.args, fact.args, strict=True):
-                if not is_variable(term):
+            for (term, variable), obj in zip(terms, fact.args):  # noqa: B905 - same length
+                if not variable:
                     agrees = term == obj
                 elif value.setdefault(term, obj) != obj:
                     agrees = False
@@ -508,9 +715,9 @@ class _Grounder:
         if isinstance(effect, AtomEffect):
             atom = effect.atom.substitute(binding)
             adds, deletes = ({atom}, set()) if effect.positive else (set(), {atom})
-            return [(Fraction(1), [RawChange((), adds, deletes, 0.0)])]
+            return [(ONE, [RawChange((), adds, deletes, 0.0)])]
         if isinstance(effect, RewardEffect):
-            return [(Fraction(1), [RawChange((), set(), set(), effect.amount,
+            return [(ONE, [RawChange((), set(), set(), effect.amount,
                                              (self.term_of[id(effect)],))])]
         if isinstance(effect, AndEffect | UniversalEffect):
             if isinstance(effect, AndEffect):
@@ -518,9 +725,9 @@ class _Grounder:
             else:
                 parts = [self.expand(effect.effect, {**binding, **inst}, where)
                          for inst in typed_bindings(effect.parameters, self.objects_of)]
-            out: list[RawOutcome] = [(Fraction(1), [])]
+            out: list[RawOutcome] = [(ONE, [])]
             for part in parts:
-                out = [(p * q, a + b) for p, a in out for q, b in part]
+                out = [(_times(p, q), a + b) for p, a in out for q, b in part]
                 if len(out) > MAX_OUTCOMES:
                     raise GroundingError(f"{where} has more than {MAX_OUTCOMES} outcomes")
             return out
@@ -536,6 +743,25 @@ class _Grounder:
             return [(p, [_guarded(c, (guard,)) for c in changes])
                     for p, changes in self.expand(effect.effect, binding, where)]
         raise TypeError(f"not an effect: {effect!r}")
+
+    def effect_atoms(self, effect: Effect, binding: dict[str, str],
+                     out: set[tuple[str, tuple[str, ...]]]) -> None:
+        """Add to ``out`` every atom the effect may add or delete under ``binding``, as a
+        (predicate, args) key."""
+        if isinstance(effect, AtomEffect):
+            atom = effect.atom
+            out.add((atom.predicate, tuple([binding.get(a, a) for a in atom.args])))
+        elif isinstance(effect, AndEffect):
+            for part in effect.parts:
+                self.effect_atoms(part, binding, out)
+        elif isinstance(effect, ProbabilisticEffect):
+            for _, branch in effect.branches:
+                self.effect_atoms(branch, binding, out)
+        elif isinstance(effect, ConditionalEffect):
+            self.effect_atoms(effect.effect, binding, out)
+        elif isinstance(effect, UniversalEffect):
+            for inst in typed_bindings(effect.parameters, self.objects_of):
+                self.effect_atoms(effect.effect, {**binding, **inst}, out)
 
     def parts(self, effect: Effect, binding: dict[str, str], where: str,
               guards: tuple[tuple[Condition, dict[str, str]], ...] = ()) -> list[RawPart]:
@@ -553,10 +779,19 @@ class _Grounder:
 
     def number_terms(self, action: Action, terms: list[RewardTerm]) -> None:
         """Give each reward effect of ``action`` its index in ``terms`` (appended)."""
-        rewards = [e for e in walk_effect(action.effect) if isinstance(e, RewardEffect)]
+        rewards = [e for e in self.sub_effects[id(action)] if isinstance(e, RewardEffect)]
         for position, effect in enumerate(rewards):
             self.term_of[id(effect)] = len(terms)
             terms.append(RewardTerm(action.name, position, effect.amount))
+
+
+ONE = Fraction(1)
+
+
+def _times(p: Fraction, q: Fraction) -> Fraction:
+    """``p * q``, without the cost of a Fraction product where one of them is one (the
+    deterministic effects, nearly all of them)."""
+    return q if p is ONE else p if q is ONE else p * q
 
 
 def _guarded(change: RawChange, guards: tuple[tuple[Condition, dict[str, str]], ...]
@@ -568,11 +803,11 @@ def _guarded(change: RawChange, guards: tuple[tuple[Condition, dict[str, str]], 
 def joint(parts: Sequence[RawPart], where: str) -> list[RawOutcome] | None:
     """The parts' product with the guards moved onto the changes (the joint outcome
     distribution, the same in every state), or None past :data:`MAX_OUTCOMES` outcomes."""
-    out: list[RawOutcome] = [(Fraction(1), [])]
+    out: list[RawOutcome] = [(ONE, [])]
     for guards, _, outcomes in parts:
         guarded = [(q, [_guarded(c, guards) for c in b]) for q, b in outcomes] if guards \
             else outcomes
-        out = [(p * q, a + b) for p, a in out for q, b in guarded]
+        out = [(_times(p, q), a + b) for p, a in out for q, b in guarded]
         if len(out) > MAX_JOINT_OUTCOMES:
             return None
     return out
@@ -595,56 +830,88 @@ RawPart = tuple[tuple[tuple[Condition, dict[str, str]], ...], int, list[RawOutco
 """(guards, id of the lifted leaf effect, the leaf's outcomes)"""
 
 
-def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) -> GroundTask:
+def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False,
+           max_actions: int = MAX_GROUND_ACTIONS) -> GroundTask:
     """Ground a checked domain and problem (see the module docstring for the mapping).
 
     With ``keep_inapplicable`` every typed binding of every action is kept, its precondition
     compiled but nothing pruned: the ground actions of a learning agent, which is not told the
     preconditions and may attempt any of them.
+
+    A problem with more than ``max_actions`` bindings (typed, pruned by the static atoms) is
+    refused before any is built: the bindings are counted first (:meth:`_Grounder.count`).
     """
     g = _Grounder(domain, problem, prune=not keep_inapplicable)
-    raw: list[tuple[Action, dict[str, str], list[RawPart], list[RawOutcome] | None]] = []
-    effect_atoms: set[Atom] = set()
+    _check_size(g, domain, problem, max_actions)
+    # first pass: the bindings and the atoms their effects touch (the fluents), as
+    # (predicate, args) keys; the effects are expanded only for the bindings whose
+    # precondition survives the fluents' compilation
+    bound: list[tuple[Action, list[Effect] | None, list[dict[str, str]]]] = []
+    effect_keys: set[tuple[str, tuple[str, ...]]] = set()
     terms: list[RewardTerm] = []
     for action in domain.actions:
         g.number_terms(action, terms)
-        for binding in g.bindings(action):
-            args = tuple(binding[p.name] for p in action.parameters)
-            where = f"action ({' '.join((action.name, *args))})"
-            parts = g.parts(action.effect, binding, where)
-            for _, _, outcomes in parts:
-                for _, changes in outcomes:
-                    for change in changes:
-                        effect_atoms |= change.adds | change.deletes
-            raw.append((action, binding, parts, joint(parts, where)))
-            if len(raw) > MAX_GROUND_ACTIONS:
-                raise GroundingError(f"more than {MAX_GROUND_ACTIONS} ground actions")
-    atoms = tuple(sorted(effect_atoms, key=lambda a: (a.predicate, a.args)))
+        bindings = list(g.bindings(action))
+        sub_effects = g.sub_effects[id(action)]
+        flat = _unguarded_leaves(sub_effects, action.effect)
+        if flat is None:
+            for binding in bindings:
+                g.effect_atoms(action.effect, binding, effect_keys)
+        else:
+            lifted = {(e.atom.predicate, e.atom.args) for e in sub_effects
+                      if isinstance(e, AtomEffect)}
+            for binding in bindings:
+                for predicate, terms_ in lifted:
+                    effect_keys.add((predicate, tuple([binding.get(t, t) for t in terms_])))
+        bound.append((action, flat, bindings))
+    for axiom in domain.derived:  # the derived atoms, as the axioms' parameters allow
+        for binding in typed_bindings([(p.name, p.type) for p in axiom.parameters],
+                                      g.objects_of):
+            effect_keys.add((axiom.name, tuple(binding.values())))
+    atoms = tuple(Atom(predicate, args) for predicate, args in sorted(effect_keys))
     bit_of = {a: i for i, a in enumerate(atoms)}
     n_words = words_for(len(atoms))
     static_true = frozenset(a for a in g.init if a not in bit_of)
     compiler = ConditionCompiler(bit_of, static_true, g.objects_of, n_words)
+    shared: dict[tuple[int, bool | None, int], EffectPart] = {}
 
     actions: list[GroundAction] = []
-    for action, binding, parts, joint_outcomes in raw:
-        pre = compiler.compile(action.precondition, binding)
-        if pre is False and not keep_inapplicable:
-            continue
-        compiled = (None if joint_outcomes is None
-                    else _compile_outcomes(joint_outcomes, compiler, bit_of, n_words))
+    for action, flat, bindings in bound:
         leaves = {id(leaf): i for i, leaf in enumerate(effect_parts(action.effect))}
-        ground_parts = []
-        for guards, leaf, part_outcomes in parts:
-            guard = compiler.conjoin([compiler.compile(c, b) for c, b in guards])
-            lifted = leaves[leaf]
-            if guard is not False:
-                ground_parts.append(EffectPart(guard, _compile_outcomes(
-                    part_outcomes, compiler, bit_of, n_words), lifted))
-        args = tuple(binding[p.name] for p in action.parameters)
-        actions.append(GroundAction(action.name, args, pre, compiled, tuple(ground_parts)))
+        template: _LiftedEffect | None = None
+        names = [p.name for p in action.parameters]
+        for binding in bindings:
+            pre = compiler.compile(action.precondition, binding)
+            if pre is False and not keep_inapplicable:
+                continue
+            args = tuple([binding[p] for p in names])
+            if flat is not None:
+                if template is None:
+                    where = f"action ({' '.join((action.name, *args))})"  # as any other
+                    template = _LiftedEffect(g, flat, compiler, where, shared)
+                outcomes, lazy_parts = template.outcomes(binding)
+                actions.append(GroundAction(action.name, args, pre, outcomes, lazy_parts))
+                continue
+            where = f"action ({' '.join((action.name, *args))})"
+            parts = g.parts(action.effect, binding, where)
+            joint_outcomes = joint(parts, where)
+            compiled = (None if joint_outcomes is None
+                        else _compile_outcomes(joint_outcomes, compiler, bit_of))
+            ground_parts = []
+            for guards, leaf, part_outcomes in parts:
+                guard = compiler.conjoin([compiler.compile(c, b) for c, b in guards])
+                if guard is not False:
+                    ground_parts.append(EffectPart(guard, _compile_outcomes(
+                        part_outcomes, compiler, bit_of), leaves[leaf]))
+            actions.append(GroundAction(action.name, args, pre, compiled, tuple(ground_parts)))
 
+    axioms = _ground_axioms(domain, g, compiler)
+    if axioms is not None:
+        actions = [_with_axioms(a, axioms) for a in actions]
     goal_reward, step_reward = reward_semantics(domain, problem)
     initial = mask({bit_of[a] for a in g.init if a in bit_of}, n_words)
+    if axioms is not None:
+        initial = axioms.close(initial[None, :])[0]
     return GroundTask(
         domain=domain,
         problem=problem,
@@ -659,11 +926,164 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False) ->
         step_reward=step_reward,
         bit_of=bit_of,
         reward_terms=tuple(terms),
+        axioms=axioms,
     )
 
 
+def _ground_axioms(domain: Domain, g: _Grounder, compiler: ConditionCompiler) -> Axioms | None:
+    """The recursive derived predicates that lowering left as axioms, grounded in strata."""
+    if not domain.derived:
+        return None
+    strata = []
+    heads: set[int] = set()
+    for names in derived_strata(domain.derived):
+        rules = []
+        for axiom in (a for a in domain.derived if a.name in names):
+            params = [(p.name, p.type) for p in axiom.parameters]
+            for binding in typed_bindings(params, g.objects_of):
+                body = compiler.compile(axiom.condition, binding)
+                head = compiler.bit_of_key[(axiom.name, tuple(binding[p] for p, _ in params))]
+                heads.add(head)
+                if body is not False:
+                    rules.append((head, body))
+        strata.append(tuple(rules))
+    return Axioms(tuple(strata), mask(heads, compiler.n_words), frozenset(heads))
+
+
+def _with_axioms(action: GroundAction, axioms: Axioms) -> GroundAction:
+    """The action with the axioms re-evaluated after each of its outcomes."""
+    def outcomes(os: tuple[Outcome, ...]) -> tuple[Outcome, ...]:
+        return tuple(Outcome(o.probability, o.changes, axioms) for o in os)
+
+    return GroundAction(action.schema, action.args, action.precondition,
+                        None if action.outcomes is None else outcomes(action.outcomes),
+                        tuple(EffectPart(p.guard, outcomes(p.outcomes), p.lifted)
+                              for p in action.parts))
+
+
+def _check_size(g: _Grounder, domain: Domain, problem: Problem, max_actions: int) -> None:
+    """Refuse, before building any, a problem whose actions have more than ``max_actions``
+    bindings in all, naming the action schema with the most."""
+    if sum(g.upper_bound(a) for a in domain.actions) <= max_actions:
+        return
+    counts: list[tuple[int, bool, Action]] = []
+    total = 0
+    for action in domain.actions:
+        n, exact = g.count(action, max(max_actions - total, 0))
+        counts.append((n, exact, action))
+        total += n
+        if total > max_actions:
+            break
+    if total <= max_actions:
+        return
+    n, exact, action = max(counts, key=lambda c: c[0])
+    if not exact:  # name the count where it takes no more than a bounded walk of the join
+        total, done = g.count(action, max_actions, steps=max_actions)
+        n, exact = (total, True) if done else (n, False)
+    line = f" (line {action.span.line} of the domain)" if action.span is not None else ""
+    raise GroundingError(
+        f"problem '{problem.name}' has more than {max_actions:,} ground actions, counted "
+        f"before building any: action '{action.name}'{line} alone has "
+        f"{'' if exact else 'more than '}{n - (not exact):,}; raise the bound with "
+        "--max-actions N (max_actions= in the library) or solve a smaller problem")
+
+
+def _unguarded_leaves(sub_effects: list[Effect], effect: Effect) -> list[Effect] | None:
+    """The leaves of an effect without ``when`` and ``forall`` (its parts are the same for
+    every binding), or None for any other effect."""
+    if all(isinstance(e, AndEffect | AtomEffect | RewardEffect | ProbabilisticEffect)
+           for e in sub_effects):
+        return effect_parts(effect)
+    return None
+
+
+_Key = tuple[str, tuple[str, ...]]
+_Plan = tuple[float, list[_Key], list[_Key], float, tuple[int, ...]]
+"""A lifted outcome: probability, the atoms it adds and deletes (lifted, as (predicate, args)
+keys), its reward and reward terms."""
+
+
+class _LiftedEffect:
+    """An effect without ``when`` and ``forall``, expanded once for its action schema: its
+    outcomes and its parts' outcomes are the same lifted distributions for every binding, only
+    their atoms are substituted per binding. The deterministic parts of one atom or one reward
+    equal in value are shared between the ground actions of one task."""
+
+    def __init__(self, grounder: _Grounder, leaves: list[Effect], compiler: ConditionCompiler,
+                 where: str, shared: dict[tuple[int, bool | None, int], EffectPart]) -> None:
+        self.compiler = compiler
+        self.bit_of = compiler.bit_of_key
+        self.shared = shared
+        self.term_of = grounder.term_of
+        if all(isinstance(leaf, AtomEffect | RewardEffect) for leaf in leaves):
+            # deterministic: one outcome, the leaves' changes together (no expansion needed)
+            plans = [[self._leaf_plan(leaf)] for leaf in leaves]
+            self.joint: list[_Plan] | None = [(
+                1.0, [k for (plan,) in plans for k in plan[1]],
+                [k for (plan,) in plans for k in plan[2]], sum(plan[3] for (plan,) in plans),
+                tuple(t for (plan,) in plans for t in plan[4]))]
+        else:
+            lifted = [grounder.expand(leaf, {}, where) for leaf in leaves]
+            plans = [[self._plan(o) for o in outcomes] for outcomes in lifted]
+            outcomes = joint([((), i, o) for i, o in enumerate(lifted)], where)
+            self.joint = None if outcomes is None else [self._plan(o) for o in outcomes]
+        self.leaves = [(i, leaf, leaf_plans)
+                       for i, (leaf, leaf_plans) in enumerate(zip(leaves, plans, strict=True))]
+
+    def _leaf_plan(self, leaf: Effect) -> _Plan:
+        if isinstance(leaf, RewardEffect):
+            return (1.0, [], [], leaf.amount, (self.term_of[id(leaf)],))
+        assert isinstance(leaf, AtomEffect)
+        key = (leaf.atom.predicate, leaf.atom.args)
+        return (1.0, [key], [], 0.0, ()) if leaf.positive else (1.0, [], [key], 0.0, ())
+
+    @staticmethod
+    def _plan(outcome: RawOutcome) -> _Plan:
+        probability, changes = outcome
+        adds = [(a.predicate, a.args) for c in changes for a in c.adds]
+        deletes = [(a.predicate, a.args) for c in changes for a in c.deletes]
+        return (float(probability), adds, deletes, sum(c.reward for c in changes),
+                tuple(t for c in changes for t in c.terms))
+
+    def _outcome(self, plan: _Plan, binding: dict[str, str]) -> Outcome:
+        bit_of, mask = self.bit_of, self.compiler.mask
+        probability, adds, deletes, reward, terms = plan
+        add_bits = frozenset([bit_of[(p, tuple([binding.get(a, a) for a in args]))]
+                              for p, args in adds])
+        delete_bits = frozenset([bit_of[(p, tuple([binding.get(a, a) for a in args]))]
+                                 for p, args in deletes])
+        return Outcome(probability, (Change(None, mask(add_bits), mask(delete_bits), reward,
+                                            add_bits, delete_bits, terms),))
+
+    def outcomes(self, binding: dict[str, str]
+                 ) -> tuple[tuple[Outcome, ...] | None, Callable[[], tuple[EffectPart, ...]]]:
+        """The joint outcomes under ``binding`` (None past :data:`MAX_JOINT_OUTCOMES`), and a
+        function that builds the parts."""
+        joint_outcomes = (None if self.joint is None else
+                          tuple([self._outcome(plan, binding) for plan in self.joint]))
+        return joint_outcomes, partial(self.parts, binding)
+
+    def parts(self, binding: dict[str, str]) -> tuple[EffectPart, ...]:
+        out = []
+        for lifted, leaf, plans in self.leaves:
+            key: tuple[int, bool | None, int] | None = None
+            if isinstance(leaf, AtomEffect):
+                atom = leaf.atom
+                key = (lifted, leaf.positive,
+                       self.bit_of[(atom.predicate, tuple([binding.get(a, a) for a in atom.args]))])
+            elif isinstance(leaf, RewardEffect):
+                key = (lifted, None, self.term_of[id(leaf)])
+            part = None if key is None else self.shared.get(key)
+            if part is None:
+                part = EffectPart(True, tuple([self._outcome(p, binding) for p in plans]), lifted)
+                if key is not None:
+                    self.shared[key] = part
+            out.append(part)
+        return tuple(out)
+
+
 def _compile_outcomes(outcomes: Sequence[RawOutcome], compiler: ConditionCompiler,
-                      bit_of: dict[Atom, int], n_words: int) -> tuple[Outcome, ...]:
+                      bit_of: dict[Atom, int]) -> tuple[Outcome, ...]:
     result: list[Outcome] = []
     for probability, changes in outcomes:
         base_add: set[int] = set()
@@ -672,9 +1092,10 @@ def _compile_outcomes(outcomes: Sequence[RawOutcome], compiler: ConditionCompile
         base_terms: list[int] = []
         conditional: list[Change] = []
         for change in changes:
-            add_bits = frozenset(bit_of[a] for a in change.adds)
-            del_bits = frozenset(bit_of[a] for a in change.deletes)
-            guard = compiler.conjoin([compiler.compile(c, b) for c, b in change.conditions])
+            add_bits = frozenset([bit_of[a] for a in change.adds])
+            del_bits = frozenset([bit_of[a] for a in change.deletes])
+            guard = (True if not change.conditions else
+                     compiler.conjoin([compiler.compile(c, b) for c, b in change.conditions]))
             if guard is False:
                 continue
             if guard is True:
@@ -683,9 +1104,10 @@ def _compile_outcomes(outcomes: Sequence[RawOutcome], compiler: ConditionCompile
                 base_reward += change.reward
                 base_terms.extend(change.terms)
             else:
-                conditional.append(Change(guard, mask(add_bits, n_words), mask(del_bits, n_words),
+                conditional.append(Change(guard, compiler.mask(add_bits), compiler.mask(del_bits),
                                           change.reward, add_bits, del_bits, change.terms))
-        base = Change(None, mask(base_add, n_words), mask(base_del, n_words), base_reward,
-                      frozenset(base_add), frozenset(base_del), tuple(base_terms))
+        adds, deletes = frozenset(base_add), frozenset(base_del)
+        base = Change(None, compiler.mask(adds), compiler.mask(deletes), base_reward, adds,
+                      deletes, tuple(base_terms))
         result.append(Outcome(float(probability), (base, *conditional)))
     return tuple(result)
