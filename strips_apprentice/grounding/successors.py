@@ -19,7 +19,7 @@ import numpy as np
 
 from strips_apprentice.grounding.conditions import GroundCondition
 from strips_apprentice.grounding.reachability import STUCK
-from strips_apprentice.grounding.task import GroundTask
+from strips_apprentice.grounding.task import GroundAction, GroundTask
 
 _FILTER_CELLS = 1 << 21
 """States x actions per pre-filter block (bounds its temporary arrays to a few MiB)."""
@@ -75,6 +75,7 @@ class Successors:
         self._neg = np.array([m[1] for m in masks], dtype=np.uint64).reshape(shape)
         # a constant True precondition or a plain conjunction: the pre-filter is exact
         self._exact = np.array([_exact(task.actions[i].precondition) for i in live], dtype=bool)
+        self._plain = _PlainActions(task, self._live, self._exact)
 
     def is_goal(self, rows: np.ndarray) -> np.ndarray:
         return self.task.is_goal(rows)
@@ -102,6 +103,20 @@ class Successors:
         task = self.task
         candidates = self._candidates(rows)
         srcs, acts, counts, nexts, probs, rewards = [], [], [], [], [], []
+        plain = self._plain
+        if len(plain.columns):  # all plain actions in one vectorised step
+            idx, k = np.nonzero(candidates[:, plain.columns])
+            if len(idx):
+                nxt = (rows[idx][:, None, :] & plain.keep[k]) | plain.add[k]
+                prob = plain.probability[k]
+                keep = prob > 0
+                srcs.append(idx)
+                acts.append(plain.action[k])
+                counts.append(keep.sum(axis=1))
+                nexts.append(nxt[keep])
+                probs.append(prob[keep])
+                rewards.append(plain.reward[k][keep])
+            candidates[:, plain.columns] = False
         for j in np.flatnonzero(candidates.any(axis=0)):
             action_id = int(self._live[j])
             action = task.actions[action_id]
@@ -135,21 +150,57 @@ class Successors:
                              np.zeros(1, dtype=np.int64),
                              np.zeros((0, self.n_words), dtype=np.uint64), np.zeros(0),
                              np.zeros(0))
-        row_state = np.concatenate(srcs)
-        row_action = np.concatenate(acts)
-        count = np.concatenate(counts)
-        order = np.lexsort((row_action, row_state))
-        old_ptr = np.concatenate(([0], np.cumsum(count)))
-        new_count = count[order]
-        row_ptr = np.concatenate(([0], np.cumsum(new_count))).astype(np.int64)
-        gather = (np.repeat(old_ptr[:-1][order] - row_ptr[:-1], new_count)
-                  + np.arange(row_ptr[-1]))
-        next_rows = np.concatenate(nexts)[gather]
-        reward = np.concatenate(rewards)[gather] + task.step_reward
+        if len(srcs) == 1:  # one chunk is already sorted by state, then action
+            row_state, row_action = srcs[0], acts[0]
+            row_ptr = np.concatenate(([0], np.cumsum(counts[0]))).astype(np.int64)
+            next_rows, probability, reward = nexts[0], probs[0], rewards[0] + task.step_reward
+        else:
+            row_state = np.concatenate(srcs)
+            row_action = np.concatenate(acts)
+            count = np.concatenate(counts)
+            order = np.lexsort((row_action, row_state))
+            old_ptr = np.concatenate(([0], np.cumsum(count)))
+            new_count = count[order]
+            row_ptr = np.concatenate(([0], np.cumsum(new_count))).astype(np.int64)
+            gather = (np.repeat(old_ptr[:-1][order] - row_ptr[:-1], new_count)
+                      + np.arange(row_ptr[-1]))
+            row_state, row_action = row_state[order], row_action[order]
+            next_rows = np.concatenate(nexts)[gather]
+            probability = np.concatenate(probs)[gather]
+            reward = np.concatenate(rewards)[gather] + task.step_reward
         if task.goal_reward:
             reward += task.goal_reward * task.is_goal(next_rows)
-        return Expansion(row_state[order], row_action[order], row_ptr, next_rows,
-                         np.concatenate(probs)[gather], reward)
+        return Expansion(row_state, row_action, row_ptr, next_rows, probability, reward)
+
+
+class _PlainActions:
+    """The live actions decided by the pre-filter whose outcomes are unconditional, as padded
+    tables (probability 0 pads): their successors in a batch of states are one array
+    expression, ``(row & keep) | add``, instead of one :meth:`GroundAction.successors` call per
+    action (the search's small batches are dominated by those calls)."""
+
+    def __init__(self, task: GroundTask, live: np.ndarray, exact: np.ndarray) -> None:
+        chosen = [j for j, i in enumerate(live.tolist()) if exact[j] and _plain(task.actions[i])]
+        self.columns = np.asarray(chosen, dtype=np.int64)
+        self.action = live[self.columns].astype(np.int32)
+        outcomes = [task.actions[i].outcomes or () for i in self.action.tolist()]
+        k = max((len(o) for o in outcomes), default=0)
+        shape = (len(chosen), k, task.n_words)
+        self.keep = np.full(shape, np.iinfo(np.uint64).max, dtype=np.uint64)
+        self.add = np.zeros(shape, dtype=np.uint64)
+        self.probability = np.zeros((len(chosen), k))
+        self.reward = np.zeros((len(chosen), k))
+        for a, action_outcomes in enumerate(outcomes):
+            for o, outcome in enumerate(action_outcomes):
+                change = outcome.unconditional
+                self.keep[a, o] = ~change.delete
+                self.add[a, o] = change.add
+                self.probability[a, o] = outcome.probability
+                self.reward[a, o] = change.reward
+
+
+def _plain(action: GroundAction) -> bool:
+    return action.outcomes is not None and not any(o.is_conditional for o in action.outcomes)
 
 
 def _exact(precondition: GroundCondition | bool) -> bool:

@@ -110,8 +110,10 @@ class HMax:
         self._add = add
         goal = task.goal
         self._unreachable = goal is False
-        self._goal_atoms = (np.asarray(sorted(goal.pos_bits), dtype=np.int64)
-                            if not isinstance(goal, bool) else np.zeros(0, dtype=np.int64))
+        goal_atoms = sorted(goal.pos_bits) if not isinstance(goal, bool) else []
+        self._goal = np.zeros(self.n_atoms, dtype=np.float32)
+        self._goal[goal_atoms] = 1
+        self._goal_need = len(goal_atoms) - 0.5
         self._is_goal = task.is_goal
 
     def steps(self, rows: np.ndarray) -> np.ndarray:
@@ -123,13 +125,18 @@ class HMax:
             return out
         active = np.flatnonzero(~goal)
         reached = _bits(rows[active], self.n_atoms).astype(np.float32)
+        count = reached.sum(axis=1)
         layer = 0
         while len(active):
             layer += 1
-            applicable = (reached @ self._pre_t) >= self._need
-            grown = np.maximum(reached, (applicable.astype(np.float32) @ self._add) > 0)
-            done = grown[:, self._goal_atoms].all(axis=1)
-            out[active[done]] = layer
-            moving = ~done & (grown != reached).any(axis=1)
-            active, reached = active[moving], grown[moving]
+            applicable = ((reached @ self._pre_t) >= self._need).astype(np.float32)
+            reached = np.minimum(reached + applicable @ self._add, 1.0)
+            done = (reached @ self._goal) >= self._goal_need
+            grown = reached.sum(axis=1)
+            moving = ~done & (grown > count)
+            if done.any():
+                out[active[done]] = layer
+            if not moving.all():
+                active, reached, grown = active[moving], reached[moving], grown[moving]
+            count = grown
         return out

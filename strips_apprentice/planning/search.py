@@ -286,6 +286,7 @@ class _Search:
         self.node_togo = _Grow(np.int64)
         self.value = _Grow(np.float64)
         self.best = _Grow(np.int64, fill=-1)
+        self.greedy_next: list[list[int]] = []  # per node: the successors of its greedy row
         self.terminal = _Grow(np.bool_)
         self.nodes = self.states if not self.finite else _Store()
         self.horizon = int(horizon) if self.finite else INFINITE
@@ -366,6 +367,7 @@ class _Search:
         self.value.extend(h)
         self.terminal.extend(self.goal.data[states] | (togo == 0))
         self.best.extend(np.full(len(states), -1))
+        self.greedy_next.extend([] for _ in range(len(states)))
         self.mark.extend(np.full(len(states), -1))
 
     def is_terminal(self, nodes: np.ndarray) -> np.ndarray:
@@ -436,7 +438,7 @@ class _Search:
         new, best = self.backup(nodes)
         change = float(np.max(np.abs(new - self.value.data[nodes])))
         self.value.data[nodes] = new
-        self.best.data[nodes] = best
+        self.set_best(nodes, best)
         return change
 
     def successors_of_best(self, nodes: np.ndarray) -> np.ndarray:
@@ -444,36 +446,63 @@ class _Search:
         rows = self.best.data[nodes]
         return g.next.data[_ranges(g.e0.data[rows], g.ne.data[rows])]
 
-    def greedy_graph(self, expand: int = 0) -> tuple[list[np.ndarray], np.ndarray]:
+    def set_best(self, nodes: np.ndarray, rows: np.ndarray) -> None:
+        """Make ``rows`` the greedy rows of ``nodes``, refreshing their greedy successor lists
+        (the traversals below walk those lists in Python: the greedy graph is small, and numpy
+        calls on a few dozen nodes cost more than the work)."""
+        changed = np.flatnonzero(self.best.data[nodes] != rows)
+        if not len(changed):
+            return
+        nodes, rows = nodes[changed], rows[changed]
+        self.best.data[nodes] = rows
+        g = self.nodes
+        lo = g.e0.data[rows]
+        hi = lo + g.ne.data[rows]
+        nxt = g.next.data
+        greedy_next = self.greedy_next
+        for node, row, a, b in zip(nodes.tolist(), rows.tolist(), lo.tolist(), hi.tolist(),
+                                   strict=True):
+            greedy_next[node] = nxt[a:b].tolist() if row >= 0 else []
+
+    def greedy_graph(self, expand: int = 0, skip_last_backup: bool = False
+                     ) -> tuple[list[np.ndarray], np.ndarray]:
         """Breadth-first layers of the nodes reachable from the root under the greedy rows
         (expanded non-terminal nodes only) and the unexpanded non-terminal nodes met (tips).
         With ``expand`` > 0 the tips met are expanded and backed up on the way, and the
-        traversal goes on through their greedy rows for ``expand - 1`` more layers of tips
-        (ILAO*'s depth-first traversal goes on without limit): the tips returned are those
-        expanded."""
-        self.epoch += 1
-        frontier = np.array([self.root])
-        self.mark.data[self.root] = self.epoch
-        layers, tips = [], []
-        while len(frontier):
-            live = frontier[~self.is_terminal(frontier)]
-            open_ = ~self.is_expanded(live)
-            fresh = live[open_]
-            tips.append(fresh)
-            if expand and len(fresh):
-                expand -= 1
-                self.expand(fresh)
-                self.update(fresh[~self.is_terminal(fresh)])
-                live = live[~self.is_terminal(live)]
-                open_ = np.zeros(len(live), dtype=bool)
-            inner = live[~open_]
-            if len(inner):
-                layers.append(inner)
-            nxt = np.unique(self.successors_of_best(inner))
-            nxt = nxt[self.mark.data[nxt] != self.epoch]
-            self.mark.data[nxt] = self.epoch
-            frontier = nxt
-        return layers, np.concatenate(tips) if tips else np.zeros(0, dtype=np.int64)
+        traversal goes on through their greedy rows for ``expand - 1`` more layers of tips:
+        the tips returned are those expanded. ``skip_last_backup``: the last layer of tips expanded
+        is not backed up (the caller backs the layers up next); the traversal ends there."""
+        terminal = self.terminal.data
+        row0 = self.nodes.row0.data
+        greedy_next = self.greedy_next
+        seen = {self.root}
+        frontier = [self.root]
+        layers: list[np.ndarray] = []
+        tips: list[int] = []
+        while frontier:
+            live = [n for n in frontier if not terminal[n]]
+            fresh = [n for n in live if row0[n] < 0]
+            if fresh:
+                tips.extend(fresh)
+                if expand:
+                    expand -= 1
+                    batch = np.array(fresh, dtype=np.int64)
+                    self.expand(batch)
+                    if expand or not skip_last_backup:  # else the caller's backup gives their rows
+                        self.update(batch[~self.terminal.data[batch]])
+                    terminal, row0 = self.terminal.data, self.nodes.row0.data
+                    live = [n for n in live if not terminal[n]]
+                else:
+                    live = [n for n in live if row0[n] >= 0]
+            if live:
+                layers.append(np.array(live, dtype=np.int64))
+            frontier = []
+            for n in live:
+                for m in greedy_next[n]:
+                    if m not in seen:
+                        seen.add(m)
+                        frontier.append(m)
+        return layers, np.array(tips, dtype=np.int64)
 
     # ------------------------------------------------------------------ result
     def result(self, planner: str, iterations: int, residual: float, threshold: float,
@@ -551,32 +580,41 @@ def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: f
     # through fresh tips: to the horizon when finite (acyclic: 18 iterations, not 824, on the
     # shipped p4 with H = 100), one layer of tips when infinite (more expands nearly all of
     # IPPC-2006 blocksworld p01)
-    lookahead = s.horizon + 1 if s.finite else 1
+    lookahead = s.horizon + 1 if s.finite else LAO_LOOKAHEAD
     if s.is_terminal(np.array([s.root]))[0]:
         return s.result("lao", 0, 0.0, threshold, time.perf_counter() - start)
     while iterations < max_iterations:
         iterations += 1
-        layers, tips = s.greedy_graph(expand=lookahead)
+        layers, tips = s.greedy_graph(expand=lookahead, skip_last_backup=not s.finite)
         if len(tips):
             if s.finite:  # deepest layer first: exact in one pass on the acyclic graph
                 for layer in reversed(layers):
                     s.update(layer)
-            else:  # one backup of the whole greedy graph: half the time on IPPC-2006 bw p01
-                s.update(np.concatenate(layers))
+            else:
+                nodes = np.concatenate(layers)
+                for _ in range(LAO_SWEEPS):
+                    s.update(nodes)
             continue
         nodes = np.concatenate(layers)
         residual = _solve_within(s, nodes, threshold)
-        _, tips = s.greedy_graph()
-        if residual <= threshold and not len(tips) and _within(s, nodes):
+        if residual <= threshold and _within(s, nodes):
             break
     else:
         raise PlanningError(f"LAO* did not converge in {max_iterations} iterations")
     return s.result("lao", iterations, residual, threshold, time.perf_counter() - start)
 
 
+LAO_LOOKAHEAD = 1
+"""Layers of tips an infinite-horizon iteration expands (through the tips it just expanded)."""
+LAO_SWEEPS = 2
+"""Backups of the whole greedy graph per infinite-horizon iteration."""
+
+
 def _within(s: _Search, nodes: np.ndarray) -> bool:
-    """Whether the current greedy graph lies inside ``nodes`` (the ones just checked)."""
-    layers, _ = s.greedy_graph()
+    """Whether the current greedy graph is closed (no tips) and lies inside ``nodes``."""
+    layers, tips = s.greedy_graph()
+    if len(tips):
+        return False
     inside = np.zeros(s.value.n, dtype=bool)
     inside[nodes] = True
     return all(inside[layer].all() for layer in layers)
@@ -621,7 +659,7 @@ def _solve_within(s: _Search, nodes: np.ndarray, threshold: float,
     s.backups += len(nodes) * (sweep + 1)
     # store V and the greedy rows of the last sweep (greedy with respect to the V before it)
     s.value.data[nodes] = values
-    s.best.data[nodes] = _first_best(q, counts, rows)[1]
+    s.set_best(nodes, _first_best(q, counts, rows)[1])
     return residual
 
 
@@ -629,9 +667,9 @@ def _greedy_inside(s: _Search, nodes: np.ndarray, q: np.ndarray, rows: np.ndarra
                    counts: np.ndarray) -> bool:
     """Whether the greedy rows for ``q`` keep the root's greedy graph inside ``nodes``."""
     saved = s.best.data[nodes].copy()
-    s.best.data[nodes] = _first_best(q, counts, rows)[1]
+    s.set_best(nodes, _first_best(q, counts, rows)[1])
     inside = _within(s, nodes)
-    s.best.data[nodes] = saved
+    s.set_best(nodes, saved)
     return inside
 
 
@@ -666,7 +704,7 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
     def residual_of(node: int) -> float:
         """The node's residual; its greedy row is refreshed (CheckSolved follows it)."""
         new, best = s.backup(np.array([node]))
-        s.best.data[node] = best[0]
+        s.set_best(np.array([node]), best)
         return abs(float(new[0]) - float(s.value.data[node]))
 
     def check_solved(node: int) -> bool:
