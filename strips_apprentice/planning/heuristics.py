@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from strips_apprentice.errors import PlanningError
+from strips_apprentice.grounding.conditions import mask
 from strips_apprentice.grounding.task import GroundTask
 
 
@@ -81,62 +82,75 @@ def value_bound(steps: np.ndarray, togo: np.ndarray | float, gamma: float,
 
 
 # ---------------------------------------------------------------------- distances
-def _bits(rows: np.ndarray, n_atoms: int) -> np.ndarray:
-    as_bytes = np.ascontiguousarray(rows, dtype="<u8").view(np.uint8)
-    return np.unpackbits(as_bytes, axis=1, bitorder="little")[:, :n_atoms].astype(bool)
+_BLOCK_CELLS = 1 << 21
+"""States x actions x words per h_max block (bounds its temporary arrays to 16 MiB)."""
 
 
 class HMax:
     """h_max with unit costs in the all-outcomes determinization under the delete relaxation.
 
-    Layer by layer for a whole batch of states: an action becomes applicable once its positive
-    precondition atoms are all reached, then adds every atom any of its outcomes adds (two
-    matrix products per layer). ``steps`` is the first layer in which every positive goal atom
-    is reached.
+    Layer by layer for a whole batch of states, on the state rows' own 64-bit words: an action
+    becomes applicable once its positive precondition atoms are all reached, then adds every
+    atom any of its outcomes adds. ``steps`` is the first layer in which every positive goal
+    atom is reached. Bit operations, not matrix products: a float product would go through
+    BLAS, whose threads slow small products down by up to 50x on a loaded machine.
     """
 
     def __init__(self, task: GroundTask) -> None:
-        self.n_atoms = len(task.atoms)
+        n_words = task.n_words
         live = [a for a in task.actions if a.precondition is not False]
-        pre = np.zeros((len(live), self.n_atoms), dtype=np.float32)
-        add = np.zeros((len(live), self.n_atoms), dtype=np.float32)
-        for i, action in enumerate(live):
-            if not isinstance(action.precondition, bool):
-                pre[i, list(action.precondition.pos_bits)] = 1
-            for change in action.changes():
-                add[i, list(change.add_bits)] = 1
-        self._pre_t = np.ascontiguousarray(pre.T)
-        self._need = pre.sum(axis=1) - 0.5
-        self._add = add
+        self._pre = np.array([mask(set() if isinstance(a.precondition, bool)
+                                   else a.precondition.pos_bits, n_words) for a in live],
+                             dtype=np.uint64).reshape(len(live), n_words)
+        self._add = np.array([mask(set().union(*(c.add_bits for c in a.changes())), n_words)
+                              for a in live], dtype=np.uint64).reshape(len(live), n_words)
         goal = task.goal
         self._unreachable = goal is False
-        goal_atoms = sorted(goal.pos_bits) if not isinstance(goal, bool) else []
-        self._goal = np.zeros(self.n_atoms, dtype=np.float32)
-        self._goal[goal_atoms] = 1
-        self._goal_need = len(goal_atoms) - 0.5
+        self._goal = mask(set() if isinstance(goal, bool) else goal.pos_bits, n_words)
         self._is_goal = task.is_goal
 
     def steps(self, rows: np.ndarray) -> np.ndarray:
-        n = len(rows)
-        out = np.full(n, math.inf)
+        out = np.full(len(rows), math.inf)
         goal = self._is_goal(rows)
         out[goal] = 0.0
         if self._unreachable:
             return out
-        active = np.flatnonzero(~goal)
-        reached = _bits(rows[active], self.n_atoms).astype(np.float32)
-        count = reached.sum(axis=1)
+        todo = np.flatnonzero(~goal)
+        block = max(1, _BLOCK_CELLS // max(self._pre.size, 1))
+        for start in range(0, len(todo), block):
+            active = todo[start:start + block]
+            out[active] = self._layers(rows[active])
+        return out
+
+    def _layers(self, reached: np.ndarray) -> np.ndarray:
+        out = np.full(len(reached), math.inf)
+        active = np.arange(len(reached))
         layer = 0
         while len(active):
             layer += 1
-            applicable = ((reached @ self._pre_t) >= self._need).astype(np.float32)
-            reached = np.minimum(reached + applicable @ self._add, 1.0)
-            done = (reached @ self._goal) >= self._goal_need
-            grown = reached.sum(axis=1)
-            moving = ~done & (grown > count)
-            if done.any():
-                out[active[done]] = layer
-            if not moving.all():
-                active, reached, grown = active[moving], reached[moving], grown[moving]
-            count = grown
+            applicable = ((reached[:, None, :] & self._pre) == self._pre).all(axis=2)
+            grown = reached | np.bitwise_or.reduce(
+                np.where(applicable[:, :, None], self._add, np.uint64(0)), axis=1)
+            done = ((grown & self._goal) == self._goal).all(axis=1)
+            out[active[done]] = layer
+            moving = ~done & (grown != reached).any(axis=1)
+            active, reached = active[moving], grown[moving]
         return out
+
+
+class GoalCount:
+    """The number of positive goal atoms a state lacks, at least 1 outside the goal (0 in it).
+    A *guide*, not a bound: one action can add several goal atoms, so it may overestimate the
+    steps to the goal. Used only where admissibility is not needed (the policy search of
+    :func:`~strips_apprentice.planning.search.maxprob_search`, whose guarantee comes from
+    evaluating the policy it finds)."""
+
+    def __init__(self, task: GroundTask) -> None:
+        goal = task.goal
+        self._goal = mask(set() if isinstance(goal, bool) else goal.pos_bits, task.n_words)
+        self._is_goal = task.is_goal
+
+    def steps(self, rows: np.ndarray) -> np.ndarray:
+        missing = np.unpackbits(np.ascontiguousarray(rows & ~self._goal).view(np.uint8),
+                                axis=1).sum(axis=1)
+        return np.where(self._is_goal(rows), 0.0, np.maximum(missing, 1).astype(np.float64))

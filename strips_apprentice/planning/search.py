@@ -20,6 +20,7 @@ proper. LRTDP measures the residual of a node when it labels it solved (Bonet an
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -30,8 +31,9 @@ import numpy as np
 
 from strips_apprentice.errors import GroundingError, PlanningError
 from strips_apprentice.grounding.mdp import ArrayMDP
+from strips_apprentice.grounding.reachability import STUCK
 from strips_apprentice.grounding.successors import Expansion, Successors
-from strips_apprentice.planning.heuristics import HMax, RewardBounds, value_bound
+from strips_apprentice.planning.heuristics import GoalCount, HMax, RewardBounds, value_bound
 from strips_apprentice.planning.solvers import Solution, bellman_backup
 
 INFINITE = -1
@@ -45,13 +47,17 @@ class SearchModel(Protocol):
     initial_state: np.ndarray
     action_names: tuple[str, ...]
     bounds: RewardBounds
+    goal_reward_only: bool
+    """Whether the only reward is a constant ``goal_reward`` > 0 on entering the goal."""
+    goal_reward: float
 
     def is_goal(self, rows: np.ndarray) -> np.ndarray: ...
 
     def expand(self, rows: np.ndarray) -> Expansion: ...
 
     def distance(self, name: str, rows: np.ndarray) -> np.ndarray:
-        """Heuristic ``name``'s lower bound on the transitions to the goal (inf: unreachable)."""
+        """Heuristic ``name``'s lower bound on the transitions to the goal (inf: unreachable);
+        :data:`GUIDE`'s estimate of them (no bound)."""
         ...
 
 
@@ -74,7 +80,11 @@ class TaskModel:
         best = 0.0 if math.isinf(best) else best
         step = task.step_reward + best
         self.bounds = RewardBounds(step, step + task.goal_reward)
+        self.goal_reward_only = (task.step_reward == 0 and task.goal_reward > 0 and all(
+            change.reward == 0 for action in task.actions for change in action.changes()))
+        self.goal_reward = task.goal_reward
         self._hmax: HMax | None = None
+        self._guide: GoalCount | None = None
 
     def is_goal(self, rows: np.ndarray) -> np.ndarray:
         return self.successors.is_goal(rows)
@@ -85,6 +95,10 @@ class TaskModel:
     def distance(self, name: str, rows: np.ndarray) -> np.ndarray:
         if name == "blind":
             return _blind(self.is_goal(rows))
+        if name == GUIDE:
+            if self._guide is None:
+                self._guide = GoalCount(self.successors.task)
+            return GUIDE_WEIGHT * self._guide.steps(rows)
         if self._hmax is None:
             self._hmax = HMax(self.successors.task)
         return self._hmax.steps(rows)
@@ -105,6 +119,9 @@ class ArrayModel:
         goal = mdp.reward[entering].max(initial=-math.inf)
         self.bounds = RewardBounds(0.0 if math.isinf(step) else float(step),
                                    0.0 if math.isinf(goal) else float(goal))
+        entry_rewards = np.unique(mdp.reward[entering])
+        self.goal_reward = float(entry_rewards[0]) if len(entry_rewards) == 1 else 0.0
+        self.goal_reward_only = self.goal_reward > 0 and not mdp.reward[~entering].any()
         self._distance: np.ndarray | None = None
 
     def is_goal(self, rows: np.ndarray) -> np.ndarray:
@@ -553,7 +570,7 @@ def search_threshold(gamma: float, horizon: float, epsilon: float) -> float:
 def _check(epsilon: float, heuristic: str) -> None:
     if epsilon <= 0:
         raise PlanningError(f"epsilon must be positive, not {epsilon}")
-    if heuristic not in HEURISTICS:
+    if heuristic not in HEURISTICS and heuristic != GUIDE:
         raise PlanningError(f"unknown heuristic '{heuristic}'; choose one of "
                             f"{', '.join(HEURISTICS)}")
 
@@ -572,6 +589,8 @@ def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: f
     (module docstring). Deterministic: ``rng`` is accepted for a signature shared with
     :func:`lrtdp` and not used."""
     _check(epsilon, heuristic)
+    if _is_maxprob(model, gamma, horizon):
+        return maxprob_search(ilao, model, epsilon, dead_end_penalty, max_states, rng)
     start = time.perf_counter()
     s = _Search(model, gamma, horizon, heuristic, dead_end_penalty, max_states)
     threshold = search_threshold(gamma, horizon, epsilon)
@@ -683,6 +702,8 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
     solved. A trial also ends where it meets a node it already visited (a dead end's self-loop
     would otherwise never end it); the labels alone decide convergence."""
     _check(epsilon, heuristic)
+    if _is_maxprob(model, gamma, horizon):
+        return maxprob_search(lrtdp, model, epsilon, dead_end_penalty, max_states, rng)
     start = time.perf_counter()
     rng = rng if rng is not None else np.random.default_rng(0)
     s = _Search(model, gamma, horizon, heuristic, dead_end_penalty, max_states)
@@ -760,6 +781,137 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
         new, _ = s.backup(nodes)
         residual = float(np.max(np.abs(new - s.value.data[nodes])))
     return s.result("lrtdp", trials, residual, threshold, time.perf_counter() - start)
+
+
+# ---------------------------------------------------------------------- goal probability
+GUIDE = "goalcount"
+"""The distance guiding the policy search of :func:`maxprob_search` (goal atoms missing)."""
+GUIDE_WEIGHT = 3.0
+"""Steps per missing goal atom in that guide (blocksworld: a block moved takes 2 actions,
+each succeeding with probability 3/4 in the IPPC files)."""
+GOAL_ENTRY_STEPS = 1_000_000
+"""Sweeps of the goal-probability evaluation at most (each one more step of the policy)."""
+
+
+def _is_maxprob(model: SearchModel, gamma: float, horizon: float) -> bool:
+    return gamma == 1 and math.isinf(horizon) and model.goal_reward_only
+
+
+class _StepCostModel:
+    """The auxiliary SSP of a goal-probability problem: the same transitions, each costing 1,
+    and a dead end without actions self-looping (so that the dead-end penalty prices it)."""
+
+    def __init__(self, model: SearchModel) -> None:
+        self.model = model
+        self.n_words = model.n_words
+        self.initial_state = model.initial_state
+        names = model.action_names
+        self.action_names = names if STUCK in names else (*names, STUCK)
+        self.stuck = self.action_names.index(STUCK)
+        self.bounds = RewardBounds(-1.0, -1.0)
+        self.goal_reward_only = False
+        self.goal_reward = 0.0
+
+    def is_goal(self, rows: np.ndarray) -> np.ndarray:
+        return self.model.is_goal(rows)
+
+    def distance(self, name: str, rows: np.ndarray) -> np.ndarray:
+        return self.model.distance(name, rows)
+
+    def expand(self, rows: np.ndarray) -> Expansion:
+        exp = self.model.expand(rows)
+        has_rows = np.zeros(len(rows), dtype=bool)
+        has_rows[exp.row_state] = True
+        dead = np.flatnonzero(~has_rows)
+        if not len(dead):
+            return Expansion(exp.row_state, exp.row_action, exp.row_ptr, exp.next_rows,
+                             exp.probability, np.full(len(exp.probability), -1.0))
+        row_state = np.concatenate((exp.row_state, dead))
+        order = np.argsort(row_state, kind="stable")
+        counts = np.concatenate((np.diff(exp.row_ptr), np.ones(len(dead), dtype=np.int64)))
+        old_ptr = np.concatenate(([0], np.cumsum(counts)))
+        row_ptr = np.concatenate(([0], np.cumsum(counts[order]))).astype(np.int64)
+        gather = _ranges(old_ptr[:-1][order], counts[order])
+        next_rows = np.concatenate((exp.next_rows, rows[dead]))[gather]
+        probability = np.concatenate((exp.probability, np.ones(len(dead))))[gather]
+        actions = np.concatenate((exp.row_action,
+                                  np.full(len(dead), self.stuck, dtype=np.int32)))
+        return Expansion(row_state[order], actions[order], row_ptr, next_rows, probability,
+                         np.full(len(probability), -1.0))
+
+
+def goal_probability(mdp: ArrayMDP, policy: np.ndarray, tolerance: float,
+                     max_sweeps: int = GOAL_ENTRY_STEPS) -> tuple[np.ndarray, float, int]:
+    """P_k(s): the probability that ``policy`` (a row per state, -1: stop) enters the goal
+    within k steps, for the first k at which P_k(root) >= 1 - tolerance or P_k stops changing
+    (a change below 1e-15). P_k rises monotonically to the goal probability P_pi, so every
+    P_k is a lower bound on it. Returns P_k, the last change and k."""
+    import scipy.sparse as sp  # imported when first needed: a fast start
+
+    goal = mdp.goal if mdp.goal is not None else mdp.terminal
+    acting = np.flatnonzero((policy >= 0) & ~goal)
+    rows = policy[acting].astype(np.int64)
+    counts = mdp.row_ptr[rows + 1] - mdp.row_ptr[rows]
+    entries = _ranges(mdp.row_ptr[rows], counts)
+    matrix = sp.csr_matrix((mdp.probability[entries],
+                            (np.repeat(acting, counts), mdp.next_state[entries])),
+                           shape=(mdp.n_states, mdp.n_states))
+    p = goal.astype(np.float64)
+    change = math.inf
+    for sweep in range(1, max_sweeps + 1):
+        new = np.where(goal, 1.0, matrix @ p)
+        change = float(np.max(new - p))
+        p = new
+        if p[mdp.initial_state] >= 1 - tolerance or change < 1e-15:
+            return p, change, sweep
+    return p, change, max_sweeps
+
+
+def maxprob_search(planner: Callable[..., SearchResult], model: SearchModel, epsilon: float,
+                   dead_end_penalty: float | None, max_states: int,
+                   rng: np.random.Generator | None) -> SearchResult:
+    """An SSP whose only reward is G on entering the goal (IPPC-2008 blocksworld p05) is the
+    MAXPROB problem: V*(s) = G P*(s), with zero-reward cycles everywhere, where an optimistic
+    search stalls (every value stays at the bound G; Kolobov et al.'s FRET exists for that).
+    Instead, two bounds that must meet:
+
+    - *lower*: ``planner`` solves the auxiliary SSP where every step costs 1 (guided by
+      :data:`GUIDE`, no admissibility needed), whose greedy policy pi is closed on the explicit
+      graph; its goal probability is evaluated from below (:func:`goal_probability`), so
+      ``G P_k(s0) <= G P_pi(s0) <= V*(s0)``;
+    - *upper*: ``G`` where h_max reaches the goal in the relaxation, else 0.
+
+    It returns pi with values ``G P_k`` (0 in goal states: G is paid on entering) when ``upper - lower <= epsilon`` (pi is then
+    epsilon-optimal), and raises otherwise (dead ends the step costs trade for the penalty,
+    or a policy that gives up: ``--planner vi --dead-ends maxprob`` solves those exactly)."""
+    start = time.perf_counter()
+    aux = planner(_StepCostModel(model), 1.0, math.inf, epsilon, GUIDE,
+                  dead_end_penalty=dead_end_penalty, max_states=max_states, rng=rng)
+    goal_reward = model.goal_reward
+    mdp = aux.mdp
+    goal = mdp.goal if mdp.goal is not None else mdp.terminal
+    probability, _, sweeps = goal_probability(mdp, aux.solution.policy,
+                                              epsilon / goal_reward)
+    values = np.where(goal, 0.0, goal_reward * probability)  # G is paid on entering
+    distance = float(model.distance("hmax", model.initial_state[None, :])[0])
+    upper = goal_reward if 0 < distance < math.inf else 0.0
+    lower = float(values[mdp.initial_state])
+    if upper - lower > epsilon:
+        raise PlanningError(
+            f"goal-probability search: the policy found reaches the goal with probability "
+            f"{lower / goal_reward:.6g} (after {sweeps:,} steps), the bound is "
+            f"{upper / goal_reward:.6g}; dead ends or a policy that gives up keep them apart: "
+            "use --planner vi --dead-ends maxprob")
+    explicit = ArrayMDP(mdp.state_ptr, mdp.row_action, mdp.row_ptr, mdp.next_state,
+                        mdp.probability, np.where(goal[mdp.next_state], goal_reward, 0.0),
+                        mdp.action_names, mdp.initial_state, mdp.goal)
+    solution = Solution(values, bellman_backup(explicit, values, 1.0), aux.solution.policy,
+                        aux.solution.iterations + sweeps, upper - lower, 1.0, math.inf,
+                        goal_probability=probability)
+    stats = dataclasses.replace(aux.stats, heuristic=f"{GUIDE} (then P_pi)",
+                                residual=upper - lower, threshold=epsilon,
+                                seconds=time.perf_counter() - start)
+    return SearchResult(explicit, solution, aux.states, aux.node_togo, stats)
 
 
 SearchPlanner = Callable[..., SearchResult]

@@ -142,7 +142,8 @@ def _maxprob(mdp: ArrayMDP, epsilon: float, dead_ends: DeadEnds,
     values = np.where(dead, -math.inf, values)
     q = np.full(mdp.n_rows, -math.inf)
     q[rows] = q_kept
-    policy = np.where(policy_kept >= 0, rows[np.maximum(policy_kept, 0)], -1)
+    policy = (np.where(policy_kept >= 0, rows[np.maximum(policy_kept, 0)], -1) if len(rows)
+              else np.full(mdp.n_states, -1))
     # a dead end still needs an action for simulation: its first one
     stuck = dead & ~mdp.terminal
     policy[stuck] = mdp.state_ptr[:-1][stuck]

@@ -105,10 +105,7 @@ def test_search_agrees_with_value_iteration(name: str, criterion: str, planner: 
     model = TaskModel(Successors(task_of(name)))
     run = functools.partial(PLANNERS[planner], model, gamma, horizon, EPSILON, "hmax",
                             rng=np.random.default_rng(0))
-    if criterion == "ssp" and not has_cost(name):
-        with pytest.raises(PlanningError, match="negative step reward"):
-            run()
-        return
+    # an SSP without costs here pays only on entering the goal: the goal-probability search
     result = run(dead_end_penalty=500.0 if criterion == "ssp" else None)
     best = optimum(name, criterion)
     value = result.solution.value(0)
