@@ -448,6 +448,40 @@ class _Search:
         self.backups += len(nodes)
         return best_q, best_row
 
+    def backup_one(self, node: int) -> tuple[float, int]:
+        """:meth:`backup` of one expanded node with rows, on the slices of its rows and entries
+        (contiguous: they were stored together), in a few numpy calls instead of two dozen:
+        LRTDP backs nodes up one at a time."""
+        g = self.nodes
+        r0 = int(g.row0.data[node])
+        r1 = r0 + int(g.nrows.data[node])
+        starts = g.e0.data[r0:r1]
+        lo, hi = int(starts[0]), int(g.e0.data[r1 - 1] + g.ne.data[r1 - 1])
+        contrib = g.prob.data[lo:hi] * (g.reward.data[lo:hi]
+                                        + self.gamma * self.value.data[g.next.data[lo:hi]])
+        q = np.add.reduceat(contrib, starts - lo)
+        best = int(np.argmax(q))
+        value = float(q[best])
+        if self.penalty is not None:
+            value = max(value, -self.penalty)
+        self.backups += 1
+        return value, r0 + best
+
+    def update_one(self, node: int) -> float:
+        """:meth:`update` of one node; the change."""
+        value, row = self.backup_one(node)
+        change = abs(value - float(self.value.data[node]))
+        self.value.data[node] = value
+        self.set_best_one(node, row)
+        return change
+
+    def set_best_one(self, node: int, row: int) -> None:
+        if int(self.best.data[node]) != row:
+            self.best.data[node] = row
+            g = self.nodes
+            lo = int(g.e0.data[row])
+            self.greedy_next[node] = g.next.data[lo:lo + int(g.ne.data[row])].tolist()
+
     def update(self, nodes: np.ndarray) -> float:
         """Back the nodes up in place; the largest change."""
         if not len(nodes):
@@ -457,11 +491,6 @@ class _Search:
         self.value.data[nodes] = new
         self.set_best(nodes, best)
         return change
-
-    def successors_of_best(self, nodes: np.ndarray) -> np.ndarray:
-        g = self.nodes
-        rows = self.best.data[nodes]
-        return g.next.data[_ranges(g.e0.data[rows], g.ne.data[rows])]
 
     def set_best(self, nodes: np.ndarray, rows: np.ndarray) -> None:
         """Make ``rows`` the greedy rows of ``nodes``, refreshing their greedy successor lists
@@ -712,11 +741,11 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
     trials = 0
 
     def terminal(node: int) -> bool:
-        return bool(s.is_terminal(np.array([node]))[0])
+        return bool(s.terminal.data[node])
 
     def prepare(node: int) -> bool:
         """Expand if needed; True if the node is terminal."""
-        if terminal(node):
+        if s.terminal.data[node]:
             return True
         if s.nodes.row0.data[node] < 0:
             s.expand(np.array([node]))
@@ -724,9 +753,9 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
 
     def residual_of(node: int) -> float:
         """The node's residual; its greedy row is refreshed (CheckSolved follows it)."""
-        new, best = s.backup(np.array([node]))
-        s.set_best(np.array([node]), best)
-        return abs(float(new[0]) - float(s.value.data[node]))
+        value, row = s.backup_one(node)
+        s.set_best_one(node, row)
+        return abs(value - float(s.value.data[node]))
 
     def check_solved(node: int) -> bool:
         ok = True
@@ -739,7 +768,7 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
             if residual_of(n) > threshold:
                 ok = False
                 continue
-            for m in s.successors_of_best(np.array([n])).tolist():
+            for m in s.greedy_next[n]:
                 if m not in solved and m not in seen:
                     seen.add(m)
                     open_.append(m)
@@ -748,7 +777,7 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
         else:
             for n in reversed(closed):
                 if not terminal(n):
-                    s.update(np.array([n]))
+                    s.update_one(n)
         return ok
 
     while s.root not in solved:
@@ -763,7 +792,7 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
             on_trial.add(node)
             if prepare(node):
                 break
-            s.update(np.array([node]))
+            s.update_one(node)
             g = s.nodes
             row = int(s.best.data[node])
             lo, count = int(g.e0.data[row]), int(g.ne.data[row])
@@ -786,9 +815,9 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
 # ---------------------------------------------------------------------- goal probability
 GUIDE = "goalcount"
 """The distance guiding the policy search of :func:`maxprob_search` (goal atoms missing)."""
-GUIDE_WEIGHT = 3.0
-"""Steps per missing goal atom in that guide (blocksworld: a block moved takes 2 actions,
-each succeeding with probability 3/4 in the IPPC files)."""
+GUIDE_WEIGHT = 5.0
+"""Steps per missing goal atom in that guide: a tuning constant, not a bound (IPPC-2008
+blocksworld p05 to epsilon 1e-3: weight 3 took 15 s, 5 took 4.6 s, 8 took 14.6 s)."""
 GOAL_ENTRY_STEPS = 1_000_000
 """Sweeps of the goal-probability evaluation at most (each one more step of the policy)."""
 
@@ -881,9 +910,10 @@ def maxprob_search(planner: Callable[..., SearchResult], model: SearchModel, eps
       ``G P_k(s0) <= G P_pi(s0) <= V*(s0)``;
     - *upper*: ``G`` where h_max reaches the goal in the relaxation, else 0.
 
-    It returns pi with values ``G P_k`` (0 in goal states: G is paid on entering) when ``upper - lower <= epsilon`` (pi is then
-    epsilon-optimal), and raises otherwise (dead ends the step costs trade for the penalty,
-    or a policy that gives up: ``--planner vi --dead-ends maxprob`` solves those exactly)."""
+    It returns pi with values ``G P_k`` (0 in goal states: G is paid on entering) when
+    ``upper - lower <= epsilon`` (pi is then epsilon-optimal), and raises otherwise (dead
+    ends the step costs trade for the penalty, or a policy that gives up: ``--planner vi
+    --dead-ends maxprob`` solves those exactly)."""
     start = time.perf_counter()
     aux = planner(_StepCostModel(model), 1.0, math.inf, epsilon, GUIDE,
                   dead_end_penalty=dead_end_penalty, max_states=max_states, rng=rng)
