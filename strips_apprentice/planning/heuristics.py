@@ -151,6 +151,6 @@ class GoalCount:
         self._is_goal = task.is_goal
 
     def steps(self, rows: np.ndarray) -> np.ndarray:
-        missing = np.unpackbits(np.ascontiguousarray(rows & ~self._goal).view(np.uint8),
+        missing = np.unpackbits(np.ascontiguousarray(self._goal & ~rows).view(np.uint8),
                                 axis=1).sum(axis=1)
         return np.where(self._is_goal(rows), 0.0, np.maximum(missing, 1).astype(np.float64))

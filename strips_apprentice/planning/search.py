@@ -815,9 +815,10 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
 # ---------------------------------------------------------------------- goal probability
 GUIDE = "goalcount"
 """The distance guiding the policy search of :func:`maxprob_search` (goal atoms missing)."""
-GUIDE_WEIGHT = 5.0
+GUIDE_WEIGHT = 8.0
 """Steps per missing goal atom in that guide: a tuning constant, not a bound (IPPC-2008
-blocksworld p05 to epsilon 1e-3: weight 3 took 15 s, 5 took 4.6 s, 8 took 14.6 s)."""
+blocksworld p05 to epsilon 1e-3: weight 3 took 13.4 s, 5 took 1.1 s, 8 took 0.65 s and 118
+states expanded; 1 and 2 did not finish in 2 minutes)."""
 GOAL_ENTRY_STEPS = 1_000_000
 """Sweeps of the goal-probability evaluation at most (each one more step of the policy)."""
 

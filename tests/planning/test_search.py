@@ -212,3 +212,74 @@ def test_auto_searches_beyond_its_enumeration_limit(monkeypatch: pytest.MonkeyPa
     assert small.search is None and large.search is not None
     assert large.value == pytest.approx(-10.0, abs=1e-5)
     assert large.first_action == "(pickup b1 b4)"
+
+
+# ---------------------------------------------------------------------- goal probability
+def trap_mdp(dead_end: bool) -> ArrayMDP:
+    """Only the goal pays (10 on entering state 2); every other reward is 0, so "loop" (state 0
+    to itself) and "wait" (state 1 to itself) are zero-reward traps an optimistic search can
+    stall in: they keep the bound 10 as a fixed point. The goal is reached with probability 1
+    (V* = 10) unless ``dead_end``, where "go" drops into the dead end 3 half the time instead
+    of going back to 0 (P* = 1/2, V* = 5)."""
+    back = 3 if dead_end else 0
+    table = {0: {0: [(1.0, 0, 0.0)], 1: [(0.5, 1, 0.0), (0.5, back, 0.0)]},
+             1: {0: [(1.0, 1, 0.0)], 1: [(1.0, 2, 10.0)]},
+             3: {0: [(1.0, 3, 0.0)]}}
+    return ArrayMDP.from_table(table, n_states=4)
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_goal_probability_search_escapes_zero_reward_traps(planner: str) -> None:
+    mdp = trap_mdp(dead_end=False)
+    model = ArrayModel(mdp)
+    assert model.goal_reward_only and model.goal_reward == 10.0
+    result = PLANNERS[planner](model, 1.0, math.inf, 1e-6, "hmax", dead_end_penalty=500.0,
+                               rng=np.random.default_rng(0))
+    assert result.solution.value(0) == pytest.approx(10.0, abs=1e-6)
+    assert result.solution.value(0) <= 10.0  # a lower bound: the policy's own goal probability
+    # the greedy policy leaves both traps: "go" in state 0, "finish" in state 1
+    names = [result.mdp.action_names[result.mdp.row_action[int(result.solution.policy[n])]]
+             for n in range(2)]
+    assert names == [mdp.action_names[1]] * 2
+    assert policy_value(result, 1.0, math.inf) == pytest.approx(10.0, abs=1e-6)
+    assert result.solution.goal_probability is not None
+    assert result.solution.goal_probability[0] >= 1 - 1e-7
+    # value iteration from 0 (the least fixed point) agrees
+    assert solve(mdp, 1.0, math.inf, 1e-9).value(0) == pytest.approx(10.0, abs=1e-6)
+
+
+def test_goal_probability_search_reports_an_open_gap() -> None:
+    mdp = trap_mdp(dead_end=True)
+    assert solve(mdp, 1.0, math.inf, 1e-9).value(0) == pytest.approx(5.0, abs=1e-6)
+    with pytest.raises(PlanningError, match=r"probability 0\.5\b.*bound is 1"):
+        ilao(ArrayModel(mdp), 1.0, math.inf, 1e-6, "hmax", dead_end_penalty=500.0)
+
+
+def test_goal_count_guides_without_bounding() -> None:
+    from strips_apprentice.planning.heuristics import GoalCount
+
+    task = task_of("shipped-p4")
+    g = reachable_mdp(task)
+    count = GoalCount(task).steps(g.states)
+    assert np.all((count == 0) == g.mdp.goal)
+    goal_atoms = len(task.goal.pos_bits)
+    assert count.max() <= goal_atoms and count.min() == 0 and np.all(count[~g.mdp.goal] >= 1)
+
+
+@pytest.mark.parametrize("name", ["shipped-p4", "tire-p02", "zenotravel-p01", "ex-bw-p01"])
+def test_plain_actions_expand_as_one_call_per_action(name: str) -> None:
+    files = {**FILES, "ex-bw-p01": (IPPC / "ippc2008" / "ex-blocksworld-fixed" / "p01.pddl",
+                                    None)}
+    domain, problem = files[name]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LanguageWarning)
+        loaded = load(domain, problem) if problem else load(domain)
+    assert loaded.problem is not None
+    task = ground(loaded.domain, loaded.problem)
+    rows = reachable_mdp(task).states
+    rows = rows[~task.is_goal(rows)][:400]
+    fast, slow = Successors(task), Successors(task)
+    slow._plain.columns = np.zeros(0, dtype=np.int64)  # every action through its own call
+    a, b = fast.expand(rows), slow.expand(rows)
+    for field in dataclasses.fields(a):
+        assert np.array_equal(getattr(a, field.name), getattr(b, field.name)), field.name
