@@ -310,8 +310,6 @@ class _Search:
         self.expanded_states = 0
         self.expanded_nodes = 0
         self.backups = 0
-        self.mark = _Grow(np.int64, fill=-1)
-        self.epoch = 0
         self.root = int(self.node_ids(self.state_ids(model.initial_state[None, :]),
                                       np.array([self.horizon]))[0])
 
@@ -385,7 +383,6 @@ class _Search:
         self.terminal.extend(self.goal.data[states] | (togo == 0))
         self.best.extend(np.full(len(states), -1))
         self.greedy_next.extend([] for _ in range(len(states)))
-        self.mark.extend(np.full(len(states), -1))
 
     def is_terminal(self, nodes: np.ndarray) -> np.ndarray:
         """Goal nodes, nodes with no steps to go, and expanded nodes without rows."""
@@ -610,9 +607,10 @@ def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: f
          rng: np.random.Generator | None = None) -> SearchResult:
     """ILAO* (Hansen and Zilberstein 2001), batched: every iteration expands all the tips of the
     greedy graph at once, then backs its nodes up: layer by layer from the deepest for a finite
-    horizon (the depth-first post-order of ILAO*, by breadth-first layers), all at once for an
-    infinite one (cheaper per iteration than the layers' many small calls, which pays even
-    though it takes more iterations). When the greedy graph has no tips left, value iteration
+    horizon (the depth-first post-order of ILAO*, by breadth-first layers), all at once and
+    :data:`LAO_SWEEPS` times for an infinite one (cheaper per iteration than the layers' many
+    small calls, which pays even though it takes more iterations). An SSP whose only reward is
+    on entering the goal goes to :func:`maxprob_search`. When the greedy graph has no tips left, value iteration
     runs on it (one sub-matrix) until its residual is below the threshold; the search stops when
     a residual check finds the greedy graph unchanged and the residual below the threshold
     (module docstring). Deterministic: ``rng`` is accepted for a signature shared with
@@ -626,8 +624,7 @@ def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: f
     residual = math.inf
     iterations = 0
     # through fresh tips: to the horizon when finite (acyclic: 18 iterations, not 824, on the
-    # shipped p4 with H = 100), one layer of tips when infinite (more expands nearly all of
-    # IPPC-2006 blocksworld p01)
+    # shipped p4 with H = 100), LAO_LOOKAHEAD layers of tips when infinite
     lookahead = s.horizon + 1 if s.finite else LAO_LOOKAHEAD
     if s.is_terminal(np.array([s.root]))[0]:
         return s.result("lao", 0, 0.0, threshold, time.perf_counter() - start)
@@ -653,9 +650,13 @@ def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: f
 
 
 LAO_LOOKAHEAD = 1
-"""Layers of tips an infinite-horizon iteration expands (through the tips it just expanded)."""
+"""Layers of tips an infinite-horizon iteration expands (through the tips it just expanded).
+IPPC-2006 blocksworld p01, CPU seconds of the search (expanded states) for lookahead 1, 2, 3
+with 3 sweeps: about 1.0 (3,449), 0.9 (4,343), 1.0 (5,854); with 2 sweeps 1 (3,821) is as fast
+as any and the most exact at the same epsilon."""
 LAO_SWEEPS = 2
-"""Backups of the whole greedy graph per infinite-horizon iteration."""
+"""Backups of the whole greedy graph per infinite-horizon iteration (1: 2,390 iterations,
+2: 1,868, 6: 1,615 on IPPC-2006 blocksworld p01; more than 2 costs more than it saves)."""
 
 
 def _within(s: _Search, nodes: np.ndarray) -> bool:
