@@ -609,12 +609,12 @@ def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: f
     greedy graph at once, then backs its nodes up: layer by layer from the deepest for a finite
     horizon (the depth-first post-order of ILAO*, by breadth-first layers), all at once and
     :data:`LAO_SWEEPS` times for an infinite one (cheaper per iteration than the layers' many
-    small calls, which pays even though it takes more iterations). An SSP whose only reward is
-    on entering the goal goes to :func:`maxprob_search`. When the greedy graph has no tips left, value iteration
-    runs on it (one sub-matrix) until its residual is below the threshold; the search stops when
-    a residual check finds the greedy graph unchanged and the residual below the threshold
-    (module docstring). Deterministic: ``rng`` is accepted for a signature shared with
-    :func:`lrtdp` and not used."""
+    small calls, which pays even though it takes more iterations). When the greedy graph has
+    no tips left, value iteration runs on it (one sub-matrix) until its residual is below the
+    threshold; the search stops when a residual check finds the greedy graph unchanged and the
+    residual below the threshold (module docstring). An SSP whose only reward is on entering
+    the goal goes to :func:`maxprob_search`. Deterministic: ``rng`` is accepted for a signature
+    shared with :func:`lrtdp` and not used."""
     _check(epsilon, heuristic)
     if _is_maxprob(model, gamma, horizon):
         return maxprob_search(ilao, model, epsilon, dead_end_penalty, max_states, rng)
