@@ -283,3 +283,19 @@ def test_plain_actions_expand_as_one_call_per_action(name: str) -> None:
     a, b = fast.expand(rows), slow.expand(rows)
     for field in dataclasses.fields(a):
         assert np.array_equal(getattr(a, field.name), getattr(b, field.name)), field.name
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_ippc2008_blocksworld_p05_reaches_the_goal_to_epsilon(planner: str) -> None:
+    from strips_apprentice.solving import solve_problem
+
+    # 10 blocks, no costs, goal reward 1: the goal probability (the competition's score);
+    # the reachable space is far beyond enumeration (vi stops at its 2,000,000 states)
+    report = solve_problem(IPPC / "ippc2008" / "blocksworld" / "p05.pddl", gamma=1.0,
+                           horizon=math.inf, planner=planner, epsilon=1e-3)
+    assert 1 - 1e-3 <= report.value <= 1.0
+    assert report.goal_probability == pytest.approx(report.value)
+    assert report.search is not None and report.search.states_expanded < 20_000
+    rollouts = report.simulate(200, np.random.default_rng(0))
+    assert rollouts.reached_goal.mean() >= 0.95  # P(goal) >= 0.999: all but a few of 200
