@@ -304,6 +304,8 @@ class _Search:
         self.value = _Grow(np.float64)
         self.best = _Grow(np.int64, fill=-1)
         self.greedy_next: list[list[int]] = []  # per node: the successors of its greedy row
+        self.mark = _Grow(np.int64, fill=-1)  # per node: the last traversal that met it
+        self.epoch = 0
         self.terminal = _Grow(np.bool_)
         self.nodes = self.states if not self.finite else _Store()
         self.horizon = int(horizon) if self.finite else INFINITE
@@ -383,6 +385,7 @@ class _Search:
         self.terminal.extend(self.goal.data[states] | (togo == 0))
         self.best.extend(np.full(len(states), -1))
         self.greedy_next.extend([] for _ in range(len(states)))
+        self.mark.extend(np.full(len(states), -1))
 
     def is_terminal(self, nodes: np.ndarray) -> np.ndarray:
         """Goal nodes, nodes with no steps to go, and expanded nodes without rows."""
@@ -507,45 +510,50 @@ class _Search:
                                    strict=True):
             greedy_next[node] = nxt[a:b].tolist() if row >= 0 else []
 
-    def greedy_graph(self, expand: int = 0, skip_last_backup: bool = False
-                     ) -> tuple[list[np.ndarray], np.ndarray]:
+    def greedy_graph(self, expand: int = 0) -> tuple[list[np.ndarray], np.ndarray]:
         """Breadth-first layers of the nodes reachable from the root under the greedy rows
         (expanded non-terminal nodes only) and the unexpanded non-terminal nodes met (tips).
         With ``expand`` > 0 the tips met are expanded and backed up on the way, and the
         traversal goes on through their greedy rows for ``expand - 1`` more layers of tips:
-        the tips returned are those expanded. ``skip_last_backup``: the last layer of tips expanded
-        is not backed up (the caller backs the layers up next); the traversal ends there."""
-        terminal = self.terminal.data
-        row0 = self.nodes.row0.data
+        the tips returned are those expanded."""
+        g = self.nodes
         greedy_next = self.greedy_next
-        seen = {self.root}
-        frontier = [self.root]
+        self.epoch += 1
+        epoch, mark = self.epoch, self.mark.data
+        mark[self.root] = epoch
+        frontier = np.array([self.root], dtype=np.int64)
         layers: list[np.ndarray] = []
-        tips: list[int] = []
-        while frontier:
-            live = [n for n in frontier if not terminal[n]]
-            fresh = [n for n in live if row0[n] < 0]
-            if fresh:
-                tips.extend(fresh)
+        tips: list[np.ndarray] = []
+        while len(frontier):
+            terminal, row0 = self.terminal.data, g.row0.data
+            live = frontier[~terminal[frontier]]
+            fresh = live[row0[live] < 0]
+            if len(fresh):
+                tips.append(fresh)
                 if expand:
                     expand -= 1
-                    batch = np.array(fresh, dtype=np.int64)
-                    self.expand(batch)
-                    if expand or not skip_last_backup:  # else the caller's backup gives their rows
-                        self.update(batch[~self.terminal.data[batch]])
-                    terminal, row0 = self.terminal.data, self.nodes.row0.data
-                    live = [n for n in live if not terminal[n]]
+                    self.expand(fresh)
+                    self.update(fresh[~self.terminal.data[fresh]])
+                    live = live[~self.terminal.data[live]]
+                    mark = self.mark.data  # the expansion may have grown it
                 else:
-                    live = [n for n in live if row0[n] >= 0]
-            if live:
-                layers.append(np.array(live, dtype=np.int64))
-            frontier = []
-            for n in live:
-                for m in greedy_next[n]:
-                    if m not in seen:
-                        seen.add(m)
-                        frontier.append(m)
-        return layers, np.array(tips, dtype=np.int64)
+                    live = live[g.row0.data[live] >= 0]
+            if len(live):
+                layers.append(live)
+            if len(live) <= _SMALL_LAYER:  # a Python walk over the cached lists
+                nxt = []
+                for n in live.tolist():
+                    for m in greedy_next[n]:
+                        if mark[m] != epoch:
+                            mark[m] = epoch
+                            nxt.append(m)
+                frontier = np.array(nxt, dtype=np.int64)
+            else:  # one gather of the layer's greedy entries
+                rows = self.best.data[live]
+                nxt_arr = np.unique(g.next.data[_ranges(g.e0.data[rows], g.ne.data[rows])])
+                frontier = nxt_arr[mark[nxt_arr] != epoch]
+                mark[frontier] = epoch
+        return layers, np.concatenate(tips) if tips else np.zeros(0, dtype=np.int64)
 
     # ------------------------------------------------------------------ result
     def result(self, planner: str, iterations: int, residual: float, threshold: float,
@@ -623,23 +631,28 @@ def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: f
     threshold = search_threshold(gamma, horizon, epsilon)
     residual = math.inf
     iterations = 0
-    # through fresh tips: to the horizon when finite (acyclic: 18 iterations, not 824, on the
-    # shipped p4 with H = 100), LAO_LOOKAHEAD layers of tips when infinite
-    lookahead = s.horizon + 1 if s.finite else LAO_LOOKAHEAD
+    # finite: through fresh tips to the horizon (acyclic: 18 iterations, not 824, on the
+    # shipped p4 with H = 100); infinite: the tips of the greedy graph, not through them (more
+    # expands nearly all of IPPC-2006 blocksworld p01)
+    lookahead = s.horizon + 1
     if s.is_terminal(np.array([s.root]))[0]:
         return s.result("lao", 0, 0.0, threshold, time.perf_counter() - start)
     while iterations < max_iterations:
         iterations += 1
-        layers, tips = s.greedy_graph(expand=lookahead, skip_last_backup=not s.finite)
-        if len(tips):
-            if s.finite:  # deepest layer first: exact in one pass on the acyclic graph
+        if s.finite:
+            layers, tips = s.greedy_graph(expand=lookahead)
+            if len(tips):  # deepest layer first: exact in one pass on the acyclic graph
                 for layer in reversed(layers):
                     s.update(layer)
-            else:
-                nodes = np.concatenate(layers)
+                continue
+        else:  # every tip of the greedy graph in one batch, then sweeps over the whole graph
+            layers, tips = s.greedy_graph()
+            if len(tips):
+                s.expand(tips)
+                nodes = np.concatenate([*layers, tips[~s.is_terminal(tips)]])
                 for _ in range(LAO_SWEEPS):
                     s.update(nodes)
-            continue
+                continue
         nodes = np.concatenate(layers)
         residual = _solve_within(s, nodes, threshold)
         if residual <= threshold and _within(s, nodes):
@@ -649,14 +662,15 @@ def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: f
     return s.result("lao", iterations, residual, threshold, time.perf_counter() - start)
 
 
-LAO_LOOKAHEAD = 1
-"""Layers of tips an infinite-horizon iteration expands (through the tips it just expanded).
-IPPC-2006 blocksworld p01, CPU seconds of the search (expanded states) for lookahead 1, 2, 3
-with 3 sweeps: about 1.0 (3,449), 0.9 (4,343), 1.0 (5,854); with 2 sweeps 1 (3,821) is as fast
-as any and the most exact at the same epsilon."""
+_SMALL_LAYER = 48
+"""Greedy-graph layers up to this many nodes are walked in Python, larger ones in numpy (a
+numpy call costs about as much as following 50 cached successor lists)."""
+
 LAO_SWEEPS = 2
-"""Backups of the whole greedy graph per infinite-horizon iteration (1: 2,390 iterations,
-2: 1,868, 6: 1,615 on IPPC-2006 blocksworld p01; more than 2 costs more than it saves)."""
+"""Backups of the whole greedy graph per infinite-horizon iteration (each iteration expands
+every tip of the greedy graph in one batch; IPPC-2006 blocksworld p01: 1,062 iterations,
+5,501 states expanded, about 0.6 s CPU; expanding only the shallowest layer of tips took
+1,868 iterations and 0.9 s, expanding through new tips 2 or 3 layers deep no better)."""
 
 
 def _within(s: _Search, nodes: np.ndarray) -> bool:
