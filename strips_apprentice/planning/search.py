@@ -20,6 +20,7 @@ proper. LRTDP measures the residual of a node when it labels it solved (Bonet an
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -30,8 +31,9 @@ import numpy as np
 
 from strips_apprentice.errors import GroundingError, PlanningError
 from strips_apprentice.grounding.mdp import ArrayMDP
+from strips_apprentice.grounding.reachability import STUCK
 from strips_apprentice.grounding.successors import Expansion, Successors
-from strips_apprentice.planning.heuristics import HMax, RewardBounds, value_bound
+from strips_apprentice.planning.heuristics import GoalCount, HMax, RewardBounds, value_bound
 from strips_apprentice.planning.solvers import Solution, bellman_backup
 
 INFINITE = -1
@@ -45,13 +47,17 @@ class SearchModel(Protocol):
     initial_state: np.ndarray
     action_names: tuple[str, ...]
     bounds: RewardBounds
+    goal_reward_only: bool
+    """Whether the only reward is a constant ``goal_reward`` > 0 on entering the goal."""
+    goal_reward: float
 
     def is_goal(self, rows: np.ndarray) -> np.ndarray: ...
 
     def expand(self, rows: np.ndarray) -> Expansion: ...
 
     def distance(self, name: str, rows: np.ndarray) -> np.ndarray:
-        """Heuristic ``name``'s lower bound on the transitions to the goal (inf: unreachable)."""
+        """Heuristic ``name``'s lower bound on the transitions to the goal (inf: unreachable);
+        :data:`GUIDE`'s estimate of them (no bound)."""
         ...
 
 
@@ -74,7 +80,11 @@ class TaskModel:
         best = 0.0 if math.isinf(best) else best
         step = task.step_reward + best
         self.bounds = RewardBounds(step, step + task.goal_reward)
+        self.goal_reward_only = (task.step_reward == 0 and task.goal_reward > 0 and all(
+            change.reward == 0 for action in task.actions for change in action.changes()))
+        self.goal_reward = task.goal_reward
         self._hmax: HMax | None = None
+        self._guide: GoalCount | None = None
 
     def is_goal(self, rows: np.ndarray) -> np.ndarray:
         return self.successors.is_goal(rows)
@@ -85,6 +95,10 @@ class TaskModel:
     def distance(self, name: str, rows: np.ndarray) -> np.ndarray:
         if name == "blind":
             return _blind(self.is_goal(rows))
+        if name == GUIDE:
+            if self._guide is None:
+                self._guide = GoalCount(self.successors.task)
+            return GUIDE_WEIGHT * self._guide.steps(rows)
         if self._hmax is None:
             self._hmax = HMax(self.successors.task)
         return self._hmax.steps(rows)
@@ -105,6 +119,9 @@ class ArrayModel:
         goal = mdp.reward[entering].max(initial=-math.inf)
         self.bounds = RewardBounds(0.0 if math.isinf(step) else float(step),
                                    0.0 if math.isinf(goal) else float(goal))
+        entry_rewards = np.unique(mdp.reward[entering])
+        self.goal_reward = float(entry_rewards[0]) if len(entry_rewards) == 1 else 0.0
+        self.goal_reward_only = self.goal_reward > 0 and not mdp.reward[~entering].any()
         self._distance: np.ndarray | None = None
 
     def is_goal(self, rows: np.ndarray) -> np.ndarray:
@@ -286,14 +303,15 @@ class _Search:
         self.node_togo = _Grow(np.int64)
         self.value = _Grow(np.float64)
         self.best = _Grow(np.int64, fill=-1)
+        self.greedy_next: list[list[int]] = []  # per node: the successors of its greedy row
+        self.mark = _Grow(np.int64, fill=-1)  # per node: the last traversal that met it
+        self.epoch = 0
         self.terminal = _Grow(np.bool_)
         self.nodes = self.states if not self.finite else _Store()
         self.horizon = int(horizon) if self.finite else INFINITE
         self.expanded_states = 0
         self.expanded_nodes = 0
         self.backups = 0
-        self.mark = _Grow(np.int64, fill=-1)
-        self.epoch = 0
         self.root = int(self.node_ids(self.state_ids(model.initial_state[None, :]),
                                       np.array([self.horizon]))[0])
 
@@ -366,6 +384,7 @@ class _Search:
         self.value.extend(h)
         self.terminal.extend(self.goal.data[states] | (togo == 0))
         self.best.extend(np.full(len(states), -1))
+        self.greedy_next.extend([] for _ in range(len(states)))
         self.mark.extend(np.full(len(states), -1))
 
     def is_terminal(self, nodes: np.ndarray) -> np.ndarray:
@@ -429,6 +448,40 @@ class _Search:
         self.backups += len(nodes)
         return best_q, best_row
 
+    def backup_one(self, node: int) -> tuple[float, int]:
+        """:meth:`backup` of one expanded node with rows, on the slices of its rows and entries
+        (contiguous: they were stored together), in a few numpy calls instead of two dozen:
+        LRTDP backs nodes up one at a time."""
+        g = self.nodes
+        r0 = int(g.row0.data[node])
+        r1 = r0 + int(g.nrows.data[node])
+        starts = g.e0.data[r0:r1]
+        lo, hi = int(starts[0]), int(g.e0.data[r1 - 1] + g.ne.data[r1 - 1])
+        contrib = g.prob.data[lo:hi] * (g.reward.data[lo:hi]
+                                        + self.gamma * self.value.data[g.next.data[lo:hi]])
+        q = np.add.reduceat(contrib, starts - lo)
+        best = int(np.argmax(q))
+        value = float(q[best])
+        if self.penalty is not None:
+            value = max(value, -self.penalty)
+        self.backups += 1
+        return value, r0 + best
+
+    def update_one(self, node: int) -> float:
+        """:meth:`update` of one node; the change."""
+        value, row = self.backup_one(node)
+        change = abs(value - float(self.value.data[node]))
+        self.value.data[node] = value
+        self.set_best_one(node, row)
+        return change
+
+    def set_best_one(self, node: int, row: int) -> None:
+        if int(self.best.data[node]) != row:
+            self.best.data[node] = row
+            g = self.nodes
+            lo = int(g.e0.data[row])
+            self.greedy_next[node] = g.next.data[lo:lo + int(g.ne.data[row])].tolist()
+
     def update(self, nodes: np.ndarray) -> float:
         """Back the nodes up in place; the largest change."""
         if not len(nodes):
@@ -436,43 +489,70 @@ class _Search:
         new, best = self.backup(nodes)
         change = float(np.max(np.abs(new - self.value.data[nodes])))
         self.value.data[nodes] = new
-        self.best.data[nodes] = best
+        self.set_best(nodes, best)
         return change
 
-    def successors_of_best(self, nodes: np.ndarray) -> np.ndarray:
+    def set_best(self, nodes: np.ndarray, rows: np.ndarray) -> None:
+        """Make ``rows`` the greedy rows of ``nodes``, refreshing their greedy successor lists
+        (the traversals below walk those lists in Python: the greedy graph is small, and numpy
+        calls on a few dozen nodes cost more than the work)."""
+        changed = np.flatnonzero(self.best.data[nodes] != rows)
+        if not len(changed):
+            return
+        nodes, rows = nodes[changed], rows[changed]
+        self.best.data[nodes] = rows
         g = self.nodes
-        rows = self.best.data[nodes]
-        return g.next.data[_ranges(g.e0.data[rows], g.ne.data[rows])]
+        lo = g.e0.data[rows]
+        hi = lo + g.ne.data[rows]
+        nxt = g.next.data
+        greedy_next = self.greedy_next
+        for node, row, a, b in zip(nodes.tolist(), rows.tolist(), lo.tolist(), hi.tolist(),
+                                   strict=True):
+            greedy_next[node] = nxt[a:b].tolist() if row >= 0 else []
 
     def greedy_graph(self, expand: int = 0) -> tuple[list[np.ndarray], np.ndarray]:
         """Breadth-first layers of the nodes reachable from the root under the greedy rows
         (expanded non-terminal nodes only) and the unexpanded non-terminal nodes met (tips).
         With ``expand`` > 0 the tips met are expanded and backed up on the way, and the
-        traversal goes on through their greedy rows for ``expand - 1`` more layers of tips
-        (ILAO*'s depth-first traversal goes on without limit): the tips returned are those
-        expanded."""
+        traversal goes on through their greedy rows for ``expand - 1`` more layers of tips:
+        the tips returned are those expanded."""
+        g = self.nodes
+        greedy_next = self.greedy_next
         self.epoch += 1
-        frontier = np.array([self.root])
-        self.mark.data[self.root] = self.epoch
-        layers, tips = [], []
+        epoch, mark = self.epoch, self.mark.data
+        mark[self.root] = epoch
+        frontier = np.array([self.root], dtype=np.int64)
+        layers: list[np.ndarray] = []
+        tips: list[np.ndarray] = []
         while len(frontier):
-            live = frontier[~self.is_terminal(frontier)]
-            open_ = ~self.is_expanded(live)
-            fresh = live[open_]
-            tips.append(fresh)
-            if expand and len(fresh):
-                expand -= 1
-                self.expand(fresh)
-                self.update(fresh[~self.is_terminal(fresh)])
-                live = live[~self.is_terminal(live)]
-                open_ = np.zeros(len(live), dtype=bool)
-            inner = live[~open_]
-            if len(inner):
-                layers.append(inner)
-            nxt = np.unique(self.successors_of_best(inner))
-            nxt = nxt[self.mark.data[nxt] != self.epoch]
-            self.mark.data[nxt] = self.epoch
-            frontier = nxt
+            terminal, row0 = self.terminal.data, g.row0.data
+            live = frontier[~terminal[frontier]]
+            fresh = live[row0[live] < 0]
+            if len(fresh):
+                tips.append(fresh)
+                if expand:
+                    expand -= 1
+                    self.expand(fresh)
+                    self.update(fresh[~self.terminal.data[fresh]])
+                    live = live[~self.terminal.data[live]]
+                    mark = self.mark.data  # the expansion may have grown it
+                else:
+                    live = live[g.row0.data[live] >= 0]
+            if len(live):
+                layers.append(live)
+            if len(live) <= _SMALL_LAYER:  # a Python walk over the cached lists
+                nxt = []
+                for n in live.tolist():
+                    for m in greedy_next[n]:
+                        if mark[m] != epoch:
+                            mark[m] = epoch
+                            nxt.append(m)
+                frontier = np.array(nxt, dtype=np.int64)
+            else:  # one gather of the layer's greedy entries
+                rows = self.best.data[live]
+                nxt_arr = np.unique(g.next.data[_ranges(g.e0.data[rows], g.ne.data[rows])])
+                frontier = nxt_arr[mark[nxt_arr] != epoch]
+                mark[frontier] = epoch
         return layers, np.concatenate(tips) if tips else np.zeros(0, dtype=np.int64)
 
     # ------------------------------------------------------------------ result
@@ -524,7 +604,7 @@ def search_threshold(gamma: float, horizon: float, epsilon: float) -> float:
 def _check(epsilon: float, heuristic: str) -> None:
     if epsilon <= 0:
         raise PlanningError(f"epsilon must be positive, not {epsilon}")
-    if heuristic not in HEURISTICS:
+    if heuristic not in HEURISTICS and heuristic != GUIDE:
         raise PlanningError(f"unknown heuristic '{heuristic}'; choose one of "
                             f"{', '.join(HEURISTICS)}")
 
@@ -535,48 +615,69 @@ def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: f
          rng: np.random.Generator | None = None) -> SearchResult:
     """ILAO* (Hansen and Zilberstein 2001), batched: every iteration expands all the tips of the
     greedy graph at once, then backs its nodes up: layer by layer from the deepest for a finite
-    horizon (the depth-first post-order of ILAO*, by breadth-first layers), all at once for an
-    infinite one (cheaper per iteration than the layers' many small calls, which pays even
-    though it takes more iterations). When the greedy graph has no tips left, value iteration
-    runs on it (one sub-matrix) until its residual is below the threshold; the search stops when
-    a residual check finds the greedy graph unchanged and the residual below the threshold
-    (module docstring). Deterministic: ``rng`` is accepted for a signature shared with
-    :func:`lrtdp` and not used."""
+    horizon (the depth-first post-order of ILAO*, by breadth-first layers), all at once and
+    :data:`LAO_SWEEPS` times for an infinite one (cheaper per iteration than the layers' many
+    small calls, which pays even though it takes more iterations). When the greedy graph has
+    no tips left, value iteration runs on it (one sub-matrix) until its residual is below the
+    threshold; the search stops when a residual check finds the greedy graph unchanged and the
+    residual below the threshold (module docstring). An SSP whose only reward is on entering
+    the goal goes to :func:`maxprob_search`. Deterministic: ``rng`` is accepted for a signature
+    shared with :func:`lrtdp` and not used."""
     _check(epsilon, heuristic)
+    if _is_maxprob(model, gamma, horizon):
+        return maxprob_search(ilao, model, epsilon, dead_end_penalty, max_states, rng)
     start = time.perf_counter()
     s = _Search(model, gamma, horizon, heuristic, dead_end_penalty, max_states)
     threshold = search_threshold(gamma, horizon, epsilon)
     residual = math.inf
     iterations = 0
-    # through fresh tips: to the horizon when finite (acyclic: 18 iterations, not 824, on the
-    # shipped p4 with H = 100), one layer of tips when infinite (more expands nearly all of
-    # IPPC-2006 blocksworld p01)
-    lookahead = s.horizon + 1 if s.finite else 1
+    # finite: through fresh tips to the horizon (acyclic: 18 iterations, not 824, on the
+    # shipped p4 with H = 100); infinite: the tips of the greedy graph, not through them (more
+    # expands nearly all of IPPC-2006 blocksworld p01)
+    lookahead = s.horizon + 1
     if s.is_terminal(np.array([s.root]))[0]:
         return s.result("lao", 0, 0.0, threshold, time.perf_counter() - start)
     while iterations < max_iterations:
         iterations += 1
-        layers, tips = s.greedy_graph(expand=lookahead)
-        if len(tips):
-            if s.finite:  # deepest layer first: exact in one pass on the acyclic graph
+        if s.finite:
+            layers, tips = s.greedy_graph(expand=lookahead)
+            if len(tips):  # deepest layer first: exact in one pass on the acyclic graph
                 for layer in reversed(layers):
                     s.update(layer)
-            else:  # one backup of the whole greedy graph: half the time on IPPC-2006 bw p01
-                s.update(np.concatenate(layers))
-            continue
+                continue
+        else:  # every tip of the greedy graph in one batch, then sweeps over the whole graph
+            layers, tips = s.greedy_graph()
+            if len(tips):
+                s.expand(tips)
+                nodes = np.concatenate([*layers, tips[~s.is_terminal(tips)]])
+                for _ in range(LAO_SWEEPS):
+                    s.update(nodes)
+                continue
         nodes = np.concatenate(layers)
         residual = _solve_within(s, nodes, threshold)
-        _, tips = s.greedy_graph()
-        if residual <= threshold and not len(tips) and _within(s, nodes):
+        if residual <= threshold and _within(s, nodes):
             break
     else:
         raise PlanningError(f"LAO* did not converge in {max_iterations} iterations")
     return s.result("lao", iterations, residual, threshold, time.perf_counter() - start)
 
 
+_SMALL_LAYER = 48
+"""Greedy-graph layers up to this many nodes are walked in Python, larger ones in numpy (a
+numpy call costs about as much as following 50 cached successor lists)."""
+
+LAO_SWEEPS = 2
+"""Backups of the whole greedy graph per infinite-horizon iteration (each iteration expands
+every tip of the greedy graph in one batch; IPPC-2006 blocksworld p01: 1,062 iterations,
+5,501 states expanded, about 0.6 s CPU; expanding only the shallowest layer of tips took
+1,868 iterations and 0.9 s, expanding through new tips 2 or 3 layers deep no better)."""
+
+
 def _within(s: _Search, nodes: np.ndarray) -> bool:
-    """Whether the current greedy graph lies inside ``nodes`` (the ones just checked)."""
-    layers, _ = s.greedy_graph()
+    """Whether the current greedy graph is closed (no tips) and lies inside ``nodes``."""
+    layers, tips = s.greedy_graph()
+    if len(tips):
+        return False
     inside = np.zeros(s.value.n, dtype=bool)
     inside[nodes] = True
     return all(inside[layer].all() for layer in layers)
@@ -621,7 +722,7 @@ def _solve_within(s: _Search, nodes: np.ndarray, threshold: float,
     s.backups += len(nodes) * (sweep + 1)
     # store V and the greedy rows of the last sweep (greedy with respect to the V before it)
     s.value.data[nodes] = values
-    s.best.data[nodes] = _first_best(q, counts, rows)[1]
+    s.set_best(nodes, _first_best(q, counts, rows)[1])
     return residual
 
 
@@ -629,9 +730,9 @@ def _greedy_inside(s: _Search, nodes: np.ndarray, q: np.ndarray, rows: np.ndarra
                    counts: np.ndarray) -> bool:
     """Whether the greedy rows for ``q`` keep the root's greedy graph inside ``nodes``."""
     saved = s.best.data[nodes].copy()
-    s.best.data[nodes] = _first_best(q, counts, rows)[1]
+    s.set_best(nodes, _first_best(q, counts, rows)[1])
     inside = _within(s, nodes)
-    s.best.data[nodes] = saved
+    s.set_best(nodes, saved)
     return inside
 
 
@@ -645,6 +746,8 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
     solved. A trial also ends where it meets a node it already visited (a dead end's self-loop
     would otherwise never end it); the labels alone decide convergence."""
     _check(epsilon, heuristic)
+    if _is_maxprob(model, gamma, horizon):
+        return maxprob_search(lrtdp, model, epsilon, dead_end_penalty, max_states, rng)
     start = time.perf_counter()
     rng = rng if rng is not None else np.random.default_rng(0)
     s = _Search(model, gamma, horizon, heuristic, dead_end_penalty, max_states)
@@ -653,11 +756,11 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
     trials = 0
 
     def terminal(node: int) -> bool:
-        return bool(s.is_terminal(np.array([node]))[0])
+        return bool(s.terminal.data[node])
 
     def prepare(node: int) -> bool:
         """Expand if needed; True if the node is terminal."""
-        if terminal(node):
+        if s.terminal.data[node]:
             return True
         if s.nodes.row0.data[node] < 0:
             s.expand(np.array([node]))
@@ -665,9 +768,9 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
 
     def residual_of(node: int) -> float:
         """The node's residual; its greedy row is refreshed (CheckSolved follows it)."""
-        new, best = s.backup(np.array([node]))
-        s.best.data[node] = best[0]
-        return abs(float(new[0]) - float(s.value.data[node]))
+        value, row = s.backup_one(node)
+        s.set_best_one(node, row)
+        return abs(value - float(s.value.data[node]))
 
     def check_solved(node: int) -> bool:
         ok = True
@@ -680,7 +783,7 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
             if residual_of(n) > threshold:
                 ok = False
                 continue
-            for m in s.successors_of_best(np.array([n])).tolist():
+            for m in s.greedy_next[n]:
                 if m not in solved and m not in seen:
                     seen.add(m)
                     open_.append(m)
@@ -689,7 +792,7 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
         else:
             for n in reversed(closed):
                 if not terminal(n):
-                    s.update(np.array([n]))
+                    s.update_one(n)
         return ok
 
     while s.root not in solved:
@@ -704,7 +807,7 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
             on_trial.add(node)
             if prepare(node):
                 break
-            s.update(np.array([node]))
+            s.update_one(node)
             g = s.nodes
             row = int(s.best.data[node])
             lo, count = int(g.e0.data[row]), int(g.ne.data[row])
@@ -722,6 +825,139 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
         new, _ = s.backup(nodes)
         residual = float(np.max(np.abs(new - s.value.data[nodes])))
     return s.result("lrtdp", trials, residual, threshold, time.perf_counter() - start)
+
+
+# ---------------------------------------------------------------------- goal probability
+GUIDE = "goalcount"
+"""The distance guiding the policy search of :func:`maxprob_search` (goal atoms missing)."""
+GUIDE_WEIGHT = 8.0
+"""Steps per missing goal atom in that guide: a tuning constant, not a bound (IPPC-2008
+blocksworld p05 to epsilon 1e-3: weight 3 took 13.4 s, 5 took 1.1 s, 8 took 0.65 s and 118
+states expanded; 1 and 2 did not finish in 2 minutes)."""
+GOAL_ENTRY_STEPS = 1_000_000
+"""Sweeps of the goal-probability evaluation at most (each one more step of the policy)."""
+
+
+def _is_maxprob(model: SearchModel, gamma: float, horizon: float) -> bool:
+    return gamma == 1 and math.isinf(horizon) and model.goal_reward_only
+
+
+class _StepCostModel:
+    """The auxiliary SSP of a goal-probability problem: the same transitions, each costing 1,
+    and a dead end without actions self-looping (so that the dead-end penalty prices it)."""
+
+    def __init__(self, model: SearchModel) -> None:
+        self.model = model
+        self.n_words = model.n_words
+        self.initial_state = model.initial_state
+        names = model.action_names
+        self.action_names = names if STUCK in names else (*names, STUCK)
+        self.stuck = self.action_names.index(STUCK)
+        self.bounds = RewardBounds(-1.0, -1.0)
+        self.goal_reward_only = False
+        self.goal_reward = 0.0
+
+    def is_goal(self, rows: np.ndarray) -> np.ndarray:
+        return self.model.is_goal(rows)
+
+    def distance(self, name: str, rows: np.ndarray) -> np.ndarray:
+        return self.model.distance(name, rows)
+
+    def expand(self, rows: np.ndarray) -> Expansion:
+        exp = self.model.expand(rows)
+        has_rows = np.zeros(len(rows), dtype=bool)
+        has_rows[exp.row_state] = True
+        dead = np.flatnonzero(~has_rows)
+        if not len(dead):
+            return Expansion(exp.row_state, exp.row_action, exp.row_ptr, exp.next_rows,
+                             exp.probability, np.full(len(exp.probability), -1.0))
+        row_state = np.concatenate((exp.row_state, dead))
+        order = np.argsort(row_state, kind="stable")
+        counts = np.concatenate((np.diff(exp.row_ptr), np.ones(len(dead), dtype=np.int64)))
+        old_ptr = np.concatenate(([0], np.cumsum(counts)))
+        row_ptr = np.concatenate(([0], np.cumsum(counts[order]))).astype(np.int64)
+        gather = _ranges(old_ptr[:-1][order], counts[order])
+        next_rows = np.concatenate((exp.next_rows, rows[dead]))[gather]
+        probability = np.concatenate((exp.probability, np.ones(len(dead))))[gather]
+        actions = np.concatenate((exp.row_action,
+                                  np.full(len(dead), self.stuck, dtype=np.int32)))
+        return Expansion(row_state[order], actions[order], row_ptr, next_rows, probability,
+                         np.full(len(probability), -1.0))
+
+
+def goal_probability(mdp: ArrayMDP, policy: np.ndarray, tolerance: float,
+                     max_sweeps: int = GOAL_ENTRY_STEPS) -> tuple[np.ndarray, float, int]:
+    """P_k(s): the probability that ``policy`` (a row per state, -1: stop) enters the goal
+    within k steps, for the first k at which P_k(root) >= 1 - tolerance or P_k stops changing
+    (a change below 1e-15). P_k rises monotonically to the goal probability P_pi, so every
+    P_k is a lower bound on it. Returns P_k, the last change and k."""
+    import scipy.sparse as sp  # imported when first needed: a fast start
+
+    goal = mdp.goal if mdp.goal is not None else mdp.terminal
+    acting = np.flatnonzero((policy >= 0) & ~goal)
+    rows = policy[acting].astype(np.int64)
+    counts = mdp.row_ptr[rows + 1] - mdp.row_ptr[rows]
+    entries = _ranges(mdp.row_ptr[rows], counts)
+    matrix = sp.csr_matrix((mdp.probability[entries],
+                            (np.repeat(acting, counts), mdp.next_state[entries])),
+                           shape=(mdp.n_states, mdp.n_states))
+    p = goal.astype(np.float64)
+    change = math.inf
+    for sweep in range(1, max_sweeps + 1):
+        new = np.where(goal, 1.0, matrix @ p)
+        change = float(np.max(new - p))
+        p = new
+        if p[mdp.initial_state] >= 1 - tolerance or change < 1e-15:
+            return p, change, sweep
+    return p, change, max_sweeps
+
+
+def maxprob_search(planner: Callable[..., SearchResult], model: SearchModel, epsilon: float,
+                   dead_end_penalty: float | None, max_states: int,
+                   rng: np.random.Generator | None) -> SearchResult:
+    """An SSP whose only reward is G on entering the goal (IPPC-2008 blocksworld p05) is the
+    MAXPROB problem: V*(s) = G P*(s), with zero-reward cycles everywhere, where an optimistic
+    search stalls (every value stays at the bound G; Kolobov et al.'s FRET exists for that).
+    Instead, two bounds that must meet:
+
+    - *lower*: ``planner`` solves the auxiliary SSP where every step costs 1 (guided by
+      :data:`GUIDE`, no admissibility needed), whose greedy policy pi is closed on the explicit
+      graph; its goal probability is evaluated from below (:func:`goal_probability`), so
+      ``G P_k(s0) <= G P_pi(s0) <= V*(s0)``;
+    - *upper*: ``G`` where h_max reaches the goal in the relaxation, else 0.
+
+    It returns pi with values ``G P_k`` (0 in goal states: G is paid on entering) when
+    ``upper - lower <= epsilon`` (pi is then epsilon-optimal), and raises otherwise (dead
+    ends the step costs trade for the penalty, or a policy that gives up: ``--planner vi
+    --dead-ends maxprob`` solves those exactly)."""
+    start = time.perf_counter()
+    aux = planner(_StepCostModel(model), 1.0, math.inf, epsilon, GUIDE,
+                  dead_end_penalty=dead_end_penalty, max_states=max_states, rng=rng)
+    goal_reward = model.goal_reward
+    mdp = aux.mdp
+    goal = mdp.goal if mdp.goal is not None else mdp.terminal
+    probability, _, sweeps = goal_probability(mdp, aux.solution.policy,
+                                              epsilon / goal_reward)
+    values = np.where(goal, 0.0, goal_reward * probability)  # G is paid on entering
+    distance = float(model.distance("hmax", model.initial_state[None, :])[0])
+    upper = goal_reward if 0 < distance < math.inf else 0.0
+    lower = float(values[mdp.initial_state])
+    if upper - lower > epsilon:
+        raise PlanningError(
+            f"goal-probability search: the policy found reaches the goal with probability "
+            f"{lower / goal_reward:.6g} (after {sweeps:,} steps), the bound is "
+            f"{upper / goal_reward:.6g}; dead ends or a policy that gives up keep them apart: "
+            "use --planner vi --dead-ends maxprob")
+    explicit = ArrayMDP(mdp.state_ptr, mdp.row_action, mdp.row_ptr, mdp.next_state,
+                        mdp.probability, np.where(goal[mdp.next_state], goal_reward, 0.0),
+                        mdp.action_names, mdp.initial_state, mdp.goal)
+    solution = Solution(values, bellman_backup(explicit, values, 1.0), aux.solution.policy,
+                        aux.solution.iterations + sweeps, upper - lower, 1.0, math.inf,
+                        goal_probability=probability)
+    stats = dataclasses.replace(aux.stats, heuristic=f"{GUIDE} (then P_pi)",
+                                residual=upper - lower, threshold=epsilon,
+                                seconds=time.perf_counter() - start)
+    return SearchResult(explicit, solution, aux.states, aux.node_togo, stats)
 
 
 SearchPlanner = Callable[..., SearchResult]
