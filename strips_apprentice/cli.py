@@ -581,6 +581,12 @@ def _print_planner(report: SolveReport) -> None:
         print(f"planning:     {names[report.planner]} ({st.heuristic}), {criterion}: "
               f"{st.iterations} iterations, {st.backups:,} backups, residual "
               f"{st.residual:.3g} <= {st.threshold:.3g} ({t['search']:.2f} s)")
+    bounds = st.bounds if st is not None else None
+    if bounds is not None:  # the goal-probability search: a policy's value, certified from below
+        g = report.goal_probability
+        print(f"certified:    the policy's P(goal) >= {g:.6g}, within {st.threshold:.3g} of the "
+              f"bound {bounds[1]:.6g} on any policy's value")
+        return
     if s.dead_ends is not None:
         print(f"dead ends:    {s.dead_ends.describe()}")
     if report.goal_probability is not None:
@@ -614,7 +620,9 @@ def _print_solve(report: SolveReport, rollouts: Any, seed: int | None) -> None:
         print(f"search:       {st.states_expanded:,} states expanded of {st.states_generated:,} "
               f"generated{nodes}; {g.mdp.n_entries:,} transitions")
     _print_planner(report)
-    print(f"V*(s0) = {report.value:.6g}")
+    bounds = report.search.bounds if report.search is not None else None
+    print(f"V*(s0) = {report.value:.6g}" if bounds is None else
+          f"V*(s0) >= {report.value:.6g} (and <= {bounds[1]:.6g})")
     none = "none (horizon 0)" if report.horizon == 0 else "none (s0 is terminal)"
     print(f"best first action: {report.first_action or none}")
     run = report.simulate(1, rng, record=True)

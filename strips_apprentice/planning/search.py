@@ -258,6 +258,10 @@ class SearchStats:
     residual: float
     threshold: float
     seconds: float
+    bounds: tuple[float, float] | None = None
+    """(lower, upper) bounds on V*(s0) where the value is certified that way
+    (:func:`maxprob_search`: the policy's value is the lower one); None: V(s0) is the converged
+    value."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -956,7 +960,7 @@ def maxprob_search(planner: Callable[..., SearchResult], model: SearchModel, eps
                         goal_probability=probability)
     stats = dataclasses.replace(aux.stats, heuristic=f"{GUIDE} (then P_pi)",
                                 residual=upper - lower, threshold=epsilon,
-                                seconds=time.perf_counter() - start)
+                                seconds=time.perf_counter() - start, bounds=(lower, upper))
     return SearchResult(explicit, solution, aux.states, aux.node_togo, stats)
 
 
