@@ -611,6 +611,94 @@ def memory_phases(blocks: int, horizon: float) -> None:
           f"{after_solve[0] * 1024 / n:.0f}, RSS {after_solve[1] * 1024 / n:.0f} B/state")
 
 
+# ---------------------------------------------------------------------- phases of one solve
+PHASE_SOLVERS = ("ssp", "bi")
+"""``ssp``: value iteration for the SSP (gamma 1, horizon inf, dead-end penalty 500), the
+``vi`` planner of the planner table; ``bi``: backward induction for the problem's own horizon
+(100), what ``solve blocksworld pN`` runs by default."""
+
+
+def phase_problem(blocks: int, folder: Path) -> tuple[str, str]:
+    """The shipped ``p<blocks>`` (3..8), or for 9 and more the file ``generate blocksworld
+    --size <blocks>`` writes (seed 0)."""
+    from strips_apprentice.generators import GENERATORS
+
+    if blocks <= 8:
+        return DOMAIN, f"p{blocks}"
+
+    path = folder / f"bw{blocks}.pddl"
+    path.write_text(GENERATORS["blocksworld"](blocks, np.random.default_rng(0)))
+    return str(Path(__file__).resolve().parents[1] / "domains" / DOMAIN / "domain.pddl"), \
+        str(path)
+
+
+def measure_phases(blocks: int, solver: str) -> dict[str, Any]:
+    """Seconds per phase and the peak resident set of one full solve, in this process."""
+    import tempfile
+
+    from strips_apprentice.grounding import ground, reachable_mdp
+    from strips_apprentice.language import load
+    from strips_apprentice.planning import solve
+    from strips_apprentice.planning.ssp import DeadEnds
+
+    baseline = peak_rss_bytes()
+    with tempfile.TemporaryDirectory() as folder:
+        domain, problem = phase_problem(blocks, Path(folder))
+        start = time.perf_counter()
+        loaded = load(domain, problem)
+    task = ground(loaded.domain, loaded.require_problem())
+    grounded = time.perf_counter()
+    ground_mdp = reachable_mdp(task, max_states=10**9)
+    reached = time.perf_counter()
+    reach_peak = peak_rss_bytes()
+    mdp = ground_mdp.mdp
+    if solver == "ssp":
+        solution = solve(mdp, 1.0, math.inf, 1e-6, dead_ends=DeadEnds())
+    else:
+        solution = solve(mdp, 1.0, 100)
+    solved = time.perf_counter()
+    return {"blocks": blocks, "solver": solver, "states": mdp.n_states,
+            "entries": mdp.n_entries, "ground_s": grounded - start,
+            "reach_s": reached - grounded, "solve_s": solved - reached,
+            "iterations": solution.iterations, "value": solution.value(mdp.initial_state),
+            "baseline_rss": baseline, "reach_peak_rss": reach_peak,
+            "peak_rss": peak_rss_bytes(), "mdp_bytes": mdp.nbytes}
+
+
+def run_phases_worker(blocks: int, solver: str) -> dict[str, Any]:
+    command = [sys.executable, __file__, "--phases-worker", str(blocks), solver]
+    done = subprocess.run(command, stdout=subprocess.PIPE, text=True, check=False)
+    for line in done.stdout.splitlines():
+        if line.startswith(RESULT_TAG):
+            result: dict[str, Any] = json.loads(line[len(RESULT_TAG):])
+            return result
+    return {"blocks": blocks, "solver": solver,
+            "error": f"worker exited with status {done.returncode}"}
+
+
+def print_phases_table(results: list[dict[str, Any]]) -> None:
+    print("Phases of one full solve (each in a fresh process): ssp = value iteration for the SSP "
+          "(gamma 1, eps 1e-6,\n  dead-end penalty 500), bi = backward induction, horizon 100")
+    rows = []
+    for r in results:
+        if "error" in r:
+            rows.append([str(r["blocks"]), r["solver"], "failed: " + r["error"]] + [""] * 9)
+            continue
+        n = r["states"]
+        rows.append([
+            str(r["blocks"]), r["solver"], f"{n:,}", fmt_s(r["ground_s"]), fmt_s(r["reach_s"]),
+            fmt_s(r["solve_s"]), str(r["iterations"]),
+            f"{r['reach_peak_rss'] / MIB:.0f}", f"{r['peak_rss'] / MIB:.0f}",
+            f"{r['peak_rss'] / n:.0f}", f"{(r['peak_rss'] - r['baseline_rss']) / n:.0f}",
+            f"{r['value']:.6f}"])
+    print(table(["blocks", "solver", "states", "ground s", "reach s", "solve s", "iters",
+                 "reach peak MiB", "peak RSS MiB", "B/state", "dB/state", "V(s0)"], rows))
+    print("  peak RSS = ru_maxrss of the worker after solving; B/state = peak RSS / states; "
+          "dB/state = (peak RSS - RSS after imports) / states.\n  Target: peak <= 500 B/state "
+          "on the shipped blocksworld; 9 blocks (generated, seed 0) by full VI <= 4 GiB, "
+          "<= 120 s.")
+
+
 # ---------------------------------------------------------------------- entry point
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -644,6 +732,12 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--memory-horizon", type=float, default=math.inf, metavar="H",
                         help="horizon of --memory-phases (default inf: SSP value iteration)")
     parser.add_argument("--planner-worker", nargs=2, help=argparse.SUPPRESS)
+    parser.add_argument("--phases", type=int, nargs="+", metavar="N",
+                        help="print seconds per phase and peak RSS of a full solve of N blocks "
+                             "instead (9 and more: generated with seed 0)")
+    parser.add_argument("--phase-solvers", nargs="+", default=list(PHASE_SOLVERS),
+                        choices=PHASE_SOLVERS, help="solvers of --phases")
+    parser.add_argument("--phases-worker", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.planners is not None or args.planner_worker is not None:
         args.epsilon = args.epsilon if "--epsilon" in (argv or sys.argv) else 1e-6
@@ -658,6 +752,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         case, planner = args.planner_worker
         result = measure_planner(case, planner, args.epsilon, args.max_states, args.corpus)
         print(RESULT_TAG + json.dumps(result), flush=True)
+        return 0
+    if args.phases_worker is not None:
+        blocks, solver = args.phases_worker
+        print(RESULT_TAG + json.dumps(measure_phases(int(blocks), solver)), flush=True)
+        return 0
+    if args.phases is not None:
+        results = []
+        for blocks in args.phases:
+            for solver in args.phase_solvers:
+                print(f"{blocks} blocks {solver} ...", file=sys.stderr, flush=True)
+                results.append(run_phases_worker(blocks, solver))
+        print_phases_table(results)
         return 0
     if args.memory_phases is not None:
         memory_phases(args.memory_phases, args.memory_horizon)

@@ -13,13 +13,16 @@ pre-filter on the precondition's necessary literals (exact for conjunctions, the
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from strips_apprentice.grounding.conditions import GroundCondition
-from strips_apprentice.grounding.reachability import STUCK
-from strips_apprentice.grounding.task import GroundTask
+from strips_apprentice.grounding.task import MAX_OUTCOMES, GroundAction, GroundTask
+
+STUCK = "(no applicable action)"
+"""The pseudo-action of a dead end that keeps paying the step reward (a self-loop)."""
 
 _FILTER_CELLS = 1 << 21
 """States x actions per pre-filter block (bounds its temporary arrays to a few MiB)."""
@@ -75,6 +78,9 @@ class Successors:
         self._neg = np.array([m[1] for m in masks], dtype=np.uint64).reshape(shape)
         # a constant True precondition or a plain conjunction: the pre-filter is exact
         self._exact = np.array([_exact(task.actions[i].precondition) for i in live], dtype=bool)
+        self.outcome_bound = np.array([_outcome_bound(a) for a in task.actions], dtype=np.int64)
+        """At most this many outcome entries per row of each action (for sizing before
+        allocating)."""
 
     def is_goal(self, rows: np.ndarray) -> np.ndarray:
         return self.task.is_goal(rows)
@@ -95,22 +101,29 @@ class Successors:
             out[start:start + block] = ok
         return out
 
+    def applicable(self, rows: np.ndarray) -> list[tuple[int, np.ndarray]]:
+        """(action id, indices of the rows where it applies) for every action applicable in
+        some row, by action id."""
+        candidates = self._candidates(rows)
+        out = []
+        for j in np.flatnonzero(candidates.any(axis=0)):
+            action_id = int(self._live[j])
+            idx = np.flatnonzero(candidates[:, j])
+            if not self._exact[j]:
+                idx = idx[self.task.actions[action_id].applicable(rows[idx])]
+                if not len(idx):
+                    continue
+            out.append((action_id, idx))
+        return out
+
     def expand(self, rows: np.ndarray) -> Expansion:
         """The outcome distribution of every applicable action in every row of ``rows``
         (none of which should be a goal state: goal states are absorbing)."""
         rows = np.ascontiguousarray(rows, dtype=np.uint64).reshape(-1, self.n_words)
         task = self.task
-        candidates = self._candidates(rows)
         srcs, acts, counts, nexts, probs, rewards = [], [], [], [], [], []
-        for j in np.flatnonzero(candidates.any(axis=0)):
-            action_id = int(self._live[j])
-            action = task.actions[action_id]
-            idx = np.flatnonzero(candidates[:, j])
-            if not self._exact[j]:
-                idx = idx[action.applicable(rows[idx])]
-                if not len(idx):
-                    continue
-            nxt, prob, rew = action.successors(rows[idx])
+        for action_id, idx in self.applicable(rows):
+            nxt, prob, rew = task.actions[action_id].successors(rows[idx])
             keep = prob > 0
             srcs.append(idx)
             acts.append(np.full(len(idx), action_id, dtype=np.int32))
@@ -150,6 +163,12 @@ class Successors:
             reward += task.goal_reward * task.is_goal(next_rows)
         return Expansion(row_state[order], row_action[order], row_ptr, next_rows,
                          np.concatenate(probs)[gather], reward)
+
+
+def _outcome_bound(action: GroundAction) -> int:
+    if action.outcomes is not None:
+        return max(len(action.outcomes), 1)
+    return min(math.prod(max(len(p.outcomes), 1) for p in action.parts), MAX_OUTCOMES)
 
 
 def _exact(precondition: GroundCondition | bool) -> bool:
