@@ -42,6 +42,7 @@ from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_te
 from strips_apprentice.errors import InputFileError, LanguageWarning, StripsApprenticeError
 from strips_apprentice.generators import GENERATORS
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
+from strips_apprentice.grounding.budget import DEFAULT_SHARE, parse_size
 from strips_apprentice.language import Loaded, load, load_teacher
 from strips_apprentice.language.writer import write_condition
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
@@ -99,6 +100,14 @@ def _positive(kind: type) -> Any:
     return parse
 
 
+def _memory_size(text: str) -> int:
+    """--max-memory: a size such as 800M or 4G (binary units) or a number of bytes."""
+    try:
+        return parse_size(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
 def _seed(text: str) -> int:
     try:
         value = int(text)
@@ -144,6 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--seed", type=_seed, default=0, help="seed of the simulations (default 0)")
     solve.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES,
                        help=f"stop when more states are reachable (default {DEFAULT_MAX_STATES:,})")
+    solve.add_argument("--max-memory", type=_memory_size, metavar="SIZE",
+                       help="memory budget of the reachable MDP, e.g. 800M or 4G (default: "
+                            f"{DEFAULT_SHARE:.0%} of the available memory)")
     solve.add_argument("--format", choices=("text", "json"), default="text")
     solve.add_argument("--export-graph", type=Path, metavar="FILE",
                        help="also write the reachable state graph as GraphML (networkx)")
@@ -290,7 +302,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
                            epsilon=args.epsilon, max_states=args.max_states,
                            planner=args.planner, heuristic=args.heuristic,
                            dead_ends=DeadEnds(args.dead_ends, args.dead_end_penalty),
-                           seed=args.seed)
+                           seed=args.seed, max_memory=args.max_memory)
     if args.export_graph is not None:
         import networkx as nx  # only here: networkx takes a tenth of a second to import
 

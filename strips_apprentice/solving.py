@@ -100,9 +100,16 @@ class SolveReport:
 
 
 def _vi(task: GroundTask, g: float, h: float, epsilon: float, max_states: int,
-        dead_ends: DeadEnds | None) -> tuple[GroundMDP, Solution, float]:
+        dead_ends: DeadEnds | None, loaded: Loaded,
+        max_memory: int | None) -> tuple[GroundMDP, Solution, float]:
     start = time.perf_counter()
-    mdp = reachable_mdp(task, max_states=max_states)
+    try:
+        mdp = reachable_mdp(task, max_states=max_states, max_memory=max_memory)
+    except GroundingError as error:  # a limit of this problem: located as its file
+        source = loaded.problem_source or loaded.domain_source
+        if error.location is not None:
+            raise
+        raise GroundingError(error.message, source.location(None, 1, 1)) from None
     reached = time.perf_counter()
     return mdp, solve(mdp.mdp, g, h, epsilon, dead_ends=dead_ends), reached - start
 
@@ -112,10 +119,12 @@ def solve_problem(domain: str | Path, problem: str | Path | None = None, *,
                   epsilon: float = DEFAULT_EPSILON,
                   max_states: int = DEFAULT_MAX_STATES, planner: str = "auto",
                   heuristic: str = "hmax", dead_ends: DeadEnds | None = None,
-                  seed: int = 0) -> SolveReport:
+                  seed: int = 0, max_memory: int | None = None) -> SolveReport:
     """Load (paths or shipped names), ground, and solve with ``planner`` (module docstring).
 
-    ``dead_ends`` applies to SSPs only (default: the penalty rule); ``seed`` seeds LRTDP's trials.
+    ``dead_ends`` applies to SSPs only (default: the penalty rule); ``seed`` seeds LRTDP's trials;
+    ``max_memory`` is the reachable MDP's memory budget in bytes (None: the default share of the
+    available memory, :func:`~strips_apprentice.grounding.budget.default_max_memory`).
     """
     if planner not in PLANNERS:
         raise PlanningError(f"unknown planner '{planner}'; choose one of {', '.join(PLANNERS)}")
@@ -135,7 +144,8 @@ def solve_problem(domain: str | Path, problem: str | Path | None = None, *,
         chosen = "vi"
         try:
             mdp, solution, seconds["reachability"] = _vi(
-                task, g, h, epsilon, min(max_states, AUTO_MAX_STATES), dead_ends)
+                task, g, h, epsilon, min(max_states, AUTO_MAX_STATES), dead_ends, loaded,
+                max_memory)
         except GroundingError:
             if max_states <= AUTO_MAX_STATES or (dead_ends is not None
                                                  and dead_ends.rule == "maxprob"):
@@ -143,7 +153,7 @@ def solve_problem(domain: str | Path, problem: str | Path | None = None, *,
             chosen = "lao"
     elif planner == "vi":
         mdp, solution, seconds["reachability"] = _vi(task, g, h, epsilon, max_states,
-                                                     dead_ends)
+                                                     dead_ends, loaded, max_memory)
     stats = None
     if mdp is None or solution is None:
         if dead_ends is not None and dead_ends.rule == "maxprob":

@@ -98,5 +98,5 @@ class MemoryBudget:
         raise GroundingError(
             f"out of memory budget: {n_states:,} reachable states found within {depth + 1} "
             f"steps of the initial state hold about {format_size(held)}, and the next step "
-            f"needs about {format_size(needed)} more, over {which}; raise --max-memory (or "
-            "lower --max-states) or solve a smaller problem")
+            f"needs about {format_size(needed)} more, over {which}; raise --max-memory or solve "
+            "a smaller problem")

@@ -79,7 +79,7 @@ class StateIndex:
         self.n_words = n_words
         self.count = 0
         self._rows = np.zeros((capacity, n_words), dtype=np.uint64)
-        self._table = np.full(_table_size(capacity), -1, dtype=np.int64)
+        self._table = np.full(_table_size(capacity), -1, dtype=np.int32)
 
     @classmethod
     def of_rows(cls, rows: np.ndarray) -> StateIndex:
@@ -107,25 +107,36 @@ class StateIndex:
         if need > len(self._rows):
             grow += 2 * self.count * self.n_words * 8  # the new rows array, filled to count
         if _table_size(need) > len(self._table):
-            grow += _table_size(need) * 8
+            grow += _table_size(need) * 4
         return grow
 
     def _probe(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(id of each row or -1, the slot where its probe ended)."""
         mask = len(self._table) - 1
         slot = (_hash(rows) & np.uint64(mask)).astype(np.int64)
-        ids = np.full(len(rows), -1, dtype=np.int64)
-        pending = np.arange(len(rows))
+        ids = self._table[slot]  # the first probe, for every row at once
+        unsettled = self._differs(ids, rows)
+        pending = np.flatnonzero(unsettled & (ids >= 0))  # occupied by another row: go on
+        ids[unsettled] = -1
         while len(pending):
-            here = slot[pending]
+            here = (slot[pending] + 1) & mask
+            slot[pending] = here
             occupant = self._table[here]
-            used = occupant >= 0
-            match = np.zeros(len(pending), dtype=bool)
-            match[used] = (self._rows[occupant[used]] == rows[pending[used]]).all(axis=1)
-            ids[pending[match]] = occupant[match]
-            pending = pending[used & ~match]
-            slot[pending] = (slot[pending] + 1) & mask
+            other = self._differs(occupant, rows[pending]) & (occupant >= 0)
+            found = occupant >= 0
+            found &= ~other
+            ids[pending[found]] = occupant[found]
+            pending = pending[other]
         return ids, slot
+
+    def _differs(self, ids: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Where the known row ``ids`` (-1: none) is not ``rows``, word by word on columns."""
+        known = self._rows[ids]  # -1 reads the last row: compared, then discarded by the caller
+        out = known[:, 0] != rows[:, 0]
+        for w in range(1, self.n_words):
+            out |= known[:, w] != rows[:, w]
+        out |= ids < 0
+        return out
 
     def _insert(self, ids: np.ndarray) -> None:
         """Put the known rows ``ids`` (none in the table yet, all distinct) into the table."""
@@ -168,7 +179,7 @@ class StateIndex:
         self._rows[added] = rows[unknown[first[order]]]
         self.count += len(order)
         if _table_size(self.count) > len(self._table):
-            self._table = np.full(_table_size(self.count), -1, dtype=np.int64)
+            self._table = np.full(_table_size(self.count), -1, dtype=np.int32)
             self._insert(np.arange(self.count, dtype=np.int64))
         else:
             self._insert(added)

@@ -1,0 +1,100 @@
+"""The memory bound of the reachable MDP: --max-states counted inside a layer, and --max-memory,
+checked against an estimate before every large allocation. The CLI runs in a subprocess under a
+real address-space limit (``RLIMIT_AS``), so a failure cannot take the suite down."""
+
+from __future__ import annotations
+
+import resource
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from strips_apprentice.errors import GroundingError
+from strips_apprentice.generators import GENERATORS
+from strips_apprentice.grounding import ground, reachable_mdp
+from strips_apprentice.grounding.budget import MemoryBudget, default_max_memory, parse_size
+from strips_apprentice.language import load
+
+ROOT = Path(__file__).resolve().parents[2]
+MIB = 1 << 20
+
+
+def blocks_file(tmp_path: Path, size: int) -> Path:
+    """What ``generate blocksworld --size N -o FILE`` writes (seed 0)."""
+    path = tmp_path / f"b{size}.pddl"
+    path.write_text(GENERATORS["blocksworld"](size, np.random.default_rng(0)))
+    return path
+
+
+def solve_limited(problem: Path, address_space: int, *flags: str) -> subprocess.CompletedProcess:
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (address_space, address_space))
+
+    return subprocess.run(
+        [sys.executable, "-m", "strips_apprentice", "solve", "blocksworld", str(problem),
+         "--planner", "vi", *flags],
+        cwd=ROOT, capture_output=True, text=True, timeout=300, preexec_fn=limit, check=False)
+
+
+def assert_clean_stop(done: subprocess.CompletedProcess, problem: Path, flag: str) -> None:
+    assert done.returncode == 1, done.stderr
+    assert "Traceback" not in done.stderr
+    first = done.stderr.splitlines()[0]
+    assert first.startswith(f"{problem}:1:1: error: "), first  # located as the problem file
+    assert flag in first
+    assert " reachable states " in first or " reachable states (" in first
+
+
+def test_max_memory_stops_blocksworld_30_in_its_first_layers(tmp_path: Path) -> None:
+    # before: one breadth-first layer of 30 blocks outgrew a 24 GB machine
+    problem = blocks_file(tmp_path, 30)
+    done = solve_limited(problem, 1 << 30, "--max-memory", "40M")
+    assert_clean_stop(done, problem, "--max-memory 40.0 MiB")
+    assert "raise --max-memory" in done.stderr
+
+
+def test_max_states_is_counted_inside_a_layer(tmp_path: Path) -> None:
+    # before: the limit was checked after a whole layer (170,941 states here; at 2,000,000 one
+    # layer of 30 blocks outgrew the address space)
+    problem = blocks_file(tmp_path, 30)
+    done = solve_limited(problem, 1 << 30, "--max-states", "20000")
+    assert_clean_stop(done, problem, "raise --max-states")
+    found = int(done.stderr.split("(found ")[1].split()[0].replace(",", ""))
+    assert 20_000 < found < 60_000  # stopped within a chunk or so, not a layer later
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("size", [14, 30])
+def test_the_default_budget_follows_the_address_space_limit(tmp_path: Path, size: int) -> None:
+    # before: "error: out of memory; lower --max-states", naming neither the count nor the flag
+    problem = blocks_file(tmp_path, size)
+    done = solve_limited(problem, 450 * MIB)
+    assert_clean_stop(done, problem, "the default --max-memory")
+
+
+def test_reachable_mdp_checks_the_budget_before_allocating() -> None:
+    loaded = load("blocksworld", "p7")
+    assert loaded.problem is not None
+    task = ground(loaded.domain, loaded.problem)
+    counts: list[int] = []
+    with pytest.raises(GroundingError, match=r"out of memory budget: [\d,]+ reachable states"):
+        reachable_mdp(task, max_memory=4 * MIB, progress=counts.append)
+    assert counts and counts == sorted(counts)
+    full = reachable_mdp(task, progress=counts.append)
+    assert counts[-1] == full.mdp.n_states == 65_990
+
+
+def test_the_budget_and_sizes() -> None:
+    assert parse_size("800M") == 800 * MIB
+    assert parse_size("2.5GiB") == int(2.5 * (1 << 30))
+    assert parse_size("1000") == 1000
+    for bad in ("", "4X", "-1G", "0"):
+        with pytest.raises(ValueError):
+            parse_size(bad)
+    assert 0 < default_max_memory()
+    MemoryBudget(100).check(40, 60, 10, 0)
+    with pytest.raises(GroundingError, match="10 reachable states found within 1 steps"):
+        MemoryBudget(100).check(40, 61, 10, 0)
