@@ -9,9 +9,12 @@ are estimated, not measured, and solving it needs about half as much again.
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import os
 import re
 import resource
+from functools import cache
 
 from strips_apprentice.errors import GroundingError
 
@@ -80,6 +83,26 @@ def format_size(n_bytes: float) -> str:
         if n_bytes >= size:
             return f"{n_bytes / size:.1f} {unit}"
     return f"{int(n_bytes)} B"
+
+
+@cache
+def _malloc_trim() -> object | None:
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        return libc.malloc_trim
+    except (OSError, AttributeError):  # not glibc: nothing to trim
+        return None
+
+
+def release_freed_memory() -> None:
+    """Give the pages of freed heap blocks back to the system (glibc's ``malloc_trim``).
+
+    Arrays of a few MiB come from the heap, and freeing them leaves the heap as large as it was:
+    without this, the chunks of the reachable MDP, freed while they are copied into its final
+    arrays, would still be counted in the resident set beside them."""
+    trim = _malloc_trim()
+    if trim is not None:
+        trim(0)  # type: ignore[operator]
 
 
 class MemoryBudget:

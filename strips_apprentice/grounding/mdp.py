@@ -90,7 +90,7 @@ class ArrayMDP:
         """r(s, a) = sum over s' of T(s, a, s') R(s, a, s'), per row."""
         if not self.n_rows:
             return np.zeros(0)
-        return np.add.reduceat(self.probability * self.reward, self.row_ptr[:-1])
+        return row_expected_reward(self)
 
     @cached_property
     def transition_matrix(self) -> sp.csr_matrix:
@@ -170,3 +170,20 @@ class ArrayMDP:
             action_names=tuple(names),
             initial_state=initial_state,
         )
+
+
+_REWARD_BLOCK = 1 << 20
+"""Rows per block of :func:`row_expected_reward` (its products take 8 MiB, not 8 B per entry)."""
+
+
+def row_expected_reward(mdp: ArrayMDP) -> np.ndarray:
+    """r(s, a) = sum over s' of T(s, a, s') R(s, a, s') per row, in blocks of rows: each row's
+    sum is the same ``np.add.reduceat`` over its own entries as over the whole array."""
+    out = np.empty(mdp.n_rows)
+    ptr = mdp.row_ptr
+    for r0 in range(0, mdp.n_rows, _REWARD_BLOCK):
+        r1 = min(r0 + _REWARD_BLOCK, mdp.n_rows)
+        e0, e1 = int(ptr[r0]), int(ptr[r1])
+        out[r0:r1] = np.add.reduceat(mdp.probability[e0:e1] * mdp.reward[e0:e1],
+                                     ptr[r0:r1] - e0)
+    return out

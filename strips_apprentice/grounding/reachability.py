@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from strips_apprentice.errors import GroundingError
-from strips_apprentice.grounding.budget import MemoryBudget
+from strips_apprentice.grounding.budget import MemoryBudget, release_freed_memory
 from strips_apprentice.grounding.mdp import ArrayMDP
 from strips_apprentice.grounding.successors import STUCK, Successors
 from strips_apprentice.grounding.task import GroundTask
@@ -37,6 +37,9 @@ DEFAULT_MAX_STATES = 2_000_000
 
 CHUNK_BYTES = 1 << 26
 """Bytes of successor arrays one chunk of a layer may allocate (64 MiB)."""
+
+_TRIM_BYTES = 1 << 24
+"""Bytes of chunks freed between two :func:`release_freed_memory` calls of the assembly."""
 
 _FIRST_CHUNK = 256
 """States in a layer's first chunk; later chunks are sized from the measured successors."""
@@ -248,11 +251,18 @@ class _Pieces:
 def _concatenate(pieces: list[np.ndarray], dtype: type) -> np.ndarray:
     """One exactly-sized array of the pieces, each freed once copied."""
     out = np.empty(sum(len(p) for p in pieces), dtype=dtype)
-    at = 0
+    at = freed = 0
+    pieces.reverse()  # popped from the end, in order
     while pieces:
-        piece = pieces.pop(0)
+        piece = pieces.pop()
         out[at: at + len(piece)] = piece
         at += len(piece)
+        freed += piece.nbytes
+        del piece
+        if freed > _TRIM_BYTES:
+            release_freed_memory()
+            freed = 0
+    release_freed_memory()
     return out
 
 

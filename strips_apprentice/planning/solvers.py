@@ -15,13 +15,15 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from strips_apprentice.errors import PlanningError
-from strips_apprentice.grounding.mdp import ArrayMDP
+from strips_apprentice.grounding.mdp import ArrayMDP, row_expected_reward
 
 if TYPE_CHECKING:
     import scipy.sparse as sp
@@ -30,12 +32,42 @@ if TYPE_CHECKING:
 
 
 @dataclass(frozen=True, eq=False)
+class StageChanges:
+    """A non-stationary deterministic policy kept as its changes: the policy with 1 step to go
+    (``first``), then for every further step the states whose row changes (``states[t - 1]``)
+    and their new rows (``rows[t - 1]``). Successive stages of backward induction differ in few
+    states, so this takes a few bytes per state where the dense (stages x states) array takes 4
+    per state and stage."""
+
+    first: np.ndarray
+    states: tuple[np.ndarray, ...] = ()
+    rows: tuple[np.ndarray, ...] = ()
+
+    def __len__(self) -> int:
+        return 1 + len(self.states)
+
+    @property
+    def nbytes(self) -> int:
+        return self.first.nbytes + sum(a.nbytes for a in (*self.states, *self.rows))
+
+    def dense(self) -> np.ndarray:
+        """The (stages x states) array: row ``t`` is the policy with ``t + 1`` steps to go."""
+        out = np.empty((len(self), len(self.first)), dtype=self.first.dtype)
+        out[0] = self.first
+        for t, (states, rows) in enumerate(zip(self.states, self.rows, strict=True), start=1):
+            out[t] = out[t - 1]
+            out[t, states] = rows
+        return out
+
+
+@dataclass(frozen=True, eq=False)
 class Solution:
     """What a planner returns.
 
     ``values[s]`` is V(s) (with the full horizon to go); ``policy`` the greedy deterministic
     policy (row per state, -1 where terminal); ``stages`` the non-stationary policy of a
-    finite-horizon solve (``stages[t]`` with ``t + 1`` steps to go) when it was kept.
+    finite-horizon solve (``stages[t]`` with ``t + 1`` steps to go) when it was kept, built on
+    first use from ``stage_changes`` (and kept: changes made to it stay).
     ``residual`` is the last Bellman residual (value iteration) or 0 (backward induction).
     An SSP solve (gamma = 1, infinite horizon) records its ``dead_ends`` rule and, under
     MAXPROB, the goal probability of every state.
@@ -48,9 +80,13 @@ class Solution:
     residual: float
     gamma: float
     horizon: float
-    stages: np.ndarray | None = field(default=None, repr=False)
+    stage_changes: StageChanges | None = field(default=None, repr=False)
     dead_ends: DeadEnds | None = None
     goal_probability: np.ndarray | None = field(default=None, repr=False)
+
+    @cached_property
+    def stages(self) -> np.ndarray | None:
+        return None if self.stage_changes is None else self.stage_changes.dense()
 
     def value(self, state: int) -> float:
         return float(self.values[state])
@@ -91,77 +127,87 @@ def greedy_policy(mdp: ArrayMDP, q: np.ndarray, values: np.ndarray | None = None
     return policy
 
 
-class GroupedBackup:
-    """Bellman backups with the rows regrouped by how many actions their state has.
+_BLOCK_ROWS = 1 << 17
+"""Rows per cache block of the grouped backup (1 MiB of Q values)."""
 
-    The transition matrix and rewards are built once from the MDP's arrays (never through
-    ``mdp.transition_matrix``, which would be a second copy), rows permuted so that the n states
-    with ``c`` actions form one block, slot-major (first every state's first row, then every
-    state's second row...); a backup is then one CSR mat-vec and, per block, ``c - 1``
-    element-wise maxima over length-n arrays, far cheaper than a segment maximum over rows of
-    varying length (``np.maximum.reduceat``). Each row's arithmetic is unchanged, so the values
-    are bitwise those of :func:`bellman_backup` and :func:`state_max`, and the argmax rows those
-    of :func:`greedy_policy` (the first best row).
+
+class GroupedBackup:
+    """Bellman backups with the states grouped by how many actions they have.
+
+    The transition matrix is the MDP's own arrays seen as CSR (shared, not copied, where their
+    dtypes already agree: int32 pointers and next states), and the expected rewards one value
+    per row. A backup is one CSR mat-vec in the MDP's row order, then, for the n states with
+    ``c`` actions, ``c`` gathers of their k-th rows (a stride through the rows, no permuted copy
+    of the matrix) and ``c - 1`` element-wise maxima over length-n arrays: far cheaper than a
+    segment maximum over rows of varying length (``np.maximum.reduceat``). Each row's arithmetic
+    is that of :func:`bellman_backup`, so the values are bitwise those of it and
+    :func:`state_max`, and the argmax rows those of :func:`greedy_policy` (the first best row).
     """
 
     def __init__(self, mdp: ArrayMDP) -> None:
         import scipy.sparse as sp  # imported when first needed: a fast start for the CLI
 
         self.n_states, self.n_rows = mdp.n_states, mdp.n_rows
-        counts = np.diff(mdp.state_ptr)
         index = np.int32 if max(mdp.n_rows, mdp.n_entries, mdp.n_states) < 2**31 else np.int64
-        pieces, self.groups = [], []
-        offset = 0
-        for c in np.unique(counts[counts > 0]):
-            states = np.flatnonzero(counts == c)
-            rows = (mdp.state_ptr[states][None, :] + np.arange(c)[:, None]).ravel()
-            pieces.append(rows.astype(index))
-            self.groups.append((offset, len(states), int(c), states))
-            offset += len(rows)
-        self.permutation = np.concatenate(pieces) if pieces else np.zeros(0, dtype=index)
-        sizes = np.diff(mdp.row_ptr)[self.permutation]
-        indptr = np.zeros(len(sizes) + 1, dtype=index)
-        np.cumsum(sizes, out=indptr[1:])
-        starts = mdp.row_ptr[self.permutation]
-        entries = np.repeat(starts - indptr[:-1], sizes) + np.arange(int(indptr[-1]))
+        # scipy only reads these arrays in a mat-vec (nothing here canonicalises the matrix)
         self.matrix = sp.csr_matrix(
-            (mdp.probability[entries], mdp.next_state[entries].astype(index, copy=False),
-             indptr), shape=(len(self.permutation), mdp.n_states))
-        del entries
-        self.reward = (np.add.reduceat(mdp.probability * mdp.reward, mdp.row_ptr[:-1])
-                       [self.permutation] if mdp.n_rows else np.zeros(0))
+            (mdp.probability, mdp.next_state.astype(index, copy=False),
+             mdp.row_ptr.astype(index, copy=False)),
+            shape=(mdp.n_rows, mdp.n_states), copy=False)
+        counts = np.diff(mdp.state_ptr)
+        # states by (block of rows, action count): a block's Q values stay in cache while its
+        # groups are gathered (a gather through the whole Q array per group was 2x slower)
+        live = np.flatnonzero(counts > 0)
+        block = mdp.state_ptr[live] // _BLOCK_ROWS
+        key = block * (int(counts.max(initial=0)) + 1) + counts[live]
+        order = np.argsort(key, kind="stable")
+        self._states = live[order].astype(index)
+        self._first = mdp.state_ptr[self._states].astype(index)
+        key = key[order]
+        cuts = np.flatnonzero(np.diff(key)) + 1
+        starts = np.concatenate(([0], cuts)).astype(np.int64)
+        ends = np.concatenate((cuts, [len(key)])).astype(np.int64)
+        self.groups = [(int(a), int(b), int(counts[self._states[a]]))
+                       for a, b in zip(starts, ends, strict=True)]
+        """(start, end, c): states ``_states[start:end]`` have c rows each, from ``_first``."""
+        del key, order, block, live
+        self.reward = row_expected_reward(mdp)
 
     def q(self, values: np.ndarray, gamma: float) -> np.ndarray:
-        """Q(s, a) for every row in the MDP's own row order (as :func:`bellman_backup`)."""
+        """Q(s, a) for every row, in the MDP's row order (as :func:`bellman_backup`)."""
         q = self.matrix @ values
         q *= gamma
         q += self.reward
-        out = np.empty(self.n_rows)
-        out[self.permutation] = q
-        return out
+        return q
 
     def backup(self, values: np.ndarray, gamma: float,
                policy: np.ndarray | None = None) -> np.ndarray:
         """max_a Q(s, a) per state (0 where terminal); the argmax rows go into ``policy``."""
-        q = self.matrix @ values
-        q *= gamma
-        q += self.reward
+        q = self.q(values, gamma)
         new = np.zeros(self.n_states)
-        for offset, n, c, states in self.groups:
-            block = q[offset: offset + n * c].reshape(c, n)
-            if policy is None:
-                new[states] = block.max(axis=0)
-                continue
-            # the first best slot by c - 1 comparisons of whole slots: no (c, n) argmax along
-            # the strided axis and no fancy-indexed gather of the maxima
-            best = block[0].copy()
-            slot = np.zeros(n, dtype=np.int64)
+        largest = max((end - start for start, end, _ in self.groups), default=0)
+        best_buffer, other_buffer = np.empty(largest), np.empty(largest)
+        row_buffer = np.empty(largest, dtype=self._first.dtype)
+        slot_buffer = np.empty(largest, dtype=self._first.dtype)
+        for start, end, c in self.groups:
+            n = end - start
+            first, best, other = self._first[start:end], best_buffer[:n], other_buffer[:n]
+            np.take(q, first, out=best)
+            row = row_buffer[:n]
+            row[:] = first
+            slot = slot_buffer[:n] if policy is not None else None
+            if slot is not None:
+                slot[:] = 0
             for k in range(1, c):
-                better = block[k] > best
-                np.maximum(best, block[k], out=best)
-                slot[better] = k
+                row += 1
+                np.take(q, row, out=other)
+                if slot is not None:  # the first best row: only a strictly larger Q moves it
+                    np.copyto(slot, k, where=other > best)
+                np.maximum(best, other, out=best)
+            states = self._states[start:end]
             new[states] = best
-            policy[states] = self.permutation[offset + slot * n + np.arange(n)]
+            if policy is not None and slot is not None:
+                policy[states] = first + slot
         return new
 
     def greedy(self, values: np.ndarray, gamma: float) -> tuple[np.ndarray, np.ndarray]:
@@ -177,8 +223,10 @@ def q_values(mdp: ArrayMDP, values: np.ndarray, gamma: float) -> np.ndarray:
 
 def value_iteration(mdp: ArrayMDP, gamma: float, epsilon: float = 1e-6,
                     max_iterations: int = 1_000_000,
-                    initial_values: np.ndarray | None = None) -> Solution:
-    """Discounted value iteration (gamma < 1), from ``initial_values`` (warm start) or 0.
+                    initial_values: np.ndarray | None = None,
+                    progress: Callable[[int, float], None] | None = None) -> Solution:
+    """Discounted value iteration (gamma < 1), from ``initial_values`` (warm start) or 0;
+    ``progress(iteration, residual)`` after every sweep.
 
     Stops when the Bellman residual ``||V_{k+1} - V_k||_inf`` falls below
     ``epsilon * (1 - gamma) / (2 * gamma)``, which makes the greedy policy epsilon-optimal and
@@ -203,6 +251,8 @@ def value_iteration(mdp: ArrayMDP, gamma: float, epsilon: float = 1e-6,
         residual = float(np.max(np.abs(new - values))) if mdp.n_states else 0.0
         values = new
         iterations += 1
+        if progress is not None:
+            progress(iterations, residual)
         if residual <= threshold:
             break
     else:
@@ -213,19 +263,25 @@ def value_iteration(mdp: ArrayMDP, gamma: float, epsilon: float = 1e-6,
 
 
 def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
-                       keep_stages: bool = True) -> Solution:
-    """Finite-horizon optimal values ``V_H`` by ``H`` backups from ``V_0 = 0`` (0 <= gamma <= 1).
+                       keep_stages: bool = True,
+                       progress: Callable[[int, float], None] | None = None) -> Solution:
+    """Finite-horizon optimal values ``V_H`` by ``H`` backups from ``V_0 = 0`` (0 <= gamma <= 1);
+    ``progress(iteration, residual)`` after every backup (residual = max |V_k - V_k-1|).
 
     With ``keep_stages`` the non-stationary optimal policy is kept (``stages[t]`` for ``t + 1``
-    steps to go). Once a backup leaves the values unchanged every later stage is the same, so the
-    induction stops there (``iterations`` tells how many backups were made).
+    steps to go), as :class:`StageChanges`. Once a backup leaves the values unchanged every later
+    stage is the same, so the induction stops there (``iterations`` tells how many backups were
+    made).
     """
     if horizon < 0 or int(horizon) != horizon:
         raise PlanningError(f"the horizon must be a whole number >= 0, not {horizon}")
     if not 0 <= gamma <= 1:
         raise PlanningError(f"gamma must be in [0, 1], not {gamma}")
     values = np.zeros(mdp.n_states)
-    stages: list[np.ndarray] = []
+    first: np.ndarray | None = None
+    changed: list[np.ndarray] = []
+    rows: list[np.ndarray] = []
+    last: np.ndarray | None = None
     iterations = 0
     sweep = GroupedBackup(mdp)
     previous = values
@@ -234,20 +290,28 @@ def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
         new = sweep.backup(values, gamma, stage)
         iterations += 1
         if stage is not None:
-            stages.append(stage)
+            if last is None:
+                first = stage
+            else:
+                moved = np.flatnonzero(stage != last).astype(np.int32)
+                changed.append(moved)
+                rows.append(stage[moved])
+            last = stage
         converged = np.array_equal(new, values)
+        if progress is not None:
+            progress(iterations, float(np.max(np.abs(new - values), initial=0.0)))
         previous, values = values, new
         if converged:
             break
     # Q with the full horizon to go: one more backup of V_{H-1}
-    if stages:
-        q, policy = sweep.q(previous, gamma), stages[-1]
+    if last is not None:
+        q, policy = sweep.q(previous, gamma), last
     elif horizon:
         q, policy = sweep.greedy(previous, gamma)
     else:
         q, policy = np.zeros(mdp.n_rows), np.full(mdp.n_states, -1, dtype=np.int32)
-    return Solution(values, q, policy, iterations, 0.0, gamma, horizon,
-                    np.stack(stages) if stages else None)
+    stages = StageChanges(first, tuple(changed), tuple(rows)) if first is not None else None
+    return Solution(values, q, policy, iterations, 0.0, gamma, horizon, stages)
 
 
 def solve(mdp: ArrayMDP, gamma: float, horizon: float = math.inf, epsilon: float = 1e-6,
