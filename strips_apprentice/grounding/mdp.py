@@ -2,12 +2,17 @@
 
 Layout, for ``S`` states, ``K`` state-action rows and ``E`` outcome entries::
 
-    state_ptr   (S+1,) int64    rows of state s are state_ptr[s] : state_ptr[s+1]
+    state_ptr   (S+1,) int32|64 rows of state s are state_ptr[s] : state_ptr[s+1]
     row_action  (K,)   int32    action id of each row (an index into action_names)
-    row_ptr     (K+1,) int64    entries of row k are row_ptr[k] : row_ptr[k+1]
+    row_ptr     (K+1,) int32|64 entries of row k are row_ptr[k] : row_ptr[k+1]
     next_state  (E,)   int32    s' of each entry
     probability (E,)   float64  T(s, a, s'); each row sums to 1
     reward      (E,)   float64  R(s, a, s') of the entry
+
+The pointers are int32 where their totals fit (the reachable MDP's), so that the planners' CSR
+matrix is these very arrays, not a copy. Probabilities and rewards stay float64: the files' own
+numbers (0.1, 1/3...) are not float32 numbers, and the planners' values must be those of the
+MDP the file describes, to 1e-6 and beyond.
 
 A state with no rows is terminal: goal states (absorbing, reward 0) and dead ends (no applicable
 action) alike. Nothing here knows where the MDP came from: planners take any ArrayMDP, grounded,

@@ -168,7 +168,7 @@ class GroupedBackup:
         starts = np.concatenate(([0], cuts)).astype(np.int64)
         ends = np.concatenate((cuts, [len(key)])).astype(np.int64)
         self.groups = [(int(a), int(b), int(counts[self._states[a]]))
-                       for a, b in zip(starts, ends, strict=True)]
+                       for a, b in zip(starts, ends, strict=True) if b > a]
         """(start, end, c): states ``_states[start:end]`` have c rows each, from ``_first``."""
         del key, order, block, live
         self.reward = row_expected_reward(mdp)
