@@ -648,8 +648,10 @@ def measure_phases(blocks: int, solver: str) -> dict[str, Any]:
         loaded = load(domain, problem)
     task = ground(loaded.domain, loaded.require_problem())
     grounded = time.perf_counter()
+    cpu_grounded = time.process_time()
     ground_mdp = reachable_mdp(task, max_states=10**9)
     reached = time.perf_counter()
+    cpu_reached = time.process_time()
     reach_peak = peak_rss_bytes()
     mdp = ground_mdp.mdp
     if solver == "ssp":
@@ -657,7 +659,9 @@ def measure_phases(blocks: int, solver: str) -> dict[str, Any]:
     else:
         solution = solve(mdp, 1.0, 100)
     solved = time.perf_counter()
+    cpu_solved = time.process_time()
     return {"blocks": blocks, "solver": solver, "states": mdp.n_states,
+            "reach_cpu_s": cpu_reached - cpu_grounded, "solve_cpu_s": cpu_solved - cpu_reached,
             "entries": mdp.n_entries, "ground_s": grounded - start,
             "reach_s": reached - grounded, "solve_s": solved - reached,
             "iterations": solution.iterations, "value": solution.value(mdp.initial_state),
@@ -682,18 +686,22 @@ def print_phases_table(results: list[dict[str, Any]]) -> None:
     rows = []
     for r in results:
         if "error" in r:
-            rows.append([str(r["blocks"]), r["solver"], "failed: " + r["error"]] + [""] * 9)
+            rows.append([str(r["blocks"]), r["solver"], "failed: " + r["error"]] + [""] * 11)
             continue
         n = r["states"]
         rows.append([
             str(r["blocks"]), r["solver"], f"{n:,}", fmt_s(r["ground_s"]), fmt_s(r["reach_s"]),
-            fmt_s(r["solve_s"]), str(r["iterations"]),
+            fmt_s(r["solve_s"]), fmt_s(r.get("reach_cpu_s", math.nan)),
+            fmt_s(r.get("solve_cpu_s", math.nan)), str(r["iterations"]),
             f"{r['reach_peak_rss'] / MIB:.0f}", f"{r['peak_rss'] / MIB:.0f}",
             f"{r['peak_rss'] / n:.0f}", f"{(r['peak_rss'] - r['baseline_rss']) / n:.0f}",
             f"{r['value']:.6f}"])
-    print(table(["blocks", "solver", "states", "ground s", "reach s", "solve s", "iters",
+    print(table(["blocks", "solver", "states", "ground s", "reach s", "solve s", "reach cpu",
+                 "solve cpu", "iters",
                  "reach peak MiB", "peak RSS MiB", "B/state", "dB/state", "V(s0)"], rows))
-    print("  peak RSS = ru_maxrss of the worker after solving; B/state = peak RSS / states; "
+    print("  seconds are wall clock; reach cpu, solve cpu = the process's CPU seconds "
+          "(time.process_time) of the same phases.\n  peak RSS = ru_maxrss of the worker after "
+          "solving; B/state = peak RSS / states; "
           "dB/state = (peak RSS - RSS after imports) / states.\n  Target: peak <= 500 B/state "
           "on the shipped blocksworld; 9 blocks (generated, seed 0) by full VI <= 4 GiB, "
           "<= 120 s.")

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from strips_apprentice.errors import PlanningError
+from strips_apprentice.grounding.budget import release_freed_memory
 from strips_apprentice.grounding.mdp import ArrayMDP, row_expected_reward
 
 if TYPE_CHECKING:
@@ -171,12 +172,19 @@ class GroupedBackup:
                        for a, b in zip(starts, ends, strict=True) if b > a]
         """(start, end, c): states ``_states[start:end]`` have c rows each, from ``_first``."""
         del key, order, block, live
-        self.reward = row_expected_reward(mdp)
+        reward = row_expected_reward(mdp)
+        small = reward.astype(np.float32)
+        # float32 where that is exact (step and goal rewards usually are): q += reward then
+        # adds the very same float64 numbers, in half the memory
+        self.reward = small if np.array_equal(small, reward) else reward
+        del small, reward
+        release_freed_memory()  # the set-up's temporaries, before the sweeps allocate theirs
 
     def q(self, values: np.ndarray, gamma: float) -> np.ndarray:
         """Q(s, a) for every row, in the MDP's row order (as :func:`bellman_backup`)."""
         q = self.matrix @ values
-        q *= gamma
+        if gamma != 1:  # times 1 changes no bit: one pass over the rows saved
+            q *= gamma
         q += self.reward
         return q
 
