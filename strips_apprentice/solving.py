@@ -106,9 +106,9 @@ def _vi(task: GroundTask, g: float, h: float, epsilon: float, max_states: int,
     try:
         mdp = reachable_mdp(task, max_states=max_states, max_memory=max_memory)
     except GroundingError as error:  # a limit of this problem: located as its file
-        source = loaded.problem_source or loaded.domain_source
         if error.location is not None:
             raise
+        source = loaded.problem_source or loaded.domain_source
         raise GroundingError(error.message, source.location(None, 1, 1)) from None
     reached = time.perf_counter()
     return mdp, solve(mdp.mdp, g, h, epsilon, dead_ends=dead_ends), reached - start
