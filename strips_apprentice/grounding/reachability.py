@@ -368,6 +368,10 @@ def _merge_outcomes(src: np.ndarray, action_id: int, ids: np.ndarray, probs: np.
     Sorting by (row, next state, reward) groups the equal ones: O(n K log(n K)) where comparing
     every pair of outcomes was O(n K^2) (SysAdmin's 512 outcomes per action)."""
     n, k = probs.shape
+    if k <= _PAIRWISE_OUTCOMES and not _any_equal_outcomes(ids, probs, rewards):
+        keep = probs > 0  # nothing to merge: the entries of positive probability, in order
+        return (src, np.full(len(src), action_id, dtype=np.int32), keep.sum(axis=1),
+                ids[keep].astype(np.int32), probs[keep], rewards[keep])
     flat_p = probs.ravel()
     position = np.flatnonzero(flat_p > 0)  # flat index: row * k + outcome
     row, nxt, rew, p = position // k, ids.ravel()[position], rewards.ravel()[position], \
@@ -384,6 +388,24 @@ def _merge_outcomes(src: np.ndarray, action_id: int, ids: np.ndarray, probs: np.
     return (src, np.full(len(src), action_id, dtype=np.int32),
             np.bincount(row[starts], minlength=n), nxt[starts].astype(np.int32), merged,
             rew[starts])
+
+
+_PAIRWISE_OUTCOMES = 8
+"""Up to this many outcomes, equal pairs are looked for before sorting (most actions have none)."""
+
+
+def _any_equal_outcomes(ids: np.ndarray, probs: np.ndarray, rewards: np.ndarray) -> bool:
+    k = probs.shape[1]
+    positive = probs > 0
+    for later in range(1, k):
+        for earlier in range(later):
+            same = ids[:, later] == ids[:, earlier]
+            same &= rewards[:, later] == rewards[:, earlier]
+            same &= positive[:, later]
+            same &= positive[:, earlier]
+            if same.any():
+                return True
+    return False
 
 
 def _finish_chunk(task: GroundTask, ids: np.ndarray, chunk: list[tuple[np.ndarray, ...]],
