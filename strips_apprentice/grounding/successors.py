@@ -7,8 +7,10 @@ transition rewards = reward effects + step reward + goal reward on entering the 
 enumerating the reachable space: only the rows asked for are expanded.
 
 Outcomes are computed by :meth:`GroundAction.successors` (the one call that gives an action's
-outcome distribution); applicability by :meth:`GroundAction.applicable`, action by action on
-1-d word columns (a pre-filter over an (n, actions) matrix was ten times slower).
+outcome distribution); applicability, for a small batch, by a vectorised pre-filter on the
+preconditions' necessary literals (exact for conjunctions, the STRIPS case; the others then by
+:meth:`GroundAction.applicable`), and for a large one by :meth:`GroundAction.applicable`, action
+by action on 1-d word columns.
 """
 
 from __future__ import annotations
@@ -18,7 +20,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from strips_apprentice.grounding.conditions import GroundCondition
 from strips_apprentice.grounding.task import MAX_OUTCOMES, GroundAction, GroundTask
+
+_FILTER_CELLS = 1 << 21
+"""States x actions per pre-filter block (bounds its temporary arrays to a few MiB)."""
+
+_FILTER_MAX_ROWS = 512
+"""Batches up to this many rows use the pre-filter (one pass for all actions: the search's small
+batches); larger ones test action by action on 1-d columns (ten times faster at 65,536 rows)."""
 
 STUCK = "(no applicable action)"
 """The pseudo-action of a dead end that keeps paying the step reward (a self-loop)."""
@@ -46,6 +56,13 @@ class Expansion:
         return len(self.row_action)
 
 
+def _necessary_literals(pre: GroundCondition | bool, n_words: int) -> tuple[np.ndarray, ...]:
+    if isinstance(pre, bool):
+        zero = np.zeros(n_words, dtype=np.uint64)
+        return zero, zero
+    return pre.pos, pre.neg
+
+
 class Successors:
     """The successor function of a ground task (see the module docstring).
 
@@ -61,6 +78,12 @@ class Successors:
         self.stuck = len(task.actions)
         live = [i for i, a in enumerate(task.actions) if a.precondition is not False]
         self._live = np.asarray(live, dtype=np.int64)
+        masks = [_necessary_literals(task.actions[i].precondition, self.n_words) for i in live]
+        shape = (len(live), self.n_words)
+        self._pos = np.array([m[0] for m in masks], dtype=np.uint64).reshape(shape)
+        self._neg = np.array([m[1] for m in masks], dtype=np.uint64).reshape(shape)
+        # a constant True precondition or a plain conjunction: the pre-filter is exact
+        self._exact = np.array([_exact(task.actions[i].precondition) for i in live], dtype=bool)
         self.outcome_bound = np.array([_outcome_bound(a) for a in task.actions], dtype=np.int64)
         """At most this many outcome entries per row of each action (for sizing before
         allocating)."""
@@ -68,10 +91,37 @@ class Successors:
     def is_goal(self, rows: np.ndarray) -> np.ndarray:
         return self.task.is_goal(rows)
 
+    def _candidates(self, rows: np.ndarray) -> np.ndarray:
+        """(n, live actions) bool: the necessary literals of each precondition hold."""
+        n, n_live = len(rows), len(self._live)
+        out = np.empty((n, n_live), dtype=bool)
+        block = max(1, _FILTER_CELLS // max(n_live, 1))
+        for start in range(0, n, block):
+            part = rows[start:start + block]
+            ok = np.ones((len(part), n_live), dtype=bool)
+            for w in range(self.n_words):
+                column = part[:, w:w + 1]
+                pos, neg = self._pos[:, w], self._neg[:, w]
+                ok &= (column & pos) == pos
+                ok &= (column & neg) == 0
+            out[start:start + block] = ok
+        return out
+
     def applicable(self, rows: np.ndarray) -> list[tuple[int, np.ndarray]]:
         """(action id, indices of the rows where it applies) for every action applicable in
         some row, by action id."""
         out = []
+        if len(rows) <= _FILTER_MAX_ROWS:
+            candidates = self._candidates(rows)
+            for j in np.flatnonzero(candidates.any(axis=0)):
+                action_id = int(self._live[j])
+                idx = np.flatnonzero(candidates[:, j])
+                if not self._exact[j]:
+                    idx = idx[self.task.actions[action_id].applicable(rows[idx])]
+                    if not len(idx):
+                        continue
+                out.append((action_id, idx))
+            return out
         for action_id in self._live:
             idx = np.flatnonzero(self.task.actions[action_id].applicable(rows))
             if len(idx):
@@ -131,3 +181,8 @@ def _outcome_bound(action: GroundAction) -> int:
     if action.outcomes is not None:
         return max(len(action.outcomes), 1)
     return min(math.prod(max(len(p.outcomes), 1) for p in action.parts), MAX_OUTCOMES)
+
+
+def _exact(precondition: GroundCondition | bool) -> bool:
+    """A constant precondition or a plain conjunction: the pre-filter decides it exactly."""
+    return isinstance(precondition, bool) or precondition.is_conjunction
