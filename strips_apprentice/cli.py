@@ -47,6 +47,7 @@ from strips_apprentice.generators import (
     estimated_bytes,
 )
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
+from strips_apprentice.grounding.budget import DEFAULT_SHARE, parse_size
 from strips_apprentice.grounding.task import MAX_GROUND_ACTIONS
 from strips_apprentice.language import Loaded, load, load_each, load_teacher
 from strips_apprentice.language.loader import STDIN
@@ -147,6 +148,14 @@ def _whole(text: str) -> int | None:
     return int(value) if math.isfinite(value) and value.is_integer() else None
 
 
+def _memory_size(text: str) -> int:
+    """--max-memory: a size such as 800M or 4G (binary units) or a number of bytes."""
+    try:
+        return parse_size(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
 def _seed(text: str) -> int:
     try:
         value = int(text)
@@ -218,6 +227,9 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     solve.add_argument("--max-actions", type=_positive(int), default=MAX_GROUND_ACTIONS,
                        metavar="N", help="refuse, before grounding, a problem with more ground "
                                          f"actions (default {MAX_GROUND_ACTIONS:,})")
+    solve.add_argument("--max-memory", type=_memory_size, metavar="SIZE",
+                       help="memory budget of the reachable MDP, e.g. 800M or 4G (default: "
+                            f"{round(DEFAULT_SHARE * 100)}%% of the available memory)")
     solve.add_argument("--format", choices=("text", "json"), default="text",
                        help="text for people (default) or json for programs")
     solve.add_argument("--export-graph", type=Path, metavar="FILE",
@@ -430,7 +442,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
                                max_actions=args.max_actions,
                                planner=args.planner, heuristic=args.heuristic,
                                dead_ends=DeadEnds(args.dead_ends, args.dead_end_penalty),
-                               seed=args.seed or 0, progress=phases)
+                               seed=args.seed or 0, max_memory=args.max_memory,
+                               progress=phases)
         if args.export_graph is not None:
             phases.phase("writing the graph")
             import networkx as nx  # only here: networkx takes a tenth of a second to import

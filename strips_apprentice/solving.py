@@ -105,13 +105,19 @@ class SolveReport:
 
 
 def _vi(task: GroundTask, g: float, h: float, epsilon: float, max_states: int,
-        dead_ends: DeadEnds | None, progress: Phases | None = None
-        ) -> tuple[GroundMDP, Solution, float]:
+        dead_ends: DeadEnds | None, loaded: Loaded, max_memory: int | None,
+        progress: Phases | None = None) -> tuple[GroundMDP, Solution, float]:
     start = time.perf_counter()
     if progress is not None:
         progress.phase("reachable states", "{n:,} found")
-    mdp = reachable_mdp(task, max_states=max_states,
-                        progress=progress.count if progress is not None else None)
+    try:
+        mdp = reachable_mdp(task, max_states=max_states, max_memory=max_memory,
+                            progress=progress.count if progress is not None else None)
+    except GroundingError as error:  # a limit of this problem: located as its file
+        if error.location is not None:
+            raise
+        source = loaded.problem_source or loaded.domain_source
+        raise GroundingError(error.message, source.location(None, 1, 1)) from None
     reached = time.perf_counter()
     if progress is not None and g == 1 and math.isinf(h):
         progress.phase("planning")  # the SSP solvers take no progress hook
@@ -129,11 +135,14 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
                   max_states: int = DEFAULT_MAX_STATES,
                   max_actions: int = MAX_GROUND_ACTIONS, planner: str = "auto",
                   heuristic: str = "hmax", dead_ends: DeadEnds | None = None,
-                  seed: int = 0, progress: Phases | None = None) -> SolveReport:
+                  seed: int = 0, max_memory: int | None = None,
+                  progress: Phases | None = None) -> SolveReport:
     """Load (paths or shipped names; or take what was loaded), ground, and solve with
     ``planner`` (module docstring).
 
     ``dead_ends`` applies to SSPs only (default: the penalty rule); ``seed`` seeds LRTDP's trials;
+    ``max_memory`` is the reachable MDP's memory budget in bytes (None: the default share of the
+    available memory, :func:`~strips_apprentice.grounding.budget.default_max_memory`);
     ``progress`` follows the phases (grounding, reachable states, planning).
     """
     if planner not in PLANNERS:
@@ -156,7 +165,8 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
         chosen = "vi"
         try:
             mdp, solution, seconds["reachability"] = _vi(
-                task, g, h, epsilon, min(max_states, AUTO_MAX_STATES), dead_ends, progress)
+                task, g, h, epsilon, min(max_states, AUTO_MAX_STATES), dead_ends, loaded,
+                max_memory, progress)
         except GroundingError:
             if max_states <= AUTO_MAX_STATES or (dead_ends is not None
                                                  and dead_ends.rule == "maxprob"):
@@ -164,7 +174,7 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
             chosen = "lao"
     elif planner == "vi":
         mdp, solution, seconds["reachability"] = _vi(task, g, h, epsilon, max_states,
-                                                     dead_ends, progress)
+                                                     dead_ends, loaded, max_memory, progress)
     stats = None
     if mdp is None or solution is None:
         if dead_ends is not None and dead_ends.rule == "maxprob":

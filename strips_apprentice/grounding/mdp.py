@@ -2,12 +2,17 @@
 
 Layout, for ``S`` states, ``K`` state-action rows and ``E`` outcome entries::
 
-    state_ptr   (S+1,) int64    rows of state s are state_ptr[s] : state_ptr[s+1]
+    state_ptr   (S+1,) int32|64 rows of state s are state_ptr[s] : state_ptr[s+1]
     row_action  (K,)   int32    action id of each row (an index into action_names)
-    row_ptr     (K+1,) int64    entries of row k are row_ptr[k] : row_ptr[k+1]
+    row_ptr     (K+1,) int32|64 entries of row k are row_ptr[k] : row_ptr[k+1]
     next_state  (E,)   int32    s' of each entry
     probability (E,)   float64  T(s, a, s'); each row sums to 1
     reward      (E,)   float64  R(s, a, s') of the entry
+
+The pointers are int32 where their totals fit (the reachable MDP's), so that the planners' CSR
+matrix is these very arrays, not a copy. Probabilities and rewards stay float64: the files' own
+numbers (0.1, 1/3...) are not float32 numbers, and the planners' values must be those of the
+MDP the file describes, to 1e-6 and beyond.
 
 A state with no rows is terminal: goal states (absorbing, reward 0) and dead ends (no applicable
 action) alike. Nothing here knows where the MDP came from: planners take any ArrayMDP, grounded,
@@ -91,7 +96,7 @@ class ArrayMDP:
         """r(s, a) = sum over s' of T(s, a, s') R(s, a, s'), per row."""
         if not self.n_rows:
             return np.zeros(0)
-        return np.add.reduceat(self.probability * self.reward, self.row_ptr[:-1])
+        return row_expected_reward(self)
 
     @cached_property
     def transition_matrix(self) -> sp.csr_matrix:
@@ -199,6 +204,23 @@ class ArrayMDP:
             action_names=tuple(names),
             initial_state=initial_state,
         )
+
+
+_REWARD_BLOCK = 1 << 20
+"""Rows per block of :func:`row_expected_reward` (its products take 8 MiB, not 8 B per entry)."""
+
+
+def row_expected_reward(mdp: ArrayMDP) -> np.ndarray:
+    """r(s, a) = sum over s' of T(s, a, s') R(s, a, s') per row, in blocks of rows: each row's
+    sum is the same ``np.add.reduceat`` over its own entries as over the whole array."""
+    out = np.empty(mdp.n_rows)
+    ptr = mdp.row_ptr
+    for r0 in range(0, mdp.n_rows, _REWARD_BLOCK):
+        r1 = min(r0 + _REWARD_BLOCK, mdp.n_rows)
+        e0, e1 = int(ptr[r0]), int(ptr[r1])
+        out[r0:r1] = np.add.reduceat(mdp.probability[e0:e1] * mdp.reward[e0:e1],
+                                     ptr[r0:r1] - e0)
+    return out
 
 
 # ---------------------------------------------------------------------- reading a table

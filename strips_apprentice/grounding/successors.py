@@ -1,4 +1,5 @@
-"""A lazy successor function over a :class:`GroundTask`, for heuristic search from s0.
+"""A lazy successor function over a :class:`GroundTask`, for heuristic search from s0 and for the
+breadth-first reachability.
 
 State rows in, per applicable action the outcome distribution out, with the same semantics as
 :func:`~strips_apprentice.grounding.reachability.reachable_mdp` (goal states absorbing and not
@@ -7,22 +8,41 @@ transition rewards = reward effects + step reward + goal reward on entering the 
 enumerating the reachable space: only the rows asked for are expanded.
 
 Outcomes are computed by :meth:`GroundAction.successors` (the one call that gives an action's
-outcome distribution); applicability by :meth:`GroundAction.applicable`, after a vectorised
-pre-filter on the precondition's necessary literals (exact for conjunctions, the STRIPS case).
+outcome distribution), or, for actions with unconditional outcomes and a plain conjunctive
+precondition, for all of them at once (:class:`_PlainActions`). Applicability goes through an
+index of the actions by one key atom each (:class:`_KeyedActions`): a row is tested only against
+the actions filed under the atoms true in it, by the preconditions' necessary literals (exact for
+conjunctions, the STRIPS case; the others then by :meth:`GroundAction.applicable`).
 """
 
 from __future__ import annotations
 
+import math
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
 
 from strips_apprentice.grounding.conditions import GroundCondition
-from strips_apprentice.grounding.reachability import STUCK
-from strips_apprentice.grounding.task import GroundAction, GroundTask
+from strips_apprentice.grounding.task import MAX_OUTCOMES, GroundAction, GroundTask
 
 _FILTER_CELLS = 1 << 21
-"""States x actions per pre-filter block (bounds its temporary arrays to a few MiB)."""
+"""Cells (rows x key atoms, or pairs x words) per block of the applicability test: bounds its
+temporary arrays to a few tens of MiB."""
+
+_PLAIN_BYTES = 64 << 20
+"""Largest table of plain actions' outcomes (:class:`_PlainActions`) built; past it every action
+goes through :meth:`GroundAction.successors`."""
+
+_CALL_ROWS = 2000
+"""The fixed cost of testing one action on a batch (a few numpy calls), in rows' worth of work:
+the unit of :meth:`_KeyedActions.cost`."""
+
+_SAMPLE_ROWS = 256
+"""Rows whose candidate actions are counted to estimate a batch's."""
+
+STUCK = "(no applicable action)"
+"""The pseudo-action of a dead end that keeps paying the step reward (a self-loop)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,13 +67,6 @@ class Expansion:
         return len(self.row_action)
 
 
-def _necessary_literals(pre: GroundCondition | bool, n_words: int) -> tuple[np.ndarray, ...]:
-    if isinstance(pre, bool):
-        zero = np.zeros(n_words, dtype=np.uint64)
-        return zero, zero
-    return pre.pos, pre.neg
-
-
 class Successors:
     """The successor function of a ground task (see the module docstring).
 
@@ -69,44 +82,77 @@ class Successors:
         self.stuck = len(task.actions)
         live = [i for i, a in enumerate(task.actions) if a.precondition is not False]
         self._live = np.asarray(live, dtype=np.int64)
-        masks = [_necessary_literals(task.actions[i].precondition, self.n_words) for i in live]
-        shape = (len(live), self.n_words)
-        self._pos = np.array([m[0] for m in masks], dtype=np.uint64).reshape(shape)
-        self._neg = np.array([m[1] for m in masks], dtype=np.uint64).reshape(shape)
-        # a constant True precondition or a plain conjunction: the pre-filter is exact
-        self._exact = np.array([_exact(task.actions[i].precondition) for i in live], dtype=bool)
-        self._plain = _PlainActions(task, self._live, self._exact)
+        pres = [task.actions[i].precondition for i in live]
+        # a constant True precondition or a plain conjunction: the necessary literals decide it
+        self._exact = np.array([isinstance(p, bool) or p.is_conjunction for p in pres],
+                               dtype=bool)
+        self._keyed = _KeyedActions(self._live, pres, self.n_words)
+        self._plain_table: _PlainActions | None = None
+        self.outcome_bound = np.array([_outcome_bound(a) for a in task.actions], dtype=np.int64)
+        """At most this many outcome entries per row of each action (for sizing before
+        allocating)."""
+
+    @property
+    def _plain(self) -> _PlainActions:
+        """Built on first use: only the search's :meth:`expand` reads it."""
+        if self._plain_table is None:
+            self._plain_table = _PlainActions(self.task, self._live, self._exact)
+        return self._plain_table
 
     def is_goal(self, rows: np.ndarray) -> np.ndarray:
         return self.task.is_goal(rows)
 
-    def _candidates(self, rows: np.ndarray) -> np.ndarray:
-        """(n, live actions) bool: the necessary literals of each precondition hold."""
-        n, n_live = len(rows), len(self._live)
-        out = np.empty((n, n_live), dtype=bool)
-        block = max(1, _FILTER_CELLS // max(n_live, 1))
-        for start in range(0, n, block):
-            part = rows[start:start + block]
-            ok = np.ones((len(part), n_live), dtype=bool)
-            for w in range(self.n_words):
-                column = part[:, w:w + 1]
-                pos, neg = self._pos[:, w], self._neg[:, w]
-                ok &= (column & pos) == pos
-                ok &= (column & neg) == 0
-            out[start:start + block] = ok
-        return out
+    def _pairs(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(row index, position into the live actions) of every applicable pair, sorted by
+        position then row."""
+        r, j = self._keyed.pairs(rows)
+        inexact = ~self._exact[j]
+        if inexact.any():  # disjunctive preconditions: their necessary literals held
+            ok = np.ones(len(r), dtype=bool)
+            starts = np.flatnonzero(inexact & np.r_[True, j[1:] != j[:-1]])
+            for start in starts:
+                end = start + np.searchsorted(j[start:], j[start], side="right")
+                action = self.task.actions[int(self._live[j[start]])]
+                ok[start:end] = action.applicable(rows[r[start:end]])
+            r, j = r[ok], j[ok]
+        return r, j
+
+    def applicable(self, rows: np.ndarray) -> list[tuple[int, np.ndarray]]:
+        """(action id, indices of the rows where it applies) for every action applicable in
+        some row, by action id.
+
+        Through the key-atom index, or action by action on 1-d word columns where that is
+        cheaper: few ground actions against a large batch (blocks world's breadth-first layers),
+        which the estimate of :meth:`_KeyedActions.cost` decides."""
+        if self._keyed.cost(rows) > len(self._live) * max(len(rows), _CALL_ROWS):
+            out = []
+            for action_id in self._live.tolist():
+                idx = np.flatnonzero(self.task.actions[action_id].applicable(rows))
+                if len(idx):
+                    out.append((action_id, idx))
+            return out
+        r, j = self._pairs(rows)
+        if not len(j):
+            return []
+        cuts = np.flatnonzero(j[1:] != j[:-1]) + 1
+        return [(int(self._live[j[c]]), idx)
+                for c, idx in zip(np.r_[0, cuts].tolist(), np.split(r, cuts), strict=True)]
 
     def expand(self, rows: np.ndarray) -> Expansion:
         """The outcome distribution of every applicable action in every row of ``rows``
         (none of which should be a goal state: goal states are absorbing)."""
         rows = np.ascontiguousarray(rows, dtype=np.uint64).reshape(-1, self.n_words)
         task = self.task
-        candidates = self._candidates(rows)
         srcs, acts, counts, nexts, probs, rewards = [], [], [], [], [], []
+        r, j = self._pairs(rows)
         plain = self._plain
-        if len(plain.columns):  # all plain actions in one vectorised step
-            idx, k = np.nonzero(candidates[:, plain.columns])
+        if len(plain.action):  # all plain actions in one vectorised step
+            k = plain.column_of[j]
+            is_plain = k >= 0
+            idx, k = r[is_plain], k[is_plain]
             if len(idx):
+                order = np.lexsort((k, idx))  # by state, then action (plain ids ascend with k)
+                idx, k = idx[order], k[order]
                 nxt = (rows[idx][:, None, :] & plain.keep[k]) | plain.add[k]
                 if task.axioms is not None:  # the derived atoms of each outcome recomputed
                     nxt = task.axioms.close(nxt.reshape(-1, self.n_words)).reshape(nxt.shape)
@@ -118,23 +164,19 @@ class Successors:
                 nexts.append(nxt[keep])
                 probs.append(prob[keep])
                 rewards.append(plain.reward[k][keep])
-            candidates[:, plain.columns] = False
-        for j in np.flatnonzero(candidates.any(axis=0)):
-            action_id = int(self._live[j])
-            action = task.actions[action_id]
-            idx = np.flatnonzero(candidates[:, j])
-            if not self._exact[j]:
-                idx = idx[action.applicable(rows[idx])]
-                if not len(idx):
-                    continue
-            nxt, prob, rew = action.successors(rows[idx])
-            keep = prob > 0
-            srcs.append(idx)
-            acts.append(np.full(len(idx), action_id, dtype=np.int32))
-            counts.append(keep.sum(axis=1))
-            nexts.append(nxt[keep])
-            probs.append(prob[keep])
-            rewards.append(rew[keep])
+            r, j = r[~is_plain], j[~is_plain]
+        if len(j):
+            cuts = np.flatnonzero(j[1:] != j[:-1]) + 1
+            for c, idx in zip(np.r_[0, cuts].tolist(), np.split(r, cuts), strict=True):
+                action_id = int(self._live[j[c]])
+                nxt, prob, rew = task.actions[action_id].successors(rows[idx])
+                keep = prob > 0
+                srcs.append(idx)
+                acts.append(np.full(len(idx), action_id, dtype=np.int32))
+                counts.append(keep.sum(axis=1))
+                nexts.append(nxt[keep])
+                probs.append(prob[keep])
+                rewards.append(rew[keep])
         if task.step_reward:
             has_rows = np.zeros(len(rows), dtype=bool)
             for idx in srcs:
@@ -175,18 +217,109 @@ class Successors:
         return Expansion(row_state, row_action, row_ptr, next_rows, probability, reward)
 
 
+class _KeyedActions:
+    """Which live actions may apply in which rows, found through one key atom per action.
+
+    Each action whose precondition needs some fluent atom true is filed under one such atom, the
+    one the fewest actions need (gridworld's moves under their ``(at ?from)``); actions that need
+    none are candidates in every row. A row is tested only against the actions filed under the
+    key atoms true in it, by the necessary literals of their preconditions, so the work per row
+    follows the actions that may apply there, not all ground actions (25,600 ground moves on an
+    80 x 80 grid, 4 of them possible in a state).
+    """
+
+    def __init__(self, live: np.ndarray, pres: list[GroundCondition | bool],
+                 n_words: int) -> None:
+        pos_bits = [frozenset() if isinstance(p, bool) else p.pos_bits for p in pres]
+        uses = Counter(b for bits in pos_bits for b in bits)
+        keys = np.array([min(bits, key=lambda b: (uses[b], b)) if bits else -1
+                         for bits in pos_bits], dtype=np.int64)
+        self.everywhere = np.flatnonzero(keys < 0)
+        keyed = np.flatnonzero(keys >= 0)
+        self.by_key = keyed[np.argsort(keys[keyed], kind="stable")]  # positions into live
+        self.key_bits, self.key_start, self.key_count = np.unique(
+            keys[self.by_key], return_index=True, return_counts=True)
+        self.key_word = self.key_bits // 64
+        self.key_shift = (self.key_bits % 64).astype(np.uint64)
+        shape = (len(live), n_words)
+        zero = np.zeros(n_words, dtype=np.uint64)
+        self.pos = np.array([zero if isinstance(p, bool) else p.pos for p in pres],
+                            dtype=np.uint64).reshape(shape)
+        self.neg = np.array([zero if isinstance(p, bool) else p.neg for p in pres],
+                            dtype=np.uint64).reshape(shape)
+        self.n_words = n_words
+
+    def _candidates_per_row(self, rows: np.ndarray) -> float:
+        true = ((rows[:, self.key_word] >> self.key_shift) & np.uint64(1)).astype(bool)
+        return float((true @ self.key_count).mean()) + len(self.everywhere) if len(rows) else 0.0
+
+    def cost(self, rows: np.ndarray) -> float:
+        """Estimated work of :meth:`pairs` on ``rows``, in the unit of testing one action on one
+        row word by word: a scan of the key atoms per row, and a test and a sort per candidate
+        pair (counted on the first rows)."""
+        n = len(rows)
+        per_row = self._candidates_per_row(rows[:_SAMPLE_ROWS])
+        return n * len(self.key_bits) + n * per_row * (self.n_words + 4)
+
+    def pairs(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(row index, position into live) of every pair whose necessary literals hold, sorted
+        by position then row."""
+        n = len(rows)
+        found_r, found_j = [], []
+        block = max(1, _FILTER_CELLS // max(len(self.key_bits), 1))
+        for start in range(0, n, block):
+            part = rows[start:start + block]
+            true = ((part[:, self.key_word] >> self.key_shift) & np.uint64(1)).astype(bool)
+            r, k = np.nonzero(true)
+            counts = self.key_count[k]
+            ends = np.cumsum(counts)
+            offsets = np.repeat(self.key_start[k] - ends + counts, counts) + np.arange(
+                int(ends[-1]) if len(ends) else 0)
+            r, j = np.repeat(r + start, counts), self.by_key[offsets]
+            if len(self.everywhere):
+                r = np.concatenate((r, np.repeat(np.arange(start, start + len(part)),
+                                                 len(self.everywhere))))
+                j = np.concatenate((j, np.tile(self.everywhere, len(part))))
+            ok = self._hold(rows, r, j)
+            found_r.append(r[ok])
+            found_j.append(j[ok])
+        r = np.concatenate(found_r) if found_r else np.zeros(0, dtype=np.int64)
+        j = np.concatenate(found_j) if found_j else np.zeros(0, dtype=np.int64)
+        if len(self.everywhere):
+            order = np.lexsort((r, j))
+        else:  # r ascends already: a stable sort by j keeps it ascending within each action
+            order = np.argsort(j.astype(np.min_scalar_type(max(len(self.pos), 1))),
+                               kind="stable")
+        return r[order], j[order]
+
+    def _hold(self, rows: np.ndarray, r: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """Whether the necessary literals of action ``j[i]`` hold in row ``r[i]``, word by word
+        on 1-d columns."""
+        ok = np.ones(len(r), dtype=bool)
+        for w in range(self.n_words):
+            state = rows[r, w]
+            pos, neg = self.pos[j, w], self.neg[j, w]
+            ok &= (state & pos) == pos
+            ok &= (state & neg) == 0
+        return ok
+
+
 class _PlainActions:
-    """The live actions decided by the pre-filter whose outcomes are unconditional, as padded
-    tables (probability 0 pads): their successors in a batch of states are one array
+    """The live actions decided by their necessary literals whose outcomes are unconditional, as
+    padded tables (probability 0 pads): their successors in a batch of states are one array
     expression, ``(row & keep) | add``, instead of one :meth:`GroundAction.successors` call per
-    action (the search's small batches are dominated by those calls)."""
+    action (the search's small batches are dominated by those calls). Empty where the tables
+    would pass :data:`_PLAIN_BYTES`."""
 
     def __init__(self, task: GroundTask, live: np.ndarray, exact: np.ndarray) -> None:
         chosen = [j for j, i in enumerate(live.tolist()) if exact[j] and _plain(task.actions[i])]
-        self.columns = np.asarray(chosen, dtype=np.int64)
-        self.action = live[self.columns].astype(np.int32)
-        outcomes = [task.actions[i].outcomes or () for i in self.action.tolist()]
+        outcomes = [task.actions[int(live[j])].outcomes or () for j in chosen]
         k = max((len(o) for o in outcomes), default=0)
+        if 16 * len(chosen) * k * task.n_words > _PLAIN_BYTES:
+            chosen, outcomes, k = [], [], 0
+        self.column_of = np.full(len(live), -1, dtype=np.int64)
+        self.column_of[chosen] = np.arange(len(chosen))
+        self.action = live[np.asarray(chosen, dtype=np.int64)].astype(np.int32)
         shape = (len(chosen), k, task.n_words)
         self.keep = np.full(shape, np.iinfo(np.uint64).max, dtype=np.uint64)
         self.add = np.zeros(shape, dtype=np.uint64)
@@ -205,6 +338,7 @@ def _plain(action: GroundAction) -> bool:
     return action.outcomes is not None and not any(o.is_conditional for o in action.outcomes)
 
 
-def _exact(precondition: GroundCondition | bool) -> bool:
-    """A constant precondition or a plain conjunction: the pre-filter decides it exactly."""
-    return isinstance(precondition, bool) or precondition.is_conjunction
+def _outcome_bound(action: GroundAction) -> int:
+    if action.outcomes is not None:
+        return max(len(action.outcomes), 1)
+    return min(math.prod(max(len(p.outcomes), 1) for p in action.parts), MAX_OUTCOMES)

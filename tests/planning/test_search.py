@@ -279,7 +279,7 @@ def test_plain_actions_expand_as_one_call_per_action(name: str) -> None:
     rows = reachable_mdp(task).states
     rows = rows[~task.is_goal(rows)][:400]
     fast, slow = Successors(task), Successors(task)
-    slow._plain.columns = np.zeros(0, dtype=np.int64)  # every action through its own call
+    slow._plain.column_of[:] = -1  # every action through its own call
     a, b = fast.expand(rows), slow.expand(rows)
     for field in dataclasses.fields(a):
         assert np.array_equal(getattr(a, field.name), getattr(b, field.name)), field.name
