@@ -222,14 +222,10 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
                        help="also run N simulated episodes and report their returns")
     solve.add_argument("--seed", type=_seed,
                        help="seed of the simulated runs and of LRTDP's trials (default 0)")
-    solve.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES,
-                       help=f"stop when more states are reachable (default {DEFAULT_MAX_STATES:,})")
+    _add_limits(solve)
     solve.add_argument("--max-actions", type=_positive(int), default=MAX_GROUND_ACTIONS,
                        metavar="N", help="refuse, before grounding, a problem with more ground "
                                          f"actions (default {MAX_GROUND_ACTIONS:,})")
-    solve.add_argument("--max-memory", type=_memory_size, metavar="SIZE",
-                       help="memory budget of the reachable MDP, e.g. 800M or 4G (default: "
-                            f"{round(DEFAULT_SHARE * 100)}%% of the available memory)")
     solve.add_argument("--format", choices=("text", "json"), default="text",
                        help="text for people (default) or json for programs")
     solve.add_argument("--export-graph", type=Path, metavar="FILE",
@@ -320,8 +316,7 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     learn.add_argument("--gamma", type=_fraction, help="discount (default: the problem's, else 1)")
     learn.add_argument("--horizon", type=_horizon,
                        help="steps, or 'inf' (default: the problem's, else 100; inf if gamma<1)")
-    learn.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES,
-                       help=f"stop when more states are reachable (default {DEFAULT_MAX_STATES:,})")
+    _add_limits(learn)
     learn.add_argument("--format", choices=("text", "json"), default="text",
                        help="text for people (default) or json for programs")
     learn.add_argument("--export-model", type=Path, metavar="FILE",
@@ -351,7 +346,7 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     teach.add_argument("--rmax", type=_number)
     teach.add_argument("--gamma", type=_fraction)
     teach.add_argument("--horizon", type=_horizon)
-    teach.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES)
+    _add_limits(teach)
     teach.add_argument("--episodes", type=_positive(int),
                        help="stop after N episodes (default: when you quit)")
     teach.add_argument("--seed", type=_seed, default=0)
@@ -405,6 +400,16 @@ def _file_size(text: str) -> int | None:
     if not math.isfinite(value) or value < 0:
         raise argparse.ArgumentTypeError(f"a size is a number >= 0, not '{text}'")
     return int(value * unit) or None
+
+
+def _add_limits(command: argparse.ArgumentParser) -> None:
+    """--max-states and --max-memory: the limits of building the reachable MDP."""
+    command.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES,
+                         help="stop when more states are reachable "
+                              f"(default {DEFAULT_MAX_STATES:,})")
+    command.add_argument("--max-memory", type=_memory_size, metavar="SIZE",
+                         help="memory budget of the reachable MDP, e.g. 800M or 4G (default: "
+                              f"{round(DEFAULT_SHARE * 100)}%% of the available memory)")
 
 
 def _add_max_file_size(commands: Any) -> None:
@@ -668,7 +673,8 @@ def _learning_environment(args: argparse.Namespace, loaded: Loaded, hidden: tupl
     granularity = overrides.get("granularity", AGENTS[args.agent].get("granularity", "schema"))
     assert loaded.problem is not None  # the callers checked
     env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon, hidden,
-                              args.max_states, args.rmax, factored=granularity == "factored")
+                              args.max_states, args.rmax, factored=granularity == "factored",
+                              max_memory=args.max_memory)
     return env, overrides
 
 

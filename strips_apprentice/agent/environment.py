@@ -151,7 +151,8 @@ class LearningEnvironment:
 
     def __init__(self, domain: Domain, problem: Problem, gamma: float, horizon: float,
                  hidden: tuple[str, ...] = DEFAULT_HIDDEN, max_states: int = DEFAULT_MAX_STATES,
-                 rmax: float | None = None, factored: bool = False) -> None:
+                 rmax: float | None = None, factored: bool = False,
+                 max_memory: int | None = None) -> None:
         unknown = set(hidden) - set(HIDDEN)
         if unknown:
             raise ProtocolError(f"cannot hide {sorted(unknown)}: hidden parts are "
@@ -165,7 +166,7 @@ class LearningEnvironment:
         # told the preconditions, the agent knows which bindings can ever apply
         self.task = ground(domain, problem,
                            keep_inapplicable="preconditions" in self.hidden)
-        reachable = reachable_mdp(self.task, max_states=max_states)
+        reachable = reachable_mdp(self.task, max_states=max_states, max_memory=max_memory)
         self.states = reachable.states
         self.describe = reachable.describe
         self.goal = reachable.mdp.goal if reachable.mdp.goal is not None else np.zeros(

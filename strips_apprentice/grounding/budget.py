@@ -119,7 +119,8 @@ class MemoryBudget:
                  f"({DEFAULT_SHARE:.0%} of the available memory)" if self.default
                  else f"--max-memory {format_size(self.limit)}")
         raise GroundingError(
-            f"out of memory budget: {n_states:,} reachable states found within {depth + 1} "
-            f"steps of the initial state hold about {format_size(held)}, and the next step "
+            f"out of memory budget: {n_states:,} reachable state{'s' * (n_states != 1)} found "
+            f"within {depth + 1} step{'s' * (depth != 0)} of the initial state, about "
+            f"{format_size(held)} held, and the next step "
             f"needs about {format_size(needed)} more, over {which}; raise --max-memory or solve "
             "a smaller problem")

@@ -96,5 +96,5 @@ def test_the_budget_and_sizes() -> None:
             parse_size(bad)
     assert 0 < default_max_memory()
     MemoryBudget(100).check(40, 60, 10, 0)
-    with pytest.raises(GroundingError, match="10 reachable states found within 1 steps"):
+    with pytest.raises(GroundingError, match="10 reachable states found within 1 step of"):
         MemoryBudget(100).check(40, 61, 10, 0)
