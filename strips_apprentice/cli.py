@@ -599,11 +599,9 @@ def _print_planner(report: SolveReport) -> None:
         print(f"planning:     {names[report.planner]} ({st.heuristic}), {criterion}: "
               f"{st.iterations} iterations, {st.backups:,} backups, residual "
               f"{st.residual:.3g} <= {st.threshold:.3g} ({t['search']:.2f} s)")
-    bounds = st.bounds if st is not None else None
-    if bounds is not None:  # the goal-probability search: a policy's value, certified from below
-        g = report.goal_probability
-        print(f"certified:    the policy's P(goal) >= {g:.6g}, within {st.threshold:.3g} of the "
-              f"bound {bounds[1]:.6g} on any policy's value")
+    if st is not None and st.bounds is not None:  # the goal-probability search: certified
+        print(f"certified:    the policy's P(goal) >= {report.goal_probability:.6g}, within "
+              f"{st.threshold:.3g} of the bound {st.bounds[1]:.6g} on any policy's value")
         return
     if s.dead_ends is not None:
         print(f"dead ends:    {s.dead_ends.describe()}")

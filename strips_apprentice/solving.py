@@ -119,9 +119,7 @@ def _vi(task: GroundTask, g: float, h: float, epsilon: float, max_states: int,
         source = loaded.problem_source or loaded.domain_source
         raise GroundingError(error.message, source.location(None, 1, 1)) from None
     reached = time.perf_counter()
-    if progress is not None and g == 1 and math.isinf(h):
-        progress.phase("planning")  # the SSP solvers take no progress hook
-    elif progress is not None:
+    if progress is not None:
         progress.phase("planning", "sweep {n:,}" if math.isinf(h) else "backup {n:,}",
                        None if math.isinf(h) else int(h))
     return mdp, solve(mdp.mdp, g, h, epsilon, dead_ends=dead_ends,

@@ -250,7 +250,7 @@ class _Pieces:
 
 def _concatenate(pieces: list[np.ndarray], dtype: type) -> np.ndarray:
     """One exactly-sized array of the pieces, each freed once copied."""
-    out = np.empty(sum(len(p) for p in pieces), dtype=dtype)
+    out: np.ndarray = np.empty(sum(len(p) for p in pieces), dtype=dtype)
     at = freed = 0
     pieces.reverse()  # popped from the end, in order
     while pieces:
@@ -274,8 +274,9 @@ def _pointers(sizes: list[np.ndarray]) -> np.ndarray:
     at, running = 1, 0
     while sizes:
         piece = sizes.pop(0)
-        np.cumsum(piece, dtype=out.dtype, out=out[at: at + len(piece)])
-        out[at: at + len(piece)] += running
+        window = out[at: at + len(piece)]
+        np.cumsum(piece, dtype=out.dtype, out=window)
+        np.add(window, running, out=window)
         running = int(out[at + len(piece) - 1]) if len(piece) else running
         at += len(piece)
     return out

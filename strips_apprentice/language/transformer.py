@@ -807,6 +807,6 @@ def build(source: Source, start: str) -> list[Any]:
     token = _BUILDER.set(ModelBuilder(source))
     try:
         root = parser(transformer=_REDUCE).parse(source.text, start=start)
-        return list(_value(root))
+        return list(_value(root))  # type: ignore[arg-type]  # the transformer made it a _Pending
     finally:
         _BUILDER.reset(token)

@@ -329,12 +329,12 @@ def solve(mdp: ArrayMDP, gamma: float, horizon: float = math.inf, epsilon: float
     """Backward induction for a finite horizon (a whole number: 2.5 is refused, not rounded),
     value iteration for an infinite one: discounted for gamma < 1, the stochastic shortest path
     under ``dead_ends`` for gamma = 1 (:mod:`strips_apprentice.planning.ssp`).
-    ``progress(iteration, residual)`` follows the sweeps (not those of the SSP solvers)."""
+    ``progress(iteration, residual)`` follows the sweeps."""
     if math.isinf(horizon):
         if gamma >= 1:
             from strips_apprentice.planning.ssp import ssp_value_iteration  # ssp imports us
 
-            return ssp_value_iteration(mdp, epsilon, dead_ends)
+            return ssp_value_iteration(mdp, epsilon, dead_ends, progress=progress)
         return value_iteration(mdp, gamma, epsilon, initial_values=initial_values,
                                progress=progress)
     return backward_induction(mdp, horizon, gamma,  # type: ignore[arg-type]  # checks it

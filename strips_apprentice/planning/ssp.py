@@ -73,8 +73,15 @@ class DeadEnds:
         return -self.penalty if self.rule == "penalty" else None
 
 
+Progress = Callable[[int, float], None]
+"""``progress(iteration, residual)``, called after every sweep."""
+
+
 def _undiscounted_vi(mdp: ArrayMDP, epsilon: float, floor: float | None,
-                     max_iterations: int) -> tuple[np.ndarray, float, int, GroupedBackup]:
+                     max_iterations: int, progress: Progress | None = None,
+                     first: int = 1) -> tuple[np.ndarray, float, int, GroupedBackup]:
+    """Sweeps from V = 0 until the residual is at most ``epsilon``; ``progress(iteration,
+    residual)`` after each, the iterations counted from ``first``."""
     values = np.zeros(mdp.n_states)
     nonterminal = ~mdp.terminal
     sweep = GroupedBackup(mdp)
@@ -85,6 +92,8 @@ def _undiscounted_vi(mdp: ArrayMDP, epsilon: float, floor: float | None,
             np.maximum(new, floor, out=new, where=nonterminal)
         residual = float(np.max(np.abs(new - values))) if mdp.n_states else 0.0
         values = new
+        if progress is not None:
+            progress(first + iteration - 1, residual)
         if residual <= epsilon:
             return values, residual, iteration, sweep
     raise PlanningError(f"SSP value iteration did not converge in {max_iterations} sweeps "
@@ -93,9 +102,9 @@ def _undiscounted_vi(mdp: ArrayMDP, epsilon: float, floor: float | None,
 
 
 def _penalty(mdp: ArrayMDP, epsilon: float, dead_ends: DeadEnds,
-             max_iterations: int) -> Solution:
+             max_iterations: int, progress: Progress | None = None) -> Solution:
     values, residual, iterations, sweep = _undiscounted_vi(mdp, epsilon, dead_ends.floor,
-                                                           max_iterations)
+                                                           max_iterations, progress)
     q, policy = sweep.greedy(values, 1.0)
     return Solution(values, q, policy, iterations, residual, 1.0, math.inf,
                     dead_ends=dead_ends)
@@ -107,14 +116,15 @@ def goal_flags(mdp: ArrayMDP) -> np.ndarray:
 
 
 def _maxprob(mdp: ArrayMDP, epsilon: float, dead_ends: DeadEnds,
-             max_iterations: int) -> Solution:
+             max_iterations: int, progress: Progress | None = None) -> Solution:
     goal = goal_flags(mdp)
     entering = goal[mdp.next_state].astype(np.float64)
     probability_mdp = ArrayMDP(mdp.state_ptr, mdp.row_action, mdp.row_ptr, mdp.next_state,
                                mdp.probability, entering, mdp.action_names, mdp.initial_state,
                                mdp.goal)
     tolerance = epsilon * MAXPROB_TOLERANCE
-    p, _, p_iterations, _ = _undiscounted_vi(probability_mdp, tolerance, None, max_iterations)
+    p, _, p_iterations, _ = _undiscounted_vi(probability_mdp, tolerance, None, max_iterations,
+                                             progress)
     p_full = np.where(goal, 1.0, p)
     q_p = bellman_backup(probability_mdp, p, 1.0)
     row_state = mdp.row_state
@@ -136,7 +146,8 @@ def _maxprob(mdp: ArrayMDP, epsilon: float, dead_ends: DeadEnds,
         mdp.next_state[entries[live]], weight[live] / row_mass[entry_row[live]],
         mdp.reward[entries[live]], mdp.action_names, mdp.initial_state, mdp.goal)
     values, residual, iterations, sweep = _undiscounted_vi(conditioned, epsilon, None,
-                                                           max_iterations)
+                                                           max_iterations, progress,
+                                                           p_iterations + 1)
     q_kept, policy_kept = sweep.greedy(values, 1.0)
     dead = ~goal & (p <= 0)
     values = np.where(dead, -math.inf, values)
@@ -151,16 +162,18 @@ def _maxprob(mdp: ArrayMDP, epsilon: float, dead_ends: DeadEnds,
                     1.0, math.inf, dead_ends=dead_ends, goal_probability=p_full)
 
 
-DeadEndSolver = Callable[[ArrayMDP, float, DeadEnds, int], Solution]
+DeadEndSolver = Callable[[ArrayMDP, float, DeadEnds, int, Progress | None], Solution]
 DEAD_END_RULES: dict[str, DeadEndSolver] = {"penalty": _penalty, "maxprob": _maxprob}
 
 
 def ssp_value_iteration(mdp: ArrayMDP, epsilon: float = 1e-6,
                         dead_ends: DeadEnds | None = None,
-                        max_iterations: int = 1_000_000) -> Solution:
+                        max_iterations: int = 1_000_000,
+                        progress: Progress | None = None) -> Solution:
     """Value iteration for the SSP (gamma = 1, infinite horizon) under a dead-end rule (see the
-    module docstring for the rules and the stopping argument)."""
+    module docstring for the rules and the stopping argument); ``progress(iteration,
+    residual)`` after every sweep (MAXPROB's two passes counted on)."""
     if epsilon <= 0:
         raise PlanningError(f"epsilon must be positive, not {epsilon}")
     dead_ends = dead_ends if dead_ends is not None else DeadEnds()
-    return DEAD_END_RULES[dead_ends.rule](mdp, epsilon, dead_ends, max_iterations)
+    return DEAD_END_RULES[dead_ends.rule](mdp, epsilon, dead_ends, max_iterations, progress)

@@ -74,3 +74,15 @@ def test_progress_is_called_once_per_sweep(blocks5) -> None:
     solution = backward_induction(blocks5, 30, progress=lambda i, r: calls.append((i, r)))
     assert [i for i, _ in calls] == list(range(1, solution.iterations + 1))
     assert math.isclose(calls[0][1], 1.0)  # V_1 = -1 everywhere but the goal
+
+
+@pytest.mark.parametrize("rule", ["penalty", "maxprob"])
+def test_ssp_progress_counts_every_sweep_of_either_rule(blocks5, rule: str) -> None:
+    from strips_apprentice.planning.ssp import DeadEnds, ssp_value_iteration
+
+    calls: list[tuple[int, float]] = []
+    solution = ssp_value_iteration(blocks5, 1e-6, DeadEnds(rule),
+                                   progress=lambda i, r: calls.append((i, r)))
+    # MAXPROB's two passes (goal probability, then the conditioned SSP) are counted on
+    assert [i for i, _ in calls] == list(range(1, solution.iterations + 1))
+    assert calls[-1][1] == solution.residual <= 1e-6
