@@ -206,20 +206,27 @@ class ArrayMDP:
         )
 
 
-_REWARD_BLOCK = 1 << 20
-"""Rows per block of :func:`row_expected_reward` (its products take 8 MiB, not 8 B per entry)."""
+_REWARD_BLOCK = 1 << 16
+"""Rows per block of :func:`row_expected_reward` (its temporaries take about a MiB, not 16 B
+per entry)."""
 
 
-def row_expected_reward(mdp: ArrayMDP) -> np.ndarray:
+def row_expected_reward(mdp: ArrayMDP, compact: bool = False) -> np.ndarray:
     """r(s, a) = sum over s' of T(s, a, s') R(s, a, s') per row, in blocks of rows: each row's
-    sum is the same ``np.add.reduceat`` over its own entries as over the whole array."""
-    out = np.empty(mdp.n_rows)
+    sum is the same ``np.add.reduceat`` over its own entries as over the whole array.
+
+    With ``compact`` the answer is float32 where every value is a float32 number (step and goal
+    rewards usually are: adding it then adds the very same float64 numbers, in half the memory),
+    built without a float64 copy first; float64 otherwise."""
+    out = np.empty(mdp.n_rows, dtype=np.float32 if compact else np.float64)
     ptr = mdp.row_ptr
     for r0 in range(0, mdp.n_rows, _REWARD_BLOCK):
         r1 = min(r0 + _REWARD_BLOCK, mdp.n_rows)
         e0, e1 = int(ptr[r0]), int(ptr[r1])
-        out[r0:r1] = np.add.reduceat(mdp.probability[e0:e1] * mdp.reward[e0:e1],
-                                     ptr[r0:r1] - e0)
+        block = np.add.reduceat(mdp.probability[e0:e1] * mdp.reward[e0:e1], ptr[r0:r1] - e0)
+        if out.dtype == np.float32 and not np.array_equal(block.astype(np.float32), block):
+            out = out.astype(np.float64)  # the rows so far were exact: widened exactly
+        out[r0:r1] = block
     return out
 
 

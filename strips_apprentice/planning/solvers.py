@@ -172,12 +172,7 @@ class GroupedBackup:
                        for a, b in zip(starts, ends, strict=True) if b > a]
         """(start, end, c): states ``_states[start:end]`` have c rows each, from ``_first``."""
         del key, order, block, live
-        reward = row_expected_reward(mdp)
-        small = reward.astype(np.float32)
-        # float32 where that is exact (step and goal rewards usually are): q += reward then
-        # adds the very same float64 numbers, in half the memory
-        self.reward = small if np.array_equal(small, reward) else reward
-        del small, reward
+        self.reward = row_expected_reward(mdp, compact=True)
         release_freed_memory()  # the set-up's temporaries, before the sweeps allocate theirs
 
     def q(self, values: np.ndarray, gamma: float) -> np.ndarray:
