@@ -685,35 +685,41 @@ def cmd_learn(args: argparse.Namespace) -> int:
         print("warning: --teacher is not used by the autonomous protocol", file=sys.stderr)
     if args.protocol == "autonomous" and args.record_traces is not None:
         print("warning: the autonomous protocol gives no traces to record", file=sys.stderr)
-    loaded = load(args.domain, args.problem)
-    problem = loaded.require_problem()
-    gamma, horizon = planning_settings(problem, args.gamma, args.horizon)
-    k = args.k if args.k is not None else (4.0 if args.protocol == "observation" else 2.0)
-    env, overrides = _learning_environment(args, loaded, hidden, gamma, horizon)
-    protocol = ProtocolSettings(args.protocol, args.epsilon, k,
-                                args.observe_episodes).resolved(env.bounds)
-    epsilon_t, samples = args.epsilon_t, args.samples
-    if args.accuracy == "theory":
-        if not 0 < gamma < 1:
-            raise UsageError("--accuracy theory needs a discount below 1 (--gamma)")
-        v_max = max(abs(env.bounds.v_max), abs(env.bounds.v_min))
-        theory = AgentSettings.theory(protocol.tolerance, args.delta, gamma, k, v_max,
-                                      env.max_outcomes)
-        epsilon_t, samples = theory["epsilon_t"], int(theory["samples"])
-    settings = AgentSettings.preset(
-        args.agent, **overrides, samples=samples, delta=args.delta,
-        min_effect_probability=args.min_effect_probability, epsilon_t=epsilon_t,
-        kwik_size=args.kwik_size)
-    teacher = None
-    if args.protocol != "autonomous":
-        teacher = make_teacher(env, load_teacher(args.teacher, loaded))
-    agent = Agent(env, settings)
-    recorder = None
-    if args.record_traces is not None and teacher is not None:
-        recorder = TraceRecorder(args.record_traces, env, teacher.spec.name)
-    rng = np.random.default_rng(args.seed)
-    text = args.format == "text"
-    v_t = teacher.value() if teacher is not None else None
+    with Phases() as phases:  # on a terminal: the set-up takes seconds on larger problems
+        phases.phase("parsing")
+        loaded = load(args.domain, args.problem)
+        problem = loaded.require_problem()
+        gamma, horizon = planning_settings(problem, args.gamma, args.horizon)
+        k = args.k if args.k is not None else (4.0 if args.protocol == "observation" else 2.0)
+        phases.phase("building the learning environment")
+        env, overrides = _learning_environment(args, loaded, hidden, gamma, horizon)
+        protocol = ProtocolSettings(args.protocol, args.epsilon, k,
+                                    args.observe_episodes).resolved(env.bounds)
+        epsilon_t, samples = args.epsilon_t, args.samples
+        if args.accuracy == "theory":
+            if not 0 < gamma < 1:
+                raise UsageError("--accuracy theory needs a discount below 1 (--gamma)")
+            v_max = max(abs(env.bounds.v_max), abs(env.bounds.v_min))
+            theory = AgentSettings.theory(protocol.tolerance, args.delta, gamma, k, v_max,
+                                          env.max_outcomes)
+            epsilon_t, samples = theory["epsilon_t"], int(theory["samples"])
+        settings = AgentSettings.preset(
+            args.agent, **overrides, samples=samples, delta=args.delta,
+            min_effect_probability=args.min_effect_probability, epsilon_t=epsilon_t,
+            kwik_size=args.kwik_size)
+        teacher = None
+        if args.protocol != "autonomous":
+            teacher = make_teacher(env, load_teacher(args.teacher, loaded))
+        agent = Agent(env, settings)
+        recorder = None
+        if args.record_traces is not None and teacher is not None:
+            recorder = TraceRecorder(args.record_traces, env, teacher.spec.name)
+        rng = np.random.default_rng(args.seed)
+        text = args.format == "text"
+        v_t = None
+        if teacher is not None:
+            phases.phase("planning the teacher's value")
+            v_t = teacher.value()
     threshold = protocol.trace_threshold(v_t)
     notes = settings_warnings(env, protocol, settings, v_t)
     for note in notes:

@@ -143,6 +143,8 @@ def test_solve_on_a_terminal_shows_the_header_at_once_then_each_phase() -> None:
 def test_learn_prints_its_rows_above_the_bar_on_a_terminal() -> None:
     raw = on_a_terminal("learn", "blocksworld", "p3", "--episodes", "12")
     assert "episodes:" in raw and "12/12" in raw  # the bar was there
+    # the set-up's phases, each shown until the next (cleared before the header)
+    assert raw.index("building the learning environment") < raw.index("planning the teacher")
     visible = [line.rsplit("\r", 1)[-1] for line in _lines(raw)]
     assert visible[0].startswith("domain blocksworld, problem blocksworld-3: ")  # not the bar's
     rows = [line for line in visible if re.match(r"^\s+\d+\s+-?[\d.]+\s", line)]
