@@ -24,28 +24,18 @@ import argparse
 import logging
 import os
 import sys
-import time
 import warnings
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+from bench_language import best  # noqa: E402  (this folder: the same best-of-N timer)
 
 from strips_apprentice.grounding import ground  # noqa: E402
 from strips_apprentice.language import load  # noqa: E402
 
 CORPUS = ROOT / "tests" / "fixtures" / "corpus" / "ipc"
-
-
-def best(repeat: int, run: Callable[[], Any]) -> tuple[float, Any]:
-    times, result = [], None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = run()
-        times.append(time.perf_counter() - start)
-    return min(times), result
 
 
 def ours(domain: Path, problem: Path, repeat: int) -> tuple[float, int]:
