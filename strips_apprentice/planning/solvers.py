@@ -31,6 +31,9 @@ if TYPE_CHECKING:
 
     from strips_apprentice.planning.ssp import DeadEnds
 
+Progress = Callable[[int, float], None]
+"""``progress(iteration, residual)``: a planner's hook, called after every sweep."""
+
 
 @dataclass(frozen=True, eq=False)
 class StageChanges:
@@ -227,7 +230,7 @@ def q_values(mdp: ArrayMDP, values: np.ndarray, gamma: float) -> np.ndarray:
 def value_iteration(mdp: ArrayMDP, gamma: float, epsilon: float = 1e-6,
                     max_iterations: int = 1_000_000,
                     initial_values: np.ndarray | None = None,
-                    progress: Callable[[int, float], None] | None = None) -> Solution:
+                    progress: Progress | None = None) -> Solution:
     """Discounted value iteration (gamma < 1), from ``initial_values`` (warm start) or 0;
     ``progress(iteration, residual)`` after every sweep.
 
@@ -267,7 +270,7 @@ def value_iteration(mdp: ArrayMDP, gamma: float, epsilon: float = 1e-6,
 
 def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
                        keep_stages: bool = True,
-                       progress: Callable[[int, float], None] | None = None) -> Solution:
+                       progress: Progress | None = None) -> Solution:
     """Finite-horizon optimal values ``V_H`` by ``H`` backups from ``V_0 = 0`` (0 <= gamma <= 1);
     ``progress(iteration, residual)`` after every backup (residual = max |V_k - V_k-1|).
 
@@ -320,7 +323,7 @@ def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
 def solve(mdp: ArrayMDP, gamma: float, horizon: float = math.inf, epsilon: float = 1e-6,
           initial_values: np.ndarray | None = None,
           dead_ends: DeadEnds | None = None,
-          progress: Callable[[int, float], None] | None = None) -> Solution:
+          progress: Progress | None = None) -> Solution:
     """Backward induction for a finite horizon (a whole number: 2.5 is refused, not rounded),
     value iteration for an infinite one: discounted for gamma < 1, the stochastic shortest path
     under ``dead_ends`` for gamma = 1 (:mod:`strips_apprentice.planning.ssp`).

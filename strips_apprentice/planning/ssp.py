@@ -37,6 +37,7 @@ from strips_apprentice.errors import PlanningError
 from strips_apprentice.grounding.mdp import ArrayMDP
 from strips_apprentice.planning.solvers import (
     GroupedBackup,
+    Progress,
     Solution,
     bellman_backup,
 )
@@ -71,10 +72,6 @@ class DeadEnds:
     def floor(self) -> float | None:
         """The lowest value a state with actions can have (-D), None without a penalty."""
         return -self.penalty if self.rule == "penalty" else None
-
-
-Progress = Callable[[int, float], None]
-"""``progress(iteration, residual)``, called after every sweep."""
 
 
 def _undiscounted_vi(mdp: ArrayMDP, epsilon: float, floor: float | None,
