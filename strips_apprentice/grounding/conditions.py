@@ -57,7 +57,7 @@ def _row(bits: Iterable[int], n_words: int) -> np.ndarray:
     return np.frombuffer(value.to_bytes(8 * n_words, "little"), dtype=_WORDS)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(slots=True, eq=False)
 class GroundCondition:
     """``all(pos) and not any(neg) and every disjunction has a true member``.
 
@@ -101,6 +101,9 @@ class GroundCondition:
 
 Compiled = GroundCondition | bool
 
+Key = tuple[str, tuple[str, ...]]
+"""A ground atom as (predicate, objects): cheaper to build and hash than an :class:`Atom`."""
+
 
 class ConditionCompiler:
     """Compiles lifted conditions under a binding into :class:`GroundCondition` or a constant.
@@ -116,7 +119,7 @@ class ConditionCompiler:
         self.objects_of = objects_of
         self.n_words = n_words
         # atoms as (predicate, args) keys: cheaper to build and hash than Atom values
-        self.bit_of_key = {(a.predicate, a.args): i for a, i in bit_of.items()}
+        self.bit_of_key: dict[Key, int] = {(a.predicate, a.args): i for a, i in bit_of.items()}
         """The fluents' bits by (predicate, args) key."""
         self._static = {(a.predicate, a.args) for a in static_true}
         self._masks: dict[frozenset[int], np.ndarray] = {frozenset(): _row((), n_words)}
@@ -126,7 +129,7 @@ class ConditionCompiler:
         self._unit[bits, bits // WORD] = np.left_shift(np.uint64(1),
                                                        (bits % WORD).astype(np.uint64))
         self._unit.flags.writeable = False
-        self._plans: dict[int, tuple[Condition, _Literals | None]] = {}
+        self._plans: dict[int, tuple[Condition, Literals | None]] = {}
 
     def mask(self, bits: frozenset[int]) -> np.ndarray:
         """The mask of ``bits``, shared by every caller that asks for the same bits (read-only)."""
@@ -145,19 +148,27 @@ class ConditionCompiler:
         apart once per lifted condition and then only looked up per binding."""
         entry = self._plans.get(id(cond))
         if entry is None:  # keyed by id, the condition kept alive beside its plan
-            entry = self._plans[id(cond)] = (cond, _literals(cond))
+            entry = self._plans[id(cond)] = (cond, literals_of(cond))
         plan = entry[1]
         if plan is None:
             return self._compile(cond, dict(binding), True)
-        pos: set[int] = set()
-        neg: set[int] = set()
+        literals: list[tuple[bool, Key]] = []
         for positive, predicate, args in plan:
             if predicate is None:  # (= left right)
                 if (binding.get(args[0], args[0]) == binding.get(args[1], args[1])) != positive:
                     return False
                 continue
-            key = (predicate, tuple([binding.get(a, a) for a in args]))
-            bit = self.bit_of_key.get(key)
+            literals.append((positive, (predicate, tuple([binding.get(a, a) for a in args]))))
+        return self.conjunction(literals)
+
+    def conjunction(self, literals: Iterable[tuple[bool, Key]]) -> Compiled:
+        """The conjunction of ground literals given as (positive, atom key): the static ones
+        decided against the initial state, the fluents' bits collected."""
+        pos: set[int] = set()
+        neg: set[int] = set()
+        bit_of = self.bit_of_key
+        for positive, key in literals:
+            bit = bit_of.get(key)
             if bit is None:
                 if (key in self._static) != positive:
                     return False
@@ -237,11 +248,11 @@ class ConditionCompiler:
         return self.make(set(), set(), [tuple(members)])
 
 
-_Literals = tuple[tuple[bool, str | None, tuple[str, ...]], ...]
+Literals = tuple[tuple[bool, str | None, tuple[str, ...]], ...]
 """A conjunction of literals: (positive, predicate or None for ``=``, terms) each."""
 
 
-def _literals(cond: Condition) -> _Literals | None:
+def literals_of(cond: Condition) -> Literals | None:
     """``cond`` as a conjunction of literals, or None where it is not one."""
     out: list[tuple[bool, str | None, tuple[str, ...]]] = []
     stack = [cond]

@@ -16,11 +16,13 @@ The mapping (names on the left are the lifted model's, on the right the task's):
 
 from __future__ import annotations
 
+import itertools
 import math
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 from functools import partial
+from operator import itemgetter
 
 import numpy as np
 
@@ -30,6 +32,8 @@ from strips_apprentice.grounding.conditions import (
     Compiled,
     ConditionCompiler,
     GroundCondition,
+    Key,
+    literals_of,
     mask,
     typed_bindings,
     words_for,
@@ -70,7 +74,7 @@ few parts are active in any one state."""
 MAX_GROUND_ACTIONS = 2_000_000
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(slots=True, eq=False)
 class Change:
     """Part of an outcome: adds, deletes and a reward, applied when ``condition`` holds."""
 
@@ -85,7 +89,7 @@ class Change:
     ``reward``, one entry per firing."""
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(slots=True, eq=False)
 class Outcome:
     """One outcome of a ground action: its probability and the changes it makes.
 
@@ -196,7 +200,7 @@ def product(parts: Sequence[tuple[Outcome, ...]], n_words: int) -> tuple[Outcome
     return tuple(result)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(slots=True, eq=False)
 class EffectPart:
     """One independent part of a ground action's effect (a factor of its dynamic Bayes net).
 
@@ -219,7 +223,7 @@ class EffectPart:
         return self.guard.holds(states)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(slots=True, eq=False)
 class GroundAction:
     """A ground action. ``outcomes`` is its joint outcome distribution, the product of its
     ``parts`` with the guards as conditions on the changes (the same in every state), or
@@ -542,6 +546,8 @@ class _Grounder:
         self.problem = problem
         typed = list(domain.constants) + list(problem.objects)
         self.objects = tuple(dict.fromkeys(t.name for t in typed))
+        self.rank = {o: i for i, o in enumerate(self.objects)}
+        """An object's place in ``objects``: the order of the objects of every type too."""
         self.type_of = {t.name: t.type for t in typed}
         parents = domain.type_parents()
         self.objects_of_cache: dict[TypeRef, tuple[str, ...]] = {}
@@ -569,9 +575,10 @@ class _Grounder:
         return self.objects_of_cache[type_]
 
     # ------------------------------------------------------------------ bindings
-    def bindings(self, action: Action) -> Iterable[dict[str, str]]:
-        """Typed bindings of the parameters, pruned by the static top-level conjuncts, in the
-        declared parameters' lexicographic order of objects.
+    def bindings(self, action: Action) -> list[tuple[str, ...]]:
+        """Typed bindings of the parameters, pruned by the static top-level conjuncts, as rows
+        of objects in the order of the declared parameters, sorted lexicographically by the
+        objects' order.
 
         As a relational join: the parameters are bound in an order chosen from the static
         atoms (next, the one that the most static atoms constrain given those bound, then the
@@ -583,15 +590,11 @@ class _Grounder:
         domains = {p.name: self.objects_of(p.type) for p in action.parameters}
         join = self._join(action, params, domains)
         if join is None:
-            yield from self._product(params, domains, {})
-            return
-        found: list[tuple[int, ...]] = []
-        rank = {p: {o: i for i, o in enumerate(domains[p])} for p in params}  # also: typed
-        for binding in join.extend({}, 0):
-            found.append(tuple(rank[p][binding[p]] for p in params))
-        found.sort()
-        for key in found:
-            yield {p: domains[p][i] for p, i in zip(params, key, strict=True)}
+            return list(itertools.product(*domains.values()))
+        rank = self.rank
+        found = [tuple([binding[p] for p in params]) for binding in join.extend({}, 0)]
+        found.sort(key=lambda row: [rank[o] for o in row])
+        return found
 
     def upper_bound(self, action: Action) -> int:
         """The typed product: at least as many as :meth:`bindings` yields."""
@@ -653,17 +656,6 @@ class _Grounder:
             depth = max((position[t] + 1 for t in terms if t in position), default=0)
             checks[depth].append((body, value))
         return _Join(order, domains, steps, checks, self.init, empty)
-
-    def _product(self, params: list[str], domains: dict[str, tuple[str, ...]],
-                 binding: dict[str, str]) -> Iterable[dict[str, str]]:
-        if len(binding) == len(params):
-            yield dict(binding)
-            return
-        var = params[len(binding)]
-        for obj in domains[var]:
-            binding[var] = obj
-            yield from self._product(params, domains, binding)
-        binding.pop(var, None)
 
     def _join_order(self, params: list[str], domains: dict[str, tuple[str, ...]],
                     atoms: list[Atom]) -> list[str]:
@@ -814,7 +806,7 @@ def joint(parts: Sequence[RawPart], where: str) -> list[RawOutcome] | None:
 
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True, eq=False)
 class RawChange:
     """A change before compilation: its guards are (condition, binding) pairs, all to hold."""
 
@@ -846,24 +838,12 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False,
     # first pass: the bindings and the atoms their effects touch (the fluents), as
     # (predicate, args) keys; the effects are expanded only for the bindings whose
     # precondition survives the fluents' compilation
-    bound: list[tuple[Action, list[Effect] | None, list[dict[str, str]]]] = []
-    effect_keys: set[tuple[str, tuple[str, ...]]] = set()
+    effect_keys: set[Key] = set()
     terms: list[RewardTerm] = []
+    schemas = []
     for action in domain.actions:
         g.number_terms(action, terms)
-        bindings = list(g.bindings(action))
-        sub_effects = g.sub_effects[id(action)]
-        flat = _unguarded_leaves(sub_effects, action.effect)
-        if flat is None:
-            for binding in bindings:
-                g.effect_atoms(action.effect, binding, effect_keys)
-        else:
-            lifted = {(e.atom.predicate, e.atom.args) for e in sub_effects
-                      if isinstance(e, AtomEffect)}
-            for binding in bindings:
-                for predicate, terms_ in lifted:
-                    effect_keys.add((predicate, tuple([binding.get(t, t) for t in terms_])))
-        bound.append((action, flat, bindings))
+        schemas.append(_Schema(action, g, effect_keys))
     for axiom in domain.derived:  # the derived atoms, as the axioms' parameters allow
         for binding in typed_bindings([(p.name, p.type) for p in axiom.parameters],
                                       g.objects_of):
@@ -874,36 +854,9 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False,
     static_true = frozenset(a for a in g.init if a not in bit_of)
     compiler = ConditionCompiler(bit_of, static_true, g.objects_of, n_words)
     shared: dict[tuple[int, bool | None, int], EffectPart] = {}
-
     actions: list[GroundAction] = []
-    for action, flat, bindings in bound:
-        leaves = {id(leaf): i for i, leaf in enumerate(effect_parts(action.effect))}
-        template: _LiftedEffect | None = None
-        names = [p.name for p in action.parameters]
-        for binding in bindings:
-            pre = compiler.compile(action.precondition, binding)
-            if pre is False and not keep_inapplicable:
-                continue
-            args = tuple([binding[p] for p in names])
-            if flat is not None:
-                if template is None:
-                    where = f"action ({' '.join((action.name, *args))})"  # as any other
-                    template = _LiftedEffect(g, flat, compiler, where, shared)
-                outcomes, lazy_parts = template.outcomes(binding)
-                actions.append(GroundAction(action.name, args, pre, outcomes, lazy_parts))
-                continue
-            where = f"action ({' '.join((action.name, *args))})"
-            parts = g.parts(action.effect, binding, where)
-            joint_outcomes = joint(parts, where)
-            compiled = (None if joint_outcomes is None
-                        else _compile_outcomes(joint_outcomes, compiler, bit_of))
-            ground_parts = []
-            for guards, leaf, part_outcomes in parts:
-                guard = compiler.conjoin([compiler.compile(c, b) for c, b in guards])
-                if guard is not False:
-                    ground_parts.append(EffectPart(guard, _compile_outcomes(
-                        part_outcomes, compiler, bit_of), leaves[leaf]))
-            actions.append(GroundAction(action.name, args, pre, compiled, tuple(ground_parts)))
+    for schema in schemas:
+        schema.ground(g, compiler, shared, keep_inapplicable, actions)
 
     axioms = _ground_axioms(domain, g, compiler)
     if axioms is not None:
@@ -997,24 +950,128 @@ def _unguarded_leaves(sub_effects: list[Effect], effect: Effect) -> list[Effect]
     return None
 
 
-_Key = tuple[str, tuple[str, ...]]
-_Plan = tuple[float, list[_Key], list[_Key], float, tuple[int, ...]]
-"""A lifted outcome: probability, the atoms it adds and deletes (lifted, as (predicate, args)
-keys), its reward and reward terms."""
+def _row_getter(args: tuple[str, ...], names: Sequence[str]
+                ) -> Callable[[tuple[str, ...]], tuple[str, ...]]:
+    """The function from a binding row (objects in the order of ``names``) to ``args``
+    substituted (constants kept)."""
+    where = {name: i for i, name in enumerate(names)}
+    if not all(a in where for a in args):
+        return lambda row: tuple([row[where[a]] if a in where else a for a in args])
+    if len(args) >= 2:
+        return itemgetter(*[where[a] for a in args])  # type: ignore[return-value]
+    if len(args) == 1:
+        i = where[args[0]]
+        return lambda row: (row[i],)
+    return lambda row: ()
+
+
+class _Schema:
+    """One action schema grounded in one problem: its bindings, as rows of objects in the
+    order of its parameters, and each distinct lifted atom of its precondition's literals and
+    of its effect (where it has no ``when`` and ``forall``) substituted once per row, as a
+    :data:`Key`. Constructing it is the grounder's first pass (the effects' keys are added to
+    ``effect_keys``); :meth:`ground` the second."""
+
+    def __init__(self, action: Action, g: _Grounder, effect_keys: set[Key]) -> None:
+        self.action = action
+        self.names = names = [p.name for p in action.parameters]
+        self.rows = g.bindings(action)
+        sub_effects = g.sub_effects[id(action)]
+        self.flat = _unguarded_leaves(sub_effects, action.effect)
+        self.atoms: dict[tuple[str, tuple[str, ...]], int] = {}
+        """Lifted atom (predicate, terms) -> its place in each row's keys."""
+        literals = literals_of(action.precondition)
+        self.literals: list[tuple[bool, int]] | None = None
+        self.equalities: list[tuple[bool, Callable[[tuple[str, ...]], tuple[str, ...]]]] = []
+        if literals is not None:
+            self.literals = []
+            for positive, predicate, terms in literals:
+                if predicate is None:
+                    self.equalities.append((positive, _row_getter(terms, names)))
+                else:
+                    self.literals.append((positive, self._place(predicate, terms)))
+        effect = [] if self.flat is None else [
+            self._place(e.atom.predicate, e.atom.args) for e in sub_effects
+            if isinstance(e, AtomEffect)]
+        getters = [(predicate, _row_getter(terms, names)) for predicate, terms in self.atoms]
+        self.keys = [[(predicate, get(row)) for predicate, get in getters] for row in self.rows]
+        if self.flat is None:
+            for row in self.rows:
+                g.effect_atoms(action.effect, self.binding(row), effect_keys)
+        else:
+            for keys in self.keys:
+                effect_keys.update([keys[i] for i in effect])
+
+    def binding(self, row: tuple[str, ...]) -> dict[str, str]:
+        return dict(zip(self.names, row, strict=True))
+
+    def _place(self, predicate: str, terms: tuple[str, ...]) -> int:
+        return self.atoms.setdefault((predicate, terms), len(self.atoms))
+
+    def precondition(self, compiler: ConditionCompiler, row: tuple[str, ...], keys: list[Key]
+                     ) -> Compiled:
+        if self.literals is None:
+            return compiler.compile(self.action.precondition, self.binding(row))
+        for positive, get in self.equalities:
+            left, right = get(row)
+            if (left == right) != positive:
+                return False
+        return compiler.conjunction([(positive, keys[i]) for positive, i in self.literals])
+
+    def ground(self, g: _Grounder, compiler: ConditionCompiler,
+               shared: dict[tuple[int, bool | None, int], EffectPart], keep_inapplicable: bool,
+               out: list[GroundAction]) -> None:
+        """Append the schema's ground actions to ``out``, in the order of its rows."""
+        action, flat = self.action, self.flat
+        template: _LiftedEffect | None = None
+        leaves: dict[int, int] = {}
+        for row, keys in zip(self.rows, self.keys, strict=True):
+            pre = self.precondition(compiler, row, keys)
+            if pre is False and not keep_inapplicable:
+                continue
+            if flat is not None:
+                if template is None:
+                    where = f"action ({' '.join((action.name, *row))})"  # as any other
+                    template = _LiftedEffect(g, flat, compiler, where, shared, self.atoms)
+                outcomes, lazy_parts = template.outcomes(keys)
+                out.append(GroundAction(action.name, row, pre, outcomes, lazy_parts))
+                continue
+            if not leaves:
+                leaves = {id(leaf): i for i, leaf in enumerate(effect_parts(action.effect))}
+            where = f"action ({' '.join((action.name, *row))})"
+            parts = g.parts(action.effect, self.binding(row), where)
+            joint_outcomes = joint(parts, where)
+            compiled = (None if joint_outcomes is None
+                        else _compile_outcomes(joint_outcomes, compiler, compiler.bit_of))
+            ground_parts = []
+            for guards, leaf, part_outcomes in parts:
+                guard = compiler.conjoin([compiler.compile(c, b) for c, b in guards])
+                if guard is not False:
+                    ground_parts.append(EffectPart(guard, _compile_outcomes(
+                        part_outcomes, compiler, compiler.bit_of), leaves[leaf]))
+            out.append(GroundAction(action.name, row, pre, compiled, tuple(ground_parts)))
+
+
+_Plan = tuple[float, list[int], list[int], float, tuple[int, ...]]
+"""A lifted outcome: probability, the atoms it adds and deletes (as places in a row's keys, see
+:class:`_Schema`), its reward and reward terms."""
 
 
 class _LiftedEffect:
     """An effect without ``when`` and ``forall``, expanded once for its action schema: its
     outcomes and its parts' outcomes are the same lifted distributions for every binding, only
-    their atoms are substituted per binding. The deterministic parts of one atom or one reward
-    equal in value are shared between the ground actions of one task."""
+    their atoms are looked up per binding (in the row's keys, see :class:`_Schema`). The
+    deterministic parts of one atom or one reward equal in value are shared between the ground
+    actions of one task."""
 
     def __init__(self, grounder: _Grounder, leaves: list[Effect], compiler: ConditionCompiler,
-                 where: str, shared: dict[tuple[int, bool | None, int], EffectPart]) -> None:
+                 where: str, shared: dict[tuple[int, bool | None, int], EffectPart],
+                 places: dict[tuple[str, tuple[str, ...]], int]) -> None:
         self.compiler = compiler
         self.bit_of = compiler.bit_of_key
         self.shared = shared
         self.term_of = grounder.term_of
+        self.places = places
         if all(isinstance(leaf, AtomEffect | RewardEffect) for leaf in leaves):
             # deterministic: one outcome, the leaves' changes together (no expansion needed)
             plans = [[self._leaf_plan(leaf)] for leaf in leaves]
@@ -1027,55 +1084,53 @@ class _LiftedEffect:
             plans = [[self._plan(o) for o in outcomes] for outcomes in lifted]
             outcomes = joint([((), i, o) for i, o in enumerate(lifted)], where)
             self.joint = None if outcomes is None else [self._plan(o) for o in outcomes]
-        self.leaves = [(i, leaf, leaf_plans)
+        self.leaves = [(i, leaf, leaf_plans,
+                        places[(leaf.atom.predicate, leaf.atom.args)]
+                        if isinstance(leaf, AtomEffect) else -1)
                        for i, (leaf, leaf_plans) in enumerate(zip(leaves, plans, strict=True))]
 
     def _leaf_plan(self, leaf: Effect) -> _Plan:
         if isinstance(leaf, RewardEffect):
             return (1.0, [], [], leaf.amount, (self.term_of[id(leaf)],))
         assert isinstance(leaf, AtomEffect)
-        key = (leaf.atom.predicate, leaf.atom.args)
-        return (1.0, [key], [], 0.0, ()) if leaf.positive else (1.0, [], [key], 0.0, ())
+        place = self.places[(leaf.atom.predicate, leaf.atom.args)]
+        return (1.0, [place], [], 0.0, ()) if leaf.positive else (1.0, [], [place], 0.0, ())
 
-    @staticmethod
-    def _plan(outcome: RawOutcome) -> _Plan:
+    def _plan(self, outcome: RawOutcome) -> _Plan:
         probability, changes = outcome
-        adds = [(a.predicate, a.args) for c in changes for a in c.adds]
-        deletes = [(a.predicate, a.args) for c in changes for a in c.deletes]
+        places = self.places
+        adds = [places[(a.predicate, a.args)] for c in changes for a in c.adds]
+        deletes = [places[(a.predicate, a.args)] for c in changes for a in c.deletes]
         return (float(probability), adds, deletes, sum(c.reward for c in changes),
                 tuple(t for c in changes for t in c.terms))
 
-    def _outcome(self, plan: _Plan, binding: dict[str, str]) -> Outcome:
+    def _outcome(self, plan: _Plan, keys: list[Key]) -> Outcome:
         bit_of, mask = self.bit_of, self.compiler.mask
         probability, adds, deletes, reward, terms = plan
-        add_bits = frozenset([bit_of[(p, tuple([binding.get(a, a) for a in args]))]
-                              for p, args in adds])
-        delete_bits = frozenset([bit_of[(p, tuple([binding.get(a, a) for a in args]))]
-                                 for p, args in deletes])
+        add_bits = frozenset([bit_of[keys[i]] for i in adds])
+        delete_bits = frozenset([bit_of[keys[i]] for i in deletes])
         return Outcome(probability, (Change(None, mask(add_bits), mask(delete_bits), reward,
                                             add_bits, delete_bits, terms),))
 
-    def outcomes(self, binding: dict[str, str]
+    def outcomes(self, keys: list[Key]
                  ) -> tuple[tuple[Outcome, ...] | None, Callable[[], tuple[EffectPart, ...]]]:
-        """The joint outcomes under ``binding`` (None past :data:`MAX_JOINT_OUTCOMES`), and a
-        function that builds the parts."""
+        """The joint outcomes of the row whose keys are ``keys`` (None past
+        :data:`MAX_JOINT_OUTCOMES`), and a function that builds the parts."""
         joint_outcomes = (None if self.joint is None else
-                          tuple([self._outcome(plan, binding) for plan in self.joint]))
-        return joint_outcomes, partial(self.parts, binding)
+                          tuple([self._outcome(plan, keys) for plan in self.joint]))
+        return joint_outcomes, partial(self.parts, keys)
 
-    def parts(self, binding: dict[str, str]) -> tuple[EffectPart, ...]:
+    def parts(self, keys: list[Key]) -> tuple[EffectPart, ...]:
         out = []
-        for lifted, leaf, plans in self.leaves:
+        for lifted, leaf, plans, place in self.leaves:
             key: tuple[int, bool | None, int] | None = None
             if isinstance(leaf, AtomEffect):
-                atom = leaf.atom
-                key = (lifted, leaf.positive,
-                       self.bit_of[(atom.predicate, tuple([binding.get(a, a) for a in atom.args]))])
+                key = (lifted, leaf.positive, self.bit_of[keys[place]])
             elif isinstance(leaf, RewardEffect):
                 key = (lifted, None, self.term_of[id(leaf)])
             part = None if key is None else self.shared.get(key)
             if part is None:
-                part = EffectPart(True, tuple([self._outcome(p, binding) for p in plans]), lifted)
+                part = EffectPart(True, tuple([self._outcome(p, keys) for p in plans]), lifted)
                 if key is not None:
                     self.shared[key] = part
             out.append(part)
@@ -1083,7 +1138,7 @@ class _LiftedEffect:
 
 
 def _compile_outcomes(outcomes: Sequence[RawOutcome], compiler: ConditionCompiler,
-                      bit_of: dict[Atom, int]) -> tuple[Outcome, ...]:
+                      bit_of: Mapping[Atom, int]) -> tuple[Outcome, ...]:
     result: list[Outcome] = []
     for probability, changes in outcomes:
         base_add: set[int] = set()
