@@ -401,7 +401,8 @@ class RewardTerm:
         return f"{self.schema}#{self.position}"
 
 
-def reward_semantics(domain: Domain, problem: Problem) -> tuple[float, float]:
+def reward_semantics(domain: Domain, problem: Problem,
+                     has_reward_effects: bool | None = None) -> tuple[float, float]:
     """(goal reward, step reward) of a problem.
 
     The reward of a transition (s, a, s') is the sum of the reward effects of the outcome that
@@ -409,12 +410,14 @@ def reward_semantics(domain: Domain, problem: Problem) -> tuple[float, float]:
     step), plus the goal reward when s' satisfies the goal (s never does: goal states are
     absorbing with reward 0). A problem that declares no reward at all gets a goal reward of 1, so
     that V*(s0) is the probability of reaching the goal within the horizon.
+    ``has_reward_effects``: whether any action has a reward effect, where the caller knows.
     """
-    has_reward_effects = any(
-        isinstance(e, RewardEffect) for a in domain.actions for e in walk_effect(a.effect))
     step = domain.step_reward or 0.0
     if problem.goal_reward is not None:
         return problem.goal_reward, step
+    if has_reward_effects is None:
+        has_reward_effects = any(isinstance(e, RewardEffect) for a in domain.actions
+                                 for e in walk_effect(a.effect))
     if not has_reward_effects and domain.step_reward is None:
         return 1.0, 0.0
     return 0.0, step
@@ -659,20 +662,23 @@ class _Grounder:
 
     def _join_order(self, params: list[str], domains: dict[str, tuple[str, ...]],
                     atoms: list[Atom]) -> list[str]:
+        """Greedy: next, the parameter that the most static atoms join to those bound, then
+        the one that the most static atoms hold, then the one with the fewest objects (the
+        declared order among equals)."""
         if not atoms or len(params) < 2:
             return sorted(params, key=lambda p: len(domains[p]))  # as below, stable
+        linked = {p: [a.args for a in atoms if p in a.args] for p in params}
         order: list[str] = []
         left = list(params)
-        while left:
-            def score(p: str, bound: frozenset[str] = frozenset(order)) -> tuple[int, int, int]:
-                linked = [a for a in atoms if p in a.args]
-                joined = sum(1 for a in linked if bound.intersection(a.args))
-                return (-joined, -len(linked), len(domains[p]))
-
-            best = min(left, key=score)  # min keeps the declared order among equals
+        bound: set[str] = set()
+        while len(left) > 1:
+            best = min(left, key=lambda p: (-sum(1 for args in linked[p]
+                                                 if not bound.isdisjoint(args)),
+                                            -len(linked[p]), len(domains[p])))
             order.append(best)
+            bound.add(best)
             left.remove(best)
-        return order
+        return order + left
 
     def _index(self, atom: Atom, before: tuple[str, ...], var: str
                ) -> dict[tuple[str, ...], set[str]]:
@@ -682,22 +688,24 @@ class _Grounder:
         cached = self.index_cache.get(key)
         if cached is not None:
             return cached
+        first: dict[str, int] = {}  # a variable -> its first place in the atom
+        same: list[tuple[int, str | int]] = []  # places that must hold a constant or repeat one
+        for i, term in enumerate(atom.args):
+            if not is_variable(term):
+                same.append((i, term))
+            elif term in first:
+                same.append((i, first[term]))
+            else:
+                first[term] = i
+        places, place = [first[v] for v in before], first[var]
         index: dict[tuple[str, ...], set[str]] = {}
-        terms = [(term, is_variable(term)) for term in atom.args]
+        n = len(atom.args)
         for fact in self.init_by_predicate.get(atom.predicate, ()):
-            if len(fact.args) != len(terms):
+            args = fact.args
+            if len(args) != n or any(args[i] != (t if isinstance(t, str) else args[t])
+                                     for i, t in same):
                 continue
-            value: dict[str, str] = {}
-            agrees = True
-            for (term, variable), obj in zip(terms, fact.args):  # noqa: B905 - same length
-                if not variable:
-                    agrees = term == obj
-                elif value.setdefault(term, obj) != obj:
-                    agrees = False
-                if not agrees:
-                    break
-            if agrees and var in value:
-                index.setdefault(tuple(value.get(v, "") for v in before), set()).add(value[var])
+            index.setdefault(tuple([args[i] for i in places]), set()).add(args[place])
         self.index_cache[key] = index
         return index
 
@@ -861,7 +869,7 @@ def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False,
     axioms = _ground_axioms(domain, g, compiler)
     if axioms is not None:
         actions = [_with_axioms(a, axioms) for a in actions]
-    goal_reward, step_reward = reward_semantics(domain, problem)
+    goal_reward, step_reward = reward_semantics(domain, problem, bool(terms))
     initial = mask({bit_of[a] for a in g.init if a in bit_of}, n_words)
     if axioms is not None:
         initial = axioms.close(initial[None, :])[0]
@@ -950,17 +958,16 @@ def _unguarded_leaves(sub_effects: list[Effect], effect: Effect) -> list[Effect]
     return None
 
 
-def _row_getter(args: tuple[str, ...], names: Sequence[str]
+def _row_getter(args: tuple[str, ...], place: dict[str, int]
                 ) -> Callable[[tuple[str, ...]], tuple[str, ...]]:
-    """The function from a binding row (objects in the order of ``names``) to ``args``
+    """The function from a binding row (parameter ``v`` at ``row[place[v]]``) to ``args``
     substituted (constants kept)."""
-    where = {name: i for i, name in enumerate(names)}
-    if not all(a in where for a in args):
-        return lambda row: tuple([row[where[a]] if a in where else a for a in args])
+    if not all(a in place for a in args):
+        return lambda row: tuple([row[place[a]] if a in place else a for a in args])
     if len(args) >= 2:
-        return itemgetter(*[where[a] for a in args])  # type: ignore[return-value]
+        return itemgetter(*[place[a] for a in args])  # type: ignore[return-value]
     if len(args) == 1:
-        i = where[args[0]]
+        i = place[args[0]]
         return lambda row: (row[i],)
     return lambda row: ()
 
@@ -975,6 +982,7 @@ class _Schema:
     def __init__(self, action: Action, g: _Grounder, effect_keys: set[Key]) -> None:
         self.action = action
         self.names = names = [p.name for p in action.parameters]
+        place = {name: i for i, name in enumerate(names)}
         self.rows = g.bindings(action)
         sub_effects = g.sub_effects[id(action)]
         self.flat = _unguarded_leaves(sub_effects, action.effect)
@@ -987,13 +995,13 @@ class _Schema:
             self.literals = []
             for positive, predicate, terms in literals:
                 if predicate is None:
-                    self.equalities.append((positive, _row_getter(terms, names)))
+                    self.equalities.append((positive, _row_getter(terms, place)))
                 else:
                     self.literals.append((positive, self._place(predicate, terms)))
         effect = [] if self.flat is None else [
             self._place(e.atom.predicate, e.atom.args) for e in sub_effects
             if isinstance(e, AtomEffect)]
-        getters = [(predicate, _row_getter(terms, names)) for predicate, terms in self.atoms]
+        getters = [(predicate, _row_getter(terms, place)) for predicate, terms in self.atoms]
         self.keys = [[(predicate, get(row)) for predicate, get in getters] for row in self.rows]
         if self.flat is None:
             for row in self.rows:
@@ -1072,22 +1080,43 @@ class _LiftedEffect:
         self.shared = shared
         self.term_of = grounder.term_of
         self.places = places
+        self.lifted_leaves = leaves
         if all(isinstance(leaf, AtomEffect | RewardEffect) for leaf in leaves):
             # deterministic: one outcome, the leaves' changes together (no expansion needed)
-            plans = [[self._leaf_plan(leaf)] for leaf in leaves]
-            self.joint: list[_Plan] | None = [(
-                1.0, [k for (plan,) in plans for k in plan[1]],
-                [k for (plan,) in plans for k in plan[2]], sum(plan[3] for (plan,) in plans),
-                tuple(t for (plan,) in plans for t in plan[4]))]
+            adds: list[int] = []
+            deletes: list[int] = []
+            terms: list[int] = []
+            reward = 0.0
+            for leaf in leaves:
+                if isinstance(leaf, RewardEffect):
+                    reward += leaf.amount
+                    terms.append(self.term_of[id(leaf)])
+                else:
+                    assert isinstance(leaf, AtomEffect)
+                    place = places[(leaf.atom.predicate, leaf.atom.args)]
+                    (adds if leaf.positive else deletes).append(place)
+            self.joint: list[_Plan] | None = [(1.0, adds, deletes, reward, tuple(terms))]
+            self.expanded: list[list[RawOutcome]] | None = None
         else:
-            lifted = [grounder.expand(leaf, {}, where) for leaf in leaves]
-            plans = [[self._plan(o) for o in outcomes] for outcomes in lifted]
-            outcomes = joint([((), i, o) for i, o in enumerate(lifted)], where)
+            self.expanded = [grounder.expand(leaf, {}, where) for leaf in leaves]
+            outcomes = joint([((), i, o) for i, o in enumerate(self.expanded)], where)
             self.joint = None if outcomes is None else [self._plan(o) for o in outcomes]
-        self.leaves = [(i, leaf, leaf_plans,
-                        places[(leaf.atom.predicate, leaf.atom.args)]
-                        if isinstance(leaf, AtomEffect) else -1)
-                       for i, (leaf, leaf_plans) in enumerate(zip(leaves, plans, strict=True))]
+        self._leaves: list[tuple[int, Effect, list[_Plan], int]] | None = None
+
+    @property
+    def leaves(self) -> list[tuple[int, Effect, list[_Plan], int]]:
+        """Per leaf: its number, the leaf, its outcomes' plans and the place of its atom (-1
+        for a reward); built on the first :meth:`parts` (the factored learners' need)."""
+        if self._leaves is None:
+            plans = ([[self._leaf_plan(leaf)] for leaf in self.lifted_leaves]
+                     if self.expanded is None else
+                     [[self._plan(o) for o in outcomes] for outcomes in self.expanded])
+            self._leaves = [
+                (i, leaf, leaf_plans, self.places[(leaf.atom.predicate, leaf.atom.args)]
+                 if isinstance(leaf, AtomEffect) else -1)
+                for i, (leaf, leaf_plans) in enumerate(zip(self.lifted_leaves, plans,
+                                                           strict=True))]
+        return self._leaves
 
     def _leaf_plan(self, leaf: Effect) -> _Plan:
         if isinstance(leaf, RewardEffect):
