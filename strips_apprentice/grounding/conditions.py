@@ -252,8 +252,9 @@ Literals = tuple[tuple[bool, str | None, tuple[str, ...]], ...]
 """A conjunction of literals: (positive, predicate or None for ``=``, terms) each."""
 
 
-def literals_of(cond: Condition) -> Literals | None:
-    """``cond`` as a conjunction of literals, or None where it is not one."""
+def literals_of(cond: Condition, partial: bool = False) -> Literals | None:
+    """``cond`` as a conjunction of literals, or None where it is not one; with ``partial``,
+    the literals among its top-level conjuncts (the others left out)."""
     out: list[tuple[bool, str | None, tuple[str, ...]]] = []
     stack = [cond]
     while stack:
@@ -268,6 +269,6 @@ def literals_of(cond: Condition) -> Literals | None:
             out.append((positive, part.predicate, part.args))
         elif isinstance(part, Equals):
             out.append((positive, None, (part.left, part.right)))
-        else:
+        elif not partial:
             return None
     return tuple(out)

@@ -33,6 +33,7 @@ from strips_apprentice.grounding.conditions import (
     ConditionCompiler,
     GroundCondition,
     Key,
+    Literals,
     literals_of,
     mask,
     typed_bindings,
@@ -47,14 +48,11 @@ from strips_apprentice.model import (
     ConditionalEffect,
     Domain,
     Effect,
-    Equals,
-    Not,
     ProbabilisticEffect,
     Problem,
     RewardEffect,
     TypeRef,
     UniversalEffect,
-    conjuncts,
     is_subtype,
     is_variable,
 )
@@ -72,6 +70,10 @@ guarded parts (a DBN's conditional probability tables) make the joint product ex
 few parts are active in any one state."""
 
 MAX_GROUND_ACTIONS = 2_000_000
+
+SMALL_PRODUCT = 64
+"""Bindings of an action schema whose typed product has at most this many rows are found by
+filtering that product, not by the static join (whose set-up costs more there)."""
 
 
 @dataclass(slots=True, eq=False)
@@ -427,30 +429,37 @@ class _Enough(Exception):
     """Raised inside a count that has passed its limit."""
 
 
-@dataclass
+_Literal = tuple[bool, str | None, tuple[str, ...]]
+"""(positive, predicate or None for ``=``, terms): a literal of a precondition."""
+
+
 class _Join:
-    """The static join of one action's parameters (see :meth:`_Grounder.bindings`)."""
+    """The static join of one action's parameters (see :meth:`_Grounder.bindings`):
+    ``order`` the parameters in the order they are bound; per step, the candidate indices of
+    the static atoms that hold its parameter (``steps``) and the literals whose last variable
+    it binds (``checks``, which has one more entry first: the literals of no variable)."""
 
-    order: list[str]
-    domains: dict[str, tuple[str, ...]]
-    steps: list[list[tuple[tuple[str, ...], dict[tuple[str, ...], set[str]]]]]
-    checks: list[list[tuple[Atom | Equals, bool]]]
-    init: frozenset[Atom]
-    empty: bool
-    """A ground static atom of the precondition is false: no binding at all."""
-    typed: list[set[str]] = field(init=False)
-    """Per step, the objects of its parameter's type."""
-
-    def __post_init__(self) -> None:
-        self.typed = [set(self.domains[v]) for v in self.order]
+    def __init__(self, order: list[str], domains: dict[str, tuple[str, ...]],
+                 steps: list[list[tuple[tuple[str, ...], dict[tuple[str, ...], set[str]]]]],
+                 checks: list[list[_Literal]], init: set[Key], empty: bool,
+                 typed: list[frozenset[str]]) -> None:
+        self.order = order
+        self.domains = domains
+        self.steps = steps
+        self.checks = checks
+        self.init = init
+        self.empty = empty
+        """A ground static atom of the precondition is false: no binding at all."""
+        self.typed = typed
+        """Per step, the objects of its parameter's type."""
 
     def holds(self, binding: dict[str, str], depth: int) -> bool:
-        for body, value in self.checks[depth]:
-            if isinstance(body, Atom):
-                truth = body.substitute(binding) in self.init
+        for positive, predicate, terms in self.checks[depth]:
+            if predicate is None:
+                truth = binding.get(terms[0], terms[0]) == binding.get(terms[1], terms[1])
             else:
-                truth = binding.get(body.left, body.left) == binding.get(body.right, body.right)
-            if truth != value:
+                truth = (predicate, tuple([binding.get(t, t) for t in terms])) in self.init
+            if truth != positive:
                 return False
         return True
 
@@ -497,7 +506,7 @@ class _Join:
                 return
             if depth > last:
                 n += 1
-            elif depth == last and all(isinstance(b, Equals) for b, _ in self.checks[depth + 1]):
+            elif depth == last and all(p is None for _, p, _ in self.checks[depth + 1]):
                 n += self._count_last(binding, typed[depth])
             else:
                 var = self.order[depth]
@@ -515,21 +524,20 @@ class _Join:
             return limit + 1 if steps is None or visited <= steps else -1
         return n
 
-    def _count_last(self, binding: dict[str, str], typed: set[str]) -> int:
+    def _count_last(self, binding: dict[str, str], typed: frozenset[str]) -> int:
         """The values of the last parameter that complete ``binding``, counted: its candidates
         of its type, less those its (in)equalities exclude (the only checks left for it)."""
         var = self.order[-1]
         candidates = self.candidates(binding, len(self.order) - 1)
         required: set[str] | None = None
         excluded: set[str] = set()
-        for body, value in self.checks[-1]:
-            assert isinstance(body, Equals)
-            left, right = (binding.get(t, t) for t in (body.left, body.right))
-            if body.left == var and body.right == var:
+        for value, _, (first, second) in self.checks[-1]:
+            left, right = binding.get(first, first), binding.get(second, second)
+            if first == var and second == var:
                 if not value:
                     return 0
                 continue
-            other = right if body.left == var else left
+            other = right if first == var else left
             if value:
                 required = {other} if required is None else required & {other}
             else:
@@ -566,9 +574,12 @@ class _Grounder:
         self.fluent_predicates = frozenset(changed | {a.name for a in domain.derived})
         self.init = frozenset(problem.init)
         self.term_of: dict[int, int] = {}  # id of a lifted reward effect -> its term
-        self.init_by_predicate: dict[str, list[Atom]] = {}
-        for fact in self.init:
-            self.init_by_predicate.setdefault(fact.predicate, []).append(fact)
+        self.init_keys = {(a.predicate, a.args) for a in problem.init}
+        self.init_by_predicate: dict[str, list[tuple[str, ...]]] = {}
+        for predicate, args in self.init_keys:
+            self.init_by_predicate.setdefault(predicate, []).append(args)
+        self.typed_sets: dict[tuple[str, ...], frozenset[str]] = {}
+        self.literals_cache: dict[int, Literals | None] = {}
         self.index_cache: dict[tuple[object, ...], dict[tuple[str, ...], set[str]]] = {}
 
     def objects_of(self, type_: TypeRef) -> tuple[str, ...]:
@@ -588,9 +599,27 @@ class _Grounder:
         one with the fewest objects), each drawing its candidates from an index of the initial
         state's tuples keyed by the values already bound: a binding is dropped as soon as one
         static atom has no tuple that agrees with it. Negative static literals and equalities
-        are checked once their last variable is bound."""
+        are checked once their last variable is bound.
+
+        Where the typed product has at most :data:`SMALL_PRODUCT` rows, it is filtered row by
+        row instead: the same rows, without the join's set-up."""
         params = [p.name for p in action.parameters]
         domains = {p.name: self.objects_of(p.type) for p in action.parameters}
+        if self.prune and math.prod(len(d) for d in domains.values()) <= SMALL_PRODUCT:
+            place = {p: i for i, p in enumerate(params)}
+            checks = [(positive, predicate, _row_getter(terms, place))
+                      for positive, predicate, terms in self._static_literals(action)]
+            init = self.init_keys
+
+            def holds(row: tuple[str, ...]) -> bool:
+                for positive, predicate, get in checks:
+                    terms = get(row)
+                    if (terms[0] == terms[1] if predicate is None
+                            else (predicate, terms) in init) != positive:
+                        return False
+                return True
+
+            return [row for row in itertools.product(*domains.values()) if holds(row)]
         join = self._join(action, params, domains)
         if join is None:
             return list(itertools.product(*domains.values()))
@@ -625,18 +654,14 @@ class _Grounder:
         """The join of :meth:`bindings`, or None where the bindings are the typed product."""
         if not self.prune:
             return None
-        positive: list[Atom] = []
-        later: list[tuple[Atom | Equals, bool]] = []
-        for part in conjuncts(action.precondition):
-            value, body = True, part
-            if isinstance(body, Not):
-                value, body = False, body.body
-            if isinstance(body, Atom) and body.predicate in self.fluent_predicates:
-                continue
-            if isinstance(body, Atom) and value:
-                positive.append(body)
-            elif isinstance(body, Atom | Equals):
-                later.append((body, value))
+        positive: list[tuple[str, tuple[str, ...]]] = []
+        later: list[_Literal] = []
+        for literal in self._static_literals(action):
+            value, predicate, terms = literal
+            if predicate is not None and value:
+                positive.append((predicate, terms))
+            else:
+                later.append(literal)
         if not positive and not later:  # nothing static to prune by
             return None
         order = self._join_order(params, domains, positive)
@@ -645,29 +670,54 @@ class _Grounder:
         steps: list[list[tuple[tuple[str, ...], dict[tuple[str, ...], set[str]]]]] = [
             [] for _ in order]
         empty = False
-        for atom in positive:
-            variables = [a for a in dict.fromkeys(atom.args) if a in position]
+        for predicate, terms in positive:
+            variables = [t for t in dict.fromkeys(terms) if t in position]
             if not variables:
-                empty = empty or atom not in self.init
+                empty = empty or (predicate, terms) not in self.init_keys
                 continue
             for var in variables:
                 before = tuple(v for v in variables if position[v] < position[var])
-                steps[position[var]].append((before, self._index(atom, before, var)))
-        checks: list[list[tuple[Atom | Equals, bool]]] = [[] for _ in range(len(order) + 1)]
-        for body, value in later:
-            terms = body.args if isinstance(body, Atom) else (body.left, body.right)
-            depth = max((position[t] + 1 for t in terms if t in position), default=0)
-            checks[depth].append((body, value))
-        return _Join(order, domains, steps, checks, self.init, empty)
+                steps[position[var]].append((before, self._index(predicate, terms, before, var)))
+        checks: list[list[_Literal]] = [[] for _ in range(len(order) + 1)]
+        for literal in later:
+            depth = max((position[t] + 1 for t in literal[2] if t in position), default=0)
+            checks[depth].append(literal)
+        return _Join(order, domains, steps, checks, self.init_keys, empty,
+                     [self.typed_set(domains[v]) for v in order])
+
+    def literals(self, action: Action) -> Literals | None:
+        """The precondition as a conjunction of literals, or None where it is not one
+        (computed once per action)."""
+        key = id(action)
+        if key not in self.literals_cache:
+            self.literals_cache[key] = literals_of(action.precondition)
+        return self.literals_cache[key]
+
+    def _static_literals(self, action: Action) -> list[_Literal]:
+        """The literals among the top-level conjuncts of the precondition that grounding
+        decides: the (in)equalities and the static atoms."""
+        literals = self.literals(action)
+        if literals is None:
+            literals = literals_of(action.precondition, partial=True)
+            assert literals is not None
+        fluent = self.fluent_predicates
+        return [literal for literal in literals if literal[1] not in fluent]
+
+    def typed_set(self, objects: tuple[str, ...]) -> frozenset[str]:
+        """``objects`` (those of a type, from :meth:`objects_of`) as a set, built once."""
+        out = self.typed_sets.get(objects)
+        if out is None:
+            out = self.typed_sets[objects] = frozenset(objects)
+        return out
 
     def _join_order(self, params: list[str], domains: dict[str, tuple[str, ...]],
-                    atoms: list[Atom]) -> list[str]:
+                    atoms: list[tuple[str, tuple[str, ...]]]) -> list[str]:
         """Greedy: next, the parameter that the most static atoms join to those bound, then
         the one that the most static atoms hold, then the one with the fewest objects (the
         declared order among equals)."""
         if not atoms or len(params) < 2:
             return sorted(params, key=lambda p: len(domains[p]))  # as below, stable
-        linked = {p: [a.args for a in atoms if p in a.args] for p in params}
+        linked = {p: [terms for _, terms in atoms if p in terms] for p in params}
         order: list[str] = []
         left = list(params)
         bound: set[str] = set()
@@ -680,17 +730,17 @@ class _Grounder:
             left.remove(best)
         return order + left
 
-    def _index(self, atom: Atom, before: tuple[str, ...], var: str
+    def _index(self, predicate: str, terms: tuple[str, ...], before: tuple[str, ...], var: str
                ) -> dict[tuple[str, ...], set[str]]:
-        """Values of ``before`` -> the values of ``var`` in some initial tuple of ``atom``
+        """Values of ``before`` -> the values of ``var`` in some initial tuple of the atom
         (constants of the atom matched, a variable repeated in it equal in the tuple)."""
-        key = (atom.predicate, atom.args, before, var)
+        key = (predicate, terms, before, var)
         cached = self.index_cache.get(key)
         if cached is not None:
             return cached
         first: dict[str, int] = {}  # a variable -> its first place in the atom
         same: list[tuple[int, str | int]] = []  # places that must hold a constant or repeat one
-        for i, term in enumerate(atom.args):
+        for i, term in enumerate(terms):
             if not is_variable(term):
                 same.append((i, term))
             elif term in first:
@@ -699,9 +749,8 @@ class _Grounder:
                 first[term] = i
         places, place = [first[v] for v in before], first[var]
         index: dict[tuple[str, ...], set[str]] = {}
-        n = len(atom.args)
-        for fact in self.init_by_predicate.get(atom.predicate, ()):
-            args = fact.args
+        n = len(terms)
+        for args in self.init_by_predicate.get(predicate, ()):
             if len(args) != n or any(args[i] != (t if isinstance(t, str) else args[t])
                                      for i, t in same):
                 continue
@@ -952,10 +1001,12 @@ def _check_size(g: _Grounder, domain: Domain, problem: Problem, max_actions: int
 def _unguarded_leaves(sub_effects: list[Effect], effect: Effect) -> list[Effect] | None:
     """The leaves of an effect without ``when`` and ``forall`` (its parts are the same for
     every binding), or None for any other effect."""
-    if all(isinstance(e, AndEffect | AtomEffect | RewardEffect | ProbabilisticEffect)
-           for e in sub_effects):
+    if all(isinstance(e, _FLAT) for e in sub_effects):
         return effect_parts(effect)
     return None
+
+
+_FLAT = (AndEffect, AtomEffect, RewardEffect, ProbabilisticEffect)  # a tuple: faster than a |
 
 
 def _row_getter(args: tuple[str, ...], place: dict[str, int]
@@ -982,13 +1033,13 @@ class _Schema:
     def __init__(self, action: Action, g: _Grounder, effect_keys: set[Key]) -> None:
         self.action = action
         self.names = names = [p.name for p in action.parameters]
-        place = {name: i for i, name in enumerate(names)}
         self.rows = g.bindings(action)
         sub_effects = g.sub_effects[id(action)]
         self.flat = _unguarded_leaves(sub_effects, action.effect)
         self.atoms: dict[tuple[str, tuple[str, ...]], int] = {}
         """Lifted atom (predicate, terms) -> its place in each row's keys."""
-        literals = literals_of(action.precondition)
+        place = {name: i for i, name in enumerate(names)}
+        literals = g.literals(action)
         self.literals: list[tuple[bool, int]] | None = None
         self.equalities: list[tuple[bool, Callable[[tuple[str, ...]], tuple[str, ...]]]] = []
         if literals is not None:
@@ -998,11 +1049,29 @@ class _Schema:
                     self.equalities.append((positive, _row_getter(terms, place)))
                 else:
                     self.literals.append((positive, self._place(predicate, terms)))
+        # a deterministic effect's one outcome: the places of the atoms it adds and deletes
+        self.plan: _Plan | None = None
+        if self.flat is not None and all(isinstance(e, AtomEffect | RewardEffect)
+                                         for e in self.flat):
+            adds: list[int] = []
+            deletes: list[int] = []
+            for leaf in self.flat:
+                if isinstance(leaf, AtomEffect):
+                    (adds if leaf.positive else deletes).append(
+                        self._place(leaf.atom.predicate, leaf.atom.args))
+            rewards = [leaf for leaf in self.flat if isinstance(leaf, RewardEffect)]
+            self.plan = (1.0, adds, deletes, sum(leaf.amount for leaf in rewards),
+                         tuple(g.term_of[id(leaf)] for leaf in rewards))
         effect = [] if self.flat is None else [
             self._place(e.atom.predicate, e.atom.args) for e in sub_effects
             if isinstance(e, AtomEffect)]
-        getters = [(predicate, _row_getter(terms, place)) for predicate, terms in self.atoms]
-        self.keys = [[(predicate, get(row)) for predicate, get in getters] for row in self.rows]
+        getters: dict[tuple[str, ...], Callable[[tuple[str, ...]], tuple[str, ...]]] = {}
+        for _, terms in self.atoms:
+            if terms not in getters:
+                getters[terms] = _row_getter(terms, place)
+        substitute = [(predicate, getters[terms]) for predicate, terms in self.atoms]
+        self.keys = [[(predicate, get(row)) for predicate, get in substitute]
+                     for row in self.rows]
         if self.flat is None:
             for row in self.rows:
                 g.effect_atoms(action.effect, self.binding(row), effect_keys)
@@ -1030,7 +1099,7 @@ class _Schema:
                shared: dict[tuple[int, bool | None, int], EffectPart], keep_inapplicable: bool,
                out: list[GroundAction]) -> None:
         """Append the schema's ground actions to ``out``, in the order of its rows."""
-        action, flat = self.action, self.flat
+        action, flat, plan = self.action, self.flat, self.plan
         template: _LiftedEffect | None = None
         leaves: dict[int, int] = {}
         for row, keys in zip(self.rows, self.keys, strict=True):
@@ -1040,9 +1109,12 @@ class _Schema:
             if flat is not None:
                 if template is None:
                     where = f"action ({' '.join((action.name, *row))})"  # as any other
-                    template = _LiftedEffect(g, flat, compiler, where, shared, self.atoms)
-                outcomes, lazy_parts = template.outcomes(keys)
-                out.append(GroundAction(action.name, row, pre, outcomes, lazy_parts))
+                    template = _LiftedEffect(g, flat, compiler, where, shared, self.atoms,
+                                             plan)
+                outcomes = (template.outcome(plan, keys),) if plan is not None else \
+                    template.outcomes(keys)
+                out.append(GroundAction(action.name, row, pre, outcomes,
+                                        partial(template.parts, keys)))
                 continue
             if not leaves:
                 leaves = {id(leaf): i for i, leaf in enumerate(effect_parts(action.effect))}
@@ -1074,29 +1146,17 @@ class _LiftedEffect:
 
     def __init__(self, grounder: _Grounder, leaves: list[Effect], compiler: ConditionCompiler,
                  where: str, shared: dict[tuple[int, bool | None, int], EffectPart],
-                 places: dict[tuple[str, tuple[str, ...]], int]) -> None:
+                 places: dict[tuple[str, tuple[str, ...]], int], plan: _Plan | None) -> None:
+        """``plan``: the one outcome of a deterministic effect (else None: expanded here)."""
         self.compiler = compiler
         self.bit_of = compiler.bit_of_key
         self.shared = shared
         self.term_of = grounder.term_of
         self.places = places
         self.lifted_leaves = leaves
-        if all(isinstance(leaf, AtomEffect | RewardEffect) for leaf in leaves):
-            # deterministic: one outcome, the leaves' changes together (no expansion needed)
-            adds: list[int] = []
-            deletes: list[int] = []
-            terms: list[int] = []
-            reward = 0.0
-            for leaf in leaves:
-                if isinstance(leaf, RewardEffect):
-                    reward += leaf.amount
-                    terms.append(self.term_of[id(leaf)])
-                else:
-                    assert isinstance(leaf, AtomEffect)
-                    place = places[(leaf.atom.predicate, leaf.atom.args)]
-                    (adds if leaf.positive else deletes).append(place)
-            self.joint: list[_Plan] | None = [(1.0, adds, deletes, reward, tuple(terms))]
-            self.expanded: list[list[RawOutcome]] | None = None
+        self.expanded: list[list[RawOutcome]] | None = None
+        if plan is not None:
+            self.joint: list[_Plan] | None = [plan]
         else:
             self.expanded = [grounder.expand(leaf, {}, where) for leaf in leaves]
             outcomes = joint([((), i, o) for i, o in enumerate(self.expanded)], where)
@@ -1133,7 +1193,7 @@ class _LiftedEffect:
         return (float(probability), adds, deletes, sum(c.reward for c in changes),
                 tuple(t for c in changes for t in c.terms))
 
-    def _outcome(self, plan: _Plan, keys: list[Key]) -> Outcome:
+    def outcome(self, plan: _Plan, keys: list[Key]) -> Outcome:
         bit_of, mask = self.bit_of, self.compiler.mask
         probability, adds, deletes, reward, terms = plan
         add_bits = frozenset([bit_of[keys[i]] for i in adds])
@@ -1141,13 +1201,10 @@ class _LiftedEffect:
         return Outcome(probability, (Change(None, mask(add_bits), mask(delete_bits), reward,
                                             add_bits, delete_bits, terms),))
 
-    def outcomes(self, keys: list[Key]
-                 ) -> tuple[tuple[Outcome, ...] | None, Callable[[], tuple[EffectPart, ...]]]:
+    def outcomes(self, keys: list[Key]) -> tuple[Outcome, ...] | None:
         """The joint outcomes of the row whose keys are ``keys`` (None past
-        :data:`MAX_JOINT_OUTCOMES`), and a function that builds the parts."""
-        joint_outcomes = (None if self.joint is None else
-                          tuple([self._outcome(plan, keys) for plan in self.joint]))
-        return joint_outcomes, partial(self.parts, keys)
+        :data:`MAX_JOINT_OUTCOMES`)."""
+        return None if self.joint is None else tuple([self.outcome(p, keys) for p in self.joint])
 
     def parts(self, keys: list[Key]) -> tuple[EffectPart, ...]:
         out = []
@@ -1159,7 +1216,7 @@ class _LiftedEffect:
                 key = (lifted, None, self.term_of[id(leaf)])
             part = None if key is None else self.shared.get(key)
             if part is None:
-                part = EffectPart(True, tuple([self._outcome(p, keys) for p in plans]), lifted)
+                part = EffectPart(True, tuple([self.outcome(p, keys) for p in plans]), lifted)
                 if key is not None:
                     self.shared[key] = part
             out.append(part)

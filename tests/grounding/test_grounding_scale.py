@@ -63,6 +63,21 @@ def test_count_is_the_number_of_bindings_and_stops_at_the_limit(
 
 
 @pytest.mark.parametrize("task", TASKS, ids=task_id)
+def test_small_products_filtered_give_the_joins_rows_in_its_order(
+        task: tuple[Path | str, Path | str | None], monkeypatch: pytest.MonkeyPatch) -> None:
+    """Below SMALL_PRODUCT the typed product is filtered row by row; above it the static join
+    runs: both give the same rows in the same order, on every action schema."""
+    lt = loaded(*task)
+    monkeypatch.setattr(grounding_task, "SMALL_PRODUCT", 0)
+    joined = {a.name: _Grounder(lt.domain, lt.problem).bindings(a) for a in lt.domain.actions}
+    monkeypatch.setattr(grounding_task, "SMALL_PRODUCT", 10**12)
+    filtered = {a.name: _Grounder(lt.domain, lt.problem).bindings(a)
+                for a in lt.domain.actions}
+    assert filtered == joined
+    assert any(rows for rows in joined.values())
+
+
+@pytest.mark.parametrize("task", TASKS, ids=task_id)
 def test_effects_expanded_once_per_schema_equal_the_general_expansion(
         task: tuple[Path | str, Path | str | None], monkeypatch: pytest.MonkeyPatch) -> None:
     """The template of effects without ``when``/``forall`` against the binding-by-binding
