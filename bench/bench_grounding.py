@@ -15,7 +15,10 @@ before the clock starts):
   (which drops operators that cannot matter for the goal; ours keeps them, so its action counts
   can be smaller) and the removal of static facts.
 
-Seconds are the best of ``--repeat`` runs; the ratio is ours / pyperplan's.
+Times are the best of ``--repeat`` runs (default: as many as fit in about 0.3 s per side, at
+least 5) in milliseconds, the two sides' runs interleaved (ours, then pyperplan's, then ours
+again, ...): this machine's speed drifts by a third from one minute to the next, and alternating
+makes both sides see the same drift. The ratio is ours / pyperplan's.
 """
 
 from __future__ import annotations
@@ -24,7 +27,9 @@ import argparse
 import logging
 import os
 import sys
+import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,16 +43,17 @@ from strips_apprentice.language import load  # noqa: E402
 CORPUS = ROOT / "tests" / "fixtures" / "corpus" / "ipc"
 
 
-def ours(domain: Path, problem: Path, repeat: int) -> tuple[float, int]:
+def ours(domain: Path, problem: Path) -> Callable[[], int]:
+    """Grounding the parsed task; returns how many ground actions."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         loaded = load(domain, problem)
     assert loaded.problem is not None
-    seconds, task = best(repeat, lambda: ground(loaded.domain, loaded.problem))
-    return seconds, len(task.actions)
+    return lambda: len(ground(loaded.domain, loaded.problem).actions)
 
 
-def pyperplan(domain: Path, problem: Path, repeat: int) -> tuple[float, int] | str:
+def pyperplan(domain: Path, problem: Path) -> Callable[[], int] | str:
+    """pyperplan grounding the task it parsed, or why it cannot."""
     try:
         from pyperplan.grounding import ground as pp_ground
         from pyperplan.pddl.parser import Parser
@@ -57,10 +63,25 @@ def pyperplan(domain: Path, problem: Path, repeat: int) -> tuple[float, int] | s
     try:
         parser = Parser(str(domain), str(problem))
         parsed = parser.parse_problem(parser.parse_domain())
-        seconds, task = best(repeat, lambda: pp_ground(parsed))
-        return seconds, len(task.operators)
+        pp_ground(parsed)
     except BaseException as error:  # noqa: BLE001 - pyperplan exits or raises on what it lacks
         return f"refused ({type(error).__name__})"
+    return lambda: len(pp_ground(parsed).operators)
+
+
+def interleaved(repeat: int | None, *runs: Callable[[], int]) -> list[tuple[float, int]]:
+    """Each run's best time and result, the runs timed in turn ``repeat`` times (None: as many
+    times as fit in about 0.3 s for each, at least 5)."""
+    times: list[list[float]] = [[] for _ in runs]
+    results = [0] * len(runs)
+    rounds = 0
+    while rounds < (repeat or 5) or (repeat is None and sum(times[0]) < 0.3 and rounds < 1000):
+        for i, run in enumerate(runs):
+            start = time.perf_counter()
+            results[i] = run()
+            times[i].append(time.perf_counter() - start)
+        rounds += 1
+    return [(min(t), n) for t, n in zip(times, results, strict=True)]
 
 
 def tasks(corpus: Path) -> list[tuple[str, Path, Path]]:
@@ -71,21 +92,25 @@ def tasks(corpus: Path) -> list[tuple[str, Path, Path]]:
     return out
 
 
-def grounding_table(corpus: Path, repeat: int) -> list[float]:
-    print(f"grounding {corpus} (seconds, best of {repeat}; parsing excluded on both sides)")
-    print(f"{'task':<22} {'actions':>8} {'pyperplan':>10} | {'seconds':>8} {'pyperplan':>10} | "
+def grounding_table(corpus: Path, repeat: int | None) -> list[float]:
+    rounds = "as many as fit in 0.3 s, at least 5" if repeat is None else repeat
+    print(f"grounding {corpus} (milliseconds, best of {rounds}, interleaved; parsing excluded "
+          "on both sides)")
+    print(f"{'task':<22} {'actions':>8} {'pyperplan':>10} | {'ms':>8} {'pyperplan':>10} | "
           f"{'ratio':>6}")
     ratios = []
     for name, domain, problem in tasks(corpus):
-        seconds, n = ours(domain, problem, repeat)
-        theirs = pyperplan(domain, problem, repeat)
+        theirs = pyperplan(domain, problem)
         if isinstance(theirs, str):
-            print(f"{name:<22} {n:>8} {theirs:>10} | {seconds:>8.4f}")
+            ((seconds, n),) = interleaved(repeat, ours(domain, problem))
+            print(f"{name:<22} {n:>8} {theirs:>10} | {seconds * 1e3:>8.3f}")
             continue
-        ratio = seconds / max(theirs[0], 1e-9)
+        (seconds, n), (their_seconds, their_n) = interleaved(repeat, ours(domain, problem),
+                                                              theirs)
+        ratio = seconds / max(their_seconds, 1e-9)
         ratios.append(ratio)
-        print(f"{name:<22} {n:>8} {theirs[1]:>10} | {seconds:>8.4f} {theirs[0]:>10.4f} | "
-              f"{ratio:>6.2f}")
+        print(f"{name:<22} {n:>8} {their_n:>10} | {seconds * 1e3:>8.3f} "
+              f"{their_seconds * 1e3:>10.3f} | {ratio:>6.2f}")
     if ratios:
         print(f"{'largest ratio':<22} {'':>8} {'':>10} | {'':>8} {'':>10} | {max(ratios):>6.2f}")
     print()
@@ -124,7 +149,9 @@ def main() -> None:
     parser.add_argument("--corpus", type=Path, action="append",
                         help=f"a folder of DOMAIN/domain.pddl and DOMAIN/task*.pddl (default "
                              f"{CORPUS.relative_to(ROOT)}); may be repeated")
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=None,
+                        help="timed runs per side (default: as many as fit in about 0.3 s, at "
+                             "least 5)")
     parser.add_argument("--scaling", type=int, nargs="*", metavar="SIZE",
                         help="also the generated gridworlds of these sizes (default 10 20 40 80)")
     args = parser.parse_args()
