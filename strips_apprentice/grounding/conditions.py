@@ -124,10 +124,13 @@ class ConditionCompiler:
         self._static = {(a.predicate, a.args) for a in static_true}
         self._masks: dict[frozenset[int], np.ndarray] = {frozenset(): _row((), n_words)}
         # the masks of one bit, rows of one array built at once
-        bits = np.arange(len(bit_of))
-        self._unit = np.zeros((len(bit_of), n_words), dtype=np.uint64)
-        self._unit[bits, bits // WORD] = np.left_shift(np.uint64(1),
-                                                       (bits % WORD).astype(np.uint64))
+        bits = np.arange(len(bit_of), dtype=np.uint64)
+        if n_words == 1:
+            self._unit = np.left_shift(np.uint64(1), bits).reshape(-1, 1)
+        else:
+            self._unit = np.zeros((len(bit_of), n_words), dtype=np.uint64)
+            self._unit[bits.astype(np.intp), bits // np.uint64(WORD)] = np.left_shift(
+                np.uint64(1), bits % np.uint64(WORD))
         self._unit.flags.writeable = False
         self._plans: dict[int, tuple[Condition, Literals | None]] = {}
 
