@@ -225,7 +225,9 @@ def row_expected_reward(mdp: ArrayMDP, compact: bool = False) -> np.ndarray:
         e0, e1 = int(ptr[r0]), int(ptr[r1])
         block = np.add.reduceat(mdp.probability[e0:e1] * mdp.reward[e0:e1], ptr[r0:r1] - e0)
         if out.dtype == np.float32 and not np.array_equal(block.astype(np.float32), block):
-            out = out.astype(np.float64)  # the rows so far were exact: widened exactly
+            wide = np.empty(mdp.n_rows, dtype=np.float64)
+            wide[:r0] = out[:r0]  # the rows so far were exact: widened exactly (the rest
+            out = wide            # is not yet written: casting it could meet NaN bit patterns)
         out[r0:r1] = block
     return out
 

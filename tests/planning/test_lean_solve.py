@@ -86,3 +86,31 @@ def test_ssp_progress_counts_every_sweep_of_either_rule(blocks5, rule: str) -> N
     # MAXPROB's two passes (goal probability, then the conditioned SSP) are counted on
     assert [i for i, _ in calls] == list(range(1, solution.iterations + 1))
     assert calls[-1][1] == solution.residual <= 1e-6
+
+
+def test_expected_rewards_widen_to_float64_mid_way_without_reading_unwritten_rows(
+        blocks5, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Blocks of rows summed in float32 while exact; a later block that is not widens the
+    answer to float64, copying only the rows already written (the rest of the float32 buffer
+    is uninitialised memory: casting it warned of invalid values when it held NaN patterns)."""
+    from dataclasses import replace
+
+    from strips_apprentice.grounding import mdp as mdp_module
+    reward = blocks5.reward.copy()
+    first = int(blocks5.row_ptr[len(blocks5.row_ptr) // 2])
+    reward[first:] += 0.1  # exact in float32 before, not after
+    mdp = replace(blocks5, reward=reward)
+    monkeypatch.setattr(mdp_module, "_REWARD_BLOCK", 97)
+    expected = np.add.reduceat(mdp.probability * mdp.reward, mdp.row_ptr[:-1])
+    empty = mdp.row_ptr[:-1] == mdp.row_ptr[1:]
+    expected[empty] = 0.0
+    real_empty = np.empty
+    with monkeypatch.context() as patch, np.errstate(all="raise"):
+        # uninitialised memory, made to hold a signalling NaN pattern everywhere
+        patch.setattr(np, "empty", lambda shape, dtype: np.full(
+            shape, 0x7F800001, np.uint32).view(np.float32).astype(dtype, copy=False)
+            if np.dtype(dtype) == np.float32 else real_empty(shape, dtype))
+        got = mdp_module.row_expected_reward(mdp, compact=True)
+    assert np.empty is real_empty
+    assert got.dtype == np.float64
+    np.testing.assert_array_equal(got[~empty], expected[~empty])
