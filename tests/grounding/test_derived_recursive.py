@@ -7,9 +7,19 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from strips_apprentice import ModelError, ground, load, reachable_mdp, solve
+from strips_apprentice.agent import (
+    Agent,
+    AgentSettings,
+    LearningEnvironment,
+    ProtocolSettings,
+    Teacher,
+    run,
+)
+from strips_apprentice.language import load_teacher
 from strips_apprentice.model import Atom
 from strips_apprentice.solving import solve_problem
 from tests.reference_planner import optimal_value
@@ -137,3 +147,20 @@ def test_heuristic_search_treats_derived_goals_as_reachable(tmp_path: Path, plan
     search = solve_problem(path, gamma=1.0, horizon=math.inf, planner=planner)
     assert vi.value == pytest.approx(-6.0)
     assert search.value == pytest.approx(vi.value)
+
+
+def test_an_agent_learns_a_domain_with_recursive_axioms(tmp_path: Path) -> None:
+    """The learning environment's states carry the closed derived atoms (the true model's
+    outcomes recompute them), and an MBP agent taught by value reaches a goal stated over a
+    recursive derived predicate."""
+    loaded = load(write(tmp_path, "(above c a)"))
+    assert loaded.problem is not None
+    env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=20)
+    axioms = env.task.axioms
+    assert axioms is not None
+    assert np.array_equal(axioms.close(env.states), env.states)
+    records = run(Agent(env, AgentSettings.preset("kwik-mbp")),
+                  Teacher(env, load_teacher(None, loaded)), ProtocolSettings("value"), 20,
+                  np.random.default_rng(0))
+    assert records[-1].return_ == 1.0  # the goal, reached within the horizon
+    assert sum(r.trace for r in records) >= 1  # it asked for a demonstration
