@@ -17,6 +17,7 @@ import dataclasses
 import math
 import os
 import signal
+import sys
 import threading
 import time
 from collections import OrderedDict
@@ -37,6 +38,7 @@ from strips_apprentice.errors import ExperimentError
 from strips_apprentice.experiments.cases import theorem_case
 from strips_apprentice.experiments.spec import Experiment, TrialKey
 from strips_apprentice.experiments.store import ResultStore
+from strips_apprentice.grounding.budget import DEFAULT_SHARE, default_max_memory
 from strips_apprentice.language import load, load_teacher
 from strips_apprentice.progress import progress_bar
 from strips_apprentice.solving import planning_settings
@@ -60,6 +62,7 @@ def _world(experiment: Experiment, problem_id: str
     assert loaded.problem is not None  # checked when the file was loaded
     gamma, horizon = planning_settings(loaded.problem, experiment.gamma, experiment.horizon)
     extra: dict[str, Any] = dict(experiment.environment)
+    extra.setdefault("max_memory", worker_memory_budget())
     if experiment.hidden is not None:
         extra["hidden"] = experiment.hidden
     env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon, **extra)
@@ -68,6 +71,29 @@ def _world(experiment: Experiment, problem_id: str
     while len(_WORLDS) > _WORLDS_KEPT:
         _WORLDS.popitem(last=False)
     return env, teacher
+
+
+_POOL_BUDGET: int | None = None
+"""The memory budget a process pool's parent gave each of its workers (None outside one)."""
+
+
+def worker_memory_budget() -> int | None:
+    """The reachable MDP's memory budget in this process, so that workers side by side do not
+    each take the default share of the same memory: in a :func:`process_pool` worker, that
+    share of the available memory divided by the number of workers; in a Dask worker, the
+    share of its own memory limit (a local cluster divides the machine's memory among its
+    workers); elsewhere None (the default share, for the one process)."""
+    if _POOL_BUDGET is not None:
+        return _POOL_BUDGET
+    distributed = sys.modules.get("distributed")  # a Dask worker has imported it already
+    if distributed is None:
+        return None
+    try:
+        worker = distributed.get_worker()
+    except ValueError:  # not in a worker
+        return None
+    limit = getattr(getattr(worker, "memory_manager", None), "memory_limit", None)
+    return int(limit * DEFAULT_SHARE) if limit else None
 
 
 @dataclass(frozen=True)
@@ -185,7 +211,9 @@ def run_experiments(experiments: Sequence[Experiment], store: ResultStore,
 
 
 # ---------------------------------------------------------------------- executors
-def _start_worker(parent: int) -> None:
+def _start_worker(parent: int, budget: int) -> None:
+    global _POOL_BUDGET
+    _POOL_BUDGET = budget
     # Ctrl-C reaches the whole process group: only the parent, which owns the database,
     # handles it; the workers are shut down by it
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -215,10 +243,11 @@ def _quiet_broken_pool() -> None:
 
 @contextlib.contextmanager
 def process_pool(workers: int | None = None) -> Iterator[cf.Executor]:
-    """A process pool of ``workers`` processes (default: every core)."""
+    """A process pool of ``workers`` processes (default: every core), each with its part of
+    the default memory budget (:func:`worker_memory_budget`)."""
     workers = workers or os.cpu_count() or 1
     pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_start_worker,
-                                  initargs=(os.getpid(),))
+                                  initargs=(os.getpid(), default_max_memory() // workers))
     try:
         yield pool
     except BaseException:

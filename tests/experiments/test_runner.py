@@ -3,6 +3,7 @@ skipped; a database of other settings is refused; every episode gets its case of
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -18,8 +19,14 @@ from strips_apprentice.experiments import (
     run_experiments,
     theorem_violations,
 )
+from strips_apprentice.experiments.runner import worker_memory_budget
+from strips_apprentice.grounding.budget import DEFAULT_SHARE, default_max_memory
 
 from .conftest import comparable, write_tiny
+
+
+def total_memory() -> int:
+    return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
 
 
 def run_into(folder: Path, executor: Any, trials: int = 3) -> list[dict[str, Any]]:
@@ -33,6 +40,20 @@ def test_a_local_dask_cluster_gives_the_records_of_a_process_pool(
         tmp_path: Path, tiny_reference: list[dict[str, Any]]) -> None:
     with dask_executor(local_workers=2) as executor:
         assert run_into(tmp_path, executor) == tiny_reference
+        # each worker's memory budget: the default share of its own limit (a local
+        # cluster divides the machine's memory between its workers)
+        budget = executor.submit(worker_memory_budget).result()
+        assert budget is not None and 0 < budget <= DEFAULT_SHARE * total_memory() / 2 * 1.01
+
+
+def test_process_pool_workers_share_the_default_memory_budget() -> None:
+    """Side by side, the workers of a pool divide the default budget rather than each taking
+    it whole; the calling process keeps the default (None)."""
+    assert worker_memory_budget() is None
+    whole = default_max_memory()
+    with process_pool(2) as pool:
+        budgets = {pool.submit(worker_memory_budget).result() for _ in range(4)}
+    assert all(b is not None and 0.8 * whole / 2 <= b <= 1.2 * whole / 2 for b in budgets)
 
 
 def test_one_worker_gives_the_records_of_two(tmp_path: Path,
