@@ -1105,8 +1105,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MemoryError:
         if args.debug:
             raise
-        print("error: out of memory; lower --max-states or solve a smaller problem",
-              file=sys.stderr)
+        limits = [f"--{name.replace('_', '-')}" for name in
+                  ("max_memory", "max_states", "max_actions", "max_file_size")
+                  if hasattr(args, name)]
+        lower = ", ".join(limits[:-1]) + " or " * (len(limits) > 1) + "".join(limits[-1:])
+        print(f"error: out of memory in {args.command}; "
+              f"{f'lower {lower}, or ' if limits else ''}solve a smaller problem", file=sys.stderr)
         return 1
     finally:
         warnings.showwarning = shown

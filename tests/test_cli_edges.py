@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from strips_apprentice import cli
 from strips_apprentice.cli import build_parser, main, program_name
 from strips_apprentice.files import write_atomically
 from strips_apprentice.generators import GENERATORS, estimated_bytes
@@ -411,3 +412,19 @@ def test_options_a_solve_does_not_use_are_warned_about(capsys: pytest.CaptureFix
     assert code == 0 and err == ""
     code, _, err = run(capsys, "check", "blocksworld", "gridworld")
     assert code == 1 and "'gridworld' is a shipped domain: a problem goes here" in err
+
+
+@pytest.mark.parametrize(("command", "limits"), [
+    ("solve", "--max-memory, --max-states, --max-actions or --max-file-size"),
+    ("check", "--max-file-size"),
+])
+def test_running_out_of_memory_names_the_commands_own_limits(
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, command: str,
+        limits: str) -> None:
+    def exhausted(args: object) -> int:
+        raise MemoryError
+
+    monkeypatch.setitem(cli.COMMANDS, command, exhausted)
+    code, out, err = run(capsys, command, "blocksworld", "p3")
+    assert code == 1 and out == ""
+    assert err == f"error: out of memory in {command}; lower {limits}, or solve a smaller problem\n"
