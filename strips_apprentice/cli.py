@@ -48,7 +48,7 @@ from strips_apprentice.generators import (
 )
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
 from strips_apprentice.grounding.budget import DEFAULT_SHARE, parse_size
-from strips_apprentice.grounding.task import MAX_GROUND_ACTIONS
+from strips_apprentice.grounding.grounder import MAX_GROUND_ACTIONS
 from strips_apprentice.language import Loaded, load, load_each, load_teacher
 from strips_apprentice.language.loader import STDIN
 from strips_apprentice.language.source import shorten

@@ -29,8 +29,8 @@ from strips_apprentice.grounding import (
     ground,
     reachable_mdp,
 )
+from strips_apprentice.grounding.grounder import MAX_GROUND_ACTIONS
 from strips_apprentice.grounding.successors import Successors
-from strips_apprentice.grounding.task import MAX_GROUND_ACTIONS
 from strips_apprentice.language import Loaded, load
 from strips_apprentice.model import Problem
 from strips_apprentice.planning import Rollouts, Solution, simulate, solve

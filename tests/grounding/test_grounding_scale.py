@@ -14,8 +14,9 @@ import pytest
 
 from strips_apprentice import GroundingError, ground, load
 from strips_apprentice.generators import GENERATORS
-from strips_apprentice.grounding import task as grounding_task
-from strips_apprentice.grounding.task import _Grounder
+from strips_apprentice.grounding import grounder
+from strips_apprentice.grounding.grounder import _Grounder
+from strips_apprentice.grounding.task import Change, Outcome
 from strips_apprentice.language import Loaded
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -68,9 +69,9 @@ def test_small_products_filtered_give_the_joins_rows_in_its_order(
     """Below SMALL_PRODUCT the typed product is filtered row by row; above it the static join
     runs: both give the same rows in the same order, on every action schema."""
     lt = loaded(*task)
-    monkeypatch.setattr(grounding_task, "SMALL_PRODUCT", 0)
+    monkeypatch.setattr(grounder, "SMALL_PRODUCT", 0)
     joined = {a.name: _Grounder(lt.domain, lt.problem).bindings(a) for a in lt.domain.actions}
-    monkeypatch.setattr(grounding_task, "SMALL_PRODUCT", 10**12)
+    monkeypatch.setattr(grounder, "SMALL_PRODUCT", 10**12)
     filtered = {a.name: _Grounder(lt.domain, lt.problem).bindings(a)
                 for a in lt.domain.actions}
     assert filtered == joined
@@ -84,17 +85,17 @@ def test_effects_expanded_once_per_schema_equal_the_general_expansion(
     expansion, on every ground action: precondition, joint outcomes, parts."""
     lt = loaded(*task)
     fast = ground(lt.domain, lt.problem)
-    monkeypatch.setattr(grounding_task, "_unguarded_leaves", lambda *_: None)
+    monkeypatch.setattr(grounder, "_unguarded_leaves", lambda *_: None)
     slow = ground(lt.domain, lt.problem)
     assert fast.atoms == slow.atoms
     assert len(fast.actions) == len(slow.actions)
 
-    def change(c: grounding_task.Change) -> tuple[object, ...]:
+    def change(c: Change) -> tuple[object, ...]:
         guard = None if c.condition is None else (c.condition.pos_bits, c.condition.neg_bits)
         return (guard, c.add_bits, c.delete_bits, c.reward, c.terms, c.add.tobytes(),
                 c.delete.tobytes())
 
-    def outcomes(os: tuple[grounding_task.Outcome, ...] | None) -> object:
+    def outcomes(os: tuple[Outcome, ...] | None) -> object:
         return None if os is None else [(o.probability, [change(c) for c in o.changes])
                                         for o in os]
 
