@@ -88,6 +88,8 @@ def test_ssp_equals_the_long_horizon_limit_on_the_shipped_blocksworld() -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("planner", ["vi", "lao", "lrtdp"])
+# the original file with one line added, (:step-reward -1), and no :rewards declared
+@pytest.mark.filterwarnings("ignore:.*a step reward used without declaring")
 def test_ippc2006_blocksworld_p01_with_a_step_cost(planner: str) -> None:
     report = solve_problem(BW06 / "domain-step-reward.pddl", BW06 / "p01.pddl", gamma=1.0,
                            horizon=math.inf, planner=planner, epsilon=1e-8)
