@@ -27,7 +27,6 @@ import argparse
 import logging
 import os
 import sys
-import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -35,7 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench_language import best  # noqa: E402  (this folder: the same best-of-N timer)
+from bench_language import best, interleaved  # noqa: E402  (this folder: the same timers)
 
 from strips_apprentice.grounding import ground  # noqa: E402
 from strips_apprentice.language import load  # noqa: E402
@@ -67,21 +66,6 @@ def pyperplan(domain: Path, problem: Path) -> Callable[[], int] | str:
     except BaseException as error:  # noqa: BLE001 - pyperplan exits or raises on what it lacks
         return f"refused ({type(error).__name__})"
     return lambda: len(pp_ground(parsed).operators)
-
-
-def interleaved(repeat: int | None, *runs: Callable[[], int]) -> list[tuple[float, int]]:
-    """Each run's best time and result, the runs timed in turn ``repeat`` times (None: as many
-    times as fit in about 0.3 s for each, at least 5)."""
-    times: list[list[float]] = [[] for _ in runs]
-    results = [0] * len(runs)
-    rounds = 0
-    while rounds < (repeat or 5) or (repeat is None and sum(times[0]) < 0.3 and rounds < 1000):
-        for i, run in enumerate(runs):
-            start = time.perf_counter()
-            results[i] = run()
-            times[i].append(time.perf_counter() - start)
-        rounds += 1
-    return [(min(t), n) for t, n in zip(times, results, strict=True)]
 
 
 def tasks(corpus: Path) -> list[tuple[str, Path, Path]]:

@@ -8,7 +8,8 @@ Tables (seconds, the best of --repeat runs; each run of the start table is a new
 1. start: ``--help`` and ``check blocksworld p4`` against pyperplan's ``--help``;
 2. grounding: the IPC tasks of tests/fixtures/corpus and the pddl package's sokoban, parse and
    ground for both (pyperplan: ``Parser`` + ``grounding.ground``), with the ground action counts
-   (pyperplan's count also drops the operators irrelevant to the goal, ours does not);
+   (pyperplan's count also drops the operators irrelevant to the goal, ours does not); the two
+   groundings are timed in turn (:func:`interleaved`), as in bench_grounding.py;
 3. end to end: ``solve_problem`` on the probabilistic files whose outcome merge was quadratic.
 """
 
@@ -53,19 +54,26 @@ def best(repeat: int, run: Callable[[], Any]) -> tuple[float, Any]:
     return min(times), result
 
 
+_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+"""The commands' environment: compiled modules cached as an installed package has them (with
+PYTHONDONTWRITEBYTECODE set, as on some machines, every start would compile every module)."""
+
+
 def process(args: list[str]) -> Callable[[], float]:
     """A run of the command; returns the CPU seconds (user + system) it took, which a busy
     machine inflates less than the wall clock."""
     def run() -> float:
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        subprocess.run([sys.executable, *args], cwd=ROOT, check=True, capture_output=True)
+        subprocess.run([sys.executable, *args], cwd=ROOT, check=True, capture_output=True,
+                       env=_ENV)
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return run
 
 
 def start_table(repeat: int) -> None:
-    print("start (a new process each run; wall clock and CPU seconds, best of the runs)")
+    print("start (a new process each run, after one untimed run that caches the compiled "
+          "modules; wall clock and CPU seconds, best of the runs)")
     print(f"{'command':<52} {'wall':>7} {'cpu':>7}")
     rows = [("python -m strips_apprentice --help", ["-m", "strips_apprentice", "--help"]),
             ("python -m strips_apprentice check blocksworld p4",
@@ -74,6 +82,7 @@ def start_table(repeat: int) -> None:
     rows.append(("python -c pass (the interpreter alone)", ["-c", "pass"]))
     for name, args in rows:
         try:
+            process(args)()  # a first run, not timed: it writes the compiled modules
             runs = [best(1, process(args)) for _ in range(repeat)]
             print(f"{name:<52} {min(r[0] for r in runs):>7.3f} {min(r[1] for r in runs):>7.3f}")
         except subprocess.CalledProcessError:
@@ -81,18 +90,18 @@ def start_table(repeat: int) -> None:
     print()
 
 
-def ours(domain: Path, problem: Path) -> tuple[float, float, int]:
+def ours(domain: Path, problem: Path, repeat: int) -> tuple[float, Callable[[], int]]:
+    """The best parse time, and the grounding of what was parsed (returning its action count)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        start = time.perf_counter()
-        loaded = load(domain, problem)
-        parsed = time.perf_counter()
-        assert loaded.problem is not None
-        task = ground(loaded.domain, loaded.problem)
-        return parsed - start, time.perf_counter() - parsed, len(task.actions)
+        parse, loaded = best(repeat, lambda: load(domain, problem))
+    assert loaded.problem is not None
+    return parse, lambda: len(ground(loaded.domain, loaded.problem).actions)
 
 
-def pyperplan(domain: Path, problem: Path) -> tuple[float, float, int] | str:
+def pyperplan(domain: Path, problem: Path, repeat: int
+              ) -> tuple[float, Callable[[], int]] | str:
+    """pyperplan's best parse time and its grounding, or why it cannot."""
     try:
         import logging
 
@@ -101,15 +110,33 @@ def pyperplan(domain: Path, problem: Path) -> tuple[float, float, int] | str:
         logging.disable(logging.CRITICAL)
     except ImportError:
         return "not installed"
-    try:
-        start = time.perf_counter()
+
+    def parse() -> Any:
         parser = Parser(str(domain), str(problem))
-        parsed_problem = parser.parse_problem(parser.parse_domain())
-        parsed = time.perf_counter()
-        task = pp_ground(parsed_problem)
-        return parsed - start, time.perf_counter() - parsed, len(task.operators)
+        return parser.parse_problem(parser.parse_domain())
+
+    try:
+        seconds, parsed = best(repeat, parse)
+        pp_ground(parsed)
     except BaseException as error:  # noqa: BLE001 - pyperplan exits or raises on what it lacks
         return f"refused ({type(error).__name__})"
+    return seconds, lambda: len(pp_ground(parsed).operators)
+
+
+def interleaved(repeat: int | None, *runs: Callable[[], int]) -> list[tuple[float, int]]:
+    """Each run's best time and result, the runs timed in turn ``repeat`` times (None: as many
+    times as fit in about 0.3 s for each, at least 5): this machine's speed drifts by a third
+    from one minute to the next, and alternating makes every run see the same drift."""
+    times: list[list[float]] = [[] for _ in runs]
+    results = [0] * len(runs)
+    rounds = 0
+    while rounds < (repeat or 5) or (repeat is None and sum(times[0]) < 0.3 and rounds < 1000):
+        for i, run in enumerate(runs):
+            start = time.perf_counter()
+            results[i] = run()
+            times[i].append(time.perf_counter() - start)
+        rounds += 1
+    return [(min(t), n) for t, n in zip(times, results, strict=True)]
 
 
 def strip_costs(folder: Path) -> tuple[Path, Path]:
@@ -129,7 +156,8 @@ def strip_costs(folder: Path) -> tuple[Path, Path]:
 
 
 def grounding_table(repeat: int) -> None:
-    print("grounding (seconds; ground actions)")
+    print("grounding (seconds; ground actions; the grounding of both sides timed in turn, best "
+          "of as many runs as fit in 0.3 s)")
     print(f"{'task':<36} {'parse':>7} {'ground':>7} {'actions':>8} | {'pyperplan':>9} "
           f"{'ground':>7} {'actions':>8} | {'ground ratio':>12}")
     stripped = strip_costs(CORPUS)
@@ -137,17 +165,15 @@ def grounding_table(repeat: int) -> None:
         name = f"{domain.parent.name}/{problem.stem}"
         if (domain, problem) == stripped:
             name = "sokoban/p01 (costs stripped)"
-        runs = [ours(domain, problem) for _ in range(repeat)]
-        parse, grounding, n = min(r[0] for r in runs), min(r[1] for r in runs), runs[0][2]
-        theirs = [pyperplan(domain, problem) for _ in range(repeat)]
-        if isinstance(theirs[0], str):
-            print(f"{name:<36} {parse:>7.3f} {grounding:>7.3f} {n:>8} | {theirs[0]:>26} |")
+        parse, grounding = ours(domain, problem, repeat)
+        theirs = pyperplan(domain, problem, repeat)
+        if isinstance(theirs, str):
+            ((seconds, n),) = interleaved(None, grounding)
+            print(f"{name:<36} {parse:>7.3f} {seconds:>7.3f} {n:>8} | {theirs:>26} |")
             continue
-        tp = min(t[0] for t in theirs if not isinstance(t, str))
-        tg = min(t[1] for t in theirs if not isinstance(t, str))
-        tn = theirs[0][2]
-        print(f"{name:<36} {parse:>7.3f} {grounding:>7.3f} {n:>8} | {tp:>9.3f} {tg:>7.3f} "
-              f"{tn:>8} | {grounding / max(tg, 1e-9):>12.2f}")
+        (seconds, n), (their_seconds, their_n) = interleaved(None, grounding, theirs[1])
+        print(f"{name:<36} {parse:>7.3f} {seconds:>7.3f} {n:>8} | {theirs[0]:>9.3f} "
+              f"{their_seconds:>7.3f} {their_n:>8} | {seconds / max(their_seconds, 1e-9):>12.2f}")
     print()
 
 
