@@ -403,12 +403,14 @@ def _file_size(text: str) -> int | None:
 
 
 def _add_limits(command: argparse.ArgumentParser) -> None:
-    """--max-states and --max-memory: the limits of building the reachable MDP."""
+    """--max-states and --max-memory: the limits of building the reachable MDP (or the search's
+    graph)."""
     command.add_argument("--max-states", type=_positive(int), default=DEFAULT_MAX_STATES,
                          help="stop when more states are reachable "
                               f"(default {DEFAULT_MAX_STATES:,})")
     command.add_argument("--max-memory", type=_memory_size, metavar="SIZE",
-                         help="memory budget of the reachable MDP, e.g. 800M or 4G (default: "
+                         help="memory budget of the reachable MDP or of the search graph, "
+                              "e.g. 800M or 4G (default: "
                               f"{round(DEFAULT_SHARE * 100)}%% of the available memory)")
 
 

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -104,20 +106,27 @@ class SolveReport:
                         horizon=self.horizon, gamma=self.gamma, record=record)
 
 
+@contextmanager
+def _located(loaded: Loaded) -> Iterator[None]:
+    """A limit of this problem (a GroundingError without a place) located as its file."""
+    try:
+        yield
+    except GroundingError as error:
+        if error.location is not None:
+            raise
+        source = loaded.problem_source or loaded.domain_source
+        raise GroundingError(error.message, source.location(None, 1, 1)) from None
+
+
 def _vi(task: GroundTask, g: float, h: float, epsilon: float, max_states: int,
         dead_ends: DeadEnds | None, loaded: Loaded, max_memory: int | None,
         progress: Phases | None = None) -> tuple[GroundMDP, Solution, float]:
     start = time.perf_counter()
     if progress is not None:
         progress.phase("reachable states", "{n:,} found")
-    try:
+    with _located(loaded):
         mdp = reachable_mdp(task, max_states=max_states, max_memory=max_memory,
                             progress=progress.count if progress is not None else None)
-    except GroundingError as error:  # a limit of this problem: located as its file
-        if error.location is not None:
-            raise
-        source = loaded.problem_source or loaded.domain_source
-        raise GroundingError(error.message, source.location(None, 1, 1)) from None
     reached = time.perf_counter()
     if progress is not None:
         progress.phase("planning", "sweep {n:,}" if math.isinf(h) else "backup {n:,}",
@@ -139,8 +148,9 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
     ``planner`` (module docstring).
 
     ``dead_ends`` applies to SSPs only (default: the penalty rule); ``seed`` seeds LRTDP's trials;
-    ``max_memory`` is the reachable MDP's memory budget in bytes (None: the default share of the
-    available memory, :func:`~strips_apprentice.grounding.budget.default_max_memory`);
+    ``max_memory`` is the memory budget in bytes of the reachable MDP, or of the search's graph
+    (None: the default share of the available memory,
+    :func:`~strips_apprentice.grounding.budget.default_max_memory`);
     ``progress`` follows the phases (grounding, reachable states, planning).
     """
     if planner not in PLANNERS:
@@ -181,10 +191,11 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
         searched = time.perf_counter()
         if progress is not None:
             progress.phase(f"searching ({chosen})")
-        result = SEARCH_PLANNERS[chosen](
-            TaskModel(Successors(task)), g, h, epsilon, heuristic,
-            dead_end_penalty=dead_ends.penalty if dead_ends is not None else None,
-            max_states=max_states, rng=np.random.default_rng(seed))
+        with _located(loaded):
+            result = SEARCH_PLANNERS[chosen](
+                TaskModel(Successors(task)), g, h, epsilon, heuristic,
+                dead_end_penalty=dead_ends.penalty if dead_ends is not None else None,
+                max_states=max_states, rng=np.random.default_rng(seed), max_memory=max_memory)
         solution, stats = result.solution, result.stats
         if dead_ends is not None:
             solution = replace(solution, dead_ends=dead_ends)

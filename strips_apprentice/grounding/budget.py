@@ -15,6 +15,7 @@ import os
 import re
 import resource
 from functools import cache
+from typing import NoReturn
 
 from strips_apprentice.errors import GroundingError
 
@@ -115,12 +116,17 @@ class MemoryBudget:
     def check(self, held: int, needed: int, n_states: int, depth: int) -> None:
         if held + needed <= self.limit:
             return
+        self.refuse(held, needed, f"{n_states:,} reachable state{'s' * (n_states != 1)} found "
+                                  f"within {depth + 1} step{'s' * (depth != 0)} of the initial "
+                                  "state")
+
+    def refuse(self, held: int, needed: int, found: str, other: str = "") -> NoReturn:
+        """The error of a step that would take more than the budget: ``found`` says how far the
+        work got; ``other`` names a remedy besides a larger budget or a smaller problem."""
         which = (f"the default --max-memory {format_size(self.limit)} "
                  f"({DEFAULT_SHARE:.0%} of the available memory)" if self.default
                  else f"--max-memory {format_size(self.limit)}")
         raise GroundingError(
-            f"out of memory budget: {n_states:,} reachable state{'s' * (n_states != 1)} found "
-            f"within {depth + 1} step{'s' * (depth != 0)} of the initial state, about "
-            f"{format_size(held)} held, and the next step "
-            f"needs about {format_size(needed)} more, over {which}; raise --max-memory or solve "
-            "a smaller problem")
+            f"out of memory budget: {found}, about {format_size(held)} held, and the next step "
+            f"needs about {format_size(needed)} more, over {which}; raise --max-memory"
+            f"{f', {other}' if other else ''} or solve a smaller problem")

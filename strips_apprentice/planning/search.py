@@ -30,6 +30,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from strips_apprentice.errors import GroundingError, PlanningError
+from strips_apprentice.grounding.budget import MemoryBudget
 from strips_apprentice.grounding.mdp import ArrayMDP
 from strips_apprentice.grounding.reachability import STUCK
 from strips_apprentice.grounding.successors import Expansion, Successors
@@ -182,12 +183,43 @@ def _first_best(q: np.ndarray, counts: np.ndarray, rows: np.ndarray
     return best_q, rows[hit[first]]
 
 
-class _Grow:
-    """An appendable numpy array (capacity doubling)."""
+class _Memory:
+    """The bytes a search holds, checked against a :class:`MemoryBudget` before it grows: the
+    capacity of its arrays, and an estimate of its Python objects (the state and node keys'
+    dict entries and the greedy successor lists, :data:`_PY_BYTES_PER_STATE` and
+    :data:`_PY_BYTES_PER_NODE`)."""
 
-    def __init__(self, dtype: type | np.dtype, width: int | None = None, fill: float = 0) -> None:
+    def __init__(self, budget: MemoryBudget) -> None:
+        self.budget = budget
+        self.held = 0
+        self.generated: Callable[[], int] = lambda: 0
+        """The states generated so far (for the message)."""
+
+    def grow(self, extra: int) -> None:
+        if self.held + extra > self.budget.limit:
+            n = self.generated()
+            self.budget.refuse(self.held, extra,
+                               f"the search generated {n:,} state{'s' * (n != 1)}",
+                               "try another heuristic")
+        self.held += extra
+
+
+_PY_BYTES_PER_STATE = 150
+"""A generated state's entry in a dict of keys, with its key and value (measured with
+tracemalloc: 116 B for one-word state rows, 141 B for two-word ones); a finite horizon's node
+keys are counted the same."""
+_PY_BYTES_PER_NODE = 220
+"""A node's greedy successor list (measured: 224 B for a list of 4 successor ids)."""
+
+
+class _Grow:
+    """An appendable numpy array (capacity doubling), its growth counted in ``memory``."""
+
+    def __init__(self, dtype: type | np.dtype, width: int | None = None, fill: float = 0,
+                 memory: _Memory | None = None) -> None:
         self._shape = () if width is None else (width,)
         self._fill = fill
+        self.memory = memory
         self.data = np.full((64, *self._shape), fill, dtype=dtype)
         self.n = 0
 
@@ -200,8 +232,10 @@ class _Grow:
 
     def reserve(self, size: int) -> None:
         if size > len(self.data):
-            bigger = np.full((max(size, 2 * len(self.data)), *self._shape), self._fill,
-                             dtype=self.data.dtype)
+            capacity = max(size, 2 * len(self.data))
+            if self.memory is not None:
+                self.memory.grow((capacity - len(self.data)) * self.data[:1].nbytes)
+            bigger = np.full((capacity, *self._shape), self._fill, dtype=self.data.dtype)
             bigger[:self.n] = self.data[:self.n]
             self.data = bigger
 
@@ -213,15 +247,15 @@ class _Grow:
 class _Store:
     """Rows and entries of expanded owners (states or nodes), each owner's rows contiguous."""
 
-    def __init__(self) -> None:
-        self.row0 = _Grow(np.int64, fill=-1)   # per owner; -1: not expanded
-        self.nrows = _Grow(np.int64)
-        self.action = _Grow(np.int32)          # per row
-        self.e0 = _Grow(np.int64)
-        self.ne = _Grow(np.int64)
-        self.next = _Grow(np.int64)            # per entry
-        self.prob = _Grow(np.float64)
-        self.reward = _Grow(np.float64)
+    def __init__(self, memory: _Memory | None = None) -> None:
+        self.row0 = _Grow(np.int64, fill=-1, memory=memory)   # per owner; -1: not expanded
+        self.nrows = _Grow(np.int64, memory=memory)
+        self.action = _Grow(np.int32, memory=memory)          # per row
+        self.e0 = _Grow(np.int64, memory=memory)
+        self.ne = _Grow(np.int64, memory=memory)
+        self.next = _Grow(np.int64, memory=memory)            # per entry
+        self.prob = _Grow(np.float64, memory=memory)
+        self.reward = _Grow(np.float64, memory=memory)
 
     def grow_owners(self, n: int) -> None:
         for g in (self.row0, self.nrows):
@@ -281,7 +315,7 @@ class _Search:
     """The explicit graph shared by the planners: states, nodes, values and greedy rows."""
 
     def __init__(self, model: SearchModel, gamma: float, horizon: float, heuristic: str,
-                 penalty: float | None, max_states: int) -> None:
+                 penalty: float | None, max_states: int, max_memory: int | None = None) -> None:
         if not 0 <= gamma <= 1:
             raise PlanningError(f"gamma must be in [0, 1], not {gamma}")
         self.model = model
@@ -296,22 +330,24 @@ class _Search:
                 "--planner vi (value iteration from 0), a finite horizon or a discount")
         self.heuristic = heuristic
         self.max_states = max_states
+        self.memory = memory = _Memory(MemoryBudget(max_memory))
         self.keys: dict[object, int] = {}
-        self.rows = _Grow(np.uint64, model.n_words)
-        self.goal = _Grow(np.bool_)
-        self.dist = _Grow(np.float64)
-        self.states = _Store()
+        self.rows = _Grow(np.uint64, model.n_words, memory=memory)
+        memory.generated = lambda: self.rows.n
+        self.goal = _Grow(np.bool_, memory=memory)
+        self.dist = _Grow(np.float64, memory=memory)
+        self.states = _Store(memory)
         # nodes: in the infinite case node i is state i and ``self.nodes`` is ``self.states``
         self.node_keys: dict[int, int] = {}
-        self.node_state = _Grow(np.int64)
-        self.node_togo = _Grow(np.int64)
-        self.value = _Grow(np.float64)
-        self.best = _Grow(np.int64, fill=-1)
+        self.node_state = _Grow(np.int64, memory=memory)
+        self.node_togo = _Grow(np.int64, memory=memory)
+        self.value = _Grow(np.float64, memory=memory)
+        self.best = _Grow(np.int64, fill=-1, memory=memory)
         self.greedy_next: list[list[int]] = []  # per node: the successors of its greedy row
-        self.mark = _Grow(np.int64, fill=-1)  # per node: the last traversal that met it
+        self.mark = _Grow(np.int64, fill=-1, memory=memory)  # per node: the last traversal
         self.epoch = 0
-        self.terminal = _Grow(np.bool_)
-        self.nodes = self.states if not self.finite else _Store()
+        self.terminal = _Grow(np.bool_, memory=memory)
+        self.nodes = self.states if not self.finite else _Store(memory)
         self.horizon = int(horizon) if self.finite else INFINITE
         self.expanded_states = 0
         self.expanded_nodes = 0
@@ -345,6 +381,7 @@ class _Search:
                 raise GroundingError(
                     f"the search generated more than {self.max_states:,} states; raise "
                     "--max-states or use a better heuristic")
+            self.memory.grow(len(fresh) * _PY_BYTES_PER_STATE)
             self.keys.update(fresh)
             new_rows = rows[first]
             self.rows.extend(new_rows)
@@ -374,12 +411,14 @@ class _Search:
                     fresh[k] = self.value.n + len(fresh)
                     first.append(i)
                 ids[i] = fresh[k]
+            self.memory.grow(len(fresh) * _PY_BYTES_PER_STATE)
             self.node_keys.update(fresh)
             self._new_nodes(states[first], togo[first])
             self.nodes.grow_owners(self.value.n)
         return ids
 
     def _new_nodes(self, states: np.ndarray, togo: np.ndarray) -> None:
+        self.memory.grow(len(states) * _PY_BYTES_PER_NODE)
         self.node_state.extend(states)
         self.node_togo.extend(togo)
         steps_left = np.where(togo == INFINITE, math.inf, togo).astype(np.float64)
@@ -616,7 +655,8 @@ def _check(epsilon: float, heuristic: str) -> None:
 def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: float = 1e-6,
          heuristic: str = "hmax", dead_end_penalty: float | None = None,
          max_states: int = 2_000_000, max_iterations: int = 1_000_000,
-         rng: np.random.Generator | None = None) -> SearchResult:
+         rng: np.random.Generator | None = None, max_memory: int | None = None
+         ) -> SearchResult:
     """ILAO* (Hansen and Zilberstein 2001), batched: every iteration expands all the tips of the
     greedy graph at once, then backs its nodes up: layer by layer from the deepest for a finite
     horizon (the depth-first post-order of ILAO*, by breadth-first layers), all at once and
@@ -629,9 +669,10 @@ def ilao(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: f
     shared with :func:`lrtdp` and not used."""
     _check(epsilon, heuristic)
     if _is_maxprob(model, gamma, horizon):
-        return maxprob_search(ilao, model, epsilon, dead_end_penalty, max_states, rng)
+        return maxprob_search(ilao, model, epsilon, dead_end_penalty, max_states, rng,
+                              max_memory)
     start = time.perf_counter()
-    s = _Search(model, gamma, horizon, heuristic, dead_end_penalty, max_states)
+    s = _Search(model, gamma, horizon, heuristic, dead_end_penalty, max_states, max_memory)
     threshold = search_threshold(gamma, horizon, epsilon)
     residual = math.inf
     iterations = 0
@@ -743,7 +784,8 @@ def _greedy_inside(s: _Search, nodes: np.ndarray, q: np.ndarray, rows: np.ndarra
 def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: float = 1e-6,
           heuristic: str = "hmax", dead_end_penalty: float | None = None,
           max_states: int = 2_000_000, max_iterations: int = 10_000_000,
-          rng: np.random.Generator | None = None) -> SearchResult:
+          rng: np.random.Generator | None = None, max_memory: int | None = None
+          ) -> SearchResult:
     """Labeled RTDP (Bonet and Geffner 2003): greedy trials from the root, outcomes drawn from
     ``rng``, each followed by CheckSolved on its nodes in reverse; a node is labeled solved when
     every node of its greedy graph has residual below the threshold. Stops when the root is
@@ -751,10 +793,11 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
     would otherwise never end it); the labels alone decide convergence."""
     _check(epsilon, heuristic)
     if _is_maxprob(model, gamma, horizon):
-        return maxprob_search(lrtdp, model, epsilon, dead_end_penalty, max_states, rng)
+        return maxprob_search(lrtdp, model, epsilon, dead_end_penalty, max_states, rng,
+                              max_memory)
     start = time.perf_counter()
     rng = rng if rng is not None else np.random.default_rng(0)
-    s = _Search(model, gamma, horizon, heuristic, dead_end_penalty, max_states)
+    s = _Search(model, gamma, horizon, heuristic, dead_end_penalty, max_states, max_memory)
     threshold = search_threshold(gamma, horizon, epsilon)
     solved: set[int] = set()
     trials = 0
@@ -918,7 +961,8 @@ def goal_probability(mdp: ArrayMDP, policy: np.ndarray, tolerance: float,
 
 def maxprob_search(planner: Callable[..., SearchResult], model: SearchModel, epsilon: float,
                    dead_end_penalty: float | None, max_states: int,
-                   rng: np.random.Generator | None) -> SearchResult:
+                   rng: np.random.Generator | None, max_memory: int | None = None
+                   ) -> SearchResult:
     """An SSP whose only reward is G on entering the goal (IPPC-2008 blocksworld p05) is the
     MAXPROB problem: V*(s) = G P*(s), with zero-reward cycles everywhere, where an optimistic
     search stalls (every value stays at the bound G; Kolobov et al.'s FRET exists for that).
@@ -936,7 +980,8 @@ def maxprob_search(planner: Callable[..., SearchResult], model: SearchModel, eps
     --dead-ends maxprob`` solves those exactly)."""
     start = time.perf_counter()
     aux = planner(_StepCostModel(model), 1.0, math.inf, epsilon, GUIDE,
-                  dead_end_penalty=dead_end_penalty, max_states=max_states, rng=rng)
+                  dead_end_penalty=dead_end_penalty, max_states=max_states, rng=rng,
+                  max_memory=max_memory)
     goal_reward = model.goal_reward
     mdp = aux.mdp
     goal = mdp.goal if mdp.goal is not None else mdp.terminal

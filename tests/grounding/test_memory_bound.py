@@ -4,6 +4,7 @@ real address-space limit (``RLIMIT_AS``), so a failure cannot take the suite dow
 
 from __future__ import annotations
 
+import re
 import resource
 import subprocess
 import sys
@@ -54,6 +55,21 @@ def test_max_memory_stops_blocksworld_30_in_its_first_layers(tmp_path: Path) -> 
     done = solve_limited(problem, 1 << 30, "--max-memory", "40M")
     assert_clean_stop(done, problem, "--max-memory 40.0 MiB")
     assert "raise --max-memory" in done.stderr
+
+
+def test_max_memory_stops_the_search_too(tmp_path: Path) -> None:
+    # before: --planner lao and lrtdp accepted --max-memory and ignored it
+    done = subprocess.run(
+        [sys.executable, "-m", "strips_apprentice", "solve", "blocksworld", "p6", "--planner",
+         "lao", "--max-memory", "1M"], cwd=ROOT, capture_output=True, text=True, timeout=300,
+        check=False)
+    assert done.returncode == 1, done.stderr
+    first = done.stderr.splitlines()[0]
+    assert re.fullmatch(r".*p6\.pddl:1:1: error: out of memory budget: the search generated "
+                        r"[\d,]+ states, about [\d.]+ [KM]iB held, and the next step needs "
+                        r"about [\d.]+ (B|KiB|MiB) more, over --max-memory 1\.0 MiB; raise "
+                        r"--max-memory, try another heuristic or solve a smaller problem",
+                        first), first
 
 
 def test_max_states_is_counted_inside_a_layer(tmp_path: Path) -> None:

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from strips_apprentice import ArrayMDP, PlanningError, evaluate_policy, ground, load, solve
-from strips_apprentice.errors import LanguageWarning
+from strips_apprentice.errors import GroundingError, LanguageWarning
 from strips_apprentice.grounding import GroundTask, reachable_mdp
 from strips_apprentice.grounding.successors import Successors
 from strips_apprentice.planning.heuristics import HMax, RewardBounds, value_bound
@@ -145,6 +145,25 @@ def test_lrtdp_is_reproducible_from_its_seed() -> None:
     a, b = (lrtdp(model, 0.9, math.inf, 1e-6, rng=np.random.default_rng(3)) for _ in range(2))
     assert dataclasses.replace(a.stats, seconds=0) == dataclasses.replace(b.stats, seconds=0)
     assert np.array_equal(a.solution.values, b.solution.values)
+
+
+@pytest.mark.parametrize("planner", ["lao", "lrtdp"])
+def test_search_stops_at_its_memory_budget(planner: str) -> None:
+    """The search's arrays and its Python objects are counted against ``max_memory`` before
+    they grow: a budget too small stops it with the count reached; one large enough changes
+    nothing."""
+    model = TaskModel(Successors(task_of("shipped-p5")))
+    search = PLANNERS[planner]
+    with pytest.raises(GroundingError, match=r"out of memory budget: the search generated "
+                                             r"[\d,]+ states, about .* held, .* over "
+                                             r"--max-memory 64\.0 KiB; raise --max-memory, "
+                                             r"try another heuristic or solve a smaller problem"):
+        search(model, 1.0, 10.0, EPSILON, rng=np.random.default_rng(0), max_memory=64 << 10)
+    free, bounded = (search(model, 1.0, 10.0, EPSILON, rng=np.random.default_rng(0),
+                            max_memory=budget) for budget in (None, 1 << 30))
+    assert dataclasses.replace(free.stats, seconds=0) == \
+        dataclasses.replace(bounded.stats, seconds=0)
+    assert np.array_equal(free.solution.values, bounded.solution.values)
 
 
 # ---------------------------------------------------------------------- any ArrayMDP
