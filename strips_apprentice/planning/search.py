@@ -21,6 +21,7 @@ proper. LRTDP measures the residual of a node when it labels it solved (Bonet an
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import time
 from collections.abc import Callable
@@ -210,6 +211,9 @@ tracemalloc: 116 B for one-word state rows, 141 B for two-word ones); a finite h
 keys are counted the same."""
 _PY_BYTES_PER_NODE = 220
 """A node's greedy successor list (measured: 224 B for a list of 4 successor ids)."""
+_ENTRIES_KEPT = 1 << 16
+"""Entries of the rows that :meth:`_Search.rows_of` keeps as Python lists (100 to 250 B each
+with their rows' lists: some 15 MiB at most)."""
 
 
 class _Grow:
@@ -344,6 +348,8 @@ class _Search:
         self.value = _Grow(np.float64, memory=memory)
         self.best = _Grow(np.int64, fill=-1, memory=memory)
         self.greedy_next: list[list[int]] = []  # per node: the successors of its greedy row
+        self._rows: dict[int, tuple[int, list[tuple[list[float], list[float], list[int]]]]] = {}
+        self._rows_entries = 0
         self.mark = _Grow(np.int64, fill=-1, memory=memory)  # per node: the last traversal
         self.epoch = 0
         self.terminal = _Grow(np.bool_, memory=memory)
@@ -492,23 +498,47 @@ class _Search:
         return best_q, best_row
 
     def backup_one(self, node: int) -> tuple[float, int]:
-        """:meth:`backup` of one expanded node with rows, on the slices of its rows and entries
-        (contiguous: they were stored together), in a few numpy calls instead of two dozen:
-        LRTDP backs nodes up one at a time."""
-        g = self.nodes
-        r0 = int(g.row0.data[node])
-        r1 = r0 + int(g.nrows.data[node])
-        starts = g.e0.data[r0:r1]
-        lo, hi = int(starts[0]), int(g.e0.data[r1 - 1] + g.ne.data[r1 - 1])
-        contrib = g.prob.data[lo:hi] * (g.reward.data[lo:hi]
-                                        + self.gamma * self.value.data[g.next.data[lo:hi]])
-        q = np.add.reduceat(contrib, starts - lo)
-        best = int(np.argmax(q))
-        value = float(q[best])
+        """:meth:`backup` of one expanded node with rows, in Python over the node's rows kept as
+        lists (:meth:`rows_of`): LRTDP backs nodes up one at a time, and a dozen numpy calls on
+        a few entries cost more than the sums themselves. The same sums in the same order as
+        the array backup (rows of up to 8 entries, where numpy's pairwise sum is sequential)."""
+        r0, rows = self.rows_of(node)
+        value = self.value.data.item
+        gamma = self.gamma
+        best, best_row = -math.inf, -1
+        for i, (probs, rewards, nexts) in enumerate(rows):
+            q = 0.0
+            for p, r, n in zip(probs, rewards, nexts):  # noqa: B905 - the same length
+                q += p * (r + gamma * value(n))
+            if q > best:  # the first best row, as argmax
+                best, best_row = q, i
         if self.penalty is not None:
-            value = max(value, -self.penalty)
+            best = max(best, -self.penalty)
         self.backups += 1
-        return value, r0 + best
+        return best, r0 + best_row
+
+    def rows_of(self, node: int) -> tuple[int, list[tuple[list[float], list[float], list[int]]]]:
+        """An expanded node's first row and its rows as (probabilities, rewards, next nodes)
+        lists, built on first use and kept for at most :data:`_ENTRIES_KEPT` entries in all
+        (then all dropped and rebuilt as they are met again: the trials keep returning to a
+        few nodes)."""
+        cached = self._rows.get(node)
+        if cached is None:
+            if self._rows_entries >= _ENTRIES_KEPT:
+                self._rows.clear()
+                self._rows_entries = 0
+            g = self.nodes
+            r0 = int(g.row0.data[node])
+            r1 = r0 + int(g.nrows.data[node])
+            lo = int(g.e0.data[r0])
+            hi = int(g.e0.data[r1 - 1] + g.ne.data[r1 - 1])
+            probs, rewards = g.prob.data[lo:hi].tolist(), g.reward.data[lo:hi].tolist()
+            nexts = g.next.data[lo:hi].tolist()
+            cuts = (g.e0.data[r0:r1] - lo).tolist() + [hi - lo]
+            self._rows_entries += hi - lo
+            cached = self._rows[node] = (r0, [
+                (probs[a:b], rewards[a:b], nexts[a:b]) for a, b in itertools.pairwise(cuts)])
+        return cached
 
     def update_one(self, node: int) -> float:
         """:meth:`update` of one node; the change."""
@@ -855,13 +885,17 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
             if prepare(node):
                 break
             s.update_one(node)
-            g = s.nodes
-            row = int(s.best.data[node])
-            lo, count = int(g.e0.data[row]), int(g.ne.data[row])
-            probs = g.prob.data[lo:lo + count]
-            pick = int(np.searchsorted(np.cumsum(probs), rng.random() * probs.sum(),
-                                       side="right"))
-            node = int(g.next.data[lo + min(pick, count - 1)])
+            r0, rows = s.rows_of(node)
+            probs, _, nexts = rows[int(s.best.data[node]) - r0]
+            # the first outcome whose cumulative probability passes the draw
+            u, total = rng.random() * sum(probs), 0.0
+            pick = len(probs) - 1
+            for i, p in enumerate(probs):
+                total += p
+                if total > u:
+                    pick = i
+                    break
+            node = nexts[pick]
         while visited:
             if not check_solved(visited.pop()):
                 break
