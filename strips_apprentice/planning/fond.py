@@ -75,6 +75,32 @@ def _rows_any(mdp: ArrayMDP, flags: np.ndarray) -> np.ndarray:
     return np.logical_or.reduceat(flags[mdp.next_state], mdp.row_ptr[:-1])
 
 
+def _backward_layers(mdp: ArrayMDP, seeds: np.ndarray, every: bool,
+                     allowed: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Layers back from the ``seeds`` (layer 0): a state without a layer gets layer d once one
+    of its rows (among the ``allowed`` rows) has every outcome (``every``) or some outcome in a
+    layer below d. Returns each state's layer (UNSOLVED where it never gets one) and the first
+    row that gave it (-1 for the seeds and the unsolved)."""
+    row_state = mdp.row_state
+    reduce = _rows_all if every else _rows_any
+    layer = np.full(mdp.n_states, UNSOLVED, dtype=np.int64)
+    layer[seeds] = 0
+    first_row = np.full(mdp.n_states, -1, dtype=np.int64)
+    d = 0
+    while True:
+        d += 1
+        solved = layer != UNSOLVED
+        ready = reduce(mdp, solved) & ~solved[row_state]
+        if allowed is not None:
+            ready &= allowed
+        if not ready.any():
+            return layer, first_row
+        rows = np.flatnonzero(ready)
+        new_states, first = np.unique(row_state[rows], return_index=True)
+        layer[new_states] = d
+        first_row[new_states] = rows[first]
+
+
 def _possible(mdp: ArrayMDP) -> ArrayMDP:
     """The MDP without its zero-probability entries (a branch that cannot happen is no choice
     of the environment's); rows keep at least one entry, since each row's mass is 1."""
@@ -102,19 +128,7 @@ def strong_cyclic_plan(mdp: ArrayMDP, goal: np.ndarray | None = None) -> FondSol
     n_states = mdp.n_states
 
     # strong: backward layers; a row qualifies once every outcome is solved
-    steps = np.full(n_states, UNSOLVED, dtype=np.int64)
-    steps[goal] = 0
-    strong_row = np.full(n_states, -1, dtype=np.int64)
-    layer = 0
-    while True:
-        layer += 1
-        ready = _rows_all(mdp, steps != UNSOLVED) & (steps[row_state] == UNSOLVED)
-        if not ready.any():
-            break
-        rows = np.flatnonzero(ready)
-        new_states, first = np.unique(row_state[rows], return_index=True)
-        steps[new_states] = layer
-        strong_row[new_states] = rows[first]
+    steps, strong_row = _backward_layers(mdp, goal, every=True)
 
     # strong-cyclic: the greatest W from which the goal stays reachable on rows kept in W
     inside = np.ones(n_states, dtype=bool)  # W, shrinking
@@ -123,19 +137,7 @@ def strong_cyclic_plan(mdp: ArrayMDP, goal: np.ndarray | None = None) -> FondSol
     while True:
         iterations += 1
         safe = _rows_all(mdp, inside) & inside[row_state]
-        distance = np.full(n_states, UNSOLVED, dtype=np.int64)
-        distance[goal & inside] = 0
-        progress_row = np.full(n_states, -1, dtype=np.int64)
-        d = 0
-        while True:
-            d += 1
-            hit = safe & _rows_any(mdp, distance != UNSOLVED) & (distance[row_state] == UNSOLVED)
-            if not hit.any():
-                break
-            rows = np.flatnonzero(hit)
-            new_states, first = np.unique(row_state[rows], return_index=True)
-            distance[new_states] = d
-            progress_row[new_states] = rows[first]
+        distance, progress_row = _backward_layers(mdp, goal & inside, every=False, allowed=safe)
         reached = distance != UNSOLVED
         if np.array_equal(reached, inside):
             break
