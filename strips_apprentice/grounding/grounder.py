@@ -748,7 +748,7 @@ class _Schema:
                shared: dict[tuple[int, bool | None, int], EffectPart], keep_inapplicable: bool,
                out: list[GroundAction]) -> None:
         """Append the schema's ground actions to ``out``, in the order of its rows."""
-        action, flat, plan = self.action, self.flat, self.plan
+        action, flat = self.action, self.flat
         template: _LiftedEffect | None = None
         leaves: dict[int, int] = {}
         for row, keys in zip(self.rows, self.keys, strict=True):
@@ -759,10 +759,8 @@ class _Schema:
                 if template is None:
                     where = f"action ({' '.join((action.name, *row))})"  # as any other
                     template = _LiftedEffect(g, flat, compiler, where, shared, self.atoms,
-                                             plan)
-                outcomes = (template.outcome(plan, keys),) if plan is not None else \
-                    template.outcomes(keys)
-                out.append(GroundAction(action.name, row, pre, outcomes,
+                                             self.plan)
+                out.append(GroundAction(action.name, row, pre, template.outcomes(keys),
                                         partial(template.parts, keys)))
                 continue
             if not leaves:
