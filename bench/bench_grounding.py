@@ -24,48 +24,25 @@ makes both sides see the same drift. The ratio is ours / pyperplan's.
 from __future__ import annotations
 
 import argparse
-import logging
 import os
 import sys
 import warnings
-from collections.abc import Callable
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench_language import best, interleaved  # noqa: E402  (this folder: the same timers)
+from bench_language import (  # noqa: E402  (this folder: the same timers and sides)
+    best,
+    interleaved,
+    ours,
+    pyperplan,
+)
 
 from strips_apprentice.grounding import ground  # noqa: E402
 from strips_apprentice.language import load  # noqa: E402
 
 CORPUS = ROOT / "tests" / "fixtures" / "corpus" / "ipc"
-
-
-def ours(domain: Path, problem: Path) -> Callable[[], int]:
-    """Grounding the parsed task; returns how many ground actions."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        loaded = load(domain, problem)
-    assert loaded.problem is not None
-    return lambda: len(ground(loaded.domain, loaded.problem).actions)
-
-
-def pyperplan(domain: Path, problem: Path) -> Callable[[], int] | str:
-    """pyperplan grounding the task it parsed, or why it cannot."""
-    try:
-        from pyperplan.grounding import ground as pp_ground
-        from pyperplan.pddl.parser import Parser
-    except ImportError:
-        return "not installed"
-    logging.disable(logging.CRITICAL)
-    try:
-        parser = Parser(str(domain), str(problem))
-        parsed = parser.parse_problem(parser.parse_domain())
-        pp_ground(parsed)
-    except BaseException as error:  # noqa: BLE001 - pyperplan exits or raises on what it lacks
-        return f"refused ({type(error).__name__})"
-    return lambda: len(pp_ground(parsed).operators)
 
 
 def tasks(corpus: Path) -> list[tuple[str, Path, Path]]:
@@ -84,13 +61,13 @@ def grounding_table(corpus: Path, repeat: int | None) -> list[float]:
           f"{'ratio':>6}")
     ratios = []
     for name, domain, problem in tasks(corpus):
-        theirs = pyperplan(domain, problem)
+        _, grounding = ours(domain, problem, 1)  # parse times: bench_language.py
+        theirs = pyperplan(domain, problem, 1)
         if isinstance(theirs, str):
-            ((seconds, n),) = interleaved(repeat, ours(domain, problem))
+            ((seconds, n),) = interleaved(repeat, grounding)
             print(f"{name:<22} {n:>8} {theirs:>10} | {seconds * 1e3:>8.3f}")
             continue
-        (seconds, n), (their_seconds, their_n) = interleaved(repeat, ours(domain, problem),
-                                                              theirs)
+        (seconds, n), (their_seconds, their_n) = interleaved(repeat, grounding, theirs[1])
         ratio = seconds / max(their_seconds, 1e-9)
         ratios.append(ratio)
         print(f"{name:<22} {n:>8} {their_n:>10} | {seconds * 1e3:>8.3f} "
