@@ -549,11 +549,11 @@ class _Search:
         return change
 
     def set_best_one(self, node: int, row: int) -> None:
+        """:meth:`set_best` of one node backed up by :meth:`backup_one` (its rows' lists)."""
         if int(self.best.data[node]) != row:
             self.best.data[node] = row
-            g = self.nodes
-            lo = int(g.e0.data[row])
-            self.greedy_next[node] = g.next.data[lo:lo + int(g.ne.data[row])].tolist()
+            r0, rows = self.rows_of(node)
+            self.greedy_next[node] = list(rows[row - r0][2])
 
     def update(self, nodes: np.ndarray) -> float:
         """Back the nodes up in place; the largest change."""
