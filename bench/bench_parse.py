@@ -28,22 +28,30 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 MB = 1_000_000
 
 
-def predicates(size: int) -> str:
-    parts = ["(define (domain big)\n (:requirements :strips)\n (:predicates\n"]
-    total, i = len(parts[0]), 0
+def _filled(head: str, line: Callable[[int], str], tail: str, size: int) -> str:
+    """``head``, then lines ``line(0)``, ``line(1)``, ... until ``size`` characters, then
+    ``tail``."""
+    parts, total, i = [head], len(head), 0
     while total < size:
-        line = f"  (p{i} ?x)\n"
-        parts.append(line)
-        total += len(line)
+        parts.append(line(i))
+        total += len(parts[-1])
         i += 1
-    parts.append(" )\n (:action a :parameters (?x) :precondition (p0 ?x) :effect (not (p0 ?x))))\n")
+    parts.append(tail)
     return "".join(parts)
+
+
+def predicates(size: int) -> str:
+    return _filled("(define (domain big)\n (:requirements :strips)\n (:predicates\n",
+                   lambda i: f"  (p{i} ?x)\n",
+                   " )\n (:action a :parameters (?x) :precondition (p0 ?x)"
+                   " :effect (not (p0 ?x))))\n", size)
 
 
 def atoms(size: int) -> str:
@@ -57,14 +65,8 @@ def init(size: int) -> str:
     objects = 1000
     head = ("(define (problem big) (:domain blocks)\n (:objects "
             + " ".join(f"b{i}" for i in range(objects)) + ")\n (:init\n")
-    parts, total, i = [head], len(head), 0
-    while total < size:
-        line = f"  (on b{i % objects} b{(i * 7 + 1) % objects})\n"
-        parts.append(line)
-        total += len(line)
-        i += 1
-    parts.append(" )\n (:goal (on b0 b1)))\n")
-    return "".join(parts)
+    return _filled(head, lambda i: f"  (on b{i % objects} b{(i * 7 + 1) % objects})\n",
+                   " )\n (:goal (on b0 b1)))\n", size)
 
 
 BLOCKS_DOMAIN = """(define (domain blocks) (:requirements :strips)
