@@ -131,7 +131,10 @@ class Successors:
                 if len(idx):
                     out.append((action_id, idx))
             return out
-        r, j = self._pairs(rows)
+        return self._by_action(*self._pairs(rows))
+
+    def _by_action(self, r: np.ndarray, j: np.ndarray) -> list[tuple[int, np.ndarray]]:
+        """Pairs sorted by position (:meth:`_pairs`) as (action id, its rows), by action id."""
         if not len(j):
             return []
         cuts = np.flatnonzero(j[1:] != j[:-1]) + 1
@@ -165,18 +168,15 @@ class Successors:
                 probs.append(prob[keep])
                 rewards.append(plain.reward[k][keep])
             r, j = r[~is_plain], j[~is_plain]
-        if len(j):
-            cuts = np.flatnonzero(j[1:] != j[:-1]) + 1
-            for c, idx in zip(np.r_[0, cuts].tolist(), np.split(r, cuts), strict=True):
-                action_id = int(self._live[j[c]])
-                nxt, prob, rew = task.actions[action_id].successors(rows[idx])
-                keep = prob > 0
-                srcs.append(idx)
-                acts.append(np.full(len(idx), action_id, dtype=np.int32))
-                counts.append(keep.sum(axis=1))
-                nexts.append(nxt[keep])
-                probs.append(prob[keep])
-                rewards.append(rew[keep])
+        for action_id, idx in self._by_action(r, j):
+            nxt, prob, rew = task.actions[action_id].successors(rows[idx])
+            keep = prob > 0
+            srcs.append(idx)
+            acts.append(np.full(len(idx), action_id, dtype=np.int32))
+            counts.append(keep.sum(axis=1))
+            nexts.append(nxt[keep])
+            probs.append(prob[keep])
+            rewards.append(rew[keep])
         if task.step_reward:
             has_rows = np.zeros(len(rows), dtype=bool)
             for idx in srcs:
