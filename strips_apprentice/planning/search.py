@@ -35,8 +35,8 @@ from strips_apprentice.grounding.budget import MemoryBudget
 from strips_apprentice.grounding.mdp import ArrayMDP
 from strips_apprentice.grounding.reachability import STUCK
 from strips_apprentice.grounding.successors import Expansion, Successors
+from strips_apprentice.planning.backup import Solution, bellman_backup
 from strips_apprentice.planning.heuristics import GoalCount, HMax, RewardBounds, value_bound
-from strips_apprentice.planning.solvers import Solution, bellman_backup
 
 INFINITE = -1
 """Steps to go of a node of an infinite-horizon search."""

@@ -13,7 +13,7 @@ import numpy as np
 
 from strips_apprentice.errors import PlanningError
 from strips_apprentice.grounding.mdp import ArrayMDP
-from strips_apprentice.planning.solvers import Solution
+from strips_apprentice.planning.backup import Solution
 
 
 @dataclass(frozen=True, eq=False)

@@ -15,213 +15,31 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from strips_apprentice.errors import PlanningError
-from strips_apprentice.grounding.budget import release_freed_memory
-from strips_apprentice.grounding.mdp import ArrayMDP, row_expected_reward
+from strips_apprentice.grounding.mdp import ArrayMDP
+from strips_apprentice.planning.backup import (
+    DeadEnds,
+    GroupedBackup,
+    Progress,
+    Solution,
+    StageChanges,
+    bellman_backup,
+    greedy_policy,
+    state_max,
+    stopping_threshold,
+)
+from strips_apprentice.planning.ssp import ssp_value_iteration
 
 if TYPE_CHECKING:
     import scipy.sparse as sp
 
-    from strips_apprentice.planning.ssp import DeadEnds
-
-Progress = Callable[[int, float], None]
-"""``progress(iteration, residual)``: a planner's hook, called after every sweep."""
-
-
-@dataclass(frozen=True, eq=False)
-class StageChanges:
-    """A non-stationary deterministic policy kept as its changes: the policy with 1 step to go
-    (``first``), then for every further step the states whose row changes (``states[t - 1]``)
-    and their new rows (``rows[t - 1]``). Successive stages of backward induction differ in few
-    states, so this takes a few bytes per state where the dense (stages x states) array takes 4
-    per state and stage."""
-
-    first: np.ndarray
-    states: tuple[np.ndarray, ...] = ()
-    rows: tuple[np.ndarray, ...] = ()
-
-    def __len__(self) -> int:
-        return 1 + len(self.states)
-
-    @property
-    def nbytes(self) -> int:
-        return self.first.nbytes + sum(a.nbytes for a in (*self.states, *self.rows))
-
-    def dense(self) -> np.ndarray:
-        """The (stages x states) array: row ``t`` is the policy with ``t + 1`` steps to go."""
-        out = np.empty((len(self), len(self.first)), dtype=self.first.dtype)
-        out[0] = self.first
-        for t, (states, rows) in enumerate(zip(self.states, self.rows, strict=True), start=1):
-            out[t] = out[t - 1]
-            out[t, states] = rows
-        return out
-
-
-@dataclass(frozen=True, eq=False)
-class Solution:
-    """What a planner returns.
-
-    ``values[s]`` is V(s) (with the full horizon to go); ``policy`` the greedy deterministic
-    policy (row per state, -1 where terminal); ``stages`` the non-stationary policy of a
-    finite-horizon solve (``stages[t]`` with ``t + 1`` steps to go) when it was kept, built on
-    first use from ``stage_changes`` (and kept: changes made to it stay).
-    ``residual`` is the last Bellman residual (value iteration) or 0 (backward induction).
-    An SSP solve (gamma = 1, infinite horizon) records its ``dead_ends`` rule and, under
-    MAXPROB, the goal probability of every state.
-    """
-
-    values: np.ndarray
-    q_values: np.ndarray
-    policy: np.ndarray
-    iterations: int
-    residual: float
-    gamma: float
-    horizon: float
-    stage_changes: StageChanges | None = field(default=None, repr=False)
-    dead_ends: DeadEnds | None = None
-    goal_probability: np.ndarray | None = field(default=None, repr=False)
-
-    @cached_property
-    def stages(self) -> np.ndarray | None:
-        return None if self.stage_changes is None else self.stage_changes.dense()
-
-    def value(self, state: int) -> float:
-        return float(self.values[state])
-
-    def policy_at(self, steps_to_go: int) -> np.ndarray:
-        """The deterministic policy to follow with ``steps_to_go`` steps left."""
-        if self.stages is None:
-            return self.policy
-        return self.stages[min(steps_to_go, len(self.stages)) - 1]
-
-
-def bellman_backup(mdp: ArrayMDP, values: np.ndarray, gamma: float) -> np.ndarray:
-    """Q(s, a) for every row, given V."""
-    return mdp.expected_reward + gamma * (mdp.transition_matrix @ values)
-
-
-def state_max(mdp: ArrayMDP, q: np.ndarray) -> np.ndarray:
-    """max over each state's rows; 0 for terminal states."""
-    out = np.zeros(mdp.n_states)
-    if mdp.n_rows:
-        out[~mdp.terminal] = np.maximum.reduceat(q, mdp.row_starts)
-    return out
-
-
-def greedy_policy(mdp: ArrayMDP, q: np.ndarray, values: np.ndarray | None = None) -> np.ndarray:
-    """The row of each state with the largest Q (the first among ties); -1 for terminal states."""
-    if values is None:
-        values = state_max(mdp, q)
-    policy = np.full(mdp.n_states, -1, dtype=np.int32)
-    if not mdp.n_rows:
-        return policy
-    best = np.flatnonzero(q >= values[mdp.row_state])
-    owner = mdp.row_state[best]
-    # rows are sorted by state, so the first best row of a state starts a run of its owner
-    first = np.ones(len(best), dtype=bool)
-    first[1:] = owner[1:] != owner[:-1]
-    policy[owner[first]] = best[first]
-    return policy
-
-
-_BLOCK_ROWS = 1 << 17
-"""Rows per cache block of the grouped backup (1 MiB of Q values)."""
-
-
-class GroupedBackup:
-    """Bellman backups with the states grouped by how many actions they have.
-
-    The transition matrix is the MDP's own arrays seen as CSR (shared, not copied, where their
-    dtypes already agree: int32 pointers and next states), and the expected rewards one value
-    per row. A backup is one CSR mat-vec in the MDP's row order, then, for the n states with
-    ``c`` actions, ``c`` gathers of their k-th rows (a stride through the rows, no permuted copy
-    of the matrix) and ``c - 1`` element-wise maxima over length-n arrays: far cheaper than a
-    segment maximum over rows of varying length (``np.maximum.reduceat``). Each row's arithmetic
-    is that of :func:`bellman_backup`, so the values are bitwise those of it and
-    :func:`state_max`, and the argmax rows those of :func:`greedy_policy` (the first best row).
-    """
-
-    def __init__(self, mdp: ArrayMDP) -> None:
-        import scipy.sparse as sp  # imported when first needed: a fast start for the CLI
-
-        self.n_states, self.n_rows = mdp.n_states, mdp.n_rows
-        index = np.int32 if max(mdp.n_rows, mdp.n_entries, mdp.n_states) < 2**31 else np.int64
-        # scipy only reads these arrays in a mat-vec (nothing here canonicalises the matrix)
-        self.matrix = sp.csr_matrix(
-            (mdp.probability, mdp.next_state.astype(index, copy=False),
-             mdp.row_ptr.astype(index, copy=False)),
-            shape=(mdp.n_rows, mdp.n_states), copy=False)
-        counts = np.diff(mdp.state_ptr)
-        # states by (block of rows, action count): a block's Q values stay in cache while its
-        # groups are gathered (a gather through the whole Q array per group was 2x slower)
-        live = np.flatnonzero(counts > 0)
-        block = mdp.state_ptr[live] // _BLOCK_ROWS
-        key = block * (int(counts.max(initial=0)) + 1) + counts[live]
-        order = np.argsort(key, kind="stable")
-        self._states = live[order].astype(index)
-        self._first = mdp.state_ptr[self._states].astype(index)
-        key = key[order]
-        cuts = np.flatnonzero(np.diff(key)) + 1
-        starts = np.concatenate(([0], cuts)).astype(np.int64)
-        ends = np.concatenate((cuts, [len(key)])).astype(np.int64)
-        self.groups = [(int(a), int(b), int(counts[self._states[a]]))
-                       for a, b in zip(starts, ends, strict=True) if b > a]
-        """(start, end, c): states ``_states[start:end]`` have c rows each, from ``_first``."""
-        del key, order, block, live
-        self.reward = row_expected_reward(mdp, compact=True)
-        release_freed_memory()  # the set-up's temporaries, before the sweeps allocate theirs
-
-    def q(self, values: np.ndarray, gamma: float) -> np.ndarray:
-        """Q(s, a) for every row, in the MDP's row order (as :func:`bellman_backup`)."""
-        q = self.matrix @ values
-        if gamma != 1:  # times 1 changes no bit: one pass over the rows saved
-            q *= gamma
-        q += self.reward
-        return q
-
-    def backup(self, values: np.ndarray, gamma: float,
-               policy: np.ndarray | None = None) -> np.ndarray:
-        """max_a Q(s, a) per state (0 where terminal); the argmax rows go into ``policy``."""
-        q = self.q(values, gamma)
-        new = np.zeros(self.n_states)
-        largest = max((end - start for start, end, _ in self.groups), default=0)
-        best_buffer, other_buffer = np.empty(largest), np.empty(largest)
-        row_buffer = np.empty(largest, dtype=self._first.dtype)
-        slot_buffer = np.empty(largest, dtype=self._first.dtype)
-        for start, end, c in self.groups:
-            n = end - start
-            first, best, other = self._first[start:end], best_buffer[:n], other_buffer[:n]
-            np.take(q, first, out=best)
-            row = row_buffer[:n]
-            row[:] = first
-            slot = slot_buffer[:n] if policy is not None else None
-            if slot is not None:
-                slot[:] = 0
-            for k in range(1, c):
-                row += 1
-                np.take(q, row, out=other)
-                if slot is not None:  # the first best row: only a strictly larger Q moves it
-                    np.copyto(slot, k, where=other > best)
-                np.maximum(best, other, out=best)
-            states = self._states[start:end]
-            new[states] = best
-            if policy is not None and slot is not None:
-                policy[states] = first + slot
-        return new
-
-    def greedy(self, values: np.ndarray, gamma: float) -> tuple[np.ndarray, np.ndarray]:
-        """(Q per row, the greedy policy: first best row per state, -1 where terminal)."""
-        policy = np.full(self.n_states, -1, dtype=np.int32)
-        self.backup(values, gamma, policy)
-        return self.q(values, gamma), policy
-
+__all__ = ["DeadEnds", "GroupedBackup", "Progress", "Solution", "StageChanges",
+           "backward_induction", "bellman_backup", "evaluate_policy", "greedy_policy",
+           "q_values", "solve", "state_max", "value_iteration"]
 
 def q_values(mdp: ArrayMDP, values: np.ndarray, gamma: float) -> np.ndarray:
     return bellman_backup(mdp, values, gamma)
@@ -243,7 +61,7 @@ def value_iteration(mdp: ArrayMDP, gamma: float, epsilon: float = 1e-6,
                             "use a finite horizon for gamma = 1")
     if epsilon <= 0:
         raise PlanningError(f"epsilon must be positive, not {epsilon}")
-    threshold = epsilon * (1 - gamma) / (2 * gamma) if gamma > 0 else 0.0
+    threshold = stopping_threshold(gamma, math.inf, epsilon)
     values = np.zeros(mdp.n_states) if initial_values is None else np.array(initial_values,
                                                                            dtype=np.float64)
     if values.shape != (mdp.n_states,):
@@ -330,8 +148,6 @@ def solve(mdp: ArrayMDP, gamma: float, horizon: float = math.inf, epsilon: float
     ``progress(iteration, residual)`` follows the sweeps."""
     if math.isinf(horizon):
         if gamma >= 1:
-            from strips_apprentice.planning.ssp import ssp_value_iteration  # ssp imports us
-
             return ssp_value_iteration(mdp, epsilon, dead_ends, progress=progress)
         return value_iteration(mdp, gamma, epsilon, initial_values=initial_values,
                                progress=progress)

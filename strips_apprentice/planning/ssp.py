@@ -29,49 +29,27 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
 from strips_apprentice.errors import PlanningError
 from strips_apprentice.grounding.mdp import ArrayMDP
-from strips_apprentice.planning.solvers import (
+from strips_apprentice.planning.backup import (
+    DEFAULT_PENALTY,
+    DeadEnds,
     GroupedBackup,
     Progress,
     Solution,
     bellman_backup,
+    goal_flags,
+    row_entries,
 )
 
-DEFAULT_PENALTY = 500.0
-"""mdp-lib's ``dead_end_cost``."""
+__all__ = ["DEAD_END_RULES", "DEFAULT_PENALTY", "MAXPROB_TOLERANCE", "DeadEnds", "goal_flags",
+           "ssp_value_iteration"]
 
 MAXPROB_TOLERANCE = 1e-3
 """MAXPROB runs to ``epsilon * MAXPROB_TOLERANCE``: the conditioning divides by P*."""
-
-
-@dataclass(frozen=True)
-class DeadEnds:
-    """How an SSP treats dead ends: ``rule`` a key of :data:`DEAD_END_RULES`."""
-
-    rule: str = "penalty"
-    penalty: float = DEFAULT_PENALTY
-
-    def __post_init__(self) -> None:
-        if self.rule not in DEAD_END_RULES:
-            raise PlanningError(f"unknown dead-end rule '{self.rule}'; choose one of "
-                                f"{', '.join(DEAD_END_RULES)}")
-        if not self.penalty > 0:
-            raise PlanningError(f"the dead-end penalty must be positive, not {self.penalty}")
-
-    def describe(self) -> str:
-        if self.rule == "penalty":
-            return f"dead-end penalty {self.penalty:g} (give up at cost D, fSSPUDE)"
-        return "MAXPROB, then the best reward given the goal is reached (iSSPUDE)"
-
-    @property
-    def floor(self) -> float | None:
-        """The lowest value a state with actions can have (-D), None without a penalty."""
-        return -self.penalty if self.rule == "penalty" else None
 
 
 def _undiscounted_vi(mdp: ArrayMDP, epsilon: float, floor: float | None,
@@ -107,11 +85,6 @@ def _penalty(mdp: ArrayMDP, epsilon: float, dead_ends: DeadEnds,
                     dead_ends=dead_ends)
 
 
-def goal_flags(mdp: ArrayMDP) -> np.ndarray:
-    """The goal states (the terminal ones where the MDP does not say)."""
-    return mdp.goal if mdp.goal is not None else mdp.terminal
-
-
 def _maxprob(mdp: ArrayMDP, epsilon: float, dead_ends: DeadEnds,
              max_iterations: int, progress: Progress | None = None) -> Solution:
     goal = goal_flags(mdp)
@@ -128,9 +101,7 @@ def _maxprob(mdp: ArrayMDP, epsilon: float, dead_ends: DeadEnds,
     keep = (q_p >= p[row_state] - 10 * tolerance) & (p[row_state] > 0)
     # the conditioned SSP over the kept rows: T(s,a,s') P*(s') / P*(s)
     rows = np.flatnonzero(keep)
-    counts = np.diff(mdp.row_ptr)[rows]
-    entries = np.repeat(mdp.row_ptr[rows] - np.cumsum(counts) + counts, counts) \
-        + np.arange(int(counts.sum()))
+    entries, counts = row_entries(mdp.row_ptr, rows)
     weight = mdp.probability[entries] * p_full[mdp.next_state[entries]]
     live = weight > 0
     entry_row = np.repeat(np.arange(len(rows)), counts)
@@ -161,6 +132,7 @@ def _maxprob(mdp: ArrayMDP, epsilon: float, dead_ends: DeadEnds,
 
 DeadEndSolver = Callable[[ArrayMDP, float, DeadEnds, int, Progress | None], Solution]
 DEAD_END_RULES: dict[str, DeadEndSolver] = {"penalty": _penalty, "maxprob": _maxprob}
+"""The solver of each dead-end rule (the names are :data:`DEAD_END_RULE_NAMES`)."""
 
 
 def ssp_value_iteration(mdp: ArrayMDP, epsilon: float = 1e-6,
