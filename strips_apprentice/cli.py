@@ -56,15 +56,19 @@ from strips_apprentice.language.transformer import DEFAULT_MAX_FILE_SIZE, max_fi
 from strips_apprentice.language.writer import write_condition
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
 from strips_apprentice.model import FALSE
-from strips_apprentice.planning.fond import FOND_PLANNERS
-from strips_apprentice.planning.search import HEURISTICS
-from strips_apprentice.planning.ssp import DEAD_END_RULES, DEFAULT_PENALTY, DeadEnds
+from strips_apprentice.planning.backup import DEFAULT_PENALTY, DeadEnds
+from strips_apprentice.planning.fond import UNSOLVED
+from strips_apprentice.planning.planners import (
+    DEAD_END_RULES,
+    FOND_PLANNERS,
+    HEURISTICS,
+    PLANNERS,
+)
 from strips_apprentice.progress import Phases, progress_bar
 from strips_apprentice.resources import shipped_domains
 from strips_apprentice.solving import (
     AUTO_MAX_STATES,
     DEFAULT_EPSILON,
-    PLANNERS,
     SolveReport,
     planning_settings,
     solve_problem,
@@ -231,7 +235,7 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     solve.add_argument("--export-graph", type=Path, metavar="FILE",
                        help="also write the reachable state graph as GraphML (networkx)")
     # planners and stochastic shortest paths (gamma 1, horizon inf)
-    solve.add_argument("--planner", choices=(*PLANNERS, *FOND_PLANNERS), default="auto",
+    solve.add_argument("--planner", choices=tuple(PLANNERS), default="auto",
                        help="vi: enumerate the reachable MDP and solve it exactly; lao (ILAO*) "
                             "or lrtdp: heuristic search from s0 over lazily grounded states; "
                             f"auto (default): vi up to {AUTO_MAX_STATES:,} reachable states, "
@@ -435,7 +439,11 @@ def _check_horizon(args: argparse.Namespace) -> None:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     if args.planner in FOND_PLANNERS:
-        return _solve_fond(args)
+        report = solve_problem(args.domain, args.problem, planner=args.planner,
+                               max_states=args.max_states, max_actions=args.max_actions)
+        rollouts = (report.simulate(args.simulate, np.random.default_rng(args.seed or 0))
+                    if args.simulate and report.fond_kind != "none" else None)
+        return _print_fond(args, report, rollouts)
     text = args.format == "text"
     with Phases() as phases:
         phases.phase("parsing")
@@ -492,54 +500,36 @@ _FOND_ANSWERS = {
 }
 
 
-def _solve_fond(args: argparse.Namespace) -> int:
-    import time
-
-    from strips_apprentice.grounding import ground, reachable_mdp
-    from strips_apprentice.planning import simulate
-    from strips_apprentice.planning.fond import UNSOLVED, strong_cyclic_plan
-
-    start = time.perf_counter()
-    loaded = load(args.domain, args.problem)
-    problem = loaded.require_problem()
-    g = reachable_mdp(ground(loaded.domain, problem, max_actions=args.max_actions),
-                      max_states=args.max_states)
-    mdp = g.mdp
-    plan = strong_cyclic_plan(mdp)
-    s0 = mdp.initial_state
-    kind = plan.kind(s0)
-    steps = int(plan.worst_case_steps[s0]) if plan.worst_case_steps[s0] != UNSOLVED else None
-    row = int(plan.policy[s0])
-    first = None if row < 0 else mdp.action_names[mdp.row_action[row]]
-    seconds = time.perf_counter() - start
-    rollouts = None
-    if args.simulate and kind != "none":
-        # the branches drawn with the probabilities the loader gives them (1/n for oneof)
-        rollouts = simulate(mdp, plan.policy, np.random.default_rng(args.seed or 0),
-                            episodes=args.simulate)
+def _print_fond(args: argparse.Namespace, report: SolveReport, rollouts: Any) -> int:
+    plan, g, problem = report.fond, report.ground_mdp, report.loaded.require_problem()
+    if plan is None:
+        raise UsageError(f"--planner {args.planner} gave no FOND plan")
+    mdp, kind, steps = g.mdp, report.fond_kind, report.worst_case_steps
     counts = {"strong_cyclic_states": int(plan.strong_cyclic.sum()),
               "strong_states": int((plan.worst_case_steps != UNSOLVED).sum())}
     if args.format == "json":
         out: dict[str, Any] = {
-            "domain": loaded.domain.name, "problem": problem.name, "planner": args.planner,
-            "states": mdp.n_states, "ground_actions": len(g.task.actions),
+            "domain": report.loaded.domain.name, "problem": problem.name,
+            "planner": args.planner, "states": mdp.n_states, "ground_actions": len(g.task.actions),
             "state_action_pairs": mdp.n_rows, "transitions": mdp.n_entries,
             "solution": kind, "worst_case_steps": steps, **counts,
-            "iterations": plan.iterations, "first_action": first, "seconds": seconds}
+            "iterations": plan.iterations, "first_action": report.first_action,
+            "seconds": report.seconds["total"]}
         if rollouts is not None:
             out.update(episodes=len(rollouts.returns), goal_rate=rollouts.goal_rate,
                        mean_steps=float(np.mean(rollouts.steps)))
         print(json.dumps(out, indent=2))
         return 0
-    print(f"domain {loaded.domain.name}, problem {problem.name}")
+    print(f"domain {report.loaded.domain.name}, problem {problem.name}")
     print(f"reachability: {mdp.n_states:,} states, {mdp.n_rows:,} state-action pairs, "
           f"{mdp.n_entries:,} transitions")
     print(f"planning:     strong-cyclic (FOND: every branch of an action may happen; rewards, "
-          f"gamma and horizon ignored): {plan.iterations} rounds ({seconds:.2f} s in all)")
+          f"gamma and horizon ignored): {plan.iterations} rounds "
+          f"({report.seconds['total']:.2f} s in all)")
     print(f"states:       {counts['strong_cyclic_states']:,} with a strong-cyclic solution, "
           f"{counts['strong_states']:,} of them strong (goals included)")
-    print(_FOND_ANSWERS[kind].format(steps=steps))
-    print(f"first action: {first or 'none'}")
+    print(_FOND_ANSWERS[kind or "none"].format(steps=steps))
+    print(f"first action: {report.first_action or 'none'}")
     if rollouts is not None:
         print(f"{len(rollouts.returns)} simulated episodes (branches drawn 1/n): goal rate "
               f"{rollouts.goal_rate:.3f}, mean steps {np.mean(rollouts.steps):.3g}")

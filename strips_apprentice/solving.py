@@ -5,10 +5,17 @@ Horizon and discount come from the caller, then from the problem's ``(:horizon H
 horizon given anywhere means an infinite horizon. An infinite horizon with gamma = 1 is the
 stochastic shortest path (:mod:`strips_apprentice.planning.ssp`), under a dead-end rule.
 
-Planners (:data:`PLANNERS`): ``vi`` enumerates the reachable MDP and solves it exactly (backward
-induction or value iteration); ``lao`` and ``lrtdp`` search from s0 over lazily grounded states
+Planners (:data:`strips_apprentice.planning.planners.PLANNERS`, the one table): ``vi``
+enumerates the reachable MDP and solves it exactly (backward induction or value iteration);
+``lao`` and ``lrtdp`` search from s0 over lazily grounded states
 (:mod:`strips_apprentice.planning.search`); ``auto`` enumerates while the reachable space has at
-most :data:`AUTO_MAX_STATES` states and otherwise searches with LAO*.
+most :data:`AUTO_MAX_STATES` states and otherwise searches with LAO*; ``strong-cyclic``
+enumerates the reachable MDP and plans for FOND (:mod:`strips_apprentice.planning.fond`: every
+branch possible, rewards, gamma and horizon ignored).
+
+This module stays at the top level, beside :mod:`strips_apprentice.planning` rather than in it:
+it loads and grounds (language and grounding), which sit below planning in the layering only
+as far as arrays go; planning itself knows nothing of files.
 """
 
 from __future__ import annotations
@@ -36,9 +43,10 @@ from strips_apprentice.grounding.successors import Successors
 from strips_apprentice.language import Loaded, load
 from strips_apprentice.model import Problem
 from strips_apprentice.planning import Rollouts, Solution, simulate, solve
-from strips_apprentice.planning.search import PLANNERS as SEARCH_PLANNERS
+from strips_apprentice.planning.backup import DeadEnds
+from strips_apprentice.planning.fond import UNSOLVED, FondSolution, strong_cyclic_plan
+from strips_apprentice.planning.planners import PLANNERS as PLANNER_TABLE
 from strips_apprentice.planning.search import SearchStats, TaskModel
-from strips_apprentice.planning.ssp import DeadEnds
 
 if TYPE_CHECKING:
     from strips_apprentice.progress import Phases
@@ -81,6 +89,9 @@ class SolveReport:
     seconds: dict[str, float]
     planner: str = "vi"
     search: SearchStats | None = None
+    fond: FondSolution | None = None
+    """The FOND plan (``strong-cyclic``); rewards are then ignored and ``solution`` holds its
+    policy with zero values (no expectation is computed)."""
 
     @property
     def ssp(self) -> bool:
@@ -101,7 +112,23 @@ class SolveReport:
         row = int(self.solution.policy[mdp.initial_state])
         return None if row < 0 else mdp.action_names[mdp.row_action[row]]
 
+    @property
+    def fond_kind(self) -> str | None:
+        """``"goal"``, ``"strong"``, ``"strong-cyclic"`` or ``"none"`` at s0 (FOND only)."""
+        return None if self.fond is None else self.fond.kind(self.ground_mdp.mdp.initial_state)
+
+    @property
+    def worst_case_steps(self) -> int | None:
+        """The steps a strong solution from s0 needs at most (FOND only; None: no bound)."""
+        if self.fond is None:
+            return None
+        steps = self.fond.worst_case_steps[self.ground_mdp.mdp.initial_state]
+        return None if steps == UNSOLVED else int(steps)
+
     def simulate(self, episodes: int, rng: np.random.Generator, record: bool = False) -> Rollouts:
+        if self.fond is not None:  # the branches drawn with the loader's probabilities (1/n)
+            return simulate(self.ground_mdp.mdp, self.fond.policy, rng, episodes=episodes,
+                            record=record)
         return simulate(self.ground_mdp.mdp, self.solution, rng, episodes=episodes,
                         horizon=self.horizon, gamma=self.gamma, record=record)
 
@@ -153,8 +180,9 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
     :func:`~strips_apprentice.grounding.budget.default_max_memory`);
     ``progress`` follows the phases (grounding, reachable states, planning).
     """
-    if planner not in PLANNERS:
-        raise PlanningError(f"unknown planner '{planner}'; choose one of {', '.join(PLANNERS)}")
+    if planner not in PLANNER_TABLE:
+        raise PlanningError(f"unknown planner '{planner}'; choose one of "
+                            f"{', '.join(PLANNER_TABLE)}")
     start = time.perf_counter()
     loaded = domain if isinstance(domain, Loaded) else load(domain, problem)
     the_problem = loaded.require_problem()
@@ -167,6 +195,8 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
     task = ground(loaded.domain, the_problem, max_actions=max_actions)
     grounded = time.perf_counter()
     seconds = {"parse": parsed - start, "ground": grounded - parsed}
+    if "fond" in PLANNER_TABLE[planner].criteria:
+        return _fond(loaded, task, g, h, max_states, max_memory, planner, start, seconds)
     chosen = planner
     mdp = solution = None
     if planner == "auto":
@@ -192,10 +222,14 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
         if progress is not None:
             progress.phase(f"searching ({chosen})")
         with _located(loaded):
-            result = SEARCH_PLANNERS[chosen](
+            search = PLANNER_TABLE[chosen]
+            if search.search is None:
+                raise PlanningError(f"planner '{chosen}' is not a search")
+            seeded = {"rng": np.random.default_rng(seed)} if search.seeded else {}
+            result = search.search(
                 TaskModel(Successors(task)), g, h, epsilon, heuristic,
                 dead_end_penalty=dead_ends.penalty if dead_ends is not None else None,
-                max_states=max_states, rng=np.random.default_rng(seed), max_memory=max_memory)
+                max_states=max_states, max_memory=max_memory, **seeded)
         solution, stats = result.solution, result.stats
         if dead_ends is not None:
             solution = replace(solution, dead_ends=dead_ends)
@@ -207,5 +241,23 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
     return SolveReport(loaded, mdp, solution, g, h, seconds, chosen, stats)
 
 
-PLANNERS = ("auto", "vi", *SEARCH_PLANNERS)
-"""The ``planner`` choices of :func:`solve_problem` (the CLI's ``--planner``)."""
+def _fond(loaded: Loaded, task: GroundTask, g: float, h: float, max_states: int,
+          max_memory: int | None, planner: str, start: float,
+          seconds: dict[str, float]) -> SolveReport:
+    """The FOND route: the reachable MDP's outcome graph planned strong-cyclically."""
+    with _located(loaded):
+        reached = reachable_mdp(task, max_states=max_states, max_memory=max_memory)
+    mdp = reached.mdp
+    done = time.perf_counter()
+    plan = strong_cyclic_plan(mdp)
+    seconds["reachability"] = done - start - seconds["parse"] - seconds["ground"]
+    seconds["planning"] = time.perf_counter() - done
+    seconds["total"] = time.perf_counter() - start
+    solution = Solution(np.zeros(mdp.n_states), np.zeros(mdp.n_rows), plan.policy.astype(np.int32),
+                        plan.iterations, 0.0, g, h)
+    return SolveReport(loaded, reached, solution, g, h, seconds, planner, fond=plan)
+
+
+PLANNERS = tuple(name for name in PLANNER_TABLE if "fond" not in PLANNER_TABLE[name].criteria)
+"""The expected-reward choices of :func:`solve_problem` (kept for the library's callers; every
+planner, FOND included, is in :data:`strips_apprentice.planning.planners.PLANNERS`)."""

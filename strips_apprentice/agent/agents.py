@@ -42,7 +42,7 @@ from strips_apprentice.learning import (
     ridge_for,
 )
 from strips_apprentice.learning.features import extended_states, schema_features
-from strips_apprentice.planning import Solution, backward_induction, value_iteration
+from strips_apprentice.planning import Solution, solve
 
 
 def _mbp(name: str, names: list[str], settings: AgentSettings, inputs: int
@@ -349,11 +349,9 @@ class Agent:
         self.mixed, self.mixed_reward = self.mixed_arrays()
         self.model = compact_layout(env.layout, self.mixed, self.mixed_reward).mdp
         self.plan_actions = self.model.row_action  # kept apart: the model may be dropped
-        if math.isinf(env.horizon):
-            self.solution = value_iteration(self.model, env.gamma, initial_values=self.values)
+        self.solution = solve(self.model, env.gamma, env.horizon, initial_values=self.values)
+        if math.isinf(env.horizon):  # the next plan starts from these values
             self.values = self.solution.values
-        else:
-            self.solution = backward_induction(self.model, int(env.horizon), env.gamma)
         self.counts.replans += 1
         self._dirty = False
         return self.solution

@@ -20,7 +20,7 @@ from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding.conditions import ConditionCompiler, typed_bindings
 from strips_apprentice.model import TeacherSpec, TypeRef, type_names
-from strips_apprentice.planning import backward_induction, evaluate_policy, value_iteration
+from strips_apprentice.planning import evaluate_policy, solve
 
 FORBIDDEN = -1e9  # planning reward of a row the teacher may not use
 
@@ -101,11 +101,8 @@ class Teacher:
         env = self.env
         compact = compact_layout(env.layout, self._true_probabilities(), self._planning_reward())
         mdp = compact.mdp
-        if math.isinf(env.horizon):
-            stages = value_iteration(mdp, env.gamma).policy[None, :]
-        else:
-            solution = backward_induction(mdp, int(env.horizon), env.gamma)
-            stages = solution.stages if solution.stages is not None else solution.policy[None, :]
+        solution = solve(mdp, env.gamma, env.horizon)
+        stages = solution.stages if solution.stages is not None else solution.policy[None, :]
         return self._without_forbidden(compact.layout_rows(stages))
 
     def _without_forbidden(self, stages: np.ndarray) -> np.ndarray:

@@ -147,7 +147,3 @@ def strong_cyclic_plan(mdp: ArrayMDP, goal: np.ndarray | None = None) -> FondSol
     policy[goal] = -1
     return FondSolution(policy=policy, strong_cyclic=inside, worst_case_steps=steps, goal=goal,
                         iterations=iterations, distance=distance)
-
-
-FOND_PLANNERS = ("strong-cyclic",)
-"""The FOND planners (the CLI's ``--planner strong-cyclic``)."""
