@@ -9,22 +9,89 @@ two parts:
   determinization (every outcome of every ground action its own deterministic action) under the
   delete relaxation (negative and disjunctive preconditions dropped, conditional adds taken as
   unconditional: all optimistic, so L stays a lower bound); ``blind`` takes L = 1 for every
-  non-goal state (mdp-lib's zero heuristic: no distance information);
+  non-goal state (mdp-lib's zero heuristic: no distance information); on an explicit MDP,
+  :class:`ExactDistance` takes the exact distance in its all-outcomes determinization;
 - :func:`value_bound`, which turns L, the steps to go and gamma into an upper bound on the return
   given ``step`` (the largest reward of a transition that does not enter the goal) and ``goal``
   (the largest reward of one that does).
+
+Every distance is an object of one small protocol (:class:`Heuristic`: ``steps(rows)``), built
+by the caller and passed to the search.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
 from strips_apprentice.errors import PlanningError
 from strips_apprentice.grounding.conditions import mask
+from strips_apprentice.grounding.mdp import ArrayMDP
 from strips_apprentice.grounding.task import GroundTask
+
+
+class Heuristic(Protocol):
+    """A distance to the goal of a batch of state rows (one row of words per state)."""
+
+    def steps(self, rows: np.ndarray) -> np.ndarray:
+        """A lower bound on the transitions needed to enter the goal, per row (inf: it cannot
+        be entered; 0 in the goal); a *guide* (:class:`GoalCount`) may overestimate it."""
+        ...
+
+
+class Blind:
+    """L = 1 outside the goal, 0 in it (mdp-lib's zero heuristic: no distance information)."""
+
+    def __init__(self, is_goal: Callable[[np.ndarray], np.ndarray]) -> None:
+        self._is_goal = is_goal
+
+    def steps(self, rows: np.ndarray) -> np.ndarray:
+        return np.where(self._is_goal(rows), 0.0, 1.0)
+
+
+class Weighted:
+    """Another distance times a constant ``weight`` (a guide's tuning, no bound)."""
+
+    def __init__(self, distance: Heuristic, weight: float) -> None:
+        self.distance, self.weight = distance, weight
+
+    def steps(self, rows: np.ndarray) -> np.ndarray:
+        return self.weight * self.distance.steps(rows)
+
+
+class ExactDistance:
+    """The exact distance to a terminal state of an explicit :class:`ArrayMDP` in its
+    all-outcomes determinization (a backward breadth-first search, on first use); a state row
+    is the state's id. Its terminal states are the "goal": nothing is paid after them."""
+
+    def __init__(self, mdp: ArrayMDP) -> None:
+        self.mdp = mdp
+        self._distance: np.ndarray | None = None
+
+    def steps(self, rows: np.ndarray) -> np.ndarray:
+        if self._distance is None:
+            self._distance = self._backward_distances()
+        return self._distance[rows[:, 0].astype(np.int64)]
+
+    def _backward_distances(self) -> np.ndarray:
+        mdp = self.mdp
+        dist = np.full(mdp.n_states, math.inf)
+        dist[mdp.terminal] = 0
+        entry_state = mdp.row_state[np.repeat(np.arange(mdp.n_rows), np.diff(mdp.row_ptr))]
+        frontier = mdp.terminal.copy()
+        level = 0
+        while frontier.any():
+            level += 1
+            sources = np.unique(entry_state[frontier[mdp.next_state]])
+            sources = sources[np.isinf(dist[sources])]
+            dist[sources] = level
+            frontier = np.zeros(mdp.n_states, dtype=bool)
+            frontier[sources] = True
+        return dist
 
 
 @dataclass(frozen=True)
@@ -144,7 +211,7 @@ class GoalCount:
     """The number of positive goal atoms a state lacks, at least 1 outside the goal (0 in it).
     A *guide*, not a bound: one action can add several goal atoms, so it may overestimate the
     steps to the goal. Used only where admissibility is not needed (the policy search of
-    :func:`~strips_apprentice.planning.search.maxprob_search`, whose guarantee comes from
+    :func:`~strips_apprentice.planning.search.maxprob.maxprob_search`, whose guarantee comes from
     evaluating the policy it finds)."""
 
     def __init__(self, task: GroundTask) -> None:

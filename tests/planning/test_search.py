@@ -13,6 +13,7 @@ import functools
 import math
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -26,6 +27,7 @@ from strips_apprentice.planning.search import (
     ArrayModel,
     SearchResult,
     TaskModel,
+    heuristic_of,
     ilao,
     lrtdp,
 )
@@ -48,7 +50,14 @@ FILES = {
                        IPPC / "ippc2006" / "zenotravel" / "p01.pddl"),
 }
 CRITERIA = {"finite": (1.0, 10.0), "discounted": (0.9, math.inf), "ssp": (1.0, math.inf)}
-PLANNERS = {"lao": ilao, "lrtdp": lrtdp}
+
+
+def _ilao(*args: Any, rng: np.random.Generator | None = None, **kwargs: Any) -> SearchResult:
+    """ILAO* called as LRTDP is: it draws nothing, so the generator is dropped."""
+    return ilao(*args, **kwargs)
+
+
+PLANNERS = {"lao": _ilao, "lrtdp": lrtdp}
 
 
 @functools.cache
@@ -199,8 +208,8 @@ def test_hmax_is_a_lower_bound_on_the_steps_to_the_goal() -> None:
     task = task_of("shipped-p4")
     g = reachable_mdp(task)
     steps = HMax(task).steps(g.states)
-    exact = ArrayModel(g.mdp).distance("hmax", np.arange(g.mdp.n_states,
-                                                         dtype=np.uint64)[:, None])
+    exact = heuristic_of(ArrayModel(g.mdp), "hmax").steps(
+        np.arange(g.mdp.n_states, dtype=np.uint64)[:, None])
     assert np.all(steps <= exact)
     assert np.all((steps == 0) == g.mdp.goal)
     assert steps.max() >= 2  # informative, not blind
