@@ -1,4 +1,10 @@
-"""Exact planners and simulation on array MDPs; knows nothing of learners or of PDDL."""
+"""Exact planners and simulation on array MDPs; knows nothing of learners or of PDDL.
+
+Floors, each importing only those below it: :mod:`.backup` (the Bellman kernel, ``Solution``,
+``DeadEnds``); :mod:`.ssp`, :mod:`.fond`, :mod:`.heuristics`, :mod:`.simulation`; :mod:`.solvers`
+(``solve``: the one horizon dispatch); :mod:`.search` (ILAO*, LRTDP); :mod:`.planners` (the one
+table of planners, heuristics and dead-end rules).
+"""
 
 from strips_apprentice.planning.simulation import Rollouts, Step, simulate
 from strips_apprentice.planning.solvers import (
@@ -7,12 +13,11 @@ from strips_apprentice.planning.solvers import (
     bellman_backup,
     evaluate_policy,
     greedy_policy,
-    q_values,
     solve,
     state_max,
     value_iteration,
 )
 
 __all__ = ["Rollouts", "Solution", "Step", "backward_induction", "bellman_backup",
-           "evaluate_policy", "greedy_policy", "q_values", "simulate", "solve", "state_max",
+           "evaluate_policy", "greedy_policy", "simulate", "solve", "state_max",
            "value_iteration"]

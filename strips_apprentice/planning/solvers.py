@@ -39,11 +39,7 @@ if TYPE_CHECKING:
 
 __all__ = ["DeadEnds", "GroupedBackup", "Progress", "Solution", "StageChanges",
            "backward_induction", "bellman_backup", "evaluate_policy", "greedy_policy",
-           "q_values", "solve", "state_max", "value_iteration"]
-
-def q_values(mdp: ArrayMDP, values: np.ndarray, gamma: float) -> np.ndarray:
-    return bellman_backup(mdp, values, gamma)
-
+           "solve", "state_max", "value_iteration"]
 
 def value_iteration(mdp: ArrayMDP, gamma: float, epsilon: float = 1e-6,
                     max_iterations: int = 1_000_000,

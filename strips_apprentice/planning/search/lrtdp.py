@@ -35,60 +35,59 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
     s = Search(model, gamma, horizon, distance, dead_end_penalty, max_states, max_memory,
                heuristic_name=heuristic_name(heuristic))
     threshold = stopping_threshold(gamma, horizon, epsilon)
-    solved: set[int] = set()
+    labels = _Labels(s, threshold)
     trials = 0
+    while s.root not in labels.solved:
+        trials += 1
+        if trials > max_iterations:
+            raise PlanningError(f"LRTDP did not converge in {max_iterations} trials")
+        visited = labels.trial(rng)
+        while visited:
+            if not labels.check_solved(visited.pop()):
+                break
+    residual = 0.0
+    layers, _ = s.greedy_graph()
+    if layers:
+        nodes = np.concatenate(layers)
+        new, _ = s.backup(nodes)
+        residual = float(np.max(np.abs(new - s.value.data[nodes])))
+    return s.result("lrtdp", trials, residual, threshold, time.perf_counter() - start)
 
-    def terminal(node: int) -> bool:
-        return bool(s.terminal.data[node])
 
-    def prepare(node: int) -> bool:
+class _Labels:
+    """The trials and the solved labels of LRTDP over the explicit graph ``s``."""
+
+    def __init__(self, s: Search, threshold: float) -> None:
+        self.s = s
+        self.threshold = threshold
+        self.solved: set[int] = set()
+
+    def prepare(self, node: int) -> bool:
         """Expand if needed; True if the node is terminal."""
+        s = self.s
         if s.terminal.data[node]:
             return True
         if s.nodes.row0.data[node] < 0:
             s.expand(np.array([node]))
-        return terminal(node)
+        return bool(s.terminal.data[node])
 
-    def residual_of(node: int) -> float:
+    def residual_of(self, node: int) -> float:
         """The node's residual; its greedy row is refreshed (CheckSolved follows it)."""
+        s = self.s
         value, row = s.backup_one(node)
         s.set_best_one(node, row)
         return abs(value - float(s.value.data[node]))
 
-    def check_solved(node: int) -> bool:
-        ok = True
-        open_, closed, seen = [node], [], {node}
-        while open_:
-            n = open_.pop()
-            closed.append(n)
-            if prepare(n):
-                continue
-            if residual_of(n) > threshold:
-                ok = False
-                continue
-            for m in s.greedy_next[n]:
-                if m not in solved and m not in seen:
-                    seen.add(m)
-                    open_.append(m)
-        if ok:
-            solved.update(closed)
-        else:
-            for n in reversed(closed):
-                if not terminal(n):
-                    s.update_one(n)
-        return ok
-
-    while s.root not in solved:
-        trials += 1
-        if trials > max_iterations:
-            raise PlanningError(f"LRTDP did not converge in {max_iterations} trials")
+    def trial(self, rng: np.random.Generator) -> list[int]:
+        """One greedy trial from the root, each node backed up on the way; the nodes visited."""
+        s, solved = self.s, self.solved
         visited: list[int] = []
         on_trial: set[int] = set()
         node = s.root
         while node not in solved and node not in on_trial:  # a cycle ends the trial too
             visited.append(node)
             on_trial.add(node)
-            if prepare(node):
+            if self.prepare(node):
                 break
             s.update_one(node)
             r0, rows = s.rows_of(node)
@@ -102,13 +101,30 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
                     pick = i
                     break
             node = nexts[pick]
-        while visited:
-            if not check_solved(visited.pop()):
-                break
-    residual = 0.0
-    layers, _ = s.greedy_graph()
-    if layers:
-        nodes = np.concatenate(layers)
-        new, _ = s.backup(nodes)
-        residual = float(np.max(np.abs(new - s.value.data[nodes])))
-    return s.result("lrtdp", trials, residual, threshold, time.perf_counter() - start)
+        return visited
+
+    def check_solved(self, node: int) -> bool:
+        """CheckSolved (Bonet and Geffner 2003): label the node's greedy graph solved if every
+        node of it has residual within the threshold, else back its nodes up in reverse."""
+        s, solved = self.s, self.solved
+        ok = True
+        open_, closed, seen = [node], [], {node}
+        while open_:
+            n = open_.pop()
+            closed.append(n)
+            if self.prepare(n):
+                continue
+            if self.residual_of(n) > self.threshold:
+                ok = False
+                continue
+            for m in s.greedy_next[n]:
+                if m not in solved and m not in seen:
+                    seen.add(m)
+                    open_.append(m)
+        if ok:
+            solved.update(closed)
+        else:
+            for n in reversed(closed):
+                if not s.terminal.data[n]:
+                    s.update_one(n)
+        return ok
