@@ -142,3 +142,22 @@ def test_goal_states_are_required() -> None:
         strong_cyclic_plan(mdp)
     with pytest.raises(PlanningError, match="flags for 2 states"):
         strong_cyclic_plan(mdp, goal=np.array([True]))
+
+
+def test_solve_problem_takes_the_fond_route() -> None:
+    """``solve_problem(..., planner="strong-cyclic")`` plans the reachable MDP's outcome graph,
+    as :func:`strong_cyclic_plan` does on it, and reports s0's answer."""
+    from strips_apprentice.solving import solve_problem
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # oneof read as 1/n
+        report = solve_problem(GAMBLE, planner="strong-cyclic")
+        loaded = load(GAMBLE)
+        mdp = reachable_mdp(ground(loaded.domain, loaded.require_problem())).mdp
+    plan = strong_cyclic_plan(mdp)
+    assert report.fond is not None and report.planner == "strong-cyclic"
+    assert np.array_equal(report.fond.policy, plan.policy)
+    assert report.fond_kind == plan.kind(mdp.initial_state) == "strong"
+    assert report.worst_case_steps == 7 and report.first_action == "(walk p0 p1)"
+    rollouts = report.simulate(20, np.random.default_rng(0))
+    assert rollouts.goal_rate == 1.0
