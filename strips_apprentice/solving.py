@@ -13,9 +13,10 @@ most :data:`AUTO_MAX_STATES` states and otherwise searches with LAO*; ``strong-c
 enumerates the reachable MDP and plans for FOND (:mod:`strips_apprentice.planning.fond`: every
 branch possible, rewards, gamma and horizon ignored).
 
-This module stays at the top level, beside :mod:`strips_apprentice.planning` rather than in it:
-it loads and grounds (language and grounding), which sit below planning in the layering only
-as far as arrays go; planning itself knows nothing of files.
+This module stays at the top level rather than in :mod:`strips_apprentice.planning`: it loads
+files (language) and grounds them (grounding), while planning knows nothing of PDDL or files. The
+two names say which side of that line each is on: ``solving`` goes from a file to a plan,
+``planning.solvers`` from an array MDP to a :class:`~strips_apprentice.planning.Solution`.
 """
 
 from __future__ import annotations
