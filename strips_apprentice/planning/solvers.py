@@ -1,4 +1,7 @@
-"""Exact planners on any :class:`~strips_apprentice.grounding.mdp.ArrayMDP`.
+"""Exact planners on any :class:`~strips_apprentice.grounding.mdp.ArrayMDP`: value iteration,
+backward induction, policy evaluation, and :func:`solve`, the one dispatch on the horizon and
+gamma (the agents and teachers plan through it). The Bellman kernel they share is
+:mod:`strips_apprentice.planning.backup`.
 
 Values are expected returns ``E[sum_{t=0}^{H-1} gamma^t r_t]`` (Sutton and Barto; the paper's
 section 2.1 with a horizon). Terminal states (no rows) have value 0. One Bellman backup is
