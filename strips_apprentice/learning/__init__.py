@@ -1,4 +1,4 @@
-"""Model learners behind one protocol (predict / observe, with an explicit "don't know")."""
+"""Model learners behind one interface (predict / observe, with an explicit "don't know")."""
 
 from strips_apprentice.learning.outcomes import (
     GRANULARITIES,
@@ -14,7 +14,7 @@ from strips_apprentice.learning.preconditions import (
     MBPConjunction,
     PreconditionLearner,
 )
-from strips_apprentice.learning.protocol import DONT_KNOW, Predictions, Tally
+from strips_apprentice.learning.interface import DONT_KNOW, Predictions, Tally
 from strips_apprentice.learning.rewards import (
     REWARD_LEARNERS,
     KWIKLinearRegression,

@@ -36,7 +36,7 @@ import math
 import numpy as np
 
 from strips_apprentice.errors import ProtocolError
-from strips_apprentice.learning.protocol import Predictions, Tally
+from strips_apprentice.learning.interface import Predictions, Tally
 
 GRANULARITIES = ("schema", "tabular", "factored")
 

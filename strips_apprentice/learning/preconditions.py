@@ -5,7 +5,7 @@ action, the truth of each of the schema's 2n literals. Labels come from executin
 observed effect proves the precondition held (a positive example); "no change" proves nothing by
 itself, since outcomes can fail.
 
-Predictions are :class:`~strips_apprentice.learning.protocol.Predictions`: ``value`` is "the
+Predictions are :class:`~strips_apprentice.learning.interface.Predictions`: ``value`` is "the
 precondition holds", ``known`` is false for a don't-know; :meth:`predict_one` answers ``True``,
 ``False`` or ``DONT_KNOW``. :meth:`PreconditionLearner.written` gives the conjunction an exporter
 writes back, with a note where the learner is unsure.
@@ -20,7 +20,7 @@ from collections.abc import Hashable
 import numpy as np
 
 from strips_apprentice.errors import ProtocolError
-from strips_apprentice.learning.protocol import DONT_KNOW, Predictions, Tally
+from strips_apprentice.learning.interface import DONT_KNOW, Predictions, Tally
 
 
 def _answers(unique: list[object], inverse: np.ndarray) -> Predictions:

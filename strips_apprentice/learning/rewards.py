@@ -41,7 +41,7 @@ import math
 import numpy as np
 
 from strips_apprentice.errors import ProtocolError
-from strips_apprentice.learning.protocol import Predictions, Tally
+from strips_apprentice.learning.interface import Predictions, Tally
 
 
 def ridge_for(epsilon: float, tau: float, w_bound: float) -> float:

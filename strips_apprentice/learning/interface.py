@@ -1,4 +1,4 @@
-"""The one protocol of model learners: ``predict`` a value or "don't know", ``observe`` a label.
+"""The one interface of model learners: ``predict`` a value or "don't know", ``observe`` a label.
 
 "Don't know" is the paper's bottom symbol (Definition 1). It has one encoding per shape: a
 vectorised prediction is a :class:`Predictions` (values and a ``known`` mask: an entry whose

@@ -1,4 +1,4 @@
-"""The learners' one protocol: the ``DONT_KNOW`` sentinel (the paper's bottom symbol) and the
+"""The learners' one interface: the ``DONT_KNOW`` sentinel (the paper's bottom symbol) and the
 K / M / P tallies (Definitions 1, 2 and 5)."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from strips_apprentice.learning import DONT_KNOW, KWIKConjunction, MBPConjunction, Tally
-from strips_apprentice.learning.protocol import _DontKnow
+from strips_apprentice.learning.interface import _DontKnow
 
 
 def test_dont_know_is_one_object() -> None:
