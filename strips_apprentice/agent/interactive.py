@@ -197,7 +197,6 @@ class EpisodeSummary:
     goal_probability: float
     unknown_probability: float
     demonstrated: bool
-    demonstration_steps: int
     return_: float
     steps: int
     reached_goal: bool
@@ -265,14 +264,13 @@ class TeachingSession:
                                   "[y]es / [n]o / [q]uit: ")
         if answer == QUIT:
             return False
-        demo_steps = 0
         if answer == YES:
-            demo_steps = self._demonstrate()
+            self._demonstrate()
         ret, steps, goal = self._student_episode()
         total = self.agent.counts.total
         self.summary.episodes.append(EpisodeSummary(
             episode, view.expected_return, view.goal_probability, view.unknown_probability,
-            answer == YES, demo_steps, ret, steps, goal, total.dont_knows, total.mistakes,
+            answer == YES, ret, steps, goal, total.dont_knows, total.mistakes,
             total.pessimistic))
         return True
 
