@@ -1,7 +1,17 @@
 """The apprenticeship protocol: the learning task, the mixed model, agents, teachers."""
 
-from strips_apprentice.agent.agents import AGENTS, Agent, AgentSettings
+from strips_apprentice.agent.agents import AGENTS, PRECONDITION_LEARNERS, Agent, AgentSettings
 from strips_apprentice.agent.environment import DEFAULT_HIDDEN, HIDDEN, LearningEnvironment
+from strips_apprentice.agent.export import export_text
+from strips_apprentice.agent.interactive import PERSON, TeachingSession
+from strips_apprentice.agent.learning_run import (
+    ACCURACIES,
+    LearningRun,
+    agent_settings,
+    learning_environment,
+    learning_run,
+    run_teacher,
+)
 from strips_apprentice.agent.protocols import (
     PROTOCOLS,
     EpisodeRecord,
@@ -13,9 +23,12 @@ from strips_apprentice.agent.protocols import (
     settings_warnings,
 )
 from strips_apprentice.agent.teachers import Teacher
+from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_teacher
 from strips_apprentice.model import Rule, TeacherSpec
 
-__all__ = ["AGENTS", "DEFAULT_HIDDEN", "HIDDEN", "PROTOCOLS", "Agent", "AgentSettings",
-           "EpisodeRecord", "LearningEnvironment", "ProtocolSettings", "Rule", "Teacher",
-           "TeacherSpec", "give_trace", "policy_value", "run", "run_episode",
-           "settings_warnings"]
+__all__ = ["ACCURACIES", "AGENTS", "DEFAULT_HIDDEN", "HIDDEN", "PERSON", "PRECONDITION_LEARNERS",
+           "PROTOCOLS", "Agent", "AgentSettings", "EpisodeRecord", "LearningEnvironment",
+           "LearningRun", "ProtocolSettings", "ReplayTeacher", "Rule", "Teacher", "TeacherSpec",
+           "TeachingSession", "TraceRecorder", "agent_settings", "export_text", "give_trace",
+           "learning_environment", "learning_run", "make_teacher", "policy_value", "run",
+           "run_episode", "run_teacher", "settings_warnings"]

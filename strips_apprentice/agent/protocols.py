@@ -32,6 +32,9 @@ from strips_apprentice.errors import ProtocolError
 from strips_apprentice.planning import evaluate_policy
 
 PROTOCOLS = ("value", "no-communication", "observation", "autonomous")
+MINIMUM_K = {"observation": 4.0}
+"""The least accuracy factor k of a protocol (2 for the others): the observation protocol's
+bound holds for k >= 4 (Remark 1, section 5); it is also the protocol's default k."""
 MAX_EPISODE_STEPS = 1000  # cut of an infinite-horizon episode
 
 
@@ -69,11 +72,12 @@ class EpisodeRecord:
 class ProtocolSettings:
     """The protocol and its tolerance. ``epsilon`` None means ``EPSILON_FRACTION`` (10%) of the
     problem's value range V_max - V_min (:mod:`strips_apprentice.agent.bounds`), fixed by
-    :meth:`resolved` when a run starts."""
+    :meth:`resolved` when a run starts. ``k`` None means the protocol's least k
+    (:data:`MINIMUM_K`: 4 for the observation protocol, section 5; else 2)."""
 
     protocol: str = "value"
     epsilon: float | None = None
-    k: float = 2.0
+    k: float = None  # type: ignore[assignment]  # None: the protocol's least k, made a number
     observe_episodes: int = 5
 
     def __post_init__(self) -> None:
@@ -82,7 +86,9 @@ class ProtocolSettings:
                                 f"(one of {', '.join(PROTOCOLS)})")
         if self.epsilon is not None and self.epsilon <= 0:
             raise ProtocolError(f"epsilon must be positive, not {self.epsilon}")
-        minimum = 4 if self.protocol == "observation" else 2
+        minimum = MINIMUM_K.get(self.protocol, 2.0)
+        if self.k is None:  # frozen: the default set once, here
+            object.__setattr__(self, "k", minimum)
         if self.k < minimum:
             raise ProtocolError(f"the {self.protocol} protocol needs k >= {minimum}, "
                                 f"not {self.k}")

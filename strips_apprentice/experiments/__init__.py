@@ -26,8 +26,10 @@ from strips_apprentice.experiments.spec import (
     study_files,
 )
 from strips_apprentice.experiments.store import DATABASE, EPISODE_COLUMNS, ResultStore
+from strips_apprentice.experiments.summary import format_summary, summarize
 
 __all__ = ["CASES", "DATABASE", "EPISODE_COLUMNS", "AgentSpec", "Experiment", "ResultStore",
-           "RunSummary", "TrialKey", "dask_executor", "load_experiment", "parse_experiment",
-           "process_pool", "run_experiments", "run_trial", "shipped_experiments",
-           "shipped_studies", "study_files", "theorem_case", "theorem_violations"]
+           "RunSummary", "TrialKey", "dask_executor", "format_summary", "load_experiment",
+           "parse_experiment", "process_pool", "run_experiments", "run_trial",
+           "shipped_experiments", "shipped_studies", "study_files", "summarize", "theorem_case",
+           "theorem_violations"]

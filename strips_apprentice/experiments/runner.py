@@ -32,16 +32,17 @@ from strips_apprentice.agent import (
     EpisodeRecord,
     LearningEnvironment,
     Teacher,
+    learning_environment,
     run,
+    run_teacher,
 )
 from strips_apprentice.errors import ExperimentError
 from strips_apprentice.experiments.cases import theorem_case
 from strips_apprentice.experiments.spec import Experiment, TrialKey
 from strips_apprentice.experiments.store import ResultStore
 from strips_apprentice.grounding.budget import DEFAULT_SHARE, default_max_memory
-from strips_apprentice.language import load, load_teacher
+from strips_apprentice.language import load
 from strips_apprentice.progress import progress_bar
-from strips_apprentice.solving import planning_settings
 
 _WORLDS: OrderedDict[tuple[Any, ...], tuple[LearningEnvironment, Teacher | None]] = \
     OrderedDict()
@@ -59,14 +60,12 @@ def _world(experiment: Experiment, problem_id: str
         _WORLDS.move_to_end(key)
         return _WORLDS[key]
     loaded = load(experiment.domain, experiment.problem(problem_id))
-    assert loaded.problem is not None  # checked when the file was loaded
-    gamma, horizon = planning_settings(loaded.problem, experiment.gamma, experiment.horizon)
     extra: dict[str, Any] = dict(experiment.environment)
     extra.setdefault("max_memory", worker_memory_budget())
     if experiment.hidden is not None:
         extra["hidden"] = experiment.hidden
-    env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon, **extra)
-    teacher = None if autonomous else Teacher(env, load_teacher(experiment.teacher, loaded))
+    env = learning_environment(loaded, experiment.gamma, experiment.horizon, **extra)
+    teacher = run_teacher(env, loaded, experiment.protocol_settings(), experiment.teacher)
     _WORLDS[key] = (env, teacher)
     while len(_WORLDS) > _WORLDS_KEPT:
         _WORLDS.popitem(last=False)

@@ -1,6 +1,7 @@
 """The language: grammar (compiled once), parse tree -> model, semantic checks, writer."""
 
 from strips_apprentice.language.loader import (
+    STDIN,
     Loaded,
     load,
     load_domain,
@@ -9,7 +10,10 @@ from strips_apprentice.language.loader import (
     load_teacher,
     parse_text,
 )
-from strips_apprentice.language.writer import write_domain, write_problem
+from strips_apprentice.language.source import shorten
+from strips_apprentice.language.transformer import DEFAULT_MAX_FILE_SIZE, max_file_size
+from strips_apprentice.language.writer import write_condition, write_domain, write_problem
 
-__all__ = ["Loaded", "load", "load_domain", "load_each", "load_problem", "load_teacher",
-           "parse_text", "write_domain", "write_problem"]
+__all__ = ["DEFAULT_MAX_FILE_SIZE", "STDIN", "Loaded", "load", "load_domain", "load_each",
+           "load_problem", "load_teacher", "max_file_size", "parse_text", "shorten",
+           "write_condition", "write_domain", "write_problem"]

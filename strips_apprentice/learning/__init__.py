@@ -1,5 +1,6 @@
 """Model learners behind one interface (predict / observe, with an explicit "don't know")."""
 
+from strips_apprentice.learning.interface import DONT_KNOW, Predictions, Tally
 from strips_apprentice.learning.outcomes import (
     GRANULARITIES,
     OUTCOME_LEARNERS,
@@ -14,7 +15,6 @@ from strips_apprentice.learning.preconditions import (
     MBPConjunction,
     PreconditionLearner,
 )
-from strips_apprentice.learning.interface import DONT_KNOW, Predictions, Tally
 from strips_apprentice.learning.rewards import (
     REWARD_LEARNERS,
     KWIKLinearRegression,

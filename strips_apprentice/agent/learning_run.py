@@ -1,0 +1,97 @@
+"""A learning run set up once: from loaded files and settings to the learning environment, the
+teacher, the agent's settings and the protocol. The command line's ``learn`` and ``teach`` and
+the experiment runner build their runs here."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Any
+
+from strips_apprentice.agent.agents import AGENTS, Agent, AgentSettings
+from strips_apprentice.agent.environment import DEFAULT_HIDDEN, LearningEnvironment
+from strips_apprentice.agent.protocols import ProtocolSettings
+from strips_apprentice.agent.teachers import Teacher
+from strips_apprentice.agent.traces import make_teacher
+from strips_apprentice.errors import ProtocolError
+from strips_apprentice.language import Loaded, load_teacher
+from strips_apprentice.solving import planning_settings
+
+ACCURACIES = ("practical", "theory")
+
+
+def learning_environment(loaded: Loaded, gamma: float | None = None,
+                         horizon: float | None = None, *,
+                         hidden: tuple[str, ...] = DEFAULT_HIDDEN, factored: bool = False,
+                         **options: Any) -> LearningEnvironment:
+    """The learning environment of a loaded problem; gamma and horizon None take the problem's
+    (:func:`~strips_apprentice.solving.planning_settings`); ``options`` go to
+    :class:`LearningEnvironment` (max_states, rmax, max_memory)."""
+    problem = loaded.require_problem()
+    gamma, horizon = planning_settings(problem, gamma, horizon)
+    return LearningEnvironment(loaded.domain, problem, gamma, horizon, hidden,
+                               factored=factored, **options)
+
+
+def run_teacher(env: LearningEnvironment, loaded: Loaded, protocol: ProtocolSettings,
+                teacher: str | None = None) -> Teacher | None:
+    """The teacher of a run (a file, a name beside the domain, the domain's only teacher when
+    None, or a recording to replay); None for the autonomous protocol."""
+    if protocol.protocol == "autonomous":
+        return None
+    return make_teacher(env, load_teacher(teacher, loaded))
+
+
+def agent_settings(agent: str, env: LearningEnvironment, protocol: ProtocolSettings,
+                   accuracy: str = "practical", **overrides: Any) -> AgentSettings:
+    """The preset ``agent`` with ``overrides``; ``accuracy`` "theory" replaces epsilon_T and m
+    by section 3.2's, from the resolved epsilon, delta, gamma (< 1), k and V_max."""
+    if accuracy not in ACCURACIES:
+        raise ProtocolError(f"unknown accuracy '{accuracy}' (one of {', '.join(ACCURACIES)})")
+    settings = AgentSettings.preset(
+        agent, **{name: value for name, value in overrides.items() if value is not None})
+    if accuracy == "theory":
+        if not 0 < env.gamma < 1:
+            raise ProtocolError("the theory accuracy needs a discount below 1")
+        v_max = max(abs(env.bounds.v_max), abs(env.bounds.v_min))
+        theory = AgentSettings.theory(protocol.resolved(env.bounds).tolerance, settings.delta,
+                                      env.gamma, protocol.k, v_max, env.max_outcomes)
+        settings = replace(settings, epsilon_t=theory["epsilon_t"],
+                           samples=int(theory["samples"]))
+    return settings
+
+
+def factored(agent: str, granularity: str | None = None) -> bool:
+    """Whether the agent's granularity (given, or the preset's own) needs a factored
+    environment."""
+    return (granularity or AGENTS[agent].get("granularity", "schema")) == "factored"
+
+
+@dataclass(frozen=True)
+class LearningRun:
+    """What a run needs before its first episode: ``protocol`` is resolved (epsilon a number)."""
+
+    env: LearningEnvironment
+    settings: AgentSettings
+    protocol: ProtocolSettings
+    teacher: Teacher | None
+
+    def agent(self) -> Agent:
+        return Agent(self.env, self.settings)
+
+
+def learning_run(loaded: Loaded, agent: str = "kwik-mbp",
+                 protocol: ProtocolSettings | None = None, *, teacher: str | None = None,
+                 gamma: float | None = None, horizon: float | None = None,
+                 hidden: tuple[str, ...] = DEFAULT_HIDDEN, accuracy: str = "practical",
+                 environment: Mapping[str, Any] | None = None,
+                 **overrides: Any) -> LearningRun:
+    """A run of ``agent`` on a loaded problem: ``environment`` goes to
+    :func:`learning_environment`, ``overrides`` (None values ignored) to the agent's settings."""
+    protocol = protocol or ProtocolSettings()
+    env = learning_environment(loaded, gamma, horizon, hidden=hidden,
+                               factored=factored(agent, overrides.get("granularity")),
+                               **(environment or {}))
+    protocol = protocol.resolved(env.bounds)
+    settings = agent_settings(agent, env, protocol, accuracy, **overrides)
+    return LearningRun(env, settings, protocol, run_teacher(env, loaded, protocol, teacher))
