@@ -4,13 +4,14 @@ the experiment runner build their runs here."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
 from strips_apprentice.agent.agents import AGENTS, Agent, AgentSettings
 from strips_apprentice.agent.environment import DEFAULT_HIDDEN, LearningEnvironment
-from strips_apprentice.agent.protocols import ProtocolSettings
+from strips_apprentice.agent.protocols import EpisodeRecord, ProtocolSettings
 from strips_apprentice.agent.teachers import Teacher
 from strips_apprentice.agent.traces import make_teacher
 from strips_apprentice.errors import ProtocolError
@@ -75,9 +76,39 @@ class LearningRun:
     settings: AgentSettings
     protocol: ProtocolSettings
     teacher: Teacher | None
+    name: str = "kwik-mbp"
+    """The agent's preset."""
 
     def agent(self) -> Agent:
         return Agent(self.env, self.settings)
+
+    def to_json(self, agent: Agent, records: Sequence[EpisodeRecord], *, seed: int,
+                episodes: int, teacher_value: float | None,
+                warnings: Sequence[str]) -> dict[str, Any]:
+        """The report of a finished run (``learn --format json``): its settings, V_T(s0), the
+        warnings and every episode's record."""
+        env, settings, protocol, bounds = self.env, self.settings, self.protocol, self.env.bounds
+        return {
+            "domain": env.domain.name, "problem": env.problem.name,
+            "settings": {"agent": self.name, "preconditions": settings.preconditions,
+                         "outcomes": settings.outcomes, "granularity": settings.granularity,
+                         "rewards": settings.rewards,
+                         "hidden": list(env.hidden), "protocol": protocol.protocol,
+                         "teacher": self.teacher.spec.name if self.teacher else None,
+                         "epsilon": protocol.epsilon, "k": protocol.k, "samples": agent.samples,
+                         "trace_threshold": protocol.trace_threshold(teacher_value),
+                         "bound": {"v_max": bounds.v_max, "v_min": bounds.v_min,
+                                   "trap_entry": bounds.trap_entry,
+                                   "trap_reward": bounds.trap_reward, "source": bounds.source},
+                         "epsilon_t": settings.epsilon_t, "delta": settings.delta,
+                         "gamma": env.gamma,
+                         "horizon": None if math.isinf(env.horizon) else int(env.horizon),
+                         "seed": seed, "episodes": episodes},
+            "teacher_value": teacher_value,
+            "warnings": list(warnings),
+            "replans": agent.counts.replans,
+            "episodes": [r.as_json() for r in records],
+        }
 
 
 def learning_run(loaded: Loaded, agent: str = "kwik-mbp",
@@ -94,4 +125,5 @@ def learning_run(loaded: Loaded, agent: str = "kwik-mbp",
                                **(environment or {}))
     protocol = protocol.resolved(env.bounds)
     settings = agent_settings(agent, env, protocol, accuracy, **overrides)
-    return LearningRun(env, settings, protocol, run_teacher(env, loaded, protocol, teacher))
+    return LearningRun(env, settings, protocol, run_teacher(env, loaded, protocol, teacher),
+                       agent)

@@ -1,0 +1,311 @@
+"""``solve``: ground a problem and plan, printing the plan's value, first action and a run."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from strips_apprentice.cli.options import (
+    add_discounting,
+    add_limits,
+    add_output,
+    count,
+    format_horizon,
+    positive,
+    seed_type,
+)
+from strips_apprentice.files import write_atomically
+from strips_apprentice.grounding import MAX_GROUND_ACTIONS
+from strips_apprentice.language import load
+from strips_apprentice.model import FALSE
+from strips_apprentice.planning import (
+    DEAD_END_RULES,
+    DEFAULT_PENALTY,
+    FOND_PLANNERS,
+    HEURISTICS,
+    DeadEnds,
+)
+from strips_apprentice.progress import Phases
+from strips_apprentice.solving import (
+    AUTO_MAX_STATES,
+    DEFAULT_EPSILON,
+    PLANNERS,
+    SolveReport,
+    solve_problem,
+)
+
+
+def add_solve(commands: Any) -> None:
+    solve = commands.add_parser(
+        "solve", help="ground a problem and solve it exactly",
+        description="Ground DOMAIN/PROBLEM, build the reachable MDP and solve it exactly.")
+    solve.add_argument("domain", metavar="DOMAIN",
+                       help="domain file, or the name of a shipped domain; a file holding both "
+                            "a domain and a problem needs no PROBLEM")
+    solve.add_argument("problem", metavar="PROBLEM", nargs="?",
+                       help="problem file, or the name of a problem in the domain's folder")
+    add_discounting(solve)
+    solve.add_argument("--epsilon", type=positive(float), default=DEFAULT_EPSILON,
+                       help="value-iteration accuracy: the greedy policy is epsilon-optimal "
+                            f"(default {DEFAULT_EPSILON:g})")
+    solve.add_argument("--simulate", type=positive(int), metavar="N",
+                       help="also run N simulated episodes and report their returns")
+    solve.add_argument("--seed", type=seed_type,
+                       help="seed of the simulated runs and of LRTDP's trials (default 0)")
+    add_limits(solve)
+    solve.add_argument("--max-actions", type=positive(int), default=MAX_GROUND_ACTIONS,
+                       metavar="N", help="refuse, before grounding, a problem with more ground "
+                                         f"actions (default {MAX_GROUND_ACTIONS:,})")
+    add_output(solve)
+    solve.add_argument("--export-graph", type=Path, metavar="FILE",
+                       help="also write the reachable state graph as GraphML (networkx)")
+    # planners and stochastic shortest paths (gamma 1, horizon inf)
+    solve.add_argument("--planner", choices=(*PLANNERS, *FOND_PLANNERS), default="auto",
+                       help="vi: enumerate the reachable MDP and solve it exactly; lao (ILAO*) "
+                            "or lrtdp: heuristic search from s0 over lazily grounded states; "
+                            f"auto (default): vi up to {AUTO_MAX_STATES:,} reachable states, "
+                            "else lao; strong-cyclic: FOND, a policy that reaches the goal "
+                            "whatever branch each oneof takes (rewards ignored)")
+    solve.add_argument("--heuristic", choices=HEURISTICS, default="hmax",
+                       help="admissible heuristic of lao/lrtdp: hmax (h_max of the all-outcomes "
+                            "determinization, default) or blind (no distance information)")
+    solve.add_argument("--dead-ends", choices=tuple(DEAD_END_RULES), default="penalty",
+                       help="SSP dead-end rule (gamma 1, horizon inf): penalty (give up at cost "
+                            "D, default) or maxprob (goal probability first, then reward; vi "
+                            "only)")
+    solve.add_argument("--dead-end-penalty", type=positive(float), default=DEFAULT_PENALTY,
+                       metavar="D", help=f"the penalty D (default {DEFAULT_PENALTY:g})")
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    if args.planner in FOND_PLANNERS:
+        return _solve_fond(args)
+    text = args.format == "text"
+    with Phases() as phases:
+        phases.phase("parsing")
+        loaded = load(args.domain, args.problem)
+        problem = loaded.require_problem()
+        if text:  # at once: the phases after it may take long
+            path = loaded.problem_source.path if loaded.problem_source else "?"
+            phases.write(f"domain {loaded.domain.name}, problem {problem.name} ({path})")
+        report = solve_problem(loaded, gamma=args.gamma, horizon=args.horizon,
+                               epsilon=args.epsilon, max_states=args.max_states,
+                               max_actions=args.max_actions,
+                               planner=args.planner, heuristic=args.heuristic,
+                               dead_ends=DeadEnds(args.dead_ends, args.dead_end_penalty),
+                               seed=args.seed or 0, max_memory=args.max_memory,
+                               progress=phases)
+        if args.export_graph is not None:
+            phases.phase("writing the graph")
+            import networkx as nx  # only here: networkx takes a tenth of a second to import
+
+            from strips_apprentice.grounding.graph import state_graph
+            graph = state_graph(report.ground_mdp)
+            write_atomically(args.export_graph, "\n".join(nx.generate_graphml(graph)) + "\n")
+        if args.simulate:
+            phases.phase("simulating")
+        rng = np.random.default_rng(args.seed or 0)
+        rollouts = report.simulate(args.simulate, rng) if args.simulate else None
+    for note in _unused_solve_options(args, report):
+        print(f"warning: {note}", file=sys.stderr)
+    if not text:
+        print(json.dumps(_solve_json(report, rollouts), indent=2))
+        return 0
+    _print_solve(report, rollouts, args.seed)
+    return 0
+
+
+def _unused_solve_options(args: argparse.Namespace, report: SolveReport) -> list[str]:
+    """Options given that the solve did not use (they would otherwise be silently ignored)."""
+    notes = []
+    if not report.ssp and (args.dead_ends != "penalty" or args.dead_end_penalty != DEFAULT_PENALTY):
+        notes.append("--dead-ends and --dead-end-penalty apply to stochastic shortest paths only "
+                     "(gamma 1, horizon inf): not used")
+    if report.planner == "vi" and args.heuristic != "hmax":
+        notes.append("--heuristic guides lao and lrtdp only: not used by vi")
+    return notes
+
+
+# ---------------------------------------------------------------------- --planner strong-cyclic
+_FOND_ANSWERS = {
+    "goal": "s0 is a goal state",
+    "strong": "strong solution: the goal in at most {steps} steps whatever the branches",
+    "strong-cyclic": "strong-cyclic solution: the goal is reached whatever the branches, as long "
+                     "as no branch is starved forever (no bound on the steps)",
+    "none": "no strong-cyclic solution: whatever the policy, some branches lead to a dead end",
+}
+
+
+def _solve_fond(args: argparse.Namespace) -> int:
+    import time
+
+    from strips_apprentice.grounding import ground, reachable_mdp
+    from strips_apprentice.planning import UNSOLVED, simulate, strong_cyclic_plan
+
+    start = time.perf_counter()
+    loaded = load(args.domain, args.problem)
+    problem = loaded.require_problem()
+    g = reachable_mdp(ground(loaded.domain, problem, max_actions=args.max_actions),
+                      max_states=args.max_states)
+    mdp = g.mdp
+    plan = strong_cyclic_plan(mdp)
+    s0 = mdp.initial_state
+    kind = plan.kind(s0)
+    steps = int(plan.worst_case_steps[s0]) if plan.worst_case_steps[s0] != UNSOLVED else None
+    row = int(plan.policy[s0])
+    first = None if row < 0 else mdp.action_names[mdp.row_action[row]]
+    seconds = time.perf_counter() - start
+    rollouts = None
+    if args.simulate and kind != "none":
+        # the branches drawn with the probabilities the loader gives them (1/n for oneof)
+        rollouts = simulate(mdp, plan.policy, np.random.default_rng(args.seed or 0),
+                            episodes=args.simulate)
+    counts = {"strong_cyclic_states": int(plan.strong_cyclic.sum()),
+              "strong_states": int((plan.worst_case_steps != UNSOLVED).sum())}
+    if args.format == "json":
+        out: dict[str, Any] = {
+            "domain": loaded.domain.name, "problem": problem.name, "planner": args.planner,
+            "states": mdp.n_states, "ground_actions": len(g.task.actions),
+            "state_action_pairs": mdp.n_rows, "transitions": mdp.n_entries,
+            "solution": kind, "worst_case_steps": steps, **counts,
+            "iterations": plan.iterations, "first_action": first, "seconds": seconds}
+        if rollouts is not None:
+            out.update(episodes=len(rollouts.returns), goal_rate=rollouts.goal_rate,
+                       mean_steps=float(np.mean(rollouts.steps)))
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"domain {loaded.domain.name}, problem {problem.name}")
+    print(f"reachability: {mdp.n_states:,} states, {mdp.n_rows:,} state-action pairs, "
+          f"{mdp.n_entries:,} transitions")
+    print(f"planning:     strong-cyclic (FOND: every branch of an action may happen; rewards, "
+          f"gamma and horizon ignored): {plan.iterations} rounds ({seconds:.2f} s in all)")
+    print(f"states:       {counts['strong_cyclic_states']:,} with a strong-cyclic solution, "
+          f"{counts['strong_states']:,} of them strong (goals included)")
+    print(_FOND_ANSWERS[kind].format(steps=steps))
+    print(f"first action: {first or 'none'}")
+    if rollouts is not None:
+        print(f"{len(rollouts.returns)} simulated episodes (branches drawn 1/n): goal rate "
+              f"{rollouts.goal_rate:.3f}, mean steps {np.mean(rollouts.steps):.3g}")
+    return 0
+
+
+def _solve_json(report: SolveReport, rollouts: Any) -> dict[str, Any]:
+    g = report.ground_mdp
+    out: dict[str, Any] = {
+        "domain": report.loaded.domain.name,
+        "problem": report.loaded.problem.name if report.loaded.problem else None,
+        "gamma": report.gamma,
+        "horizon": None if math.isinf(report.horizon) else int(report.horizon),
+        "states": g.mdp.n_states,
+        "ground_actions": len(g.task.actions),
+        "state_action_pairs": g.mdp.n_rows,
+        "transitions": g.mdp.n_entries,
+        "iterations": report.solution.iterations,
+        "residual": report.solution.residual,
+        "value": report.value,
+        "first_action": report.first_action,
+        "seconds": report.seconds["total"],
+        "timings": report.seconds,
+        "planner": report.planner,
+    }
+    out.update(_planner_json(report))
+    if rollouts is not None:
+        out.update(episodes=len(rollouts.returns), mean_return=rollouts.mean_return,
+                   return_std=rollouts.return_std, goal_rate=rollouts.goal_rate)
+    return out
+
+
+def _planner_json(report: SolveReport) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if report.solution.dead_ends is not None:
+        out["dead_ends"] = report.solution.dead_ends.rule
+        out["dead_end_penalty"] = (report.solution.dead_ends.penalty
+                                   if report.solution.dead_ends.rule == "penalty" else None)
+    if report.goal_probability is not None:
+        out["goal_probability"] = report.goal_probability
+    if report.search is not None:
+        st = report.search
+        out.update(heuristic=st.heuristic, states_expanded=st.states_expanded,
+                   states_generated=st.states_generated, nodes=st.nodes,
+                   threshold=st.threshold)
+    return out
+
+
+def _print_planner(report: SolveReport) -> None:
+    s, t, st = report.solution, report.seconds, report.search
+    names = {"vi": "value iteration" if math.isinf(report.horizon) else "backward induction",
+             "lao": "ILAO*", "lrtdp": "LRTDP"}
+    criterion = (f"gamma {report.gamma:g}, horizon {format_horizon(report.horizon)}"
+                 + (" (stochastic shortest path)" if report.ssp else ""))
+    if st is None:
+        print(f"planning:     {names['vi']}, {criterion}: {_sweeps(report)} "
+              f"({t['planning']:.2f} s)")
+    else:
+        print(f"planning:     {names[report.planner]} ({st.heuristic}), {criterion}: "
+              f"{st.iterations} iterations, {st.backups:,} backups, residual "
+              f"{st.residual:.3g} <= {st.threshold:.3g} ({t['search']:.2f} s)")
+    if st is not None and st.bounds is not None:  # the goal-probability search: certified
+        print(f"certified:    the policy's P(goal) >= {report.goal_probability:.6g}, within "
+              f"{st.threshold:.3g} of the bound {st.bounds[1]:.6g} on any policy's value")
+        return
+    if s.dead_ends is not None:
+        print(f"dead ends:    {s.dead_ends.describe()}")
+    if report.goal_probability is not None:
+        print(f"P(goal) = {report.goal_probability:.6g} (the maximum)")
+
+
+def _sweeps(report: SolveReport) -> str:
+    """What the exact planner's iterations mean."""
+    s = report.solution
+    if math.isinf(report.horizon):
+        return f"{count(s.iterations, 'iteration')}, residual {s.residual:.3g}"
+    horizon = int(report.horizon)
+    if s.iterations < horizon:  # backward induction stopped once the values repeated
+        return (f"{s.iterations} of {horizon} backups (converged: backup {s.iterations} "
+                f"changed no value, so the other {horizon - s.iterations} stages repeat it)")
+    return f"{count(s.iterations, 'backup')}, one per step of the horizon"
+
+
+def _print_solve(report: SolveReport, rollouts: Any, seed: int | None) -> None:
+    g, t = report.ground_mdp, report.seconds
+    loaded = report.loaded
+    rng = np.random.default_rng(seed or 0)
+    print(f"grounding:    {len(g.task.actions):,} ground actions, {len(g.task.atoms):,} fluent "
+          f"atoms ({t['parse'] + t['ground']:.2f} s)")
+    if report.search is None:
+        print(f"reachability: {g.mdp.n_states:,} states, {g.mdp.n_rows:,} state-action pairs, "
+              f"{g.mdp.n_entries:,} transitions, depth {g.depth} ({t['reachability']:.2f} s)")
+    else:
+        st = report.search
+        nodes = "" if st.nodes == st.states_generated else f", {st.nodes:,} (state, steps) nodes"
+        print(f"search:       {st.states_expanded:,} states expanded of {st.states_generated:,} "
+              f"generated{nodes}; {g.mdp.n_entries:,} transitions")
+    _print_planner(report)
+    bounds = report.search.bounds if report.search is not None else None
+    print(f"V*(s0) = {report.value:.6g}" if bounds is None else
+          f"V*(s0) >= {report.value:.6g} (and <= {bounds[1]:.6g})")
+    none = "none (horizon 0)" if report.horizon == 0 else "none (s0 is terminal)"
+    print(f"best first action: {report.first_action or none}")
+    run = report.simulate(1, rng, record=True)
+    has_goal = loaded.problem is not None and loaded.problem.goal != FALSE
+    reached = ("reached" if run.reached_goal[0] else "not reached") if has_goal else "none"
+    origin = f"--seed {seed}" if seed is not None else "seed 0, the default"
+    print(f"one simulated run ({origin}): return {run.returns[0]:.6g}, "
+          f"{run.steps[0]} steps, goal {reached}")
+    shown = run.trajectory[:30]
+    for i, step in enumerate(shown, 1):
+        print(f"  {i:3d}  {step.action:<40s} reward {step.reward:g}")
+    if len(run.trajectory) > len(shown):
+        print(f"  ... {len(run.trajectory) - len(shown)} more steps")
+    if rollouts is not None:
+        n = len(rollouts.returns)
+        print(f"{n} simulated episodes: mean return {rollouts.mean_return:.6g} "
+              f"(std {rollouts.return_std:.3g}, standard error "
+              f"{rollouts.return_std / math.sqrt(n):.3g})"
+              + (f", goal rate {rollouts.goal_rate:.3f}" if has_goal else ""))

@@ -1,0 +1,141 @@
+"""``teach``: be the teacher of a learning agent, every demonstration recorded."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import shutil
+import sys
+import textwrap
+from pathlib import Path
+from typing import Any
+
+from strips_apprentice.agent import (
+    DEFAULT_HIDDEN,
+    PERSON,
+    ProtocolSettings,
+    TeachingSession,
+    TraceRecorder,
+    learning_run,
+)
+from strips_apprentice.cli.options import (
+    UsageError,
+    add_discounting,
+    add_learner,
+    add_limits,
+    check_horizon,
+    count,
+    format_horizon,
+    number,
+    positive,
+    seed_type,
+)
+from strips_apprentice.language import STDIN, load, write_condition
+from strips_apprentice.model import FALSE
+
+
+def add_teach(commands: Any) -> None:
+    teach = commands.add_parser(
+        "teach", help="be the teacher: demonstrate to a learning agent, recorded",
+        description="Teach a learning agent yourself. Before each episode the student reports "
+                    "what it expects and what it does not know; you decide whether to "
+                    "demonstrate, picking actions from a numbered list. Every demonstration is "
+                    "recorded to a trace file as it happens (replay it with learn --teacher "
+                    "FILE). End of input, Ctrl-C and 'q' end the session, keeping the "
+                    "recording.")
+    teach.add_argument("domain", metavar="DOMAIN")
+    teach.add_argument("problem", metavar="PROBLEM", nargs="?")
+    add_learner(teach, rewards=False)
+    teach.add_argument("--samples", type=positive(int),
+                       help="m, samples per outcome parameter (default: Hoeffding's)")
+    teach.add_argument("--rmax", type=number)
+    add_discounting(teach)
+    add_limits(teach)
+    teach.add_argument("--episodes", type=positive(int),
+                       help="stop after N episodes (default: when you quit)")
+    teach.add_argument("--seed", type=seed_type, default=0)
+    teach.add_argument("--record", type=Path, metavar="FILE",
+                       help="trace file to write (default: PROBLEM.trace here, never "
+                            "overwriting one)")
+
+
+class _Terminal:
+    """The console of a ``teach`` session: stdout and line input (with line editing on a
+    terminal)."""
+
+    def __init__(self) -> None:
+        if sys.stdin.isatty():
+            import readline  # noqa: F401  (arrow keys and history for input())
+
+    def show(self, text: str) -> None:
+        if sys.stdout.isatty():  # wrap long lines under their indent
+            width = shutil.get_terminal_size().columns - 1
+            text = "\n".join(
+                line if len(line) <= width else textwrap.fill(
+                    line, width, subsequent_indent=" " * (len(line) - len(line.lstrip()) + 4))
+                for line in text.split("\n"))
+        print(text, flush=True)
+
+    def ask(self, prompt: str) -> str:
+        return input(prompt)
+
+
+def _free_path(name: str) -> Path:
+    path = Path(f"{name}.trace")
+    suffix = 2
+    while path.exists():
+        path = Path(f"{name}-{suffix}.trace")
+        suffix += 1
+    return path
+
+
+def _replay_command(args: argparse.Namespace, path: Path) -> str:
+    """The ``learn`` command that replays a ``teach`` session's recording with its settings."""
+    words = [f"{args.prog} learn", args.domain,
+             *([args.problem] if args.problem else []), "--agent", args.agent]
+    for option in ("preconditions", "outcomes", "samples", "rmax", "gamma", "horizon"):
+        if getattr(args, option) is not None:
+            words += [f"--{option}", str(getattr(args, option))]
+    if args.granularity is not None:
+        words += ["--granularity", args.granularity]
+    if args.hidden != DEFAULT_HIDDEN:
+        words += ["--hidden", ",".join(args.hidden)]
+    words += ["--teacher", str(path), "--seed", str(args.seed)]
+    return " ".join(shlex.quote(w) if i > 0 else w for i, w in enumerate(words))
+
+
+def cmd_teach(args: argparse.Namespace) -> int:
+    check_horizon(args)
+    if STDIN in (args.domain, args.problem):
+        raise UsageError("teach reads your answers from standard input: give DOMAIN and PROBLEM "
+                         "as files, not '-'")
+    loaded = load(args.domain, args.problem)
+    problem = loaded.require_problem()
+    setup = learning_run(
+        loaded, args.agent, ProtocolSettings("autonomous"), gamma=args.gamma,
+        horizon=args.horizon, hidden=args.hidden,
+        environment={"max_states": args.max_states, "rmax": args.rmax,
+                     "max_memory": args.max_memory},
+        preconditions=args.preconditions, outcomes=args.outcomes,
+        granularity=args.granularity, samples=args.samples)
+    env, agent, gamma, horizon = setup.env, setup.agent(), setup.env.gamma, setup.env.horizon
+    path = args.record if args.record is not None else _free_path(problem.name)
+    console = _Terminal()
+    console.show(f"domain {loaded.domain.name}, problem {problem.name}: "
+                 f"{len(env.states):,} states, {env.n_actions} ground actions; student "
+                 f"{args.agent} ({agent.settings.preconditions} preconditions, "
+                 f"{agent.settings.outcomes} probabilities, m = {agent.samples}); gamma "
+                 f"{gamma:g}, horizon {format_horizon(horizon)}")
+    console.show(f"goal: {write_condition(problem.goal) if problem.goal != FALSE else 'none'}")
+    console.show(f"recording to {path}")
+    with TraceRecorder(path, env, PERSON) as recorder:
+        summary = TeachingSession(agent, console, recorder, args.seed, args.episodes).run()
+    if summary.ended_by in ("interrupt", "end of input"):  # the cursor is after a prompt
+        console.show("")
+    console.show(f"Session over ({summary.ended_by}) after "
+                 f"{count(len(summary.episodes), 'episode')}: "
+                 f"{count(recorder.demonstrations, 'demonstration')} "
+                 f"({count(recorder.steps, 'step')}) recorded in {path}.")
+    if recorder.demonstrations:
+        console.show(f"Replay them: {_replay_command(args, path)}")
+    return 130 if summary.ended_by == "interrupt" else 0
