@@ -10,19 +10,10 @@ from pathlib import Path
 from typing import Any
 
 from strips_apprentice.cli.options import UsageError, positive
-from strips_apprentice.experiments import (
-    EPISODE_COLUMNS,
-    ResultStore,
-    dask_executor,
-    format_summary,
-    load_experiment,
-    process_pool,
-    run_experiments,
-    shipped_studies,
-    study_files,
-    summarize,
-)
 from strips_apprentice.files import write_atomically
+
+# strips_apprentice.experiments is imported in the commands, not here: it brings sqlite3,
+# tomllib and concurrent.futures, which the other commands' start-up does without
 
 
 def add_experiment(commands: Any) -> None:
@@ -65,6 +56,8 @@ def add_plot(commands: Any) -> None:
 
 
 def _experiment_files(names: list[str]) -> tuple[list[Path], str]:
+    from strips_apprentice.experiments import shipped_studies, study_files
+
     """Files, with shipped study names expanded; and the name of the run."""
     files: list[Path] = []
     label = ""
@@ -85,6 +78,16 @@ def _experiment_files(names: list[str]) -> tuple[list[Path], str]:
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
+    from strips_apprentice.experiments import (
+        ResultStore,
+        dask_executor,
+        format_summary,
+        load_experiment,
+        process_pool,
+        run_experiments,
+        summarize,
+    )
+
     if args.workers is not None and (args.dask_local or args.dask_scheduler):
         raise UsageError("--workers sets the local process pool: not with Dask "
                          "(--dask-local N sets its workers)")
@@ -129,6 +132,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
+    from strips_apprentice.experiments import ResultStore
+
     with ResultStore(args.out, create=False) as store:
         studies = {e["study"] for e in store.experiments()}
         name = args.study or (next(iter(studies)) if len(studies) == 1 else None) or "results"
@@ -142,6 +147,7 @@ def _export_and_plot(store: Any, csv_path: Path | None, figure: Path | None,
     import csv
     import io
 
+    from strips_apprentice.experiments import EPISODE_COLUMNS
     from strips_apprentice.experiments.plot import plot_results  # imports matplotlib
 
     if csv_path is not None:
