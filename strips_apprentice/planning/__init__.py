@@ -6,6 +6,14 @@ Floors, each importing only those below it: :mod:`.backup` (the Bellman kernel, 
 table of planners, heuristics and dead-end rules).
 """
 
+from strips_apprentice.planning.backup import DEFAULT_PENALTY, DeadEnds
+from strips_apprentice.planning.fond import UNSOLVED, strong_cyclic_plan
+from strips_apprentice.planning.planners import (
+    DEAD_END_RULES,
+    FOND_PLANNERS,
+    HEURISTICS,
+    PLANNERS,
+)
 from strips_apprentice.planning.simulation import Rollouts, Step, simulate
 from strips_apprentice.planning.solvers import (
     Solution,
@@ -18,6 +26,7 @@ from strips_apprentice.planning.solvers import (
     value_iteration,
 )
 
-__all__ = ["Rollouts", "Solution", "Step", "backward_induction", "bellman_backup",
-           "evaluate_policy", "greedy_policy", "simulate", "solve", "state_max",
-           "value_iteration"]
+__all__ = ["DEAD_END_RULES", "DEFAULT_PENALTY", "FOND_PLANNERS", "HEURISTICS", "PLANNERS",
+           "UNSOLVED", "DeadEnds", "Rollouts", "Solution", "Step", "backward_induction",
+           "bellman_backup", "evaluate_policy", "greedy_policy", "simulate", "solve",
+           "state_max", "strong_cyclic_plan", "value_iteration"]
