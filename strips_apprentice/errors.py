@@ -11,7 +11,6 @@ in a source file carry a :class:`~strips_apprentice.model.span.Span` and render 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 _WINDOW = 100  # characters of a long source line shown around the error
 
@@ -99,11 +98,3 @@ class LanguageWarning(UserWarning):
             return f"warning: {self.message}"
         return self.location.render("warning", self.message)
 
-
-def display_path(path: str | Path) -> str:
-    """The path as the user would recognise it: relative to the working directory when inside it."""
-    p = Path(path)
-    try:
-        return str(p.resolve().relative_to(Path.cwd().resolve()))
-    except (ValueError, OSError):
-        return str(p)

@@ -5,6 +5,9 @@ The text goes to a temporary file in the target's real folder, which then replac
 one step: nothing half-written is left behind, whatever stops the process. A symbolic link is
 written through (its target is replaced, the link stays); a new file gets the mode the umask
 gives (``0666 & ~umask``), an existing one keeps its own.
+
+Also :func:`display_path`: a path as messages show it (a value for messages, never one to
+open).
 """
 
 from __future__ import annotations
@@ -15,6 +18,15 @@ import tempfile
 from pathlib import Path
 
 from strips_apprentice.errors import InputFileError
+
+
+def display_path(path: str | Path) -> str:
+    """The path as the user would recognise it: relative to the working directory when inside it."""
+    p = Path(path)
+    try:
+        return str(p.resolve().relative_to(Path.cwd().resolve()))
+    except (ValueError, OSError):
+        return str(p)
 
 
 def _umask() -> int:

@@ -38,7 +38,8 @@ import numpy as np
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.agent.protocols import StepObserver
 from strips_apprentice.agent.teachers import Chooser, Stepper, Teacher
-from strips_apprentice.errors import InputFileError, ModelError, display_path
+from strips_apprentice.errors import InputFileError, ModelError
+from strips_apprentice.files import display_path
 from strips_apprentice.grounding.conditions import mask
 from strips_apprentice.grounding.reachability import StateIndex, state_keys
 from strips_apprentice.language.loader import load_recording

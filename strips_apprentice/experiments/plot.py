@@ -23,8 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from strips_apprentice.errors import ExperimentError, display_path
+from strips_apprentice.errors import ExperimentError
 from strips_apprentice.experiments.store import ResultStore
+from strips_apprentice.files import display_path
 
 COLOURS = {"kwik": "#d62728", "mbp": "#1f4fd6", "kwik-mbp": "#000000"}
 _OTHER_COLOURS = ("#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf")

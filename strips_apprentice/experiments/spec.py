@@ -67,8 +67,8 @@ from strips_apprentice.errors import (
     InputFileError,
     SourceLocation,
     StripsApprenticeError,
-    display_path,
 )
+from strips_apprentice.files import display_path
 from strips_apprentice.language import load, load_teacher
 from strips_apprentice.language.suggest import suggest
 from strips_apprentice.resources import domains_dir

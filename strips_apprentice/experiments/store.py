@@ -30,8 +30,9 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from strips_apprentice.errors import ExperimentError, display_path
+from strips_apprentice.errors import ExperimentError
 from strips_apprentice.experiments.spec import Experiment
+from strips_apprentice.files import display_path
 
 SCHEMA_VERSION = "1"
 DATABASE = "results.sqlite"

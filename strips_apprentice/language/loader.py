@@ -22,8 +22,8 @@ from strips_apprentice.errors import (
     ParseError,
     SourceLocation,
     StripsApprenticeError,
-    display_path,
 )
+from strips_apprentice.files import display_path
 from strips_apprentice.language.checker import check_domain, check_problem, check_teacher
 from strips_apprentice.language.grammar import parser
 from strips_apprentice.language.lowering import lower
