@@ -195,9 +195,6 @@ class StateIndex:
             grown[:self.count] = self._rows[:self.count]
             self._rows = grown
 
-    def all_rows(self) -> np.ndarray:
-        return self.rows
-
 
 def _table_size(n: int) -> int:
     """Slots for n rows: a power of two, at least twice n."""

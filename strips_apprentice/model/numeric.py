@@ -18,10 +18,6 @@ from strips_apprentice.model.span import Span
 REWARD_FLUENT = "reward"
 COST_FLUENT = "total-cost"
 
-ARITHMETIC = ("+", "-", "*", "/")
-COMPARISONS = ("<", "<=", "=", ">=", ">")
-ASSIGNMENTS = ("increase", "decrease", "assign", "scale-up", "scale-down")
-
 
 @dataclass(frozen=True, slots=True)
 class Number:
@@ -46,7 +42,7 @@ class FunctionTerm:
 
 @dataclass(frozen=True, slots=True)
 class Operation:
-    """``(op e1 e2 ...)`` with op in :data:`ARITHMETIC`; ``(- e)`` is a negation (one operand)."""
+    """``(op e1 e2 ...)`` with op one of ``+ - * /``; ``(- e)`` is a negation (one operand)."""
 
     op: str
     operands: tuple[Expression, ...]
