@@ -22,10 +22,10 @@ from strips_apprentice.agent import (
     LearningEnvironment,
     ProtocolSettings,
     Teacher,
-    run,
 )
 
-from .trace_rule import assert_trace_rule, traces
+from .conftest import learn
+from .trace_rule import traces
 
 SEEDS = range(20)
 VALUE = ProtocolSettings("value", epsilon=1.0, k=2)
@@ -37,15 +37,6 @@ def world(blocks_p4: tuple[LearningEnvironment, Teacher]
     return blocks_p4
 
 
-def learn(world: tuple[LearningEnvironment, Teacher], agent: str, episodes: int, seed: int
-          ) -> tuple[Agent, list[EpisodeRecord]]:
-    env, teacher = world
-    learner = Agent(env, AgentSettings.preset(agent))
-    records = run(learner, teacher, VALUE, episodes, np.random.default_rng(seed))
-    assert_trace_rule(records, VALUE, teacher.value())
-    return learner, records
-
-
 def first_near_teacher(records: list[EpisodeRecord], v_t: float) -> int | None:
     return next((r.episode for r in records if r.return_ >= v_t - VALUE.epsilon), None)
 
@@ -53,7 +44,7 @@ def first_near_teacher(records: list[EpisodeRecord], v_t: float) -> int | None:
 @pytest.fixture(scope="module")
 def kwik_mbp(world: tuple[LearningEnvironment, Teacher]
              ) -> list[tuple[Agent, list[EpisodeRecord]]]:
-    return [learn(world, "kwik-mbp", 30, seed) for seed in SEEDS]
+    return [learn(*world, AgentSettings.preset("kwik-mbp"), VALUE, 30, seed) for seed in SEEDS]
 
 
 def test_the_teacher_and_the_optimum(world: tuple[LearningEnvironment, Teacher]) -> None:
@@ -94,7 +85,7 @@ def test_mbp_keeps_getting_traces(world: tuple[LearningEnvironment, Teacher],
     _, teacher = world
     mbp_counts, mbp_first = [], []
     for seed in SEEDS:
-        _, records = learn(world, "mbp", 30, seed)
+        _, records = learn(*world, AgentSettings.preset("mbp"), VALUE, 30, seed)
         episodes = traces(records)
         # from the first episode, and in nearly every episode until it settles
         assert episodes[0] == 1 and len(episodes) >= 0.8 * episodes[-1], episodes
@@ -115,7 +106,7 @@ def test_kwik_explores_far_longer_without_any_trace(
     v_t = teacher.value()
     kwik_first = []
     for seed in SEEDS:
-        _, records = learn(world, "kwik", 100, seed)
+        _, records = learn(*world, AgentSettings.preset("kwik"), VALUE, 100, seed)
         assert not traces(records)
         assert records[-1].pessimistic == 0  # KWIK's "don't know" is never pessimistic
         first = first_near_teacher(records, v_t)
@@ -132,4 +123,4 @@ def test_kwik_explores_far_longer_without_any_trace(
 @pytest.mark.slow
 def test_kwik_keeps_running_after_it_has_learned(world: tuple[LearningEnvironment,
                                                               Teacher]) -> None:
-    learn(world, "kwik", 250, 1)
+    learn(*world, AgentSettings.preset("kwik"), VALUE, 250, 1)

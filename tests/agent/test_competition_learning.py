@@ -51,6 +51,7 @@ from strips_apprentice.grounding import ground
 from strips_apprentice.language import load_teacher
 from strips_apprentice.solving import planning_settings
 
+from .conftest import learn
 from .trace_rule import assert_trace_rule, traces
 
 FIXTURES = Path(__file__).parent.parent / "fixtures"
@@ -84,13 +85,12 @@ def pddlgym(name: str, problem: str) -> World:
     return world(PDDLGYM / name / "domain.pddl", PDDLGYM / name / f"{problem}.pddl")
 
 
-def learn(w: World, agent: str, episodes: int, seed: int, theorem_2: bool = True
-          ) -> tuple[Agent, list[EpisodeRecord]]:
-    learner = Agent(w.env, AgentSettings.preset(agent))
-    records = run(learner, w.teacher, ProtocolSettings("value"), episodes,
-                  np.random.default_rng(seed))
-    assert_trace_rule(records, w.settings, w.v_t, theorem_2)  # P <= M, traces undervalued
-    return learner, records
+def learn_value(w: World, agent: str, episodes: int, seed: int, theorem_2: bool = True
+                ) -> tuple[Agent, list[EpisodeRecord]]:
+    """The value protocol with the defaults the `learn` command uses, checked against them
+    resolved."""
+    return learn(w.env, w.teacher, AgentSettings.preset(agent), ProtocolSettings("value"),
+                 episodes, seed, checked=w.settings, theorem_2=theorem_2)
 
 
 def assert_learned(w: World, agent: str, episodes: int, seeds: range, last: int = 20,
@@ -98,7 +98,7 @@ def assert_learned(w: World, agent: str, episodes: int, seeds: range, last: int 
     eps = w.settings.tolerance
     returns = []
     for seed in seeds:
-        learner, records = learn(w, agent, episodes, seed, theorem_2)
+        learner, records = learn_value(w, agent, episodes, seed, theorem_2)
         assert policy_value(learner) >= w.v_t - eps - 1e-9, (agent, seed)
         returns.extend(r.return_ for r in records[-last:])
         if agent == "kwik":
@@ -148,7 +148,7 @@ def test_an_agent_that_sees_nothing_apply_gets_a_trace() -> None:
     inapplicable; here that one applies, so it may learn by accident)."""
     w = pddlgym("river", "problem1")
     for agent in ("mbp", "kwik-mbp"):
-        _, records = learn(w, agent, 3, 0)
+        _, records = learn_value(w, agent, 3, 0)
         assert records[0].expected_utility == 0.0 and records[0].trace
     silent = ProtocolSettings("value", epsilon=2.0)
     notes = settings_warnings(w.env, silent, AgentSettings(), w.v_t)

@@ -23,11 +23,11 @@ from strips_apprentice.agent import (
     LearningEnvironment,
     ProtocolSettings,
     Teacher,
-    run,
 )
 from strips_apprentice.language import load_teacher
 
-from .trace_rule import assert_trace_rule, traces
+from .conftest import learn
+from .trace_rule import traces
 
 SEEDS = range(20)
 SAMPLES = 5  # MBP's m: small, so that its runs settle within the episodes tested
@@ -48,15 +48,12 @@ def grid(problem: str) -> tuple[LearningEnvironment, Teacher]:
     return env, Teacher(env, load_teacher(None, loaded))
 
 
-def learn(env: LearningEnvironment, teacher: Teacher, agent: str, episodes: int, seed: int,
-          settings: ProtocolSettings = VALUE) -> tuple[Agent, list[EpisodeRecord]]:
+def preset(agent: str) -> AgentSettings:
+    """The agent with this module's samples and (for MBP) epsilon_T, learning per state."""
     mbp = agent == "mbp"
-    learner = Agent(env, AgentSettings.preset(
-        agent, granularity="tabular", samples=SAMPLES if mbp else KWIK_SAMPLES,
-        epsilon_t=MBP_EPSILON_T if mbp else 0.2))
-    records = run(learner, teacher, settings, episodes, np.random.default_rng(seed))
-    assert_trace_rule(records, settings, teacher.value())
-    return learner, records
+    return AgentSettings.preset(agent, granularity="tabular",
+                                samples=SAMPLES if mbp else KWIK_SAMPLES,
+                                epsilon_t=MBP_EPSILON_T if mbp else 0.2)
 
 
 def test_the_grid_is_a_table_of_cells_and_four_moves() -> None:
@@ -73,7 +70,7 @@ def test_kwik_mbp_explores_the_grid_alone_to_near_optimal_returns() -> None:
     v_t = teacher.value()
     last: list[float] = []
     for seed in SEEDS:
-        _, records = learn(env, teacher, "kwik-mbp", 200, seed)
+        _, records = learn(env, teacher, preset("kwik-mbp"), VALUE, 200, seed)
         assert not traces(records), seed
         assert records[0].expected_utility >= v_t  # optimistic from the start
         last.extend(r.return_ for r in records[-20:])
@@ -89,7 +86,7 @@ def test_kwik_mbp_early_returns_are_exploration() -> None:
     first: list[float] = []
     last: list[float] = []
     for seed in SEEDS[:10]:
-        _, records = learn(env, teacher, "kwik-mbp", 200, seed)
+        _, records = learn(env, teacher, preset("kwik-mbp"), VALUE, 200, seed)
         assert not traces(records), seed
         first.append(records[0].return_)
         last.extend(r.return_ for r in records[-10:])
@@ -99,7 +96,7 @@ def test_kwik_mbp_early_returns_are_exploration() -> None:
 
 @pytest.fixture(scope="module")
 def mbp_runs() -> dict[str, list[tuple[Agent, list[EpisodeRecord]]]]:
-    return {problem: [learn(*grid(problem), "mbp", 200, seed) for seed in SEEDS]
+    return {problem: [learn(*grid(problem), preset("mbp"), VALUE, 200, seed) for seed in SEEDS]
             for problem in ("p3", "p4", "p5")}
 
 
@@ -133,6 +130,6 @@ def test_watching_returns_instead_gives_kwik_mbp_traces() -> None:
     no_communication = ProtocolSettings("no-communication", epsilon=1.0)
     counts = []
     for seed in SEEDS[:10]:
-        _, records = learn(env, teacher, "kwik-mbp", 30, seed, no_communication)
+        _, records = learn(env, teacher, preset("kwik-mbp"), no_communication, 30, seed)
         counts.append(len(traces(records)))
     assert min(counts) >= 5
