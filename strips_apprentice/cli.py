@@ -50,9 +50,9 @@ from strips_apprentice.grounding import DEFAULT_MAX_STATES
 from strips_apprentice.grounding.budget import DEFAULT_SHARE, parse_size
 from strips_apprentice.grounding.grounder import MAX_GROUND_ACTIONS
 from strips_apprentice.language import Loaded, load, load_each, load_teacher
+from strips_apprentice.language.file_size import DEFAULT_MAX_FILE_SIZE, max_file_size
 from strips_apprentice.language.loader import STDIN
 from strips_apprentice.language.source import shorten
-from strips_apprentice.language.transformer import DEFAULT_MAX_FILE_SIZE, max_file_size
 from strips_apprentice.language.writer import write_condition
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
 from strips_apprentice.model import FALSE

@@ -25,11 +25,12 @@ from strips_apprentice.errors import (
 )
 from strips_apprentice.files import display_path
 from strips_apprentice.language.checker import check_domain, check_problem, check_teacher
+from strips_apprentice.language.file_size import check_size
 from strips_apprentice.language.grammar import parser
 from strips_apprentice.language.lowering import lower
 from strips_apprentice.language.source import Source, shorten
 from strips_apprentice.language.suggest import suggest
-from strips_apprentice.language.transformer import build, check_size
+from strips_apprentice.language.transformer import build
 from strips_apprentice.model import Domain, Problem, Recording, Span, TeacherSpec
 from strips_apprentice.resources import shipped_domains
 

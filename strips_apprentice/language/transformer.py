@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import sys
 import warnings
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from contextvars import ContextVar
 from dataclasses import replace
 from fractions import Fraction
@@ -21,7 +20,8 @@ from typing import Any
 from lark import Token, Tree
 from lark.tree import Meta
 
-from strips_apprentice.errors import InputFileError, LanguageWarning, ModelError
+from strips_apprentice.errors import LanguageWarning, ModelError
+from strips_apprentice.language.file_size import check_size
 from strips_apprentice.language.grammar import parser
 from strips_apprentice.language.requirements import REQUIREMENTS
 from strips_apprentice.language.source import Source, shorten
@@ -67,8 +67,6 @@ from strips_apprentice.model import (
     TypedName,
     UniversalEffect,
 )
-
-MB = 1_000_000
 
 
 def token_span(token: Token) -> Span:
@@ -717,7 +715,6 @@ class ModelBuilder:
         return _Section("delete", tuple(children), meta_span(meta))
 
 
-
 # ---------------------------------------------------------------------- building while parsing
 class _Pending(Tree):
     """A reduced rule waiting to be built: lark gives a node its position (``meta``, from the
@@ -766,43 +763,12 @@ class _Reduce:
 _REDUCE = _Reduce()  # one instance: parser() is cached by its arguments
 
 
-DEFAULT_MAX_FILE_SIZE = 100 * MB
-"""The largest source parsed unless raised (``--max-file-size``, :func:`max_file_size`), in
-characters (bytes, for ASCII): parsing holds 15 to 50 bytes of memory per byte of input and takes
-3 to 8 CPU seconds per MB (``bench/bench_parse.py``), so 100 MB is up to 5 GB and 15 minutes."""
-
-_MAX_FILE_SIZE: ContextVar[int | None] = ContextVar("strips_apprentice_max_file_size",
-                                                    default=DEFAULT_MAX_FILE_SIZE)
-
-
-@contextmanager
-def max_file_size(limit: int | None) -> Iterator[None]:
-    """Parse sources up to ``limit`` characters inside the block (``None``: no limit)."""
-    if limit is not None and limit < 1:
-        raise ValueError(f"a file size limit is a positive number of bytes, not {limit}")
-    token = _MAX_FILE_SIZE.set(limit)
-    try:
-        yield
-    finally:
-        _MAX_FILE_SIZE.reset(token)
-
-
-def check_size(path: str, text: str) -> None:
-    """Refuse ``text`` above the size limit (:func:`max_file_size`), before any work on it."""
-    limit = _MAX_FILE_SIZE.get()
-    if limit is not None and len(text) > limit:
-        raise InputFileError(
-            f"{path}: {len(text) / MB:.1f} MB, above the limit of {limit / MB:g} MB for a file "
-            f"(parsing holds up to 50 bytes of memory per byte); raise it with "
-            f"--max-file-size, e.g. --max-file-size {max(2 * limit, len(text) + MB) // MB}M, "
-            "or 0 for no limit")
-
-
 def build(source: Source, start: str) -> list[Any]:
     """The definitions of ``source`` (a list, as the ``*_file`` methods return), built while
     parsing from the start symbol ``start``. Raises lark's ``UnexpectedInput`` for a syntax
     error and :class:`ModelError` for what the methods refuse, whichever comes first, and
-    :class:`InputFileError` for a source above the size limit (:func:`max_file_size`)."""
+    :class:`InputFileError` for a source above the size limit
+    (:func:`~strips_apprentice.language.file_size.max_file_size`)."""
     check_size(source.path, source.text)
     token = _BUILDER.set(ModelBuilder(source))
     try:

@@ -129,7 +129,7 @@ def test_the_limit_can_be_lifted_and_a_bad_size_is_bad_usage(
 def test_the_library_limit_is_a_context(tmp_path: Path) -> None:
     from strips_apprentice.errors import InputFileError
     from strips_apprentice.language import parse_text
-    from strips_apprentice.language.transformer import max_file_size
+    from strips_apprentice.language.file_size import max_file_size
 
     text = atoms_domain(20_000)
     with max_file_size(10_000), pytest.raises(InputFileError, match="--max-file-size"):
