@@ -17,11 +17,12 @@ import pytest
 
 from strips_apprentice.errors import GroundingError, ModelError
 from strips_apprentice.grounding import GroundMDP, ground, reachable_mdp
-from strips_apprentice.language import Loaded, load, parse_text, write_domain, write_problem
-from strips_apprentice.model import Domain, Problem, RewardEffect
+from strips_apprentice.language import Loaded, load
+from strips_apprentice.model import RewardEffect
 from strips_apprentice.model.effects import walk_effect
 from strips_apprentice.planning import solve
 from tests.reference_planner import optimal_value
+from tests.round_trip import assert_round_trip
 
 FIXTURES = Path(__file__).parent / "fixtures"
 CORPUS = FIXTURES / "corpus"
@@ -203,10 +204,4 @@ def test_every_corpus_file_round_trips_through_the_writer(path: Path) -> None:
     """parse(write(parse(f))) == parse(f), the written text stable."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        parsed = parse_text(path.read_text(encoding="utf-8"), str(path))
-        text = "".join(write_domain(d) if isinstance(d, Domain) else write_problem(d)
-                       for d in parsed if isinstance(d, Domain | Problem))
-        again = parse_text(text, "<written>")
-    assert again == parsed
-    assert "".join(write_domain(d) if isinstance(d, Domain) else write_problem(d)
-                   for d in again if isinstance(d, Domain | Problem)) == text
+        assert_round_trip(path.read_text(encoding="utf-8"), str(path))

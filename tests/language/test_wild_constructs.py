@@ -23,6 +23,7 @@ from strips_apprentice.model import (
     RewardEffect,
 )
 from strips_apprentice.model.effects import walk_effect
+from tests.round_trip import assert_round_trip
 
 ROADS = """
 (define (domain roads)
@@ -143,13 +144,7 @@ def _quiet_load(path: Path) -> object:
 def test_round_trip_of_every_construct(name: str) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LanguageWarning)
-        parsed = parse_text(ALL[name])
-        text = "".join(write_domain(d) if isinstance(d, Domain) else write_problem(d)
-                       for d in parsed if isinstance(d, Domain | Problem))
-        again = parse_text(text, "<written>")
-    assert again == parsed
-    assert "".join(write_domain(d) if isinstance(d, Domain) else write_problem(d)
-                   for d in again if isinstance(d, Domain | Problem)) == text
+        assert_round_trip(ALL[name])
 
 
 @pytest.mark.parametrize("number, value", [("1e-05", 1e-05), (".5", 0.5), ("5.", 5.0),
