@@ -57,7 +57,7 @@ def lower_numeric(domain: Domain, problem: Problem, domain_source: Source,
     ``stacklevel`` as :func:`warnings.warn`'s, 1 being this function, for the warnings."""
     rewrite = _numeric_rewrite(domain, problem, domain_source)
     actions = tuple(rewrite.action(a) for a in domain.actions)
-    goal = rewrite.condition(problem.goal, {})
+    goal = rewrite.condition(problem.goal, {}, problem_source)
     rewrite.rewards.warn(domain, stacklevel + 1)
     statics, encoding = rewrite.statics, rewrite.encoding
     types = encoding.types if encoding else ()
@@ -113,17 +113,19 @@ class _NumericRewrite:
         scope: dict[str, TypeRef] = {p.name: p.type for p in action.parameters}
         guards = ActionGuards(set(scope))
         effect = self.effect(action.effect, scope, action, guards)
-        precondition = self.condition(action.precondition, scope)
+        precondition = self.condition(action.precondition, scope, self.source)
         if guards.conditions:
             precondition = And((precondition, *guards.conditions), action.precondition.span)
         return replace(action, precondition=precondition, effect=effect)
 
-    def comparison(self, cond: Comparison, scope: dict[str, TypeRef]) -> Condition:
+    def comparison(self, cond: Comparison, scope: dict[str, TypeRef], source: Source
+                   ) -> Condition:
+        """``cond`` rewritten (``source``: the file it is in, the domain's or the problem's)."""
         read = [t for t in function_terms(cond.left) + function_terms(cond.right)
                 if t.name in self.rewards.metric.accumulators]
         if read:
             raise ModelError(f"a condition reads {read[0]}, which the metric accumulates: not "
-                             "supported", self.source.location(read[0].span))
+                             "supported", source.location(read[0].span))
         if self.fluents is not None and self.fluent_terms(cond):
             return self.fluents.comparison(cond, scope)
         return static_comparison(self.statics, cond, scope, self.rewards.value_of)
@@ -138,8 +140,9 @@ class _NumericRewrite:
                              self.source.location(effect.span))
         return self.rewards.effect(effect, scope, action, guards)
 
-    def condition(self, cond: Condition, scope: dict[str, TypeRef]) -> Condition:
-        return map_comparisons(cond, scope, self.comparison)
+    def condition(self, cond: Condition, scope: dict[str, TypeRef], source: Source
+                  ) -> Condition:
+        return map_comparisons(cond, scope, lambda c, inner: self.comparison(c, inner, source))
 
     def effect(self, effect: Effect, scope: dict[str, TypeRef], action: Action,
                guards: ActionGuards) -> Effect:
@@ -154,7 +157,7 @@ class _NumericRewrite:
                 tuple((p, self.effect(b, scope, action, guards)) for p, b in effect.branches),
                 effect.span)
         if isinstance(effect, ConditionalEffect):
-            return ConditionalEffect(self.condition(effect.condition, scope),
+            return ConditionalEffect(self.condition(effect.condition, scope, self.source),
                                      self.effect(effect.effect, scope, action, guards),
                                      effect.span)
         if isinstance(effect, UniversalEffect):
