@@ -1,4 +1,5 @@
-"""Lifted -> ground: a domain and problem become a :class:`~.task.GroundTask`.
+"""Lifted -> ground: a domain and problem become a :class:`~.task.GroundTask` (the static join of
+the bindings in :mod:`.join`, the effect expansion in :mod:`.expansion`).
 
 The mapping (names on the left are the lifted model's, on the right the task's):
 
@@ -18,9 +19,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass
-from fractions import Fraction
+from collections.abc import Callable
 from functools import partial
 from operator import itemgetter
 
@@ -35,11 +34,23 @@ from strips_apprentice.grounding.conditions import (
     typed_bindings,
     words_for,
 )
+from strips_apprentice.grounding.expansion import (
+    ONE,
+    LiftedEffect,
+    Plan,
+    RawChange,
+    RawOutcome,
+    RawPart,
+    compile_outcomes,
+    joint,
+    times,
+    unguarded_leaves,
+    with_guards,
+)
+from strips_apprentice.grounding.join import LiftedLiteral, StaticJoin
 from strips_apprentice.grounding.task import (
-    MAX_JOINT_OUTCOMES,
     MAX_OUTCOMES,
     Axioms,
-    Change,
     EffectPart,
     GroundAction,
     GroundTask,
@@ -72,131 +83,6 @@ MAX_GROUND_ACTIONS = 2_000_000
 SMALL_PRODUCT = 64
 """Bindings of an action schema whose typed product has at most this many rows are found by
 filtering that product, not by the static join (whose set-up costs more there)."""
-
-
-class _Enough(Exception):
-    """Raised inside a count that has passed its limit."""
-
-
-_Literal = tuple[bool, str | None, tuple[str, ...]]
-"""(positive, predicate or None for ``=``, terms): a literal of a precondition."""
-
-
-class _Join:
-    """The static join of one action's parameters (see :meth:`_Grounder.bindings`):
-    ``order`` the parameters in the order they are bound; per step, the candidate indices of
-    the static atoms that hold its parameter (``steps``) and the literals whose last variable
-    it binds (``checks``, which has one more entry first: the literals of no variable)."""
-
-    def __init__(self, order: list[str], domains: dict[str, tuple[str, ...]],
-                 steps: list[list[tuple[tuple[str, ...], dict[tuple[str, ...], set[str]]]]],
-                 checks: list[list[_Literal]], init: set[Key], empty: bool,
-                 typed: list[frozenset[str]]) -> None:
-        self.order = order
-        self.domains = domains
-        self.steps = steps
-        self.checks = checks
-        self.init = init
-        self.empty = empty
-        """A ground static atom of the precondition is false: no binding at all."""
-        self.typed = typed
-        """Per step, the objects of its parameter's type."""
-
-    def holds(self, binding: dict[str, str], depth: int) -> bool:
-        for positive, predicate, terms in self.checks[depth]:
-            if predicate is None:
-                truth = binding.get(terms[0], terms[0]) == binding.get(terms[1], terms[1])
-            else:
-                truth = (predicate, tuple([binding.get(t, t) for t in terms])) in self.init
-            if truth != positive:
-                return False
-        return True
-
-    def candidates(self, binding: dict[str, str], depth: int) -> Iterable[str]:
-        """The objects of the parameter bound at ``depth`` that agree with every static atom
-        (not yet filtered by type)."""
-        var = self.order[depth]
-        found: set[str] | None = None
-        for before, index in self.steps[depth]:
-            allowed = index.get(tuple(binding[v] for v in before))
-            if not allowed:
-                return ()
-            found = allowed if found is None else found & allowed
-        return self.domains[var] if found is None else found
-
-    def extend(self, binding: dict[str, str], depth: int) -> Iterable[dict[str, str]]:
-        """Every binding extending ``binding`` (the same dict, changed in place)."""
-        if self.empty or not self.holds(binding, depth):
-            return
-        if depth == len(self.order):
-            yield binding
-            return
-        var, typed = self.order[depth], self.typed[depth]
-        for obj in self.candidates(binding, depth):
-            if obj in typed:
-                binding[var] = obj
-                yield from self.extend(binding, depth + 1)
-        binding.pop(var, None)
-
-    def count(self, limit: int, steps: int | None = None) -> int:
-        """The bindings, counted up to ``limit + 1``; with ``steps``, -1 past that many
-        partial bindings visited."""
-        if self.empty:
-            return 0
-        n = visited = 0
-        last, typed = len(self.order) - 1, self.typed
-
-        def walk(binding: dict[str, str], depth: int) -> None:
-            nonlocal n, visited
-            visited += 1
-            if steps is not None and visited > steps:
-                raise _Enough
-            if not self.holds(binding, depth):
-                return
-            if depth > last:
-                n += 1
-            elif depth == last and all(p is None for _, p, _ in self.checks[depth + 1]):
-                n += self._count_last(binding, typed[depth])
-            else:
-                var = self.order[depth]
-                for obj in self.candidates(binding, depth):
-                    if obj in typed[depth]:
-                        binding[var] = obj
-                        walk(binding, depth + 1)
-                binding.pop(var, None)
-            if n > limit:
-                raise _Enough
-
-        try:
-            walk({}, 0)
-        except _Enough:
-            return limit + 1 if steps is None or visited <= steps else -1
-        return n
-
-    def _count_last(self, binding: dict[str, str], typed: frozenset[str]) -> int:
-        """The values of the last parameter that complete ``binding``, counted: its candidates
-        of its type, less those its (in)equalities exclude (the only checks left for it)."""
-        var = self.order[-1]
-        candidates = self.candidates(binding, len(self.order) - 1)
-        required: set[str] | None = None
-        excluded: set[str] = set()
-        for value, _, (first, second) in self.checks[-1]:
-            left, right = binding.get(first, first), binding.get(second, second)
-            if first == var and second == var:
-                if not value:
-                    return 0
-                continue
-            other = right if first == var else left
-            if value:
-                required = {other} if required is None else required & {other}
-            else:
-                excluded.add(other)
-        if required is not None:
-            return sum(1 for o in required - excluded if o in typed and o in set(candidates))
-        if candidates is self.domains[var]:
-            return len(candidates) - sum(1 for o in excluded if o in typed)
-        return sum(1 for o in candidates if o in typed) - sum(
-            1 for o in excluded if o in typed and o in candidates)
 
 
 class _Grounder:
@@ -299,12 +185,12 @@ class _Grounder:
         return n, n <= limit
 
     def _join(self, action: Action, params: list[str], domains: dict[str, tuple[str, ...]]
-              ) -> _Join | None:
+              ) -> StaticJoin | None:
         """The join of :meth:`bindings`, or None where the bindings are the typed product."""
         if not self.prune:
             return None
         positive: list[tuple[str, tuple[str, ...]]] = []
-        later: list[_Literal] = []
+        later: list[LiftedLiteral] = []
         for literal in self._static_literals(action):
             value, predicate, terms = literal
             if predicate is not None and value:
@@ -327,11 +213,11 @@ class _Grounder:
             for var in variables:
                 before = tuple(v for v in variables if position[v] < position[var])
                 steps[position[var]].append((before, self._index(predicate, terms, before, var)))
-        checks: list[list[_Literal]] = [[] for _ in range(len(order) + 1)]
+        checks: list[list[LiftedLiteral]] = [[] for _ in range(len(order) + 1)]
         for literal in later:
             depth = max((position[t] + 1 for t in literal[2] if t in position), default=0)
             checks[depth].append(literal)
-        return _Join(order, domains, steps, checks, self.init_keys, empty,
+        return StaticJoin(order, domains, steps, checks, self.init_keys, empty,
                      [self.typed_set(domains[v]) for v in order])
 
     def literals(self, action: Action) -> Literals | None:
@@ -342,7 +228,7 @@ class _Grounder:
             self.literals_cache[key] = literals_of(action.precondition)
         return self.literals_cache[key]
 
-    def _static_literals(self, action: Action) -> list[_Literal]:
+    def _static_literals(self, action: Action) -> list[LiftedLiteral]:
         """The literals among the top-level conjuncts of the precondition that grounding
         decides: the (in)equalities and the static atoms."""
         literals = self.literals(action)
@@ -425,7 +311,7 @@ class _Grounder:
                          for inst in typed_bindings(effect.parameters, self.objects_of)]
             out: list[RawOutcome] = [(ONE, [])]
             for part in parts:
-                out = [(_times(p, q), a + b) for p, a in out for q, b in part]
+                out = [(times(p, q), a + b) for p, a in out for q, b in part]
                 if len(out) > MAX_OUTCOMES:
                     raise GroundingError(f"{where} has more than {MAX_OUTCOMES} outcomes")
             return out
@@ -438,7 +324,7 @@ class _Grounder:
             return [(p, b) for p, b in out if p > 0]
         if isinstance(effect, ConditionalEffect):
             guard = (effect.condition, dict(binding))
-            return [(p, [_guarded(c, (guard,)) for c in changes])
+            return [(p, [with_guards(c, (guard,)) for c in changes])
                     for p, changes in self.expand(effect.effect, binding, where)]
         raise TypeError(f"not an effect: {effect!r}")
 
@@ -481,51 +367,6 @@ class _Grounder:
         for position, effect in enumerate(rewards):
             self.term_of[id(effect)] = len(terms)
             terms.append(RewardTerm(action.name, position, effect.amount))
-
-
-ONE = Fraction(1)
-
-
-def _times(p: Fraction, q: Fraction) -> Fraction:
-    """``p * q``, without the cost of a Fraction product where one of them is one (the
-    deterministic effects, nearly all of them)."""
-    return q if p is ONE else p if q is ONE else p * q
-
-
-def _guarded(change: RawChange, guards: tuple[tuple[Condition, dict[str, str]], ...]
-             ) -> RawChange:
-    return RawChange((*guards, *change.conditions), change.adds, change.deletes, change.reward,
-                     change.terms)
-
-
-def joint(parts: Sequence[RawPart], where: str) -> list[RawOutcome] | None:
-    """The parts' product with the guards moved onto the changes (the joint outcome
-    distribution, the same in every state), or None past :data:`MAX_OUTCOMES` outcomes."""
-    out: list[RawOutcome] = [(ONE, [])]
-    for guards, _, outcomes in parts:
-        guarded = [(q, [_guarded(c, guards) for c in b]) for q, b in outcomes] if guards \
-            else outcomes
-        out = [(_times(p, q), a + b) for p, a in out for q, b in guarded]
-        if len(out) > MAX_JOINT_OUTCOMES:
-            return None
-    return out
-
-
-
-@dataclass(slots=True, eq=False)
-class RawChange:
-    """A change before compilation: its guards are (condition, binding) pairs, all to hold."""
-
-    conditions: tuple[tuple[Condition, dict[str, str]], ...]
-    adds: set[Atom]
-    deletes: set[Atom]
-    reward: float
-    terms: tuple[int, ...] = ()
-
-
-RawOutcome = tuple[Fraction, list[RawChange]]
-RawPart = tuple[tuple[tuple[Condition, dict[str, str]], ...], int, list[RawOutcome]]
-"""(guards, id of the lifted leaf effect, the leaf's outcomes)"""
 
 
 def ground(domain: Domain, problem: Problem, keep_inapplicable: bool = False,
@@ -647,17 +488,6 @@ def _check_size(g: _Grounder, domain: Domain, problem: Problem, max_actions: int
         "--max-actions N (max_actions= in the library) or solve a smaller problem")
 
 
-def _unguarded_leaves(sub_effects: list[Effect], effect: Effect) -> list[Effect] | None:
-    """The leaves of an effect without ``when`` and ``forall`` (its parts are the same for
-    every binding), or None for any other effect."""
-    if all(isinstance(e, _FLAT) for e in sub_effects):
-        return effect_parts(effect)
-    return None
-
-
-_FLAT = (AndEffect, AtomEffect, RewardEffect, ProbabilisticEffect)  # a tuple: faster than a |
-
-
 def _row_getter(args: tuple[str, ...], place: dict[str, int]
                 ) -> Callable[[tuple[str, ...]], tuple[str, ...]]:
     """The function from a binding row (parameter ``v`` at ``row[place[v]]``) to ``args``
@@ -684,7 +514,7 @@ class _Schema:
         self.names = names = [p.name for p in action.parameters]
         self.rows = g.bindings(action)
         sub_effects = g.sub_effects[id(action)]
-        self.flat = _unguarded_leaves(sub_effects, action.effect)
+        self.flat = unguarded_leaves(sub_effects, action.effect)
         self.atoms: dict[tuple[str, tuple[str, ...]], int] = {}
         """Lifted atom (predicate, terms) -> its place in each row's keys."""
         place = {name: i for i, name in enumerate(names)}
@@ -699,7 +529,7 @@ class _Schema:
                 else:
                     self.literals.append((positive, self._place(predicate, terms)))
         # a deterministic effect's one outcome: the places of the atoms it adds and deletes
-        self.plan: _Plan | None = None
+        self.plan: Plan | None = None
         if self.flat is not None and all(isinstance(e, AtomEffect | RewardEffect)
                                          for e in self.flat):
             adds: list[int] = []
@@ -749,7 +579,7 @@ class _Schema:
                out: list[GroundAction]) -> None:
         """Append the schema's ground actions to ``out``, in the order of its rows."""
         action, flat = self.action, self.flat
-        template: _LiftedEffect | None = None
+        template: LiftedEffect | None = None
         leaves: dict[int, int] = {}
         for row, keys in zip(self.rows, self.keys, strict=True):
             pre = self.precondition(compiler, row, keys)
@@ -758,7 +588,7 @@ class _Schema:
             if flat is not None:
                 if template is None:
                     where = f"action ({' '.join((action.name, *row))})"  # as any other
-                    template = _LiftedEffect(g, flat, compiler, where, shared, self.atoms,
+                    template = LiftedEffect(g, flat, compiler, where, shared, self.atoms,
                                              self.plan)
                 out.append(GroundAction(action.name, row, pre, template.outcomes(keys),
                                         partial(template.parts, keys)))
@@ -769,133 +599,13 @@ class _Schema:
             parts = g.parts(action.effect, self.binding(row), where)
             joint_outcomes = joint(parts, where)
             compiled = (None if joint_outcomes is None
-                        else _compile_outcomes(joint_outcomes, compiler, compiler.bit_of))
+                        else compile_outcomes(joint_outcomes, compiler, compiler.bit_of))
             ground_parts = []
             for guards, leaf, part_outcomes in parts:
                 guard = compiler.conjoin([compiler.compile(c, b) for c, b in guards])
                 if guard is not False:
-                    ground_parts.append(EffectPart(guard, _compile_outcomes(
+                    ground_parts.append(EffectPart(guard, compile_outcomes(
                         part_outcomes, compiler, compiler.bit_of), leaves[leaf]))
             out.append(GroundAction(action.name, row, pre, compiled, tuple(ground_parts)))
 
 
-_Plan = tuple[float, list[int], list[int], float, tuple[int, ...]]
-"""A lifted outcome: probability, the atoms it adds and deletes (as places in a row's keys, see
-:class:`_Schema`), its reward and reward terms."""
-
-
-class _LiftedEffect:
-    """An effect without ``when`` and ``forall``, expanded once for its action schema: its
-    outcomes and its parts' outcomes are the same lifted distributions for every binding, only
-    their atoms are looked up per binding (in the row's keys, see :class:`_Schema`). The
-    deterministic parts of one atom or one reward equal in value are shared between the ground
-    actions of one task."""
-
-    def __init__(self, grounder: _Grounder, leaves: list[Effect], compiler: ConditionCompiler,
-                 where: str, shared: dict[tuple[int, bool | None, int], EffectPart],
-                 places: dict[tuple[str, tuple[str, ...]], int], plan: _Plan | None) -> None:
-        """``plan``: the one outcome of a deterministic effect (else None: expanded here)."""
-        self.compiler = compiler
-        self.bit_of = compiler.bit_of_key
-        self.shared = shared
-        self.term_of = grounder.term_of
-        self.places = places
-        self.lifted_leaves = leaves
-        self.expanded: list[list[RawOutcome]] | None = None
-        if plan is not None:
-            self.joint: list[_Plan] | None = [plan]
-        else:
-            self.expanded = [grounder.expand(leaf, {}, where) for leaf in leaves]
-            outcomes = joint([((), i, o) for i, o in enumerate(self.expanded)], where)
-            self.joint = None if outcomes is None else [self._plan(o) for o in outcomes]
-        self._leaves: list[tuple[int, Effect, list[_Plan], int]] | None = None
-
-    @property
-    def leaves(self) -> list[tuple[int, Effect, list[_Plan], int]]:
-        """Per leaf: its number, the leaf, its outcomes' plans and the place of its atom (-1
-        for a reward); built on the first :meth:`parts` (the factored learners' need)."""
-        if self._leaves is None:
-            plans = ([[self._leaf_plan(leaf)] for leaf in self.lifted_leaves]
-                     if self.expanded is None else
-                     [[self._plan(o) for o in outcomes] for outcomes in self.expanded])
-            self._leaves = [
-                (i, leaf, leaf_plans, self.places[(leaf.atom.predicate, leaf.atom.args)]
-                 if isinstance(leaf, AtomEffect) else -1)
-                for i, (leaf, leaf_plans) in enumerate(zip(self.lifted_leaves, plans,
-                                                           strict=True))]
-        return self._leaves
-
-    def _leaf_plan(self, leaf: Effect) -> _Plan:
-        if isinstance(leaf, RewardEffect):
-            return (1.0, [], [], leaf.amount, (self.term_of[id(leaf)],))
-        assert isinstance(leaf, AtomEffect)
-        place = self.places[(leaf.atom.predicate, leaf.atom.args)]
-        return (1.0, [place], [], 0.0, ()) if leaf.positive else (1.0, [], [place], 0.0, ())
-
-    def _plan(self, outcome: RawOutcome) -> _Plan:
-        probability, changes = outcome
-        places = self.places
-        adds = [places[(a.predicate, a.args)] for c in changes for a in c.adds]
-        deletes = [places[(a.predicate, a.args)] for c in changes for a in c.deletes]
-        return (float(probability), adds, deletes, sum(c.reward for c in changes),
-                tuple(t for c in changes for t in c.terms))
-
-    def outcome(self, plan: _Plan, keys: list[Key]) -> Outcome:
-        bit_of, mask = self.bit_of, self.compiler.mask
-        probability, adds, deletes, reward, terms = plan
-        add_bits = frozenset([bit_of[keys[i]] for i in adds])
-        delete_bits = frozenset([bit_of[keys[i]] for i in deletes])
-        return Outcome(probability, (Change(None, mask(add_bits), mask(delete_bits), reward,
-                                            add_bits, delete_bits, terms),))
-
-    def outcomes(self, keys: list[Key]) -> tuple[Outcome, ...] | None:
-        """The joint outcomes of the row whose keys are ``keys`` (None past
-        :data:`MAX_JOINT_OUTCOMES`)."""
-        return None if self.joint is None else tuple([self.outcome(p, keys) for p in self.joint])
-
-    def parts(self, keys: list[Key]) -> tuple[EffectPart, ...]:
-        out = []
-        for lifted, leaf, plans, place in self.leaves:
-            key: tuple[int, bool | None, int] | None = None
-            if isinstance(leaf, AtomEffect):
-                key = (lifted, leaf.positive, self.bit_of[keys[place]])
-            elif isinstance(leaf, RewardEffect):
-                key = (lifted, None, self.term_of[id(leaf)])
-            part = None if key is None else self.shared.get(key)
-            if part is None:
-                part = EffectPart(True, tuple([self.outcome(p, keys) for p in plans]), lifted)
-                if key is not None:
-                    self.shared[key] = part
-            out.append(part)
-        return tuple(out)
-
-
-def _compile_outcomes(outcomes: Sequence[RawOutcome], compiler: ConditionCompiler,
-                      bit_of: Mapping[Atom, int]) -> tuple[Outcome, ...]:
-    result: list[Outcome] = []
-    for probability, changes in outcomes:
-        base_add: set[int] = set()
-        base_del: set[int] = set()
-        base_reward = 0.0
-        base_terms: list[int] = []
-        conditional: list[Change] = []
-        for change in changes:
-            add_bits = frozenset([bit_of[a] for a in change.adds])
-            del_bits = frozenset([bit_of[a] for a in change.deletes])
-            guard = (True if not change.conditions else
-                     compiler.conjoin([compiler.compile(c, b) for c, b in change.conditions]))
-            if guard is False:
-                continue
-            if guard is True:
-                base_add |= add_bits
-                base_del |= del_bits
-                base_reward += change.reward
-                base_terms.extend(change.terms)
-            else:
-                conditional.append(Change(guard, compiler.mask(add_bits), compiler.mask(del_bits),
-                                          change.reward, add_bits, del_bits, change.terms))
-        adds, deletes = frozenset(base_add), frozenset(base_del)
-        base = Change(None, compiler.mask(adds), compiler.mask(deletes), base_reward, adds,
-                      deletes, tuple(base_terms))
-        result.append(Outcome(float(probability), (base, *conditional)))
-    return tuple(result)

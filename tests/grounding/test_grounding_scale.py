@@ -85,7 +85,7 @@ def test_effects_expanded_once_per_schema_equal_the_general_expansion(
     expansion, on every ground action: precondition, joint outcomes, parts."""
     lt = loaded(*task)
     fast = ground(lt.domain, lt.problem)
-    monkeypatch.setattr(grounder, "_unguarded_leaves", lambda *_: None)
+    monkeypatch.setattr(grounder, "unguarded_leaves", lambda *_: None)
     slow = ground(lt.domain, lt.problem)
     assert fast.atoms == slow.atoms
     assert len(fast.actions) == len(slow.actions)
