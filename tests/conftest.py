@@ -5,6 +5,8 @@ change (agents keep their own state). A test that needs a modified world builds 
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from strips_apprentice.agent.environment import LearningEnvironment
@@ -26,3 +28,21 @@ def blocks_p4(blocks_p4_loaded: Loaded) -> tuple[LearningEnvironment, Teacher]:
     assert loaded.problem is not None
     env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=100)
     return env, Teacher(env, load_teacher(None, loaded))
+
+
+LEARNING_FIXTURES = Path(__file__).resolve().parent / "fixtures" / "learning"
+
+
+@pytest.fixture(scope="session")
+def lift_loaded() -> Loaded:
+    """The IPPC-form lift of issue 17 (costs as reward effects, rushed twins at 0.3)."""
+    return load(LEARNING_FIXTURES / "lift" / "domain.pddl", LEARNING_FIXTURES / "lift" / "p3.pddl")
+
+
+@pytest.fixture(scope="session")
+def twins_env() -> LearningEnvironment:
+    """Two told outcomes that give the same next state in s0 (ambiguous observations)."""
+    loaded = load(LEARNING_FIXTURES / "twins" / "domain.pddl",
+                  LEARNING_FIXTURES / "twins" / "p1.pddl")
+    assert loaded.problem is not None
+    return LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=5)

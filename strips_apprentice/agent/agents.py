@@ -150,6 +150,10 @@ class AgentCounts:
     replans: int = 0
     steps: int = 0
     ambiguous_rewards: int = 0
+    """Observed rewards whose features the observation leaves open (not learned from)."""
+    ambiguous_outcomes: int = 0
+    """Observations of a part that two of its branches explain alike (same next state, same
+    reward): its learner counts neither."""
     precondition: Tally = field(default_factory=Tally)
     outcome: Tally = field(default_factory=Tally)
     reward: Tally = field(default_factory=Tally)
@@ -397,38 +401,42 @@ class Agent:
         return int(candidates[self._dead_end_tries % len(candidates)])
 
     # ------------------------------------------------------------------ observation
-    def observe(self, state: int, action: int, next_state: int, reward: float = 0.0) -> None:
+    def observe(self, state: int, action: int, next_state: int,
+                reward: float | None = None) -> None:
         """Update the learners with one transition (the agent's own or a teacher's), counting
         the predictions made on it first (K, M and P, Definitions 1, 2 and 5). ``reward`` is
-        the observed reward (used only where rewards are learned)."""
+        the observed reward (None: not observed). Outcomes are matched on everything observed
+        (:meth:`LearningEnvironment.consistent_outcomes`): where the amounts are told, the
+        reward tells a failed move that pays its cost from a failed attempt, and proves that
+        the action applied."""
         env = self.env
         self.counts.steps += 1
-        changed = next_state != state
+        applied_seen = env.shows_applied(state, action, next_state, reward)
         truth = bool(env.applicable[state, action])
         row = int(env.layout.state_ptr[state]) + action  # the layout row of (state, action)
         name = self.schemas[self.schema_of_action[action]]
         # "no change" says something about the precondition only where an outcome of the
         # action would change this state or its reward (the agent knows the effects)
-        informative = changed or not env.no_op[state, action]
+        informative = applied_seen or not env.no_op[state, action]
         learner = self.precondition_learners.get(name)
         if learner is not None:
             literals = self._literals(name, np.array([state]), np.array([action]))[0]
             prediction = learner.predict_one(literals)
             _score(learner.tally, prediction, truth)
             _score(self.counts.precondition, prediction, truth)
-            if informative and learner.observe(literals, changed):
+            if informative and learner.observe(literals, applied_seen):
                 self._predict_preconditions(name)
                 self._dirty = True
         sure = bool(self.pre_known[row] and self.pre_holds[row])
-        held = truth if learner is None else changed or (learner.sure_when_true and sure)
-        consistent = env.consistent_outcomes(state, action, next_state)
+        held = truth if learner is None else applied_seen or (learner.sure_when_true and sure)
+        consistent = env.consistent_outcomes(state, action, next_state, reward)
         if self.outcome_learner is not None:
             if truth:
                 self._score_outcomes(row, state, action)
             if held and consistent.any():
                 self._observe_outcomes(row, state, action, consistent)
-        if self.reward_learner is not None:
-            applied = truth if learner is None else (True if changed else None)
+        if self.reward_learner is not None and reward is not None:
+            applied = truth if learner is None else (True if applied_seen else None)
             self._observe_reward(row, state, action, consistent, applied, reward)
         if self.settings.replan_every_step:
             self._dirty = True
@@ -448,6 +456,8 @@ class Agent:
             branches = slots if self.row_branch is None else self.row_branch[row, slots, j]
             mask = np.zeros(learner.counts.shape[1], dtype=bool)
             mask[branches] = True
+            if mask.sum() > 1:  # two branches of this part explain it: it teaches it nothing
+                self.counts.ambiguous_outcomes += 1
             if learner.observe(self._key(state, action, j), mask):
                 self._dirty = True
 

@@ -52,6 +52,8 @@ from strips_apprentice.grounding.task import (
 from strips_apprentice.model import Domain, Problem
 
 HIDDEN = ("preconditions", "probabilities", "rewards")
+REWARD_TOLERANCE = 1e-9
+"""Observed and modelled rewards closer than this are the same amount (sums of decimals)."""
 DEFAULT_HIDDEN = ("preconditions", "probabilities")
 
 
@@ -104,7 +106,8 @@ class PartStructure:
     last; ``branch[s, a, o, j]``: the branch of that part in slot ``o``. Jointly there is one part
     per schema (its outcomes are the branches), and ``branch`` is a broadcast view. Each part id
     has ``n_branches`` branches (virtual ones included) with true ``probability``, ``no_change``
-    the index of its branch that changes nothing, and ``deterministic`` parts (one real branch)
+    the index of its branch that changes nothing (``virtual`` where that branch is the added
+    "nothing happens", of true probability 0), and ``deterministic`` parts (one real branch)
     need no learning. ``lifted`` is the part's leaf in its schema's lifted effect (0 jointly).
     """
 
@@ -117,6 +120,7 @@ class PartStructure:
     deterministic: np.ndarray
     probability: np.ndarray
     names: tuple[str, ...]
+    virtual: np.ndarray
 
     @property
     def n_parts(self) -> int:
@@ -210,19 +214,19 @@ class LearningEnvironment:
         branch = None if not self.factored else np.zeros((n_s, n_a, k, max(j_max, 1)),
                                                           dtype=np.int16)
         part_ids: dict[tuple[int, int], int] = {}
-        part_info: list[tuple[int, int, int, int, bool, tuple[float, ...], str]] = []
+        part_info: list[tuple[int, int, int, int, bool, tuple[float, ...], str, bool]] = []
         for j, (action, groups) in enumerate(zip(actions, per_action, strict=True)):
             schema = schema_index[action.schema]
             for rows, slots, active in groups:
                 ids = []
-                for lifted, probabilities, no_change, deterministic in active:
+                for lifted, probabilities, no_change, deterministic, virtual in active:
                     key = (schema, lifted)
                     if key not in part_ids:
                         part_ids[key] = len(part_info)
                         part_info.append((schema, lifted, len(probabilities), no_change,
                                           deterministic, probabilities,
                                           f"{action.schema}#{lifted}" if self.factored
-                                          else action.schema))
+                                          else action.schema, virtual))
                     ids.append(part_ids[key])
                 part[rows[:, None], j, np.arange(len(ids))[None, :]] = ids
                 states = self.states[rows]
@@ -238,14 +242,24 @@ class LearningEnvironment:
         if branch is None:  # jointly, the branch of slot o is o
             branch = np.broadcast_to(np.arange(k, dtype=np.int16)[None, None, :, None],
                                      (n_s, n_a, k, 1))
-        info = list(zip(*part_info, strict=True)) if part_info else [()] * 7
+        info = list(zip(*part_info, strict=True)) if part_info else [()] * 8
         width = max((len(p) for p in info[5]), default=1)
         probability = np.zeros((len(part_info), width))
         for i, p in enumerate(info[5]):
             probability[i, : len(p)] = p
         columns = [np.array(c, dtype=np.int64) for c in info[:4]]
         self.parts = PartStructure(part, branch, columns[0], columns[1], columns[2], columns[3],
-                                   np.array(info[4], dtype=bool), probability, tuple(info[6]))
+                                   np.array(info[4], dtype=bool), probability, tuple(info[6]),
+                                   np.array(info[7], dtype=bool))
+        # a slot is virtual where one of its parts takes its virtual branch (probability 0)
+        self.slot_virtual = np.zeros_like(self.slot_exists)
+        if self.parts.n_parts:
+            safe = np.maximum(part, 0)
+            on_virtual = ((part >= 0) & self.parts.virtual[safe])[:, :, None, :] & (
+                branch == self.parts.no_change[safe][:, :, None, :])
+            self.slot_virtual = on_virtual.any(axis=3) & self.slot_exists
+        """(S, A, K): slots that take a virtual "nothing happens" branch: the agent, told the
+        outcomes, knows the true model never lands there."""
 
     def _joint_slots(self, action: GroundAction) -> list[tuple[np.ndarray, list, list]]:
         """One group of all states: the action's joint outcomes as one part."""
@@ -257,7 +271,7 @@ class LearningEnvironment:
         slots = [(o.probability, o, (i,)) for i, o in enumerate(branches)]
         return [(np.arange(len(self.states)), slots,
                  [(0, tuple(o.probability for o in branches), no_change,
-                   len(action.outcomes) == 1)])]
+                   len(action.outcomes) == 1, no_change == len(action.outcomes))])]
 
     def _factored_slots(self, action: GroundAction) -> list[tuple[np.ndarray, list, list]]:
         """Per pattern of active parts, the states showing it and the product of the parts'
@@ -277,8 +291,8 @@ class LearningEnvironment:
                 chosen = [branches[c] for (branches, _), c in zip(options, choice, strict=True)]
                 joint = product([(o,) for o in chosen], n_words)[0]
                 slots.append((math.prod(o.probability for o in chosen), joint, choice))
-            active = [(p.lifted, tuple(o.probability for o in b), nc, len(p.outcomes) == 1)
-                      for p, (b, nc) in zip(parts, options, strict=True)]
+            active = [(p.lifted, tuple(o.probability for o in b), nc, len(p.outcomes) == 1,
+                       nc == len(p.outcomes)) for p, (b, nc) in zip(parts, options, strict=True)]
             groups.append((np.flatnonzero(inverse == i), slots, active))
         return groups
 
@@ -375,7 +389,31 @@ class LearningEnvironment:
             return self.step_reward, state  # the leftover mass: nothing happens
         return float(self.outcome_reward[state, action, o]), int(self.successor[state, action, o])
 
-    def consistent_outcomes(self, state: int, action: int, next_state: int) -> np.ndarray:
-        """(K,) bool: which slots of the action in ``state`` lead to ``next_state``."""
-        return self.successor[state, action] == next_state
+    @property
+    def rewards_told(self) -> bool:
+        """The agent knows every reward amount, so an observed reward tells outcomes apart."""
+        return "rewards" not in self.hidden
+
+    def consistent_outcomes(self, state: int, action: int, next_state: int,
+                            reward: float | None = None) -> np.ndarray:
+        """(K,) bool: the slots of the action in ``state`` that explain the observation: they
+        lead to ``next_state`` and, where the amounts are told and ``reward`` was observed, pay
+        it. Virtual slots ("nothing happens" where no told outcome is that, probability 0) never
+        explain an observation: where only one does, the action did not apply (no slot)."""
+        consistent = (self.successor[state, action] == next_state) & \
+            ~self.slot_virtual[state, action]
+        if reward is not None and self.rewards_told:
+            consistent &= np.isclose(self.outcome_reward[state, action], reward,
+                                     rtol=0.0, atol=REWARD_TOLERANCE)
+        return consistent
+
+    def shows_applied(self, state: int, action: int, next_state: int,
+                      reward: float | None = None) -> bool:
+        """Whether the observation proves that the action applied: the state changed, or (the
+        amounts told) the reward is not what a failed attempt pays (the step reward), as when a
+        move that fails inside its ``probabilistic`` still pays the cost written beside it."""
+        if next_state != state:
+            return True
+        return reward is not None and self.rewards_told and not math.isclose(
+            reward, self.step_reward, rel_tol=0.0, abs_tol=REWARD_TOLERANCE)
 
