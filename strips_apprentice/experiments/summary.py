@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from strips_apprentice.agent import ProtocolSettings
+from strips_apprentice.errors import ExperimentError
 from strips_apprentice.experiments.cases import theorem_violations
 from strips_apprentice.experiments.store import ResultStore
 
@@ -45,41 +47,74 @@ class AgentSummary:
         return float(np.median(reached)) if reached else None
 
 
+@dataclass(frozen=True)
+class TrialSettings:
+    """The settings a trial ran with, as its run resolved them (epsilon a number, even where
+    the experiment file left it to the default): read from the database, never assumed."""
+
+    protocol: str
+    epsilon: float
+    k: float
+
+
+def trial_settings(trial: dict[str, Any], episodes: list[dict[str, Any]]) -> TrialSettings:
+    """From a ``trials`` row: ``info["protocol"]``, what the runner stores; for a row without
+    it, epsilon from the stored line-8 thresholds (V_T - threshold = ((k-1)/k) epsilon) and the
+    library's own resolution of the file's protocol table for the rest."""
+    stored = trial["info"].get("protocol")
+    if stored is not None and stored.get("epsilon") is not None:
+        return TrialSettings(stored["protocol"], float(stored["epsilon"]), float(stored["k"]))
+    protocol = ProtocolSettings(**dict(stored or {}))
+    margins = [r["teacher_value"] - r["trace_threshold"] for r in episodes
+               if r["teacher_value"] is not None and r["trace_threshold"] is not None]
+    if not margins:
+        raise ExperimentError(f"trial {trial['trial']} of {trial['agent']} on "
+                              f"{trial['problem']} ({trial['experiment']}) stores neither its "
+                              "epsilon nor a trace threshold to recover it from")
+    ratio = 1.0 if protocol.protocol == "no-communication" else (protocol.k - 1) / protocol.k
+    return TrialSettings(protocol.protocol, float(np.median(margins)) / ratio, protocol.k)
+
+
 def summarize(store: ResultStore, study: str | None = None) -> list[AgentSummary]:
+    """Per experiment, problem and agent; each trial judged with its own resolved epsilon and
+    k (:func:`trial_settings`)."""
     out = []
     for experiment in store.experiments():
         if study is not None and experiment["study"] != study:
             continue
         spec = experiment["spec"]
-        protocol = dict(spec["protocol"])
-        epsilon, k = float(protocol.get("epsilon", 1.0)), float(protocol.get("k", 2.0))
-        name = protocol.get("protocol", "value")
         groups: dict[tuple[str, str], dict[int, list[dict[str, Any]]]] = defaultdict(
             lambda: defaultdict(list))
         for row in store.episodes(experiment["name"]):
             groups[(row["problem"], row["agent"])][row["trial"]].append(row)
+        settings: dict[tuple[str, str, int], TrialSettings] = {}
+        for trial in store.trials(experiment["name"]):
+            rows = groups[(trial["problem"], trial["agent"])][trial["trial"]]
+            settings[(trial["problem"], trial["agent"], trial["trial"])] = trial_settings(
+                trial, rows)
         for problem in spec["problem_ids"]:
             for agent in spec["agents"]:
                 trials = groups.get((problem, agent["label"]))
                 if trials:
-                    out.append(_agent_summary(experiment["name"], problem, agent["label"],
-                                              trials, name, epsilon, k))
+                    out.append(_agent_summary(
+                        experiment["name"], problem, agent["label"], trials,
+                        {t: settings[(problem, agent["label"], t)] for t in trials}))
     return out
 
 
 def _agent_summary(experiment: str, problem: str, agent: str,
-                   trials: dict[int, list[dict[str, Any]]], protocol: str, epsilon: float,
-                   k: float) -> AgentSummary:
+                   trials: dict[int, list[dict[str, Any]]],
+                   settings: dict[int, TrialSettings]) -> AgentSummary:
     traces: list[int] = []
     first: list[int | None] = []
     below: list[int] = []
     last: list[float] = []
     growth: list[float] = []
     cases: Counter[str] = Counter()
-    rows_all = []
-    for rows in trials.values():
+    violations: list[str] = []
+    for trial, rows in trials.items():
+        epsilon = settings[trial].epsilon
         rows.sort(key=lambda r: r["episode"])
-        rows_all.extend(rows)
         traces.append(sum(r["trace"] for r in rows))
         near = [r["episode"] for r in rows if r["teacher_value"] is not None and r[
             "agent_value"] is not None and r["agent_value"] >= r["teacher_value"] - epsilon]
@@ -91,11 +126,12 @@ def _agent_summary(experiment: str, problem: str, agent: str,
         if len(half) > 1:
             growth.append((half[-1]["dont_knows"] - half[0]["dont_knows"]) / (len(half) - 1))
         cases.update(r["theorem_case"] for r in rows if r["theorem_case"])
+        violations.extend(theorem_violations(rows, settings[trial].protocol, epsilon,
+                                             settings[trial].k))
     return AgentSummary(
         experiment, problem, agent, len(trials), max(len(r) for r in trials.values()),
         tuple(traces), tuple(first), tuple(below), float(np.mean(last)),
-        float(np.mean(growth)) if growth else 0.0, cases,
-        tuple(theorem_violations(rows_all, protocol, epsilon, k)))
+        float(np.mean(growth)) if growth else 0.0, cases, tuple(violations))
 
 
 def format_summary(summaries: list[AgentSummary]) -> str:
