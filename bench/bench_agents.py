@@ -13,10 +13,20 @@ run's): set-up seconds (load, learning environment, teacher with V_T, agent) and
 after it, V_T and the default epsilon, the first episode whose plan is worth V_T - epsilon on the
 true model (valued exactly, outside the timing), traces, observed steps per second, replans.
 
+Table 3: issue 17's domains of the IPPC form (tests/fixtures/learning: a lift whose moves pay
+their cost beside their ``probabilistic`` part, with rushed twins at 0.3, on 3 and on 5 floors,
+the second with a goal reward low beside the value range; a gripper of the same form), per agent
+with the default settings over ``--seeds`` seeds: V* and V_T, the epsilon used, traces (mean and
+range), the first episode whose plan is worth V_T - epsilon (median over seeds, valued exactly
+outside the timing), the mean return of the last 5 episodes, the seeds whose last plan is within
+epsilon of V*, observed steps per second; ``--dead-ends`` adds KWIK-MBP with
+``explore_dead_ends``. The same script runs on an older checkout (PYTHONPATH) for a before/after.
+
 Not a test: it prints tables.
 
     python bench/bench_agents.py [--blocks 4 5] [--wumpus] [--episodes 10]
-                                 [--every-step-episodes 2] [--tables 1 2] [--wild-episodes 40]
+                                 [--every-step-episodes 2] [--tables 1 2 3] [--wild-episodes 40]
+                                 [--seeds 5] [--issue-episodes 40]
 """
 
 from __future__ import annotations
@@ -142,6 +152,85 @@ def wild_table(episodes: int, seed: int) -> None:
         print(f"target {label}: {'met' if ok else 'MISSED'}")
 
 
+ISSUE_17 = {
+    "lift p3": ("lift", "p3", "rushed-half"),
+    "lift p5 (low goal)": ("lift", "p5", "rushed-half"),
+    "gripper p2": ("gripper", "p2", "risky-half"),
+}
+LEARNING = FIXTURES / "learning"
+
+
+def issue_run(label: str, agent_name: str, episodes: int, seed: int,
+              overrides: dict[str, object]) -> dict[str, float | int | None]:
+    """One seed of one agent on one of issue 17's domains, default settings."""
+    from strips_apprentice.solving import solve_problem
+
+    folder, problem, teacher_name = ISSUE_17[label]
+    loaded = load(LEARNING / folder / "domain.pddl", LEARNING / folder / f"{problem}.pddl")
+    assert loaded.problem is not None
+    gamma, horizon = planning_settings(loaded.problem)
+    env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon)
+    teacher = Teacher(env, load_teacher(LEARNING / folder / f"{teacher_name}.teacher", loaded))
+    v_t = teacher.value()
+    v_star = solve_problem(loaded, gamma=gamma, horizon=horizon).value
+    agent = Agent(env, AgentSettings.preset(agent_name, **overrides))
+    values: list[float] = []
+    judging = 0.0
+
+    def judge(_: object) -> None:
+        nonlocal judging
+        begin = time.perf_counter()
+        values.append(policy_value(agent))
+        judging += time.perf_counter() - begin
+
+    begin = time.perf_counter()
+    records = run(agent, teacher, ProtocolSettings("value"), episodes,
+                  np.random.default_rng(seed), judge)
+    seconds = time.perf_counter() - begin - judging
+    first = records[0]
+    assert first.trace_threshold is not None
+    epsilon = (v_t - first.trace_threshold) * 2  # k = 2: the threshold is V_T - epsilon/2
+    reach = next((i + 1 for i, v in enumerate(values) if v >= v_t - epsilon), None)
+    return {"v_t": v_t, "v_star": v_star, "epsilon": epsilon,
+            "traces": sum(r.trace for r in records), "reach": reach,
+            "last5": float(np.mean([r.return_ for r in records[-5:]])),
+            "cumulative": float(sum(r.return_ for r in records)),
+            "at_v_star": int(values[-1] >= v_star - epsilon),
+            "rate": agent.counts.steps / seconds}
+
+
+def issue_table(seeds: int, episodes: int, dead_ends: bool) -> None:
+    header = (f"{'domain':<19} {'agent':>17} {'V*':>6} {'V_T':>6} {'eps':>6} {'traces':>6} "
+              f"{'[min,max]':>9} {'reach ep':>8} {'last5 ret':>9} {'cumul':>7} "
+              f"{'at V*':>5} {'steps/s':>8}")
+    print(header)
+    print("-" * len(header))
+    agents: list[tuple[str, str, dict[str, object]]] = [
+        ("kwik", "kwik", {}), ("mbp", "mbp", {}), ("kwik-mbp", "kwik-mbp", {})]
+    if dead_ends:
+        agents.append(("kwik-mbp dead-ends", "kwik-mbp", {"explore_dead_ends": True}))
+    for label in ISSUE_17:
+        for name, preset, overrides in agents:
+            rows = [issue_run(label, preset, episodes, seed, overrides) for seed in range(seeds)]
+            traces = [int(r["traces"] or 0) for r in rows]
+            reached = [r["reach"] for r in rows if r["reach"] is not None]
+            reach = f"{np.median(reached):g}" if reached else "-"
+            if 0 < len(reached) < len(rows):
+                reach += f" ({len(reached)})"
+            r0 = rows[0]
+            print(f"{label:<19} {name:>17} {r0['v_star']:>6.2f} {r0['v_t']:>6.2f} "
+                  f"{r0['epsilon']:>6.3g} {np.mean(traces):>6.1f} "
+                  f"{f'[{min(traces)},{max(traces)}]':>9} {reach:>8} "
+                  f"{np.mean([r['last5'] for r in rows]):>9.2f} "
+                  f"{np.mean([r['cumulative'] for r in rows]):>7.0f} "
+                  f"{sum(int(r['at_v_star'] or 0) for r in rows):>3}/{len(rows)} "
+                  f"{np.mean([r['rate'] for r in rows]):>8.0f}")
+    print(f"\n{seeds} seeds x {episodes} episodes, default settings (the value protocol, k = 2). "
+          "reach ep: median first episode whose plan is within epsilon of V_T (in brackets: "
+          "the seeds that got there, where not all); cumul: mean cumulative return; at V*: "
+          "seeds whose last plan is within epsilon of V*.")
+
+
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--worker":
         name, agent, episodes, seed = sys.argv[2:6]
@@ -155,7 +244,12 @@ def main() -> None:
     parser.add_argument("--every-step-episodes", type=int, default=None,
                         help="episodes of the replan-every-step runs (default: --episodes)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--tables", type=int, nargs="+", default=[1, 2], choices=[1, 2])
+    parser.add_argument("--tables", type=int, nargs="+", default=[1, 2, 3], choices=[1, 2, 3])
+    parser.add_argument("--seeds", type=int, default=5, help="seeds per agent in Table 3")
+    parser.add_argument("--issue-episodes", type=int, default=40,
+                        help="episodes per seed in Table 3")
+    parser.add_argument("--dead-ends", action=argparse.BooleanOptionalAction, default=True,
+                        help="Table 3 also runs KWIK-MBP with explore_dead_ends")
     parser.add_argument("--wild-episodes", type=int, default=40,
                         help="episodes per agent on the competition files (Table 2)")
     args = parser.parse_args()
@@ -167,6 +261,10 @@ def main() -> None:
         if 1 in args.tables:
             print()
         wild_table(args.wild_episodes, args.seed)
+    if 3 in args.tables:
+        if {1, 2} & set(args.tables):
+            print()
+        issue_table(args.seeds, args.issue_episodes, args.dead_ends)
 
 
 def blocks_table(args: argparse.Namespace) -> None:

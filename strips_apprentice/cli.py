@@ -31,6 +31,7 @@ from strips_apprentice.agent import (
     EpisodeRecord,
     LearningEnvironment,
     ProtocolSettings,
+    resolve_protocol,
     run,
     settings_warnings,
 )
@@ -695,8 +696,14 @@ def cmd_learn(args: argparse.Namespace) -> int:
         k = args.k if args.k is not None else (4.0 if args.protocol == "observation" else 2.0)
         phases.phase("building the learning environment")
         env, overrides = _learning_environment(args, loaded, hidden, gamma, horizon)
-        protocol = ProtocolSettings(args.protocol, args.epsilon, k,
-                                    args.observe_episodes).resolved(env.bounds)
+        teacher = None
+        v_t = None
+        if args.protocol != "autonomous":
+            teacher = make_teacher(env, load_teacher(args.teacher, loaded))
+            phases.phase("planning the teacher's value")
+            v_t = teacher.value()
+        protocol = resolve_protocol(ProtocolSettings(args.protocol, args.epsilon, k,
+                                                     args.observe_episodes), env, v_t)
         epsilon_t, samples = args.epsilon_t, args.samples
         if args.accuracy == "theory":
             if not 0 < gamma < 1:
@@ -709,19 +716,12 @@ def cmd_learn(args: argparse.Namespace) -> int:
             args.agent, **overrides, samples=samples, delta=args.delta,
             min_effect_probability=args.min_effect_probability, epsilon_t=epsilon_t,
             kwik_size=args.kwik_size)
-        teacher = None
-        if args.protocol != "autonomous":
-            teacher = make_teacher(env, load_teacher(args.teacher, loaded))
         agent = Agent(env, settings)
         recorder = None
         if args.record_traces is not None and teacher is not None:
             recorder = TraceRecorder(args.record_traces, env, teacher.spec.name)
         rng = np.random.default_rng(args.seed)
         text = args.format == "text"
-        v_t = None
-        if teacher is not None:
-            phases.phase("planning the teacher's value")
-            v_t = teacher.value()
     threshold = protocol.trace_threshold(v_t)
     notes = settings_warnings(env, protocol, settings, v_t)
     for note in notes:
@@ -736,7 +736,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
         if teacher is not None:
             print(f"teacher {teacher.spec.name}: V_T(s0) = {v_t:.4g}")
         print(f"optimistic bound: {env.bounds.describe()}")
-        origin = "given" if args.epsilon is not None else "10% of the value range"
+        origin = "given" if args.epsilon is not None else protocol.epsilon_origin(env.bounds)
         line = f"epsilon {protocol.tolerance:.4g} ({origin}), epsilon_T {settings.epsilon_t:g}"
         if threshold is not None:
             line += f"; trace threshold {threshold:.4g}"

@@ -46,3 +46,14 @@ def twins_env() -> LearningEnvironment:
                   LEARNING_FIXTURES / "twins" / "p1.pddl")
     assert loaded.problem is not None
     return LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=5)
+
+
+@pytest.fixture(scope="session")
+def lift_p5() -> tuple[LearningEnvironment, Teacher]:
+    """The lift on 5 floors, goal reward 20 (free failures, V_T small beside the value range),
+    with its half-rushed teacher."""
+    folder = LEARNING_FIXTURES / "lift"
+    loaded = load(folder / "domain.pddl", folder / "p5.pddl")
+    assert loaded.problem is not None
+    env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=60)
+    return env, Teacher(env, load_teacher(folder / "rushed-half.teacher", loaded))

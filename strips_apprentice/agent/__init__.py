@@ -8,6 +8,7 @@ from strips_apprentice.agent.protocols import (
     ProtocolSettings,
     give_trace,
     policy_value,
+    resolve_protocol,
     run,
     run_episode,
     settings_warnings,
@@ -17,5 +18,5 @@ from strips_apprentice.model import Rule, TeacherSpec
 
 __all__ = ["AGENTS", "DEFAULT_HIDDEN", "HIDDEN", "PROTOCOLS", "Agent", "AgentSettings",
            "EpisodeRecord", "LearningEnvironment", "ProtocolSettings", "Rule", "Teacher",
-           "TeacherSpec", "give_trace", "policy_value", "run", "run_episode",
-           "settings_warnings"]
+           "TeacherSpec", "give_trace", "policy_value", "resolve_protocol", "run",
+           "run_episode", "settings_warnings"]

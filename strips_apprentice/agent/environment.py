@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from strips_apprentice.agent.bounds import value_bounds
+from strips_apprentice.agent.bounds import discounted_steps, value_bounds
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import DEFAULT_MAX_STATES, ArrayMDP, ground, reachable_mdp
 from strips_apprentice.grounding.reachability import StateIndex, state_keys
@@ -388,6 +388,14 @@ class LearningEnvironment:
         if o >= len(cumulative) or self.successor[state, action, o] < 0:
             return self.step_reward, state  # the leftover mass: nothing happens
         return float(self.outcome_reward[state, action, o]), int(self.successor[state, action, o])
+
+    @property
+    def waiting_value(self) -> float:
+        """The value from s0 of a world where nothing applies: every attempt fails and pays the
+        step reward, H times (discounted). An agent whose learners believe that (MBP's
+        preconditions before any positive example, MBP's "nothing happens" before m samples)
+        plans to wait and reports this U_A(s0)."""
+        return self.step_reward * discounted_steps(self.gamma, self.horizon)
 
     @property
     def rewards_told(self) -> bool:

@@ -24,7 +24,12 @@ from typing import Protocol
 import numpy as np
 
 from strips_apprentice.agent.agents import Agent, AgentSettings
-from strips_apprentice.agent.bounds import ValueBounds, accuracy_warning, trace_warning
+from strips_apprentice.agent.bounds import (
+    EPSILON_FRACTION,
+    ValueBounds,
+    accuracy_warning,
+    trace_warning,
+)
 from strips_apprentice.agent.compact import StagePolicy
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.agent.teachers import Chooser, Stepper, Teacher
@@ -33,6 +38,9 @@ from strips_apprentice.planning import evaluate_policy
 
 PROTOCOLS = ("value", "no-communication", "observation", "autonomous")
 MAX_EPISODE_STEPS = 1000  # cut of an infinite-horizon episode
+EPSILON_FLOOR = 0.001
+"""The least default epsilon where the value of waiting makes it smaller than the range's 10%,
+as a fraction of the value range."""
 
 
 @dataclass(frozen=True)
@@ -67,9 +75,10 @@ class EpisodeRecord:
 
 @dataclass(frozen=True)
 class ProtocolSettings:
-    """The protocol and its tolerance. ``epsilon`` None means ``EPSILON_FRACTION`` (10%) of the
-    problem's value range V_max - V_min (:mod:`strips_apprentice.agent.bounds`), fixed by
-    :meth:`resolved` when a run starts."""
+    """The protocol and its tolerance. ``epsilon`` None means the default, fixed by
+    :meth:`resolved` when a run starts: ``EPSILON_FRACTION`` (10%) of the problem's value range
+    V_max - V_min (:mod:`strips_apprentice.agent.bounds`), or less where that would silence the
+    teacher (see :meth:`resolved`)."""
 
     protocol: str = "value"
     epsilon: float | None = None
@@ -89,11 +98,39 @@ class ProtocolSettings:
         if self.observe_episodes < 1:
             raise ProtocolError("the observation phase needs at least one episode")
 
-    def resolved(self, bounds: ValueBounds) -> ProtocolSettings:
-        """These settings with the default epsilon made a number: 10% of the value range."""
+    def resolved(self, bounds: ValueBounds, teacher_value: float | None = None,
+                 waiting_value: float | None = None) -> ProtocolSettings:
+        """These settings with the default epsilon made a number: 10% of the value range, or,
+        where the trace threshold that gives lies at or below ``waiting_value`` (what an agent
+        that believes nothing applies reports: :attr:`LearningEnvironment.waiting_value`) while
+        the teacher's ``teacher_value`` is above it, 10% of V_T - waiting value (at least
+        ``EPSILON_FLOOR`` of the value range). Otherwise such an agent plans to wait, reports
+        U_A(s0) at or above the threshold, and never gets the trace it needs (issue 17: V_T 1.71,
+        waiting 0, the range's epsilon 7, threshold -1.79)."""
         if self.epsilon is not None:
             return self
-        return replace(self, epsilon=bounds.default_epsilon())
+        wide = replace(self, epsilon=bounds.default_epsilon())
+        if waiting_value is None or teacher_value is None or teacher_value <= waiting_value:
+            return wide
+        threshold = wide.trace_threshold(teacher_value)
+        if threshold is None or threshold > waiting_value:
+            return wide
+        gap = teacher_value - waiting_value
+        floor = EPSILON_FLOOR * bounds.value_range
+        return replace(self, epsilon=max(EPSILON_FRACTION * gap, floor)
+                       if floor * self._threshold_ratio < gap else EPSILON_FRACTION * gap)
+
+    def epsilon_origin(self, bounds: ValueBounds) -> str:
+        """How the default epsilon was chosen, for a header (once :meth:`resolved`)."""
+        if math.isclose(self.tolerance, bounds.default_epsilon()):
+            return "10% of the value range"
+        return "10% of V_T(s0) minus the value of waiting: the range's 10% would silence the " \
+            "teacher"
+
+    @property
+    def _threshold_ratio(self) -> float:
+        """How much of epsilon the threshold lies below V_T."""
+        return 1.0 if self.protocol == "no-communication" else (self.k - 1) / self.k
 
     @property
     def tolerance(self) -> float:
@@ -113,24 +150,39 @@ class ProtocolSettings:
         V_T - ((k-1)/k) epsilon for U_A or the observed mean return; None without a teacher."""
         if teacher_value is None or self.protocol == "autonomous":
             return None
-        if self.protocol == "no-communication":
-            return teacher_value - self.tolerance
-        return teacher_value - self.threshold_margin
+        return teacher_value - self._threshold_ratio * self.tolerance
 
-    def warnings(self, teacher_value: float | None, bounds: ValueBounds) -> list[str]:
+    def warnings(self, teacher_value: float | None, bounds: ValueBounds,
+                 waiting_value: float | None = None) -> list[str]:
         """Why these settings may say nothing on this problem (an empty list if they do)."""
         threshold = self.trace_threshold(teacher_value)
         if threshold is None or teacher_value is None:
             return []
         message = trace_warning(teacher_value, teacher_value - threshold, bounds)
+        if message is None and waiting_value is not None and threshold <= waiting_value \
+                < teacher_value:
+            message = (f"the trace threshold V_T(s0) - ((k-1)/k) epsilon = {threshold:.4g} is "
+                       f"at or below {waiting_value:.4g}, what an agent that believes nothing "
+                       "applies reports (it plans to wait): the teacher never steps in for it; "
+                       f"give an --epsilon below "
+                       f"{(teacher_value - waiting_value) / self._threshold_ratio:.4g}")
         return [message] if message else []
+
+
+def resolve_protocol(settings: ProtocolSettings, env: LearningEnvironment,
+                     teacher_value: float | None) -> ProtocolSettings:
+    """``settings`` resolved on this problem (:meth:`ProtocolSettings.resolved` with its bounds,
+    V_T(s0) and the value of waiting)."""
+    return settings.resolved(env.bounds, teacher_value, env.waiting_value)
 
 
 def settings_warnings(env: LearningEnvironment, protocol: ProtocolSettings,
                       agent: AgentSettings, teacher_value: float | None) -> list[str]:
     """What makes these settings say nothing on this problem: an epsilon so large that the
-    teacher can never step in, an epsilon_T above the probability of some outcome."""
-    notes = protocol.resolved(env.bounds).warnings(teacher_value, env.bounds)
+    teacher can never step in, or never for an agent that believes nothing applies; an
+    epsilon_T above the probability of some outcome."""
+    notes = resolve_protocol(protocol, env, teacher_value).warnings(
+        teacher_value, env.bounds, env.waiting_value)
     if "probabilities" in env.hidden:
         note = accuracy_warning(env.probability, agent.epsilon_t, env.layout.action_names)
         if note:
@@ -234,8 +286,8 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
     def observer(episode: int) -> StepObserver | None:
         return traces(episode) if traces is not None else None
 
-    settings = settings.resolved(agent.env.bounds)
     v_t = teacher.value() if teacher is not None and settings.protocol != "autonomous" else None
+    settings = resolve_protocol(settings, agent.env, v_t)
     records: list[EpisodeRecord] = []
     phase_returns: list[float] = []
     for episode in range(1, episodes + 1):

@@ -32,6 +32,7 @@ from strips_apprentice.agent import (
     EpisodeRecord,
     LearningEnvironment,
     Teacher,
+    resolve_protocol,
     run,
 )
 from strips_apprentice.errors import ExperimentError
@@ -111,7 +112,8 @@ def run_trial(experiment: Experiment, key: TrialKey, version: str) -> TrialResul
     env, teacher = _world(experiment, key.problem)
     spec = experiment.agent(key.agent)
     settings = spec.settings()
-    protocol = experiment.protocol_settings().resolved(env.bounds)  # epsilon: a number
+    v_t = teacher.value() if teacher is not None else None
+    protocol = resolve_protocol(experiment.protocol_settings(), env, v_t)  # epsilon: a number
     agent = Agent(env, settings)
     seed = experiment.seed_sequence(key)
     rng = np.random.default_rng(seed)
