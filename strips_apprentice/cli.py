@@ -35,7 +35,7 @@ from strips_apprentice.agent import (
     run,
     settings_warnings,
 )
-from strips_apprentice.agent.agents import PRECONDITION_LEARNERS
+from strips_apprentice.agent.agents import COMMAND_LINE_EXPLORE_DEAD_ENDS, PRECONDITION_LEARNERS
 from strips_apprentice.agent.export import export_text
 from strips_apprentice.agent.interactive import PERSON, TeachingSession
 from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_teacher
@@ -311,6 +311,10 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     learn.add_argument("--kwik-size", type=_positive(int),
                        help="largest KWIK conjunction (default: as large as 200,000 "
                             "hypotheses allow)")
+    learn.add_argument("--explore-dead-ends", action=argparse.BooleanOptionalAction,
+                       default=COMMAND_LINE_EXPLORE_DEAD_ENDS,
+                       help="in a believed dead end, try its actions in turn (beyond the "
+                            "paper; default: on, off for the paper's agent)")
     learn.add_argument("--rmax", type=_number,
                        help="R_max: the trap pays it on entry and at every step (default: the "
                             "optimistic bound from the rewards, the horizon and gamma)")
@@ -344,6 +348,9 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
                        help="what the agent must learn (default preconditions,probabilities)")
     teach.add_argument("--samples", type=_positive(int),
                        help="m, samples per outcome parameter (default: Hoeffding's)")
+    teach.add_argument("--explore-dead-ends", action=argparse.BooleanOptionalAction,
+                       default=COMMAND_LINE_EXPLORE_DEAD_ENDS,
+                       help="in a believed dead end, try its actions in turn (default: on)")
     teach.add_argument("--rmax", type=_number)
     teach.add_argument("--gamma", type=_fraction)
     teach.add_argument("--horizon", type=_horizon)
@@ -715,7 +722,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
         settings = AgentSettings.preset(
             args.agent, **overrides, samples=samples, delta=args.delta,
             min_effect_probability=args.min_effect_probability, epsilon_t=epsilon_t,
-            kwik_size=args.kwik_size)
+            kwik_size=args.kwik_size, explore_dead_ends=args.explore_dead_ends)
         agent = Agent(env, settings)
         recorder = None
         if args.record_traces is not None and teacher is not None:
@@ -775,7 +782,10 @@ def cmd_learn(args: argparse.Namespace) -> int:
         traces = sum(r.trace for r in records)
         print(f"{_count(traces, 'trace')} in {_count(len(records), 'episode')}; "
               f"{_count(agent.counts.replans, 'replan')} over "
-              f"{_count(agent.counts.steps, 'observed step')}")
+              f"{_count(agent.counts.steps, 'observed step')}"
+              + (f"; {_count(agent.counts.ambiguous_outcomes, 'ambiguous observation')} of "
+                 "outcomes (two outcomes explain them alike)"
+                 if agent.counts.ambiguous_outcomes else ""))
         return 0
     print(json.dumps({
         "domain": loaded.domain.name, "problem": problem.name,
@@ -791,11 +801,14 @@ def cmd_learn(args: argparse.Namespace) -> int:
                                "trap_reward": env.bounds.trap_reward,
                                "source": env.bounds.source},
                      "epsilon_t": settings.epsilon_t, "delta": settings.delta,
+                     "explore_dead_ends": settings.explore_dead_ends,
                      "gamma": gamma, "horizon": None if math.isinf(horizon) else int(horizon),
                      "seed": args.seed, "episodes": args.episodes},
         "teacher_value": v_t,
         "warnings": notes,
         "replans": agent.counts.replans,
+        "ambiguous": {"outcomes": agent.counts.ambiguous_outcomes,
+                      "rewards": agent.counts.ambiguous_rewards},
         "episodes": [r.as_json() for r in records],
     }, indent=2))
     return 0
@@ -860,7 +873,8 @@ def cmd_teach(args: argparse.Namespace) -> int:
     problem = loaded.require_problem()
     gamma, horizon = planning_settings(problem, args.gamma, args.horizon)
     env, overrides = _learning_environment(args, loaded, hidden, gamma, horizon)
-    agent = Agent(env, AgentSettings.preset(args.agent, **overrides, samples=args.samples))
+    agent = Agent(env, AgentSettings.preset(args.agent, **overrides, samples=args.samples,
+                                            explore_dead_ends=args.explore_dead_ends))
     path = args.record if args.record is not None else _free_path(problem.name)
     console = _Terminal()
     console.show(f"domain {loaded.domain.name}, problem {problem.name}: "

@@ -177,3 +177,16 @@ def test_a_protocol_the_settings_cannot_run_is_an_error(capsys: pytest.CaptureFi
     assert err.startswith("usage: ")
     assert "--hidden: takes preconditions, probabilities, rewards, comma separated, not 'costs'" \
         in err
+
+
+def test_explore_dead_ends_is_on_for_learn_and_can_be_turned_off(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 17 item 3: the option beyond the paper, on by default on the command line (the
+    library and the experiment files keep the paper's agent)."""
+    assert not AgentSettings().explore_dead_ends
+    common = (str(BLOCKS / "domain.pddl"), str(BLOCKS / "p3.pddl"), "--episodes", "1")
+    assert learn_json(capsys, *common)["settings"]["explore_dead_ends"] is True
+    off = learn_json(capsys, *common, "--no-explore-dead-ends")
+    assert off["settings"]["explore_dead_ends"] is False
+    assert learn_json(capsys, *common, "--explore-dead-ends")["settings"]["explore_dead_ends"]
+    assert off["ambiguous"] == {"outcomes": 0, "rewards": 0}

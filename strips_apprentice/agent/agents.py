@@ -79,6 +79,12 @@ AGENTS: dict[str, dict[str, str]] = {
 """The agents by name: the learners (and granularity) each one fixes."""
 
 
+COMMAND_LINE_EXPLORE_DEAD_ENDS = True
+"""``explore_dead_ends`` for ``learn`` and ``teach`` (their ``--no-explore-dead-ends`` turns it
+off): measured never to hurt (issue 17). :class:`AgentSettings` and the experiment files keep
+the paper's agent, with it off."""
+
+
 @dataclass(frozen=True)
 class AgentSettings:
     """Learners and accuracy settings (section 3.2), practical defaults.

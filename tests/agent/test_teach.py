@@ -221,3 +221,12 @@ def test_what_the_student_does_not_know(tmp_path: Path) -> None:
     pickup = {s.schema: s for s in uncertainty(agent)}["pickup"]
     assert pickup.precondition.startswith("believed to be (and ")
     assert "(emptyhand)" in pickup.precondition
+
+
+@pytest.mark.parametrize("flag", ["--explore-dead-ends", "--no-explore-dead-ends"])
+def test_teach_takes_the_dead_end_option(monkeypatch: pytest.MonkeyPatch,
+                                         capsys: pytest.CaptureFixture[str], tmp_path: Path,
+                                         flag: str) -> None:
+    status, out = teach(monkeypatch, capsys, ["blocksworld", "p3", flag, "--record",
+                                              str(tmp_path / "t.trace")], ["q"])
+    assert status == 0 and "Session over (quit)" in out
