@@ -57,3 +57,14 @@ def lift_p5() -> tuple[LearningEnvironment, Teacher]:
     assert loaded.problem is not None
     env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=60)
     return env, Teacher(env, load_teacher(folder / "rushed-half.teacher", loaded))
+
+
+@pytest.fixture(scope="session")
+def gripper_p2() -> tuple[LearningEnvironment, Teacher]:
+    """The IPPC-form gripper (costs as reward effects, risky twins at 0.3), two balls, with its
+    half-risky teacher."""
+    folder = LEARNING_FIXTURES / "gripper"
+    loaded = load(folder / "domain.pddl", folder / "p2.pddl")
+    assert loaded.problem is not None
+    env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=40)
+    return env, Teacher(env, load_teacher(folder / "risky-half.teacher", loaded))
