@@ -408,11 +408,10 @@ class LearningEnvironment:
         lead to ``next_state`` and, where the amounts are told and ``reward`` was observed, pay
         it. Virtual slots ("nothing happens" where no told outcome is that, probability 0) never
         explain an observation: where only one does, the action did not apply (no slot)."""
-        consistent = (self.successor[state, action] == next_state) & \
-            ~self.slot_virtual[state, action]
-        if reward is not None and self.rewards_told:
-            consistent &= np.isclose(self.outcome_reward[state, action], reward,
-                                     rtol=0.0, atol=REWARD_TOLERANCE)
+        consistent = self.successor[state, action] == next_state
+        consistent &= ~self.slot_virtual[state, action]
+        if reward is not None and self.rewards_told:  # np.isclose costs 100 us a call here
+            consistent &= np.abs(self.outcome_reward[state, action] - reward) <= REWARD_TOLERANCE
         return consistent
 
     def shows_applied(self, state: int, action: int, next_state: int,
