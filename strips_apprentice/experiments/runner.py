@@ -138,7 +138,10 @@ def run_trial(experiment: Experiment, key: TrialKey, version: str) -> TrialResul
         "states": len(env.states), "ground_actions": env.n_actions, "gamma": env.gamma,
         "horizon": None if math.isinf(env.horizon) else env.horizon,
         "hidden": list(env.hidden), "protocol": dataclasses.asdict(protocol),
-        "observed_steps": agent.counts.steps, "cpu_seconds": time.process_time() - cpu}
+        "observed_steps": agent.counts.steps,
+        "ambiguous": {"outcomes": agent.counts.ambiguous_outcomes,
+                      "rewards": agent.counts.ambiguous_rewards},
+        "cpu_seconds": time.process_time() - cpu}
     trial = names | {"seed": f"{seed.entropy} {list(seed.spawn_key)}",
                      "seconds": time.perf_counter() - start, "version": version,
                      "info": info}

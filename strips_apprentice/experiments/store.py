@@ -12,7 +12,8 @@ Tables (one row per ...):
   ``spec`` (JSON of the checked settings, trial count excluded), ``version``, ``registered``.
 - ``trials`` (finished trial): ``experiment``, ``agent``, ``problem``, ``trial``, ``seed``
   (the SeedSequence entropy and words), ``seconds``, ``version``, ``finished`` (UTC), and
-  ``info`` (JSON: the agent's full settings, m, V_T(s0), states, actions, gamma, horizon).
+  ``info`` (JSON: the agent's full settings, m, V_T(s0), states, actions, gamma, horizon,
+  the resolved protocol (epsilon a number), the ambiguous observations).
 - ``episodes`` (episode of a finished trial): ``experiment``, ``agent``, ``problem``,
   ``trial``, ``episode``, then the :class:`~strips_apprentice.agent.EpisodeRecord` fields
   (``expected_utility`` = U_A(s0), ``agent_value`` = V_A(s0), ``teacher_value`` = V_T(s0),

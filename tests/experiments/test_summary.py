@@ -51,6 +51,7 @@ def test_a_file_without_epsilon_is_summarized_with_the_resolved_one(tmp_path: Pa
         (summary,) = summarize(store)
     epsilon = trials[0]["info"]["protocol"]["epsilon"]
     assert epsilon > 1.5  # 10% of the value range, far from the old default 1.0
+    assert trials[0]["info"]["ambiguous"] == {"outcomes": 0, "rewards": 0}
     assert summary.violations == ()  # the traces were decided with that epsilon
     below = [sum(1 for r in rows if r["trial"] == t["trial"]
                  and r["agent_value"] < r["teacher_value"] - epsilon) for t in trials]
