@@ -5,6 +5,8 @@ change (agents keep their own state). A test that needs a modified world builds 
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from strips_apprentice.agent.environment import LearningEnvironment
@@ -26,3 +28,43 @@ def blocks_p4(blocks_p4_loaded: Loaded) -> tuple[LearningEnvironment, Teacher]:
     assert loaded.problem is not None
     env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=100)
     return env, Teacher(env, load_teacher(None, loaded))
+
+
+LEARNING_FIXTURES = Path(__file__).resolve().parent / "fixtures" / "learning"
+
+
+@pytest.fixture(scope="session")
+def lift_loaded() -> Loaded:
+    """The IPPC-form lift of issue 17 (costs as reward effects, rushed twins at 0.3)."""
+    return load(LEARNING_FIXTURES / "lift" / "domain.pddl", LEARNING_FIXTURES / "lift" / "p3.pddl")
+
+
+@pytest.fixture(scope="session")
+def twins_env() -> LearningEnvironment:
+    """Two told outcomes that give the same next state in s0 (ambiguous observations)."""
+    loaded = load(LEARNING_FIXTURES / "twins" / "domain.pddl",
+                  LEARNING_FIXTURES / "twins" / "p1.pddl")
+    assert loaded.problem is not None
+    return LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=5)
+
+
+@pytest.fixture(scope="session")
+def lift_p5() -> tuple[LearningEnvironment, Teacher]:
+    """The lift on 5 floors, goal reward 20 (free failures, V_T small beside the value range),
+    with its half-rushed teacher."""
+    folder = LEARNING_FIXTURES / "lift"
+    loaded = load(folder / "domain.pddl", folder / "p5.pddl")
+    assert loaded.problem is not None
+    env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=60)
+    return env, Teacher(env, load_teacher(folder / "rushed-half.teacher", loaded))
+
+
+@pytest.fixture(scope="session")
+def gripper_p2() -> tuple[LearningEnvironment, Teacher]:
+    """The IPPC-form gripper (costs as reward effects, risky twins at 0.3), two balls, with its
+    half-risky teacher."""
+    folder = LEARNING_FIXTURES / "gripper"
+    loaded = load(folder / "domain.pddl", folder / "p2.pddl")
+    assert loaded.problem is not None
+    env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=40)
+    return env, Teacher(env, load_teacher(folder / "risky-half.teacher", loaded))

@@ -1,6 +1,12 @@
 """The apprenticeship protocol: the learning task, the mixed model, agents, teachers."""
 
-from strips_apprentice.agent.agents import AGENTS, PRECONDITION_LEARNERS, Agent, AgentSettings
+from strips_apprentice.agent.agents import (
+    AGENTS,
+    COMMAND_LINE_EXPLORE_DEAD_ENDS,
+    PRECONDITION_LEARNERS,
+    Agent,
+    AgentSettings,
+)
 from strips_apprentice.agent.environment import DEFAULT_HIDDEN, HIDDEN, LearningEnvironment
 from strips_apprentice.agent.export import export_text
 from strips_apprentice.agent.interactive import PERSON, TeachingSession
@@ -18,6 +24,7 @@ from strips_apprentice.agent.protocols import (
     ProtocolSettings,
     give_trace,
     policy_value,
+    resolve_protocol,
     run,
     run_episode,
     settings_warnings,
@@ -26,9 +33,10 @@ from strips_apprentice.agent.teachers import Teacher
 from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_teacher
 from strips_apprentice.model import Rule, TeacherSpec
 
-__all__ = ["ACCURACIES", "AGENTS", "DEFAULT_HIDDEN", "HIDDEN", "PERSON", "PRECONDITION_LEARNERS",
-           "PROTOCOLS", "Agent", "AgentSettings", "EpisodeRecord", "LearningEnvironment",
-           "LearningRun", "ProtocolSettings", "ReplayTeacher", "Rule", "Teacher", "TeacherSpec",
-           "TeachingSession", "TraceRecorder", "agent_settings", "export_text", "give_trace",
-           "learning_environment", "learning_run", "make_teacher", "policy_value", "run",
-           "run_episode", "run_teacher", "settings_warnings"]
+__all__ = ["ACCURACIES", "AGENTS", "COMMAND_LINE_EXPLORE_DEAD_ENDS", "DEFAULT_HIDDEN", "HIDDEN",
+           "PERSON", "PRECONDITION_LEARNERS", "PROTOCOLS", "Agent", "AgentSettings",
+           "EpisodeRecord", "LearningEnvironment", "LearningRun", "ProtocolSettings",
+           "ReplayTeacher", "Rule", "Teacher", "TeacherSpec", "TeachingSession", "TraceRecorder",
+           "agent_settings", "export_text", "give_trace", "learning_environment", "learning_run",
+           "make_teacher", "policy_value", "resolve_protocol", "run", "run_episode", "run_teacher",
+           "settings_warnings"]

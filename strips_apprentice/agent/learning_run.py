@@ -5,13 +5,13 @@ the experiment runner build their runs here."""
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
 from strips_apprentice.agent.agents import AGENTS, Agent, AgentSettings
 from strips_apprentice.agent.environment import DEFAULT_HIDDEN, LearningEnvironment
-from strips_apprentice.agent.protocols import EpisodeRecord, ProtocolSettings
+from strips_apprentice.agent.protocols import EpisodeRecord, ProtocolSettings, resolve_protocol
 from strips_apprentice.agent.teachers import Teacher
 from strips_apprentice.agent.traces import make_teacher
 from strips_apprentice.errors import ProtocolError
@@ -46,7 +46,8 @@ def run_teacher(env: LearningEnvironment, loaded: Loaded, protocol: ProtocolSett
 def agent_settings(agent: str, env: LearningEnvironment, protocol: ProtocolSettings,
                    accuracy: str = "practical", **overrides: Any) -> AgentSettings:
     """The preset ``agent`` with ``overrides``; ``accuracy`` "theory" replaces epsilon_T and m
-    by section 3.2's, from the resolved epsilon, delta, gamma (< 1), k and V_max."""
+    by section 3.2's, from the resolved epsilon (``protocol`` resolved), delta, gamma (< 1), k
+    and V_max."""
     if accuracy not in ACCURACIES:
         raise ProtocolError(f"unknown accuracy '{accuracy}' (one of {', '.join(ACCURACIES)})")
     settings = AgentSettings.preset(
@@ -55,7 +56,7 @@ def agent_settings(agent: str, env: LearningEnvironment, protocol: ProtocolSetti
         if not 0 < env.gamma < 1:
             raise ProtocolError("the theory accuracy needs a discount below 1")
         v_max = max(abs(env.bounds.v_max), abs(env.bounds.v_min))
-        theory = AgentSettings.theory(protocol.resolved(env.bounds).tolerance, settings.delta,
+        theory = AgentSettings.theory(protocol.tolerance, settings.delta,
                                       env.gamma, protocol.k, v_max, env.max_outcomes)
         settings = replace(settings, epsilon_t=theory["epsilon_t"],
                            samples=int(theory["samples"]))
@@ -70,12 +71,15 @@ def factored(agent: str, granularity: str | None = None) -> bool:
 
 @dataclass(frozen=True)
 class LearningRun:
-    """What a run needs before its first episode: ``protocol`` is resolved (epsilon a number)."""
+    """What a run needs before its first episode: ``protocol`` is resolved (epsilon a number,
+    from the bounds, V_T(s0) and the value of waiting: :func:`resolve_protocol`);
+    ``teacher_value`` is V_T(s0) (None without a teacher)."""
 
     env: LearningEnvironment
     settings: AgentSettings
     protocol: ProtocolSettings
     teacher: Teacher | None
+    teacher_value: float | None = None
     name: str = "kwik-mbp"
     """The agent's preset."""
 
@@ -101,12 +105,15 @@ class LearningRun:
                                    "trap_entry": bounds.trap_entry,
                                    "trap_reward": bounds.trap_reward, "source": bounds.source},
                          "epsilon_t": settings.epsilon_t, "delta": settings.delta,
+                         "explore_dead_ends": settings.explore_dead_ends,
                          "gamma": env.gamma,
                          "horizon": None if math.isinf(env.horizon) else int(env.horizon),
                          "seed": seed, "episodes": episodes},
             "teacher_value": teacher_value,
             "warnings": list(warnings),
             "replans": agent.counts.replans,
+            "ambiguous": {"outcomes": agent.counts.ambiguous_outcomes,
+                          "rewards": agent.counts.ambiguous_rewards},
             "episodes": [r.as_json() for r in records],
         }
 
@@ -116,14 +123,22 @@ def learning_run(loaded: Loaded, agent: str = "kwik-mbp",
                  gamma: float | None = None, horizon: float | None = None,
                  hidden: tuple[str, ...] = DEFAULT_HIDDEN, accuracy: str = "practical",
                  environment: Mapping[str, Any] | None = None,
+                 phase: Callable[[str], None] | None = None,
                  **overrides: Any) -> LearningRun:
     """A run of ``agent`` on a loaded problem: ``environment`` goes to
-    :func:`learning_environment`, ``overrides`` (None values ignored) to the agent's settings."""
+    :func:`learning_environment`, ``overrides`` (None values ignored) to the agent's settings;
+    ``phase`` is told each step of the set-up (the teacher's value takes seconds on larger
+    problems)."""
     protocol = protocol or ProtocolSettings()
     env = learning_environment(loaded, gamma, horizon, hidden=hidden,
                                factored=factored(agent, overrides.get("granularity")),
                                **(environment or {}))
-    protocol = protocol.resolved(env.bounds)
+    the_teacher = run_teacher(env, loaded, protocol, teacher)
+    v_t = None
+    if the_teacher is not None:
+        if phase is not None:
+            phase("planning the teacher's value")
+        v_t = the_teacher.value()
+    protocol = resolve_protocol(protocol, env, v_t)
     settings = agent_settings(agent, env, protocol, accuracy, **overrides)
-    return LearningRun(env, settings, protocol, run_teacher(env, loaded, protocol, teacher),
-                       agent)
+    return LearningRun(env, settings, protocol, the_teacher, agent, v_t)

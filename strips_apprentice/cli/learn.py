@@ -130,12 +130,9 @@ def _set_up(args: argparse.Namespace) -> tuple[LearningRun, float | None]:
             preconditions=args.preconditions, outcomes=args.outcomes, rewards=args.rewards,
             granularity=args.granularity, samples=args.samples, delta=args.delta,
             min_effect_probability=args.min_effect_probability, epsilon_t=args.epsilon_t,
-            kwik_size=args.kwik_size)
-        v_t = None
-        if setup.teacher is not None:
-            phases.phase("planning the teacher's value")
-            v_t = setup.teacher.value()
-    return setup, v_t
+            kwik_size=args.kwik_size, explore_dead_ends=args.explore_dead_ends,
+            phase=phases.phase)
+    return setup, setup.teacher_value
 
 
 def _print_header(args: argparse.Namespace, setup: LearningRun, samples: int,
@@ -150,7 +147,7 @@ def _print_header(args: argparse.Namespace, setup: LearningRun, samples: int,
     if setup.teacher is not None:
         print(f"teacher {setup.teacher.spec.name}: V_T(s0) = {v_t:.4g}")
     print(f"optimistic bound: {env.bounds.describe()}")
-    origin = "given" if args.epsilon is not None else "10% of the value range"
+    origin = "given" if args.epsilon is not None else protocol.epsilon_origin(env.bounds)
     line = f"epsilon {protocol.tolerance:.4g} ({origin}), epsilon_T {settings.epsilon_t:g}"
     threshold = protocol.trace_threshold(v_t)
     if threshold is not None:
@@ -211,7 +208,10 @@ def cmd_learn(args: argparse.Namespace) -> int:
         traces = sum(r.trace for r in records)
         print(f"{count(traces, 'trace')} in {count(len(records), 'episode')}; "
               f"{count(agent.counts.replans, 'replan')} over "
-              f"{count(agent.counts.steps, 'observed step')}")
+              f"{count(agent.counts.steps, 'observed step')}"
+              + (f"; {count(agent.counts.ambiguous_outcomes, 'ambiguous observation')} of "
+                 "outcomes (two outcomes explain them alike)"
+                 if agent.counts.ambiguous_outcomes else ""))
         return 0
     print(json.dumps(setup.to_json(agent, records, seed=args.seed, episodes=args.episodes,
                                    teacher_value=v_t, warnings=notes), indent=2))

@@ -7,7 +7,13 @@ import argparse
 import math
 from typing import Any
 
-from strips_apprentice.agent import AGENTS, DEFAULT_HIDDEN, HIDDEN, PRECONDITION_LEARNERS
+from strips_apprentice.agent import (
+    AGENTS,
+    COMMAND_LINE_EXPLORE_DEAD_ENDS,
+    DEFAULT_HIDDEN,
+    HIDDEN,
+    PRECONDITION_LEARNERS,
+)
 from strips_apprentice.grounding import DEFAULT_MAX_STATES, DEFAULT_SHARE, parse_size
 from strips_apprentice.language import DEFAULT_MAX_FILE_SIZE, shorten
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
@@ -166,6 +172,11 @@ def add_learner(command: argparse.ArgumentParser, rewards: bool) -> None:
                          help="what the agent must learn, comma separated, of preconditions, "
                               "probabilities and rewards (the amounts; their structure is "
                               "told) (default preconditions,probabilities)")
+    command.add_argument("--explore-dead-ends", action=argparse.BooleanOptionalAction,
+                         default=COMMAND_LINE_EXPLORE_DEAD_ENDS,
+                         help="in a believed dead end, try its actions in turn (beyond the "
+                              "paper; default: on here, off for the paper's agent in the "
+                              "library and the Figure 2 experiments)")
 
 
 def add_limits(command: argparse.ArgumentParser) -> None:

@@ -117,7 +117,8 @@ def cmd_teach(args: argparse.Namespace) -> int:
         environment={"max_states": args.max_states, "rmax": args.rmax,
                      "max_memory": args.max_memory},
         preconditions=args.preconditions, outcomes=args.outcomes,
-        granularity=args.granularity, samples=args.samples)
+        granularity=args.granularity, samples=args.samples,
+        explore_dead_ends=args.explore_dead_ends)
     env, agent, gamma, horizon = setup.env, setup.agent(), setup.env.gamma, setup.env.horizon
     path = args.record if args.record is not None else _free_path(problem.name)
     console = _Terminal()

@@ -33,6 +33,7 @@ from strips_apprentice.agent import (
     LearningEnvironment,
     Teacher,
     learning_environment,
+    resolve_protocol,
     run,
     run_teacher,
 )
@@ -110,7 +111,8 @@ def run_trial(experiment: Experiment, key: TrialKey, version: str) -> TrialResul
     env, teacher = _world(experiment, key.problem)
     spec = experiment.agent(key.agent)
     settings = spec.settings()
-    protocol = experiment.protocol_settings().resolved(env.bounds)  # epsilon: a number
+    v_t = teacher.value() if teacher is not None else None
+    protocol = resolve_protocol(experiment.protocol_settings(), env, v_t)  # epsilon: a number
     agent = Agent(env, settings)
     seed = experiment.seed_sequence(key)
     rng = np.random.default_rng(seed)
@@ -135,7 +137,10 @@ def run_trial(experiment: Experiment, key: TrialKey, version: str) -> TrialResul
         "states": len(env.states), "ground_actions": env.n_actions, "gamma": env.gamma,
         "horizon": None if math.isinf(env.horizon) else env.horizon,
         "hidden": list(env.hidden), "protocol": dataclasses.asdict(protocol),
-        "observed_steps": agent.counts.steps, "cpu_seconds": time.process_time() - cpu}
+        "observed_steps": agent.counts.steps,
+        "ambiguous": {"outcomes": agent.counts.ambiguous_outcomes,
+                      "rewards": agent.counts.ambiguous_rewards},
+        "cpu_seconds": time.process_time() - cpu}
     trial = names | {"seed": f"{seed.entropy} {list(seed.spawn_key)}",
                      "seconds": time.perf_counter() - start, "version": version,
                      "info": info}
