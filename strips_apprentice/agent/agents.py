@@ -8,6 +8,20 @@ the paper, when ``rmax`` is given); predictions that may be mistakes are trusted
 plans on the model with its duplicate certain rows merged (:mod:`~strips_apprentice.agent.compact`)
 and replans only when a prediction changed.
 
+**Unknown outcome distributions, by default (beyond the paper).** Where the only "don't know"
+of a (state, action) is its outcome distribution (the precondition is known to hold, the
+rewards are known), the agent still knows the outcomes themselves (their add and delete
+lists), so the action is worth at most its best outcome: max over outcomes o of
+r_o + gamma V(s'_o), with V the model's own (optimistic) values. ``unknown_outcomes="best"``
+plans such a row as that maximum (one certain row per outcome, the planner taking the best:
+:func:`~strips_apprentice.agent.compact.best_outcome_rows`); ``"trap"`` sends it to S_max as
+the paper does. Both are optimistic, so Definition 5's KWIK rows make no pessimistic mistake
+and U_T <= U_A still holds (U_T values the teacher's rows the same way); the best outcome is
+the tighter bound. Where an outcome is rarely reachable (a tyre change needs a flat tyre and
+a spare), the trap's worth (the goal reward at once) draws the agent away from the goal to
+seek it, episode after episode, and its return stays near 0; the best outcome makes it
+explore such an action where it lies on the way to the goal (issue 17, item 5).
+
 The agents of Figure 2 (:data:`AGENTS`): ``kwik`` (KWIK everywhere), ``mbp`` (MBP everywhere),
 ``kwik-mbp`` (MBP preconditions with KWIK probabilities and rewards: the blocks-world mix of
 section 4.2) and ``kwik-mbp-dbn`` (MBP factored transitions, given the DBN structure, with KWIK
@@ -23,7 +37,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from strips_apprentice.agent.compact import compact_layout
+from strips_apprentice.agent.compact import best_outcome_rows, compact_layout
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import ArrayMDP
@@ -67,6 +81,11 @@ PRECONDITION_LEARNERS: dict[str, Callable[[str, list[str], AgentSettings, int],
     "mbp": _mbp, "kwik": _kwik, "kwik-mb": _kwik_mb}
 """Precondition learners by name: a factory of (schema, literal names, settings, inputs)."""
 
+UNKNOWN_OUTCOMES = {
+    "best": "an unknown outcome distribution is worth its best outcome (the default)",
+    "trap": "an unknown outcome distribution is a step into S_max (the paper)"}
+"""How the mixed model reads an outcome distribution not yet known (the module docstring)."""
+
 CHUNK_ROWS = 1 << 16  # rows whose literals are evaluated at once when predictions change
 
 AGENTS: dict[str, dict[str, str]] = {
@@ -91,7 +110,9 @@ class AgentSettings:
     size whose version space has at most 200,000 hypotheses). ``epsilon_r`` is the accuracy of
     learned rewards (a mistake past it) and ``reward_threshold`` the KWIK linear regression's
     bound tau on ``x^T A^{-1} x``. ``explore_dead_ends`` (beyond the paper, off by default): see
-    :meth:`Agent.dead_end_action`.
+    :meth:`Agent.dead_end_action`. ``unknown_outcomes`` (``best`` by default, beyond the paper;
+    ``trap`` is the paper's): how an outcome distribution not yet known is planned, see the
+    module docstring.
     """
 
     preconditions: str = "mbp"
@@ -107,13 +128,15 @@ class AgentSettings:
     kwik_size: int | None = None
     replan_every_step: bool = False
     explore_dead_ends: bool = False
+    unknown_outcomes: str = "best"
 
     def __post_init__(self) -> None:
         choices: tuple[tuple[str, str, Collection[str]], ...] = (
             ("precondition learner", self.preconditions, PRECONDITION_LEARNERS),
             ("outcome learner", self.outcomes, OUTCOME_LEARNERS),
             ("reward learner", self.rewards, REWARD_LEARNERS),
-            ("granularity", self.granularity, GRANULARITIES))
+            ("granularity", self.granularity, GRANULARITIES),
+            ("reading of unknown outcomes", self.unknown_outcomes, UNKNOWN_OUTCOMES))
         for kind, name, registry in choices:
             if name not in registry:
                 raise ProtocolError(f"unknown {kind} '{name}' (one of {', '.join(registry)})")
@@ -215,8 +238,13 @@ class Agent:
         """The mixed model's (rows, slots) probabilities on the layout (U_T is valued in it)."""
         self.mixed_reward: np.ndarray | None = None
         """Its rewards where they are learned (None: the layout's)."""
+        self.mixed_optimistic: np.ndarray | None = None
+        """Its rows planned as their best outcome (``unknown_outcomes="best"``; the outcome
+        slots of positive probability are the possible ones)."""
         self.plan_actions = np.zeros(0, dtype=np.int32)
         """The action of each row of the planned model (the solution's rows)."""
+        self.optimistic_rows = np.zeros(0, dtype=bool)
+        """The rows of the planned model that are one outcome of an unknown distribution."""
         self.values: np.ndarray | None = None
         self._dirty = True
         self._groups: dict[tuple[int, int], tuple[np.ndarray, int, int]] = {}
@@ -314,7 +342,13 @@ class Agent:
     def mixed_arrays(self) -> tuple[np.ndarray, np.ndarray | None]:
         """(rows, slots) probabilities and, where rewards are learned, rewards of the mixed model
         (section 3.2): trusted predictions as they are, every don't-know a transition to the
-        trap S_max."""
+        trap S_max, but with ``unknown_outcomes="best"`` a row whose only don't-know is its
+        outcome distribution: that one gets 1/n on each of its n outcome slots (a marker of
+        the possible outcomes; :attr:`mixed_optimistic` flags it, and it is planned as its
+        best outcome)."""
+        return self._mixed_arrays()[:2]
+
+    def _mixed_arrays(self) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
         env, lay = self.env, self.env.layout
         k = env.max_outcomes
         n = len(self.row_state)
@@ -336,19 +370,32 @@ class Agent:
             to_trap |= np.any(~slots.known & (prob[:-1, :k] > 0), axis=1)
             if not failure.known[0]:
                 to_trap |= prob[:-1, k] > 0
+        optimistic = np.zeros(n + 1, dtype=bool)
+        if self.settings.unknown_outcomes == "best":
+            optimistic[:-1] = (to_trap & ~known_false & self.pre_known & self.pre_holds
+                               & unknown)
+            if self.reward_learner is not None:  # the rewards must be known to be maximised
+                optimistic[:-1] &= ~np.any(~slots.known & self.slot_valid, axis=1)
+            valid = self.slot_valid[optimistic[:-1]]
+            prob[:-1, :k][optimistic[:-1]] = valid / valid.sum(axis=1, keepdims=True)
+            prob[:-1, k][optimistic[:-1]] = 0.0
+            to_trap &= ~optimistic[:-1]
         prob[:-1][to_trap] = 0.0
         prob[:-1, k + 1] = np.where(to_trap, 1.0, 0.0)
         prob[-1, k + 1] = 1.0
-        return np.clip(prob, 0.0, 1.0), reward
+        return np.clip(prob, 0.0, 1.0), reward, optimistic
 
     def plan(self) -> Solution:
         """Solve the current mixed model (only when a prediction changed since the last plan)."""
         if not self._dirty and self.solution is not None:
             return self.solution
         env = self.env
-        self.mixed, self.mixed_reward = self.mixed_arrays()
-        self.model = compact_layout(env.layout, self.mixed, self.mixed_reward).mdp
+        self.mixed, self.mixed_reward, self.mixed_optimistic = self._mixed_arrays()
+        compact = best_outcome_rows(compact_layout(env.layout, self.mixed, self.mixed_reward),
+                                    self.mixed_optimistic)
+        self.model = compact.mdp
         self.plan_actions = self.model.row_action  # kept apart: the model may be dropped
+        self.optimistic_rows = self.mixed_optimistic[compact.rows]
         if math.isinf(env.horizon):
             self.solution = value_iteration(self.model, env.gamma, initial_values=self.values)
             self.values = self.solution.values

@@ -18,6 +18,11 @@ the last steps; every choice is still optimal. Where steps cost something, waiti
 acting only where nothing is reachable any more, and the order is the layout's. The compact
 model's ``row_action`` names each kept row's action, and ``rows`` maps its rows back to the
 layout's.
+
+:func:`best_outcome_rows` turns the rows of a model whose outcome distribution is unknown into
+one certain row per possible outcome (the optimistic reading of an unknown distribution over
+known outcomes, :mod:`strips_apprentice.agent.agents`); :meth:`StagePolicy.values` values such
+rows the same way.
 """
 
 from __future__ import annotations
@@ -84,6 +89,32 @@ def compact_layout(layout: SlotLayout, probability: np.ndarray,
     return CompactModel(mdp, rows)
 
 
+def best_outcome_rows(compact: CompactModel, optimistic: np.ndarray) -> CompactModel:
+    """The model with each row whose layout row is flagged ``optimistic`` split into one certain
+    row per entry (its possible outcomes), in place and in entry order, all naming the row's
+    action: a planner's best row of the state is then the best outcome of that action, so the
+    value of the flagged (state, action) is max over its outcomes of r + gamma V(s'), an upper
+    bound on its value under any distribution over them. Entries keep their successors and
+    rewards; only their probabilities become 1."""
+    mdp = compact.mdp
+    flagged = optimistic[compact.rows]
+    if not flagged.any():
+        return compact
+    entries = np.diff(mdp.row_ptr)
+    old = np.repeat(np.arange(mdp.n_rows), np.where(flagged, entries, 1))  # old row per new
+    split = flagged[old]
+    per_row = np.where(split, 1, entries[old])
+    row_ptr = np.zeros(len(old) + 1, dtype=np.int64)
+    np.cumsum(per_row, out=row_ptr[1:])
+    entry_flag = np.repeat(flagged, entries)
+    probability = np.where(entry_flag, 1.0, mdp.probability)
+    state_ptr = np.zeros_like(mdp.state_ptr)
+    np.cumsum(np.bincount(mdp.row_state[old], minlength=mdp.n_states), out=state_ptr[1:])
+    return CompactModel(ArrayMDP(state_ptr, mdp.row_action[old], row_ptr, mdp.next_state,
+                                 probability, mdp.reward, mdp.action_names, mdp.initial_state,
+                                 mdp.goal), compact.rows[old])
+
+
 @dataclass(frozen=True, eq=False)
 class StagePolicy:
     """A non-stationary stochastic policy on a layout, indexed once for exact evaluation in any
@@ -104,9 +135,12 @@ class StagePolicy:
                                for rows, w in stages), n_states)
 
     def values(self, layout: SlotLayout, probability: np.ndarray, gamma: float,
-               horizon: int, reward: np.ndarray | None = None) -> np.ndarray:
+               horizon: int, reward: np.ndarray | None = None,
+               optimistic: np.ndarray | None = None) -> np.ndarray:
         """Its values with ``horizon`` steps to go in the model of these (rows, slots) layout
-        probabilities (and rewards; the layout's where None)."""
+        probabilities (and rewards; the layout's where None). A layout row flagged in
+        ``optimistic`` is worth its best possible outcome (the slots of positive probability),
+        as :func:`best_outcome_rows` plans it."""
         used, n_states = self.used, self.n_states
         p = probability[used]
         import scipy.sparse as sp  # imported when first needed: a fast start
@@ -114,10 +148,17 @@ class StagePolicy:
         transition = sp.csr_matrix((p.ravel(), layout.next_state[used].ravel(),
                                     np.arange(len(used) + 1) * p.shape[1]),
                                    shape=(len(used), n_states))
-        expected = (p * (layout.reward if reward is None else reward)[used]).sum(axis=1)
+        rewards = (layout.reward if reward is None else reward)[used]
+        expected = (p * rewards).sum(axis=1)
+        best = (np.flatnonzero(optimistic[used]) if optimistic is not None
+                else np.zeros(0, dtype=np.int64))
+        best_next = layout.next_state[used[best]]
+        best_reward = np.where(p[best] > 0, rewards[best], -np.inf)
         values: np.ndarray = np.zeros(n_states)
         for steps_to_go in range(1, horizon + 1):
             q = expected + gamma * (transition @ values)
+            if len(best):
+                q[best] = (best_reward + gamma * values[best_next]).max(axis=1)
             position, state, w = self.stages[min(steps_to_go, len(self.stages)) - 1]
             values = np.bincount(state, weights=w * q[position], minlength=n_states)
         return values

@@ -58,13 +58,17 @@ class Outlook:
 
 def outlook(agent: Agent) -> Outlook:
     """Policy evaluation of the agent's policy on its mixed model with goal- and trap-entry
-    indicator rewards (undiscounted: they are probabilities)."""
+    indicator rewards (undiscounted: they are probabilities). A step of a row planned as its
+    best outcome (an unknown outcome distribution) is a "don't know" reached, as a step into the
+    trap is: it is sent to the trap here."""
     expected = agent.expected_utility()
     model, solution, env = agent.model, agent.solution, agent.env
     assert model is not None and solution is not None
     horizon = MAX_EPISODE_STEPS if math.isinf(env.horizon) else int(env.horizon)
     trap = env.layout.trap
     entry_state = np.repeat(model.row_state, np.diff(model.row_ptr))
+    unknown = np.repeat(agent.optimistic_rows, np.diff(model.row_ptr))
+    model = replace(model, next_state=np.where(unknown, trap, model.next_state))
     goal = np.append(env.goal, False)[model.next_state]
     into_trap = (model.next_state == trap) & (entry_state != trap)
     policy = solution.stages if solution.stages is not None else solution.policy

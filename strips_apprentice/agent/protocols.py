@@ -243,7 +243,7 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
         v_a = policy_value(agent) if evaluate_agent else None
         u_t = None
         if settings.protocol == "value" and teacher is not None and agent.mixed is not None:
-            u_t = teacher.value_in(agent.mixed, agent.mixed_reward)
+            u_t = teacher.value_in(agent.mixed, agent.mixed_reward, agent.mixed_optimistic)
         threshold = settings.trace_threshold(v_t)
         trace, trace_steps = False, 0
         if settings.protocol == "value" and threshold is not None and u_a < threshold:

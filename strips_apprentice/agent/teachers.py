@@ -189,34 +189,42 @@ class Teacher:
             self._value = float(self.values()[self.env.initial_state])
         return self._value
 
-    def value_in(self, probability: np.ndarray, reward: np.ndarray | None = None) -> float:
+    def value_in(self, probability: np.ndarray, reward: np.ndarray | None = None,
+                 optimistic: np.ndarray | None = None) -> float:
         """U_T(s0): the teacher's policy valued exactly in the model of these (rows, slots)
         layout probabilities and rewards (the agent's mixed model; the layout's rewards where
-        None), computed once per model: the agent builds a new one only when a prediction
-        changed."""
+        None; rows flagged ``optimistic`` worth their best outcome, as the agent plans them),
+        computed once per model: the agent builds a new one only when a prediction changed."""
         cached = self._value_in
         if cached is None or cached[0] is not probability:
-            cached = (probability, float(self.values(probability, reward)[
+            cached = (probability, float(self.values(probability, reward, optimistic)[
                 self.env.initial_state]))
             self._value_in = cached
         return cached[1]
 
     def values(self, probability: np.ndarray | None = None,
-               reward: np.ndarray | None = None) -> np.ndarray:
+               reward: np.ndarray | None = None,
+               optimistic: np.ndarray | None = None) -> np.ndarray:
         """The teacher's values on the true model, or on the model of any (rows, slots)
         probabilities on the layout (the agent's mixed model: U_T, the value of the teacher's
-        policy in the agent's model).
+        policy in the agent's model, where a row flagged ``optimistic`` is worth its best
+        outcome).
 
         Finite horizons: H backups restricted to the rows the teacher ever uses (its chosen
-        rows and their twins over all stages, a few per state), not the whole model."""
+        rows and their twins over all stages, a few per state), not the whole model. Infinite
+        ones with optimistic rows: as many backups as bring gamma^n below 1e-12 (a max over
+        outcomes is no linear system)."""
         env, lay = self.env, self.env.layout
         probability = self._true_probabilities() if probability is None else probability
-        if math.isinf(env.horizon):
+        optimistic = optimistic if optimistic is not None and optimistic.any() else None
+        if math.isinf(env.horizon) and optimistic is None:
             return evaluate_policy(lay.mdp(probability, reward), self.weights(1), env.gamma)
         if self._policy is None:
             self._policy = StagePolicy.of(lay, [self._sparse_weights(t)
                                                 for t in range(1, len(self.stages) + 1)])
-        return self._policy.values(lay, probability, env.gamma, int(env.horizon), reward)
+        horizon = int(env.horizon) if not math.isinf(env.horizon) else (
+            math.ceil(math.log(1e-12) / math.log(env.gamma)) if env.gamma > 0 else 1)
+        return self._policy.values(lay, probability, env.gamma, horizon, reward, optimistic)
 
     def demonstrator(self, rng: np.random.Generator) -> tuple[Chooser, Stepper | None]:
         """How the next trace is given: the action per (state, steps to go), and the step

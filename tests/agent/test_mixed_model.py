@@ -88,18 +88,24 @@ def test_nothing_hidden_is_the_true_model(loaded: Loaded) -> None:
         assert np.allclose(agent.mixed_probabilities(), env.true_probabilities())
 
 
-def test_one_trace_makes_kwik_mbp_optimistic_about_probabilities(loaded: Loaded) -> None:
+@pytest.mark.parametrize(("reading", "utility"), [("trap", -1.0), ("best", -8.0)])
+def test_one_trace_makes_kwik_mbp_optimistic_about_probabilities(
+        loaded: Loaded, reading: str, utility: float) -> None:
     env = environment(loaded)
     teacher = Teacher(env, load_teacher(None, loaded))
-    agent = Agent(env, AgentSettings.preset("kwik-mbp"))
+    agent = Agent(env, AgentSettings.preset("kwik-mbp", unknown_outcomes=reading))
     give_trace(teacher, agent, np.random.default_rng(0))
-    # the preconditions the trace showed are trusted; the probabilities are unknown: the trap
-    # (worth -1: one step, then the goal) is entered by the first action
-    assert agent.expected_utility() == -1.0
+    # the preconditions the trace showed are trusted; the probabilities are unknown. The
+    # paper's trap (worth -1: one step, then the goal) is entered by the first action; read
+    # as their best outcomes (the default), the unknown actions all succeed: the shortest plan,
+    # b1 to the table, b3 onto b4, b2 onto b3, b1 onto b2, is 8 steps
+    assert agent.expected_utility() == utility
     assert agent.counts.precondition.pessimistic > 0  # MBP's "false" where the teacher acted
     assert agent.counts.outcome.dont_knows > 0 and agent.counts.outcome.pessimistic == 0
     records = run(agent, teacher, ProtocolSettings("value"), 1, np.random.default_rng(1))
-    assert not records[0].trace  # U_A = -1 >= V_T - epsilon/2
+    assert not records[0].trace  # U_A >= V_T - epsilon/2
+    assert records[0].teacher_in_model is not None
+    assert records[0].teacher_in_model <= utility  # U_T <= U_A, the teacher read the same way
 
 
 def test_agent_settings_are_checked() -> None:

@@ -139,7 +139,8 @@ def test_the_default_recording_never_overwrites(monkeypatch: pytest.MonkeyPatch,
 # ---------------------------------------------------------------------- the student's report
 def forward_chances(agent: Agent) -> tuple[float, float]:
     """P(enter a goal) and P(enter the trap) within the horizon, by pushing the state
-    distribution forward under the agent's policy (independent of policy evaluation)."""
+    distribution forward under the agent's policy (independent of policy evaluation); a row
+    planned as its best outcome is a step into the unknown, as the trap is."""
     model, solution, env = agent.model, agent.solution, agent.env
     assert model is not None and solution is not None
     horizon, trap = int(env.horizon), env.layout.trap
@@ -156,6 +157,7 @@ def forward_chances(agent: Agent) -> tuple[float, float]:
             row = int(policy[s])
             for e in model.entries_of(row):
                 nxt, p = int(model.next_state[e]), dist[s] * model.probability[e]
+                nxt = trap if agent.optimistic_rows[row] else nxt
                 new[nxt] += p
                 if nxt == trap and s != trap:
                     trap_mass += p
@@ -176,7 +178,7 @@ def test_the_chances_are_exact_policy_evaluations() -> None:
     assert re.fullmatch(r"learned in 0 of the \d+ \(state, action\) cases that may apply",
                         first.probabilities)
     seen = []
-    for _ in range(15):
+    for _ in range(33):  # the best-outcome reading (the default) explores where it goes
         view = outlook(agent)
         goal, trap = forward_chances(agent)
         assert view.goal_probability == pytest.approx(goal, abs=1e-12)
