@@ -7,16 +7,22 @@ learners, the ``optimal-hunting`` teacher), prints per agent: episodes, observed
 agent's and the teacher's), replans per episode, agent steps per second; then the same run with
 a replan at every step (the same seed, so the same decisions) and the speed ratio.
 
-Table 2: per competition file (the IPPC-2008 triangle tireworld p02, pddlgym's exploding blocks
-problem3, both in tests/fixtures) and agent, in a fresh interpreter each (so the peak RSS is that
-run's): set-up seconds (load, learning environment, teacher with V_T, agent) and the peak RSS
-after it, V_T and the default epsilon, the first episode whose plan is worth V_T - epsilon on the
-true model (valued exactly, outside the timing), traces, observed steps per second, replans.
+Table 2: per file (the IPPC-2008 triangle tireworld p02, pddlgym's exploding blocks problem3,
+and the goal-probability tireworld of the tests, whose tyre change is stochastic: all in
+tests/fixtures), agent and seed, in a fresh interpreter each (so the peak RSS is that run's):
+set-up seconds (load, learning environment, teacher with V_T, agent) and the peak RSS after
+it, V_T and the default epsilon, the first episode whose plan is worth V_T - epsilon on the true
+model (valued exactly, outside the timing), traces, the mean return of the second half of the
+episodes, observed steps per second, replans. ``kwik-mbp/trap`` is KWIK-MBP with the paper's
+reading of an unknown outcome distribution (a step into S_max) instead of the default (its best
+outcome), run in turn with the default so that their speeds compare under the same load.
 
 Not a test: it prints tables.
 
     python bench/bench_agents.py [--blocks 4 5] [--wumpus] [--episodes 10]
                                  [--every-step-episodes 2] [--tables 1 2] [--wild-episodes 40]
+                                 [--wild-seeds 3] [--wild-agents kwik-mbp kwik-mbp/trap ...]
+                                 [--wild-files tireworld ...]
 """
 
 from __future__ import annotations
@@ -29,6 +35,7 @@ import sys
 import time
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -66,7 +73,13 @@ WILD = {
                                            None),
     "explodingblocks problem3 (pddlgym)": (FIXTURES / "pddlgym/explodingblocks/domain.pddl",
                                            FIXTURES / "pddlgym/explodingblocks/problem3.pddl"),
+    "tireworld p11 (tests, V_T 0.233)": (FIXTURES / "learning/tireworld/domain.pddl",
+                                         FIXTURES / "learning/tireworld/p11.pddl"),
 }
+WILD_AGENTS: dict[str, tuple[str, dict[str, object]]] = {
+    "kwik-mbp": ("kwik-mbp", {}), "kwik-mbp/trap": ("kwik-mbp", {"unknown_outcomes": "trap"}),
+    "mbp": ("mbp", {}), "kwik": ("kwik", {})}
+"""Table 2's agents: a preset and its overrides."""
 
 
 def peak_mib() -> float:
@@ -78,6 +91,7 @@ def wild_worker(name: str, agent_name: str, episodes: int, seed: int) -> dict[st
     """One (file, agent) run with the default settings, in this process."""
     warnings.simplefilter("ignore")  # files from the wild warn about undeclared requirements
     domain, problem = WILD[name]
+    preset, overrides = WILD_AGENTS[agent_name]
     start = time.perf_counter()
     loaded = load(domain, problem)
     assert loaded.problem is not None
@@ -85,7 +99,7 @@ def wild_worker(name: str, agent_name: str, episodes: int, seed: int) -> dict[st
     env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon)
     teacher = Teacher(env, load_teacher(None, loaded))
     v_t = teacher.value()
-    agent = Agent(env, AgentSettings.preset(agent_name))
+    agent = Agent(env, AgentSettings.preset(preset, **overrides))
     setup = time.perf_counter() - start
     setup_peak = peak_mib()
     settings = ProtocolSettings("value").resolved(env.bounds)
@@ -106,35 +120,53 @@ def wild_worker(name: str, agent_name: str, episodes: int, seed: int) -> dict[st
             "rows": int(env.layout.row_ptr.size - 1), "setup": setup, "setup_mib": setup_peak,
             "v_t": v_t, "epsilon": settings.tolerance, "reach": reach,
             "traces": sum(r.trace for r in records), "steps": agent.counts.steps,
+            "late_return": float(np.mean([r.return_ for r in records[episodes // 2:]])),
             "rate": agent.counts.steps / seconds, "replans": agent.counts.replans,
             "peak_mib": peak_mib()}
 
 
-def wild_table(episodes: int, seed: int) -> None:
-    header = (f"{'file':<36} {'agent':>8} {'states':>7} {'actions':>7} {'setup s':>7} "
-              f"{'setup MiB':>9} {'V_T':>6} {'eps':>5} {'reach ep':>8} {'traces':>6} "
-              f"{'steps':>6} {'steps/s':>8} {'replans':>7} {'peak MiB':>8}")
+def wild_table(episodes: int, seeds: int, agents: list[str], files: list[str]) -> None:
+    header = (f"{'file':<34} {'agent':>13} {'seed':>4} {'states':>6} {'actions':>7} "
+              f"{'setup s':>7} {'setup MiB':>9} {'V_T':>6} {'eps':>5} {'reach ep':>8} "
+              f"{'traces':>6} {'return 2nd half':>15} {'steps':>6} {'steps/s':>8} "
+              f"{'replans':>7} {'peak MiB':>8}")
     print(header)
     print("-" * len(header))
     worst_setup, worst_mib, worst_rate = 0.0, 0.0, float("inf")
-    for name in WILD:
-        for agent in ("kwik-mbp", "mbp", "kwik"):
-            out = subprocess.run(
-                [sys.executable, __file__, "--worker", name, agent, str(episodes), str(seed)],
-                check=True, capture_output=True, text=True).stdout
-            r = json.loads(out.strip().splitlines()[-1])
-            reach = "-" if r["reach"] is None else str(r["reach"])
-            print(f"{name:<36} {agent:>8} {r['states']:>7,} {r['actions']:>7} "
-                  f"{r['setup']:>7.2f} {r['setup_mib']:>9.0f} {r['v_t']:>6.3g} "
-                  f"{r['epsilon']:>5.3g} {reach:>8} {r['traces']:>6} {r['steps']:>6} "
-                  f"{r['rate']:>8.0f} {r['replans']:>7} {r['peak_mib']:>8.0f}")
-            worst_setup = max(worst_setup, r["setup"])
-            worst_mib = max(worst_mib, r["setup_mib"])
-            worst_rate = min(worst_rate, r["rate"])
-    print(f"\n{episodes} episodes, seed {seed}, default settings. reach ep: the first episode "
-          "after which the agent's plan, valued exactly on the true model, is within epsilon "
-          "of V_T ('-': not within the episodes run); steps: observed transitions (the "
-          "agent's and the teacher's); steps/s excludes that valuation.")
+    summary: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for name in (n for n in WILD if any(f in n for f in files)):
+        for seed in range(seeds):
+            for agent in agents:  # in turn, seed by seed: their speeds see the same load
+                out = subprocess.run(
+                    [sys.executable, __file__, "--worker", name, agent, str(episodes),
+                     str(seed)], check=True, capture_output=True, text=True).stdout
+                r = json.loads(out.strip().splitlines()[-1])
+                summary.setdefault((name, agent), []).append(r)
+                reach = "-" if r["reach"] is None else str(r["reach"])
+                print(f"{name:<34} {agent:>13} {seed:>4} {r['states']:>6,} {r['actions']:>7} "
+                      f"{r['setup']:>7.2f} {r['setup_mib']:>9.0f} {r['v_t']:>6.3g} "
+                      f"{r['epsilon']:>5.3g} {reach:>8} {r['traces']:>6} "
+                      f"{r['late_return']:>15.3g} {r['steps']:>6} {r['rate']:>8.0f} "
+                      f"{r['replans']:>7} {r['peak_mib']:>8.0f}", flush=True)
+                worst_setup = max(worst_setup, r["setup"])
+                worst_mib = max(worst_mib, r["setup_mib"])
+                worst_rate = min(worst_rate, r["rate"])
+    print(f"\n{episodes} episodes, default settings. reach ep: the first episode after which "
+          "the agent's plan, valued exactly on the true model, is within epsilon of V_T ('-': "
+          "not within the episodes run); return 2nd half: the mean return of the last "
+          f"{episodes - episodes // 2} episodes; steps: observed transitions (the agent's and "
+          "the teacher's); steps/s excludes that valuation.\n")
+    print(f"{'file':<34} {'agent':>13} {'seeds':>5} {'traces (max)':>12} {'reached':>7} "
+          f"{'return 2nd half / V_T':>21} {'steps/s':>8}")
+    for (name, agent), rows in summary.items():
+        v_t = float(rows[0]["v_t"])
+        late = float(np.mean([r["late_return"] for r in rows]))
+        rate = float(np.mean([r["rate"] for r in rows]))
+        traces = [int(r["traces"]) for r in rows]
+        reached = sum(r["reach"] is not None for r in rows)
+        print(f"{name:<34} {agent:>13} {len(rows):>5} "
+              f"{np.mean(traces):>6.1f} ({max(traces):>3}) {reached:>4}/{len(rows):<2} "
+              f"{late / v_t if v_t else float('nan'):>21.2f} {rate:>8.0f}")
     for label, ok in ((f"set-up at most 2 s: worst {worst_setup:.2f} s", worst_setup <= 2),
                       (f"set-up peak at most 300 MiB: worst {worst_mib:.0f} MiB",
                        worst_mib <= 300),
@@ -158,6 +190,13 @@ def main() -> None:
     parser.add_argument("--tables", type=int, nargs="+", default=[1, 2], choices=[1, 2])
     parser.add_argument("--wild-episodes", type=int, default=40,
                         help="episodes per agent on the competition files (Table 2)")
+    parser.add_argument("--wild-seeds", type=int, default=3,
+                        help="seeds 0, 1, ... per file and agent (Table 2)")
+    parser.add_argument("--wild-agents", nargs="+", default=list(WILD_AGENTS),
+                        choices=list(WILD_AGENTS), help="Table 2's agents")
+    parser.add_argument("--wild-files", nargs="+", default=[""],
+                        help="Table 2's files: those whose name holds one of these words "
+                             "(default: all)")
     args = parser.parse_args()
     if args.every_step_episodes is None:
         args.every_step_episodes = args.episodes
@@ -166,7 +205,7 @@ def main() -> None:
     if 2 in args.tables:
         if 1 in args.tables:
             print()
-        wild_table(args.wild_episodes, args.seed)
+        wild_table(args.wild_episodes, args.wild_seeds, args.wild_agents, args.wild_files)
 
 
 def blocks_table(args: argparse.Namespace) -> None:

@@ -34,7 +34,7 @@ from strips_apprentice.agent import (
     run,
     settings_warnings,
 )
-from strips_apprentice.agent.agents import PRECONDITION_LEARNERS
+from strips_apprentice.agent.agents import PRECONDITION_LEARNERS, UNKNOWN_OUTCOMES
 from strips_apprentice.agent.export import export_text
 from strips_apprentice.agent.interactive import PERSON, TeachingSession
 from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_teacher
@@ -313,6 +313,11 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     learn.add_argument("--rmax", type=_number,
                        help="R_max: the trap pays it on entry and at every step (default: the "
                             "optimistic bound from the rewards, the horizon and gamma)")
+    learn.add_argument("--unknown-outcomes", choices=UNKNOWN_OUTCOMES, default="best",
+                       help="an outcome distribution not yet known, where the precondition is "
+                            "known to hold: worth its best outcome (best, default; beyond the "
+                            "paper) or a step into the trap S_max (trap, the paper's section "
+                            "3.2)")
     learn.add_argument("--gamma", type=_fraction, help="discount (default: the problem's, else 1)")
     learn.add_argument("--horizon", type=_horizon,
                        help="steps, or 'inf' (default: the problem's, else 100; inf if gamma<1)")
@@ -708,7 +713,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
         settings = AgentSettings.preset(
             args.agent, **overrides, samples=samples, delta=args.delta,
             min_effect_probability=args.min_effect_probability, epsilon_t=epsilon_t,
-            kwik_size=args.kwik_size)
+            kwik_size=args.kwik_size, unknown_outcomes=args.unknown_outcomes)
         teacher = None
         if args.protocol != "autonomous":
             teacher = make_teacher(env, load_teacher(args.teacher, loaded))
@@ -735,7 +740,9 @@ def cmd_learn(args: argparse.Namespace) -> int:
               f"{protocol.k:g}; gamma {gamma:g}, horizon {_format_horizon(horizon)}")
         if teacher is not None:
             print(f"teacher {teacher.spec.name}: V_T(s0) = {v_t:.4g}")
-        print(f"optimistic bound: {env.bounds.describe()}")
+        print(f"optimistic bound: {env.bounds.describe()}; an unknown outcome distribution: "
+              + ("its best outcome (beyond the paper)" if settings.unknown_outcomes == "best"
+                 else "the trap (the paper)"))
         origin = "given" if args.epsilon is not None else "10% of the value range"
         line = f"epsilon {protocol.tolerance:.4g} ({origin}), epsilon_T {settings.epsilon_t:g}"
         if threshold is not None:
@@ -791,6 +798,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
                                "trap_reward": env.bounds.trap_reward,
                                "source": env.bounds.source},
                      "epsilon_t": settings.epsilon_t, "delta": settings.delta,
+                     "unknown_outcomes": settings.unknown_outcomes,
                      "gamma": gamma, "horizon": None if math.isinf(horizon) else int(horizon),
                      "seed": args.seed, "episodes": args.episodes},
         "teacher_value": v_t,

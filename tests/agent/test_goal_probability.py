@@ -20,6 +20,7 @@ episodes 22-26).
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -32,9 +33,11 @@ from strips_apprentice.agent import (
     LearningEnvironment,
     ProtocolSettings,
     Teacher,
+    give_trace,
     policy_value,
     run,
 )
+from strips_apprentice.cli import main
 from strips_apprentice.language import load_teacher
 from strips_apprentice.solving import planning_settings
 
@@ -88,3 +91,49 @@ def test_kwik_mbp_learns_a_goal_probability_domain_near_the_teacher(
     values, returns, _ = learned(tireworld, "trap")
     assert sum(v < v_t - epsilon for v in values) >= 3, values
     assert np.mean(returns) < v_t / 2, np.mean(returns)
+
+
+def test_learn_says_how_it_reads_an_unknown_outcome_distribution(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    files = [str(TIREWORLD / "domain.pddl"), str(TIREWORLD / "p11.pddl")]
+    assert main(["learn", *files, "--episodes", "1"]) == 0
+    header = capsys.readouterr().out.splitlines()[2]
+    assert header.startswith("optimistic bound: ")
+    assert header.endswith("; an unknown outcome distribution: its best outcome (beyond the "
+                           "paper)")
+    for reading in ("best", "trap"):
+        assert main(["learn", *files, "--episodes", "1", "--format", "json",
+                     "--unknown-outcomes", reading]) == 0
+        assert json.loads(capsys.readouterr().out)["settings"]["unknown_outcomes"] == reading
+    with pytest.raises(SystemExit) as exit_:
+        main(["learn", *files, "--unknown-outcomes", "rmax"])
+    assert exit_.value.code == 2 and "invalid choice: 'rmax'" in capsys.readouterr().err
+
+
+def test_a_row_read_as_its_best_outcome_is_worth_the_best_of_them(
+        tireworld: tuple[LearningEnvironment, Teacher]) -> None:
+    """One trace shows the teacher's moves: MBP then holds those moves applicable where it saw
+    them, their flat-tyre distribution unknown. Read as the best outcome, a move keeps the
+    tyre, so U_A(s0) is the goal reached for sure along the roads MBP holds open (1, or 0 if
+    none reaches it); the trap reading gives those moves the bound, 1. The planned model holds
+    one certain row per outcome of each such move, and U_T <= U_A under both readings."""
+    env, teacher = tireworld
+    for reading in ("best", "trap"):
+        agent = Agent(env, AgentSettings.preset("kwik-mbp", unknown_outcomes=reading))
+        give_trace(teacher, agent, np.random.default_rng(3))
+        u_a = agent.expected_utility()
+        assert agent.mixed is not None and agent.mixed_optimistic is not None
+        assert teacher.value_in(agent.mixed, agent.mixed_reward,
+                                agent.mixed_optimistic) <= u_a + 1e-12
+        flagged = agent.mixed_optimistic
+        if reading == "trap":
+            assert not flagged.any() and u_a == 1.0
+            continue
+        assert flagged.any() and u_a in (0.0, 1.0)
+        assert agent.model is not None
+        rows = np.flatnonzero(agent.optimistic_rows)
+        assert np.all(np.diff(agent.model.row_ptr)[rows] == 1)  # certain rows
+        assert np.all(agent.model.probability[agent.model.row_ptr[rows]] == 1.0)
+        # each flagged (state, action) appears once per outcome slot of positive mass
+        per_row = agent.mixed[:, :env.max_outcomes][flagged] > 0
+        assert len(rows) == int(per_row.sum())
