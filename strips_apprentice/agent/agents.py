@@ -224,6 +224,7 @@ class Agent:
         # the state and pays only the step reward): the agent knows their value without learning
         self.row_noop = env.no_op[self.row_state, self.row_action]
         self.slot_valid = env.slot_exists[self.row_state, self.row_action]
+        self.slot_possible = self._possible_slots() if self.learn_probabilities else None
         row_schema = self.schema_of_action[self.row_action]
         self.schema_rows = {name: np.flatnonzero(row_schema == i)
                             for i, name in enumerate(self.schemas)}
@@ -267,6 +268,25 @@ class Agent:
         return OUTCOME_LEARNERS[self.settings.outcomes](
             np.where(part_of_key >= 0, parts.n_branches[safe], 1), parts.no_change[safe],
             np.where(part_of_key >= 0, parts.deterministic[safe], True), self.samples)
+
+    def _possible_slots(self) -> np.ndarray:
+        """(R, K): the outcome slots of each row that are outcomes of the action. The virtual
+        "nothing happens" branch (``environment``: added for MBP's pessimistic prediction
+        where no outcome changes nothing, probability 0 by construction) is none: a row read
+        as its best outcome may not "choose" it, or it would be a free wait the planner could
+        take in place of the row's real outcomes."""
+        parts = self.env.parts
+        ids = np.arange(parts.n_parts)
+        last = parts.n_branches - 1
+        virtual_branch = np.where(
+            (parts.n_branches > 1) & (parts.no_change == last)
+            & (parts.probability[ids, np.clip(parts.no_change, 0, None)] == 0),
+            parts.no_change, -1)
+        part = parts.part[self.row_state, self.row_action]  # (R, J)
+        branch = parts.branch[self.row_state, self.row_action]  # (R, K, J)
+        virtual = np.any((part[:, None, :] >= 0)
+                         & (branch == virtual_branch[np.maximum(part, 0)][:, None, :]), axis=2)
+        return np.asarray(self.slot_valid & ~virtual)
 
     def _reward_learner(self) -> RewardLearner:
         env, s = self.env, self.settings
@@ -344,8 +364,8 @@ class Agent:
         (section 3.2): trusted predictions as they are, every don't-know a transition to the
         trap S_max, but with ``unknown_outcomes="best"`` a row whose only don't-know is its
         outcome distribution: that one gets 1/n on each of its n outcome slots (a marker of
-        the possible outcomes; :attr:`mixed_optimistic` flags it, and it is planned as its
-        best outcome)."""
+        the possible outcomes, the virtual "nothing happens" excluded; :attr:`mixed_optimistic`
+        flags it, and it is planned as its best outcome)."""
         return self._mixed_arrays()[:2]
 
     def _mixed_arrays(self) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
@@ -372,11 +392,12 @@ class Agent:
                 to_trap |= prob[:-1, k] > 0
         optimistic = np.zeros(n + 1, dtype=bool)
         if self.settings.unknown_outcomes == "best":
+            possible = self.slot_possible if self.slot_possible is not None else self.slot_valid
             optimistic[:-1] = (to_trap & ~known_false & self.pre_known & self.pre_holds
-                               & unknown)
+                               & unknown & possible.any(axis=1))
             if self.reward_learner is not None:  # the rewards must be known to be maximised
-                optimistic[:-1] &= ~np.any(~slots.known & self.slot_valid, axis=1)
-            valid = self.slot_valid[optimistic[:-1]]
+                optimistic[:-1] &= ~np.any(~slots.known & possible, axis=1)
+            valid = possible[optimistic[:-1]]
             prob[:-1, :k][optimistic[:-1]] = valid / valid.sum(axis=1, keepdims=True)
             prob[:-1, k][optimistic[:-1]] = 0.0
             to_trap &= ~optimistic[:-1]
