@@ -14,6 +14,7 @@ from strips_apprentice import load
 from strips_apprentice.agent import Agent, AgentSettings, LearningEnvironment
 from strips_apprentice.experiments import (
     CASES,
+    Experiment,
     ResultStore,
     load_experiment,
     process_pool,
@@ -23,10 +24,24 @@ from strips_apprentice.experiments import (
 from strips_apprentice.experiments.summary import summarize
 
 
+def reading(experiment: Experiment, unknown_outcomes: str) -> Experiment:
+    """The experiment with every agent reading unknown outcome distributions this way."""
+    agents = tuple(dataclasses.replace(a, overrides=tuple(
+        (k, v) for k, v in a.overrides if k != "unknown_outcomes") + (
+        ("unknown_outcomes", unknown_outcomes),)) for a in experiment.agents)
+    return dataclasses.replace(experiment, agents=agents)
+
+
 @pytest.mark.slow
-def test_figure2_trials_keep_the_trace_rule_and_the_cases_of_theorem_2(tmp_path: Path) -> None:
-    experiments = [load_experiment(f).with_trials(1) for f in study_files("figure2")]
+@pytest.mark.parametrize("unknown_outcomes", ["trap", "best"])
+def test_figure2_trials_keep_the_trace_rule_and_the_cases_of_theorem_2(
+        tmp_path: Path, unknown_outcomes: str) -> None:
+    """As shipped (the paper's trap) and with learn's default reading (the best outcome)."""
+    experiments = [reading(load_experiment(f).with_trials(1), unknown_outcomes)
+                   for f in study_files("figure2")]
     assert experiments
+    assert all(a.settings().unknown_outcomes == unknown_outcomes
+               for e in experiments for a in e.agents)
     with ResultStore(tmp_path) as store, process_pool(2) as pool:
         run_experiments(experiments, store, pool, show_progress=False)
         summaries = summarize(store, "figure2")
