@@ -155,18 +155,22 @@ def wild_table(episodes: int, seeds: int, agents: list[str], files: list[str]) -
           "the agent's plan, valued exactly on the true model, is within epsilon of V_T ('-': "
           "not within the episodes run); return 2nd half: the mean return of the last "
           f"{episodes - episodes // 2} episodes; steps: observed transitions (the agent's and "
-          "the teacher's); steps/s excludes that valuation.\n")
+          "the teacher's); steps/s excludes that valuation. Below, per (file, agent): mean "
+          "(max) traces, the runs whose plan came within epsilon of V_T, the second half's "
+          "return over V_T, steps/s and seconds per episode (a run that reaches its goal "
+          "sooner has fewer steps per replan: compare both).\n")
     print(f"{'file':<34} {'agent':>13} {'seeds':>5} {'traces (max)':>12} {'reached':>7} "
-          f"{'return 2nd half / V_T':>21} {'steps/s':>8}")
+          f"{'return 2nd half / V_T':>21} {'steps/s':>8} {'s/episode':>9}")
     for (name, agent), rows in summary.items():
         v_t = float(rows[0]["v_t"])
         late = float(np.mean([r["late_return"] for r in rows]))
         rate = float(np.mean([r["rate"] for r in rows]))
         traces = [int(r["traces"]) for r in rows]
         reached = sum(r["reach"] is not None for r in rows)
+        per_episode = float(np.mean([r["steps"] / r["rate"] for r in rows])) / episodes
         print(f"{name:<34} {agent:>13} {len(rows):>5} "
               f"{np.mean(traces):>6.1f} ({max(traces):>3}) {reached:>4}/{len(rows):<2} "
-              f"{late / v_t if v_t else float('nan'):>21.2f} {rate:>8.0f}")
+              f"{late / v_t if v_t else float('nan'):>21.2f} {rate:>8.0f} {per_episode:>9.3f}")
     for label, ok in ((f"set-up at most 2 s: worst {worst_setup:.2f} s", worst_setup <= 2),
                       (f"set-up peak at most 300 MiB: worst {worst_mib:.0f} MiB",
                        worst_mib <= 300),
