@@ -393,14 +393,17 @@ class Agent:
         optimistic = np.zeros(n + 1, dtype=bool)
         if self.settings.unknown_outcomes == "best":
             possible = self.slot_possible if self.slot_possible is not None else self.slot_valid
-            optimistic[:-1] = (to_trap & ~known_false & self.pre_known & self.pre_holds
-                               & unknown & possible.any(axis=1))
+            rows = np.flatnonzero(to_trap & ~known_false & self.pre_known & self.pre_holds
+                                  & unknown)  # the few candidates, not every row
+            valid = possible[rows]
+            keep = valid.any(axis=1)
             if self.reward_learner is not None:  # the rewards must be known to be maximised
-                optimistic[:-1] &= ~np.any(~slots.known & possible, axis=1)
-            valid = possible[optimistic[:-1]]
-            prob[:-1, :k][optimistic[:-1]] = valid / valid.sum(axis=1, keepdims=True)
-            prob[:-1, k][optimistic[:-1]] = 0.0
-            to_trap &= ~optimistic[:-1]
+                keep &= ~np.any(~slots.known[rows] & valid, axis=1)
+            rows, valid = rows[keep], valid[keep]
+            optimistic[rows] = True
+            prob[rows, :k] = valid / valid.sum(axis=1, keepdims=True)
+            prob[rows, k] = 0.0
+            to_trap[rows] = False
         prob[:-1][to_trap] = 0.0
         prob[:-1, k + 1] = np.where(to_trap, 1.0, 0.0)
         prob[-1, k + 1] = 1.0
