@@ -152,13 +152,17 @@ class StagePolicy:
         expected = (p * rewards).sum(axis=1)
         best = (np.flatnonzero(optimistic[used]) if optimistic is not None
                 else np.zeros(0, dtype=np.int64))
-        best_next = layout.next_state[used[best]]
-        best_reward = np.where(p[best] > 0, rewards[best], -np.inf)
+        # per slot, a column: a max over a few columns beats a reduction along the rows' axis
+        best_next = list(layout.next_state[used[best]].T)
+        best_reward = list(np.where(p[best] > 0, rewards[best], -np.inf).T)
         values: np.ndarray = np.zeros(n_states)
         for steps_to_go in range(1, horizon + 1):
             q = expected + gamma * (transition @ values)
             if len(best):
-                q[best] = (best_reward + gamma * values[best_next]).max(axis=1)
+                top = best_reward[0] + gamma * values[best_next[0]]
+                for r, nxt in zip(best_reward[1:], best_next[1:], strict=True):
+                    np.maximum(top, r + gamma * values[nxt], out=top)
+                q[best] = top
             position, state, w = self.stages[min(steps_to_go, len(self.stages)) - 1]
             values = np.bincount(state, weights=w * q[position], minlength=n_states)
         return values
