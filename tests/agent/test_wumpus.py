@@ -11,6 +11,12 @@ reward weights. The teacher, ``optimal-hunting``, hunts well but never picks ber
   never separate the berry from the wumpus penalty, so it rarely picks berries.
 - KWIK (KWIK transitions with the Hoeffding m, KWIK rewards) never gets a trace and explores the
   CPT rows for the whole run.
+
+These are the paper's agents: an unknown outcome distribution is a step into the trap
+(``unknown_outcomes="trap"``, as in ``domains/wumpus/experiments/figure2.toml``). With the
+toolkit's default reading (its best outcome) KWIK, still without a trace, no longer explores
+fruitlessly: its mean cumulative reward after 20 episodes is -169 over these 20 seeds, above
+MBP's -649 (measured when the default changed, issue 17).
 """
 
 from __future__ import annotations
@@ -64,7 +70,7 @@ def runs(world: World) -> Runs:
         out[label] = []
         for seed in SEEDS:
             agent = Agent(env, AgentSettings.preset(preset, granularity="factored",
-                                                    samples=samples))
+                                                    samples=samples, unknown_outcomes="trap"))
             records = run(agent, teacher, VALUE, EPISODES, np.random.default_rng(seed))
             assert_trace_rule(records, VALUE, teacher.value())
             out[label].append((agent, records))
