@@ -60,7 +60,8 @@ def test_text_rows(capsys: pytest.CaptureFixture[str]) -> None:
     assert lines[1] == "teacher half-unreliable: V_T(s0) = -16"
     # -1 a step and no goal reward: nothing is worth more than -1 nor less than -100
     assert lines[2].startswith("optimistic bound: a don't-know is worth at most -1 from s0")
-    assert lines[2].endswith("values lie in [-100, -1]")
+    assert lines[2].endswith("values lie in [-100, -1]; an unknown outcome distribution: its "
+                             "best outcome (beyond the paper)")
     # epsilon 10% of 99; the threshold V_T - epsilon/2
     assert lines[3] == ("epsilon 9.9 (10% of the value range), epsilon_T 0.2; "
                         "trace threshold -20.95")
