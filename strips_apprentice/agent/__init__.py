@@ -4,6 +4,7 @@ from strips_apprentice.agent.agents import (
     AGENTS,
     COMMAND_LINE_EXPLORE_DEAD_ENDS,
     PRECONDITION_LEARNERS,
+    UNKNOWN_OUTCOMES,
     Agent,
     AgentSettings,
 )
@@ -37,6 +38,7 @@ __all__ = ["ACCURACIES", "AGENTS", "COMMAND_LINE_EXPLORE_DEAD_ENDS", "DEFAULT_HI
            "PERSON", "PRECONDITION_LEARNERS", "PROTOCOLS", "Agent", "AgentSettings",
            "EpisodeRecord", "LearningEnvironment", "LearningRun", "ProtocolSettings",
            "ReplayTeacher", "Rule", "Teacher", "TeacherSpec", "TeachingSession", "TraceRecorder",
+           "UNKNOWN_OUTCOMES",
            "agent_settings", "export_text", "give_trace", "learning_environment", "learning_run",
            "make_teacher", "policy_value", "resolve_protocol", "run", "run_episode", "run_teacher",
            "settings_warnings"]

@@ -106,6 +106,7 @@ class LearningRun:
                                    "trap_reward": bounds.trap_reward, "source": bounds.source},
                          "epsilon_t": settings.epsilon_t, "delta": settings.delta,
                          "explore_dead_ends": settings.explore_dead_ends,
+                         "unknown_outcomes": settings.unknown_outcomes,
                          "gamma": env.gamma,
                          "horizon": None if math.isinf(env.horizon) else int(env.horizon),
                          "seed": seed, "episodes": episodes},
@@ -141,4 +142,4 @@ def learning_run(loaded: Loaded, agent: str = "kwik-mbp",
         v_t = the_teacher.value()
     protocol = resolve_protocol(protocol, env, v_t)
     settings = agent_settings(agent, env, protocol, accuracy, **overrides)
-    return LearningRun(env, settings, protocol, the_teacher, agent, v_t)
+    return LearningRun(env, settings, protocol, the_teacher, teacher_value=v_t, name=agent)

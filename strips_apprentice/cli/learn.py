@@ -131,6 +131,7 @@ def _set_up(args: argparse.Namespace) -> tuple[LearningRun, float | None]:
             granularity=args.granularity, samples=args.samples, delta=args.delta,
             min_effect_probability=args.min_effect_probability, epsilon_t=args.epsilon_t,
             kwik_size=args.kwik_size, explore_dead_ends=args.explore_dead_ends,
+            unknown_outcomes=args.unknown_outcomes,
             phase=phases.phase)
     return setup, setup.teacher_value
 
@@ -146,7 +147,9 @@ def _print_header(args: argparse.Namespace, setup: LearningRun, samples: int,
           f"{protocol.k:g}; gamma {env.gamma:g}, horizon {format_horizon(env.horizon)}")
     if setup.teacher is not None:
         print(f"teacher {setup.teacher.spec.name}: V_T(s0) = {v_t:.4g}")
-    print(f"optimistic bound: {env.bounds.describe()}")
+    print(f"optimistic bound: {env.bounds.describe()}; an unknown outcome distribution: "
+          + ("its best outcome (beyond the paper)" if settings.unknown_outcomes == "best"
+             else "the trap (the paper)"))
     origin = "given" if args.epsilon is not None else protocol.epsilon_origin(env.bounds)
     line = f"epsilon {protocol.tolerance:.4g} ({origin}), epsilon_T {settings.epsilon_t:g}"
     threshold = protocol.trace_threshold(v_t)

@@ -13,6 +13,7 @@ from strips_apprentice.agent import (
     DEFAULT_HIDDEN,
     HIDDEN,
     PRECONDITION_LEARNERS,
+    UNKNOWN_OUTCOMES,
 )
 from strips_apprentice.grounding import DEFAULT_MAX_STATES, DEFAULT_SHARE, parse_size
 from strips_apprentice.language import DEFAULT_MAX_FILE_SIZE, shorten
@@ -177,6 +178,11 @@ def add_learner(command: argparse.ArgumentParser, rewards: bool) -> None:
                          help="in a believed dead end, try its actions in turn (beyond the "
                               "paper; default: on here, off for the paper's agent in the "
                               "library and the Figure 2 experiments)")
+    command.add_argument("--unknown-outcomes", choices=UNKNOWN_OUTCOMES, default="best",
+                         help="an outcome distribution not yet known, where the precondition is "
+                              "known to hold: worth its best outcome (best, default; beyond the "
+                              "paper) or a step into the trap S_max (trap, the paper's section "
+                              "3.2)")
 
 
 def add_limits(command: argparse.ArgumentParser) -> None:
