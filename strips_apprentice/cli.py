@@ -37,6 +37,7 @@ from strips_apprentice.agent import (
 from strips_apprentice.agent.agents import PRECONDITION_LEARNERS
 from strips_apprentice.agent.export import export_text
 from strips_apprentice.agent.interactive import PERSON, TeachingSession
+from strips_apprentice.agent.saved import describe as describe_saved
 from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_teacher
 from strips_apprentice.errors import LanguageWarning, StripsApprenticeError
 from strips_apprentice.files import write_atomically
@@ -324,6 +325,12 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     learn.add_argument("--record-traces", type=Path, metavar="FILE",
                        help="write every trace the teacher gives to a trace file (replay it "
                             "later with --teacher FILE)")
+    learn.add_argument("--save-learners", type=Path, metavar="FILE",
+                       help="write what the learners know to FILE (JSON) after every episode, "
+                            "atomically, and at the end")
+    learn.add_argument("--load-learners", type=Path, metavar="FILE",
+                       help="start from learners saved by --save-learners, on any problem of "
+                            "the same domain")
 
     teach = commands.add_parser(
         "teach", help="be the teacher: demonstrate to a learning agent, recorded",
@@ -353,6 +360,8 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     teach.add_argument("--record", type=Path, metavar="FILE",
                        help="trace file to write (default: PROBLEM.trace here, never "
                             "overwriting one)")
+    teach.add_argument("--load-learners", type=Path, metavar="FILE",
+                       help="the student starts from learners saved by learn --save-learners")
 
     check = commands.add_parser(
         "check", help="validate a domain (and problem) without solving",
@@ -713,6 +722,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
         if args.protocol != "autonomous":
             teacher = make_teacher(env, load_teacher(args.teacher, loaded))
         agent = Agent(env, settings)
+        saved = agent.load_learners(args.load_learners) if args.load_learners else None
         recorder = None
         if args.record_traces is not None and teacher is not None:
             recorder = TraceRecorder(args.record_traces, env, teacher.spec.name)
@@ -733,6 +743,9 @@ def cmd_learn(args: argparse.Namespace) -> int:
               f"{settings.granularity} probabilities, {settings.rewards} rewards, m = "
               f"{agent.samples}); hidden {','.join(env.hidden)}; protocol {args.protocol}, k "
               f"{protocol.k:g}; gamma {gamma:g}, horizon {_format_horizon(horizon)}")
+        if saved is not None:
+            print(f"starting from the learners saved in {args.load_learners}, learned on "
+                  f"{'; '.join(describe_saved(saved))}")
         if teacher is not None:
             print(f"teacher {teacher.spec.name}: V_T(s0) = {v_t:.4g}")
         print(f"optimistic bound: {env.bounds.describe()}")
@@ -753,6 +766,8 @@ def cmd_learn(args: argparse.Namespace) -> int:
                   f"{'yes' if record.trace else 'no':>5} {record.return_:>9.4g} "
                   f"{record.steps:>6} {record.dont_knows:>6} {record.mistakes:>6} "
                   f"{record.pessimistic:>6}", file=sys.stdout)
+        if args.save_learners is not None:  # a killed run keeps its last complete episode
+            agent.save_learners(args.save_learners)
         bar.update(1)
 
     try:
@@ -771,6 +786,8 @@ def cmd_learn(args: argparse.Namespace) -> int:
               "replayed", file=sys.stderr)
     if args.export_model is not None:
         write_atomically(args.export_model, export_text(agent))
+    if args.save_learners is not None:
+        agent.save_learners(args.save_learners)
     if text:
         traces = sum(r.trace for r in records)
         print(f"{_count(traces, 'trace')} in {_count(len(records), 'episode')}; "
@@ -792,7 +809,9 @@ def cmd_learn(args: argparse.Namespace) -> int:
                                "source": env.bounds.source},
                      "epsilon_t": settings.epsilon_t, "delta": settings.delta,
                      "gamma": gamma, "horizon": None if math.isinf(horizon) else int(horizon),
-                     "seed": args.seed, "episodes": args.episodes},
+                     "seed": args.seed, "episodes": args.episodes,
+                     "learners_from": None if saved is None else {
+                         "file": str(args.load_learners), "learned_on": saved.learned_on}},
         "teacher_value": v_t,
         "warnings": notes,
         "replans": agent.counts.replans,
@@ -846,6 +865,8 @@ def _replay_command(args: argparse.Namespace, path: Path) -> str:
         words += ["--granularity", args.granularity]
     if args.hidden != DEFAULT_HIDDEN:
         words += ["--hidden", ",".join(args.hidden)]
+    if args.load_learners is not None:
+        words += ["--load-learners", str(args.load_learners)]
     words += ["--teacher", str(path), "--seed", str(args.seed)]
     return " ".join(shlex.quote(w) if i > 0 else w for i, w in enumerate(words))
 
@@ -861,6 +882,8 @@ def cmd_teach(args: argparse.Namespace) -> int:
     gamma, horizon = planning_settings(problem, args.gamma, args.horizon)
     env, overrides = _learning_environment(args, loaded, hidden, gamma, horizon)
     agent = Agent(env, AgentSettings.preset(args.agent, **overrides, samples=args.samples))
+    if args.load_learners is not None:
+        agent.load_learners(args.load_learners)
     path = args.record if args.record is not None else _free_path(problem.name)
     console = _Terminal()
     console.show(f"domain {loaded.domain.name}, problem {problem.name}: "

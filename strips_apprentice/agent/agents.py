@@ -20,11 +20,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Collection
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 
 import numpy as np
 
 from strips_apprentice.agent.compact import compact_layout
 from strips_apprentice.agent.environment import LearningEnvironment
+from strips_apprentice.agent.saved import SavedLearners, load_into, read_learners, save_learners
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import ArrayMDP
 from strips_apprentice.learning import (
@@ -221,6 +223,22 @@ class Agent:
         self._dirty = True
         self._groups: dict[tuple[int, int], tuple[np.ndarray, int, int]] = {}
         self._dead_end_tries = 0
+        self.learned_on: list[dict[str, object]] = []
+        """The problems saved learners it started from saw (:meth:`load_learners`)."""
+
+    # ------------------------------------------------------------------ saved learners
+    def save_learners(self, path: str | Path) -> Path:
+        """Write what the learners know to ``path`` (atomically; :mod:`~.saved`)."""
+        return save_learners(self, path)
+
+    def load_learners(self, source: str | Path | SavedLearners) -> SavedLearners:
+        """Start from saved learners (a file or a :class:`~.saved.SavedLearners` read
+        before), on any problem of their domain; before the first observation."""
+        if self.counts.steps:
+            raise ProtocolError("load saved learners into a fresh agent, before it observes")
+        saved = source if isinstance(source, SavedLearners) else read_learners(source)
+        load_into(self, saved)
+        return saved
 
     # ------------------------------------------------------------------ learners
     def _outcome_learner(self) -> OutcomeLearner:
