@@ -14,6 +14,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import dataclasses
+import json
 import math
 import os
 import signal
@@ -34,9 +35,10 @@ from strips_apprentice.agent import (
     Teacher,
     run,
 )
+from strips_apprentice.agent.saved import learners_data, parse_learners
 from strips_apprentice.errors import ExperimentError
 from strips_apprentice.experiments.cases import theorem_case
-from strips_apprentice.experiments.spec import Experiment, TrialKey
+from strips_apprentice.experiments.spec import Experiment, TrialKey, name_key
 from strips_apprentice.experiments.store import ResultStore
 from strips_apprentice.grounding.budget import DEFAULT_SHARE, default_max_memory
 from strips_apprentice.language import load, load_teacher
@@ -51,14 +53,20 @@ _WORLDS_KEPT = 4  # environments kept per worker process
 def _world(experiment: Experiment, problem_id: str
            ) -> tuple[LearningEnvironment, Teacher | None]:
     """The environment and teacher of a problem, built once per worker process."""
+    return _world_of(experiment, experiment.problem(problem_id))
+
+
+def _world_of(experiment: Experiment, problem: str
+              ) -> tuple[LearningEnvironment, Teacher | None]:
+    """The same for a problem given as ``load`` takes it (an agent's pretraining problem)."""
     autonomous = experiment.protocol_settings().protocol == "autonomous"
-    key = (experiment.domain, experiment.problem(problem_id), experiment.hidden,
+    key = (experiment.domain, problem, experiment.hidden,
            experiment.gamma, experiment.horizon, experiment.environment, experiment.teacher,
            autonomous)
     if key in _WORLDS:
         _WORLDS.move_to_end(key)
         return _WORLDS[key]
-    loaded = load(experiment.domain, experiment.problem(problem_id))
+    loaded = load(experiment.domain, problem)
     assert loaded.problem is not None  # checked when the file was loaded
     gamma, horizon = planning_settings(loaded.problem, experiment.gamma, experiment.horizon)
     extra: dict[str, Any] = dict(experiment.environment)
@@ -113,6 +121,7 @@ def run_trial(experiment: Experiment, key: TrialKey, version: str) -> TrialResul
     settings = spec.settings()
     protocol = experiment.protocol_settings().resolved(env.bounds)  # epsilon: a number
     agent = Agent(env, settings)
+    learners_from = _start_learners(experiment, key, agent)
     seed = experiment.seed_sequence(key)
     rng = np.random.default_rng(seed)
     seconds: list[float] = []
@@ -136,11 +145,37 @@ def run_trial(experiment: Experiment, key: TrialKey, version: str) -> TrialResul
         "states": len(env.states), "ground_actions": env.n_actions, "gamma": env.gamma,
         "horizon": None if math.isinf(env.horizon) else env.horizon,
         "hidden": list(env.hidden), "protocol": dataclasses.asdict(protocol),
-        "observed_steps": agent.counts.steps, "cpu_seconds": time.process_time() - cpu}
+        "observed_steps": agent.counts.steps, "cpu_seconds": time.process_time() - cpu,
+        "learners_from": learners_from}
     trial = names | {"seed": f"{seed.entropy} {list(seed.spawn_key)}",
                      "seconds": time.perf_counter() - start, "version": version,
                      "info": info}
     return TrialResult(key, trial, episodes)
+
+
+def _start_learners(experiment: Experiment, key: TrialKey, agent: Agent
+                    ) -> dict[str, Any] | None:
+    """Give the trial's agent the learners its spec starts from: a saved file, or what an
+    agent with its settings learns first on its pretraining problem (the same for every
+    problem of the experiment: seeded by the agent, that problem and the trial), carried
+    over in the saved form. Returns what the trial's info says about it (None: nothing)."""
+    start = experiment.agent(key.agent).start
+    if "load_learners" in start:
+        saved = agent.load_learners(start["load_learners"])
+        return {"file": start["load_learners"], "learned_on": saved.learned_on}
+    if "pretrain_problem" not in start:
+        return None
+    env, teacher = _world_of(experiment, start["pretrain_problem"])
+    first = Agent(env, agent.settings)
+    protocol = experiment.protocol_settings().resolved(env.bounds)
+    seed = np.random.SeedSequence([experiment.seed, name_key(key.agent),
+                                   name_key(f"pretrain {start['pretrain_problem']}"),
+                                   key.trial])
+    run(first, teacher, protocol, start["pretrain_episodes"], np.random.default_rng(seed))
+    saved = parse_learners(json.dumps(learners_data(first)), f"{key.agent} pretrained")
+    agent.load_learners(saved)
+    return {"pretrain_problem": start["pretrain_problem"],
+            "pretrain_episodes": start["pretrain_episodes"], "learned_on": saved.learned_on}
 
 
 def episode_row(record: EpisodeRecord, epsilon: float, k: float) -> dict[str, Any]:

@@ -31,6 +31,13 @@ hidden from the agents::
     episodes = 50                    # optional: this agent's episodes
     samples = 20                     # any other key: a field of AgentSettings
 
+    [agents.kwik-mbp-from-p4]        # learn small, act big (saved learners, issue 18):
+    preset = "kwik-mbp"
+    pretrain_problem = "p4"          # each trial first learns on this problem of the domain
+    pretrain_episodes = 30           # for this many episodes (same teacher and protocol),
+                                     # then starts on the experiment's problem from its learners
+    # load_learners = "p4.json"      # or: every trial starts from this saved learners file
+
 Keys are checked against the dataclass fields and constructor parameters of the library (so a
 setting added there is accepted here without a change), values against their type hints, and
 names against the registries; every error names the file, the line and the key, with a "did
@@ -83,6 +90,8 @@ _TOP = {
 }
 _REQUIRED = ("domain", "problems", "episodes", "trials", "agents")
 _AGENT_OWN = ("preset", "episodes")
+_TRANSFER = {"load_learners": str, "pretrain_problem": str, "pretrain_episodes": int}
+"""An agent's keys for starting from saved learners (:mod:`strips_apprentice.agent.saved`)."""
 
 
 @dataclass(frozen=True)
@@ -93,9 +102,16 @@ class AgentSpec:
     preset: str
     episodes: int
     overrides: tuple[tuple[str, Any], ...] = ()
+    transfer: tuple[tuple[str, Any], ...] = ()
+    """Where its learners start from: ``load_learners`` (a learners file, resolved), or
+    ``pretrain_problem`` (resolved) and ``pretrain_episodes``; empty: from nothing."""
 
     def settings(self) -> AgentSettings:
         return dataclasses.replace(AgentSettings.preset(self.preset), **dict(self.overrides))
+
+    @property
+    def start(self) -> dict[str, Any]:
+        return dict(self.transfer)
 
 
 @dataclass(frozen=True)
@@ -163,6 +179,9 @@ class Experiment:
         out = dataclasses.asdict(self)
         for key in ("path", "text", "trials", "description"):
             out.pop(key)
+        for agent in out["agents"]:  # as before transfer existed, for databases of then
+            if not agent["transfer"]:
+                agent.pop("transfer")
         return json.loads(json.dumps(out, default=str))
 
 
@@ -288,6 +307,11 @@ class _Checker:
                     load_teacher(teacher_path, loaded)
                 except InputFileError as error:
                     raise self.error("teacher", error.message) from None
+        for agent in agents:
+            pretrain = agent.start.get("pretrain_problem")
+            if pretrain is not None and load(domain, pretrain).problem is None:
+                raise self.error(f"agents.{agent.label}.pretrain_problem",
+                                 f"'{pretrain}' holds no problem")
         name = data.get("name") or f"{domain_name}-{Path(self.path).stem}"
         return Experiment(
             name=name, path=self.path, text=self.text, domain=domain,
@@ -368,19 +392,47 @@ class _Checker:
             if "episodes" in table:
                 self.expect(f"{where}.episodes", table["episodes"], (int,))
                 self.positive(f"{where}.episodes", own)
-            rest = {k: v for k, v in table.items() if k not in _AGENT_OWN}
+            rest = {k: v for k, v in table.items() if k not in _AGENT_OWN + tuple(_TRANSFER)}
             for key in rest:
                 if key not in names:
-                    raise self.unknown(f"{where}.{key}", [*_AGENT_OWN, *names],
+                    raise self.unknown(f"{where}.{key}", [*_AGENT_OWN, *_TRANSFER, *names],
                                        "agent setting")
             overrides = self.fields(where, rest, AgentSettings)
-            spec = AgentSpec(label, preset, own, tuple(overrides.items()))
+            transfer = self.transfer(where, table)
+            spec = AgentSpec(label, preset, own, tuple(overrides.items()), transfer)
             try:
                 spec.settings()
             except StripsApprenticeError as error:
                 raise self.error(where, error.message) from None
             out.append(spec)
         return tuple(out)
+
+
+    def transfer(self, where: str, table: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
+        """The agent's start from saved learners: a file, or a problem to learn on first."""
+        out: dict[str, Any] = {}
+        for key, kind in _TRANSFER.items():
+            if key in table:
+                self.expect(f"{where}.{key}", table[key], (kind,))
+                out[key] = table[key]
+        if "load_learners" in out and "pretrain_problem" in out:
+            raise self.error(f"{where}.load_learners", "give load_learners or "
+                                                       "pretrain_problem, not both")
+        if ("pretrain_problem" in out) != ("pretrain_episodes" in out):
+            given = "pretrain_problem" if "pretrain_problem" in out else "pretrain_episodes"
+            raise self.error(f"{where}.{given}", "pretrain_problem and pretrain_episodes go "
+                                                 "together")
+        if "pretrain_episodes" in out:
+            self.positive(f"{where}.pretrain_episodes", out["pretrain_episodes"])
+        if "load_learners" in out:
+            candidate = self.folder / out["load_learners"]
+            if not candidate.is_file():
+                raise self.error(f"{where}.load_learners",
+                                 f"no learners file '{out['load_learners']}' beside this file")
+            out["load_learners"] = str(candidate.resolve())
+        if "pretrain_problem" in out:
+            out["pretrain_problem"] = self.resolve(out["pretrain_problem"])
+        return tuple(out.items())
 
 
 class _Mismatch(Exception):
