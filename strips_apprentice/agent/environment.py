@@ -39,8 +39,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from strips_apprentice.agent.bounds import value_bounds
+from strips_apprentice.agent.footprint import bytes_per_pair, check_learning_memory
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import DEFAULT_MAX_STATES, ArrayMDP, ground, reachable_mdp
+from strips_apprentice.grounding.budget import MemoryBudget
 from strips_apprentice.grounding.reachability import StateIndex, state_keys
 from strips_apprentice.grounding.task import (
     MAX_JOINT_OUTCOMES,
@@ -174,10 +176,12 @@ class LearningEnvironment:
         self.initial_state = 0
         actions = self.task.actions
         n_s = len(self.states)
+        self._budget = MemoryBudget(max_memory)
+        self._held = reachable.mdp.nbytes + self.states.nbytes
+        self._index = StateIndex.of_rows(self.states)
+        self._build_slots()  # first: it checks the memory budget before any dense array
         self.applicable = np.stack([a.applicable(self.states) for a in actions], axis=1) \
             if actions else np.zeros((n_s, 0), dtype=bool)
-        self._index = StateIndex.of_rows(self.states)
-        self._build_slots()
         self._build_rewards(rmax)
         same = self.successor == np.arange(n_s)[:, None, None]
         self.no_op = np.all((same & ~self._fires) | ~self.slot_exists, axis=2)
@@ -199,6 +203,9 @@ class LearningEnvironment:
         k = max((len(slots) for groups in per_action for _, slots, _ in groups), default=1)
         j_max = max((len(active) for groups in per_action for _, _, active in groups), default=1)
         self.max_outcomes = k
+        features = (len(self.task.reward_terms) + 2) if "rewards" in self.hidden else 0
+        check_learning_memory(self._budget, self._held, n_s, n_a, bytes_per_pair(
+            k, max(j_max, 1), n_t, features, self.factored))
         self.successor = np.full((n_s, n_a, k), -1, dtype=np.int64)
         """-1 where the slot does not exist, or where its successor is not reachable under the
         true model (the action does not apply there): the layout sends those to the trap."""

@@ -1,0 +1,46 @@
+"""The memory a learning task takes, estimated before it is allocated, so that ``learn``
+refuses a problem over its memory budget (``--max-memory``) instead of being killed.
+
+The learning environment, its layout and the agent's mixed model are dense over every
+reachable (state, ground action) pair: per pair, the outcome slots' successors, probabilities
+and rewards, the layout's rows, and the agent's rows with the transient arrays of building and
+compacting its model (:func:`bytes_per_pair`). That is the whole of it but for a few arrays per
+state; it is checked against the same :class:`~strips_apprentice.grounding.budget.MemoryBudget`
+the reachable MDP was built under.
+"""
+
+from __future__ import annotations
+
+from strips_apprentice.grounding.budget import MemoryBudget
+
+
+def bytes_per_pair(outcomes: int, parts: int, reward_terms: int, reward_features: int,
+                   factored: bool) -> int:
+    """Bytes per (state, action) pair with ``outcomes`` slots (K) and ``parts`` active parts
+    at most (J); ``reward_features`` where rewards are learned (0 otherwise)."""
+    k, j = outcomes, parts
+    slots = k + 2
+    environment = (36 * k + 2 * k * reward_terms + 4 * j + 2 + 2 * k * j * factored
+                   + 16 * k * reward_features)
+    layout = 20 * slots + 12  # next state, reward and true probability per slot; row arrays
+    agent = (24 + 4 * j + k  # row state, action, keys, flags
+             + 8 * slots + 8 * slots + 16 * k  # the mixed model and its transient arrays
+             + 20 * slots  # the compact model planned on (at most as many rows)
+             + 8 * k * reward_features)
+    return environment + layout + agent
+
+
+def check_learning_memory(budget: MemoryBudget, held: int, n_states: int, n_actions: int,
+                          per_pair: int) -> None:
+    """Refuse (a located-free :class:`~strips_apprentice.errors.GroundingError` naming the
+    budget) when the dense learning arrays would not fit beside ``held`` bytes."""
+    pairs = n_states * n_actions
+    needed = pairs * per_pair
+    if held + needed <= budget.limit:
+        return
+    budget.refuse(held, needed,
+                  f"{n_states:,} reachable states times {n_actions:,} ground actions are "
+                  f"{pairs:,} (state, action) pairs, each with its outcome slots in the learning "
+                  "environment and the agent's model",
+                  "learn on a smaller problem of the domain and carry the learners over "
+                  "(--save-learners, --load-learners)")

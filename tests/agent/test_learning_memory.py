@@ -1,0 +1,59 @@
+"""``learn`` honours its memory budget (issue 18): a problem whose dense learning arrays would
+not fit is refused before they are allocated, by the budget of --max-memory or, by default, of
+the address space a real RLIMIT_AS leaves; the process is never killed."""
+
+from __future__ import annotations
+
+import os
+import resource
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from strips_apprentice.agent import LearningEnvironment
+from strips_apprentice.agent.footprint import bytes_per_pair
+from strips_apprentice.errors import GroundingError
+from strips_apprentice.language import load
+
+ROOT = Path(__file__).resolve().parents[2]
+LIMIT = 800 << 20  # address space: about 650 MiB left after the imports, a budget of half
+
+
+def learn_under_limit(*args: str) -> subprocess.CompletedProcess[str]:
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (LIMIT, LIMIT))
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT), OPENBLAS_NUM_THREADS="1",
+               OMP_NUM_THREADS="1")
+    return subprocess.run([sys.executable, "-m", "strips_apprentice", "learn", *args],
+                          capture_output=True, text=True, preexec_fn=limit, env=env,
+                          cwd=ROOT, timeout=600)
+
+
+def test_learn_refuses_under_a_real_address_space_limit() -> None:
+    refused = learn_under_limit("blocksworld", "p6", "--episodes", "1")
+    assert refused.returncode == 1, refused.stderr
+    assert refused.stderr.startswith(
+        "error: out of memory budget: 7,057 reachable states times 168 ground actions are "
+        "1,185,576 (state, action) pairs"), refused.stderr
+    assert "default --max-memory" in refused.stderr
+    assert "--save-learners, --load-learners" in refused.stderr
+    assert "Traceback" not in refused.stderr and "MemoryError" not in refused.stderr
+    # under the same limit, a problem that fits runs
+    fits = learn_under_limit("blocksworld", "p5", "--episodes", "1")
+    assert fits.returncode == 0, fits.stderr
+    assert "1 trace in 1 episode" in fits.stdout or "0 traces in 1 episode" in fits.stdout
+
+
+def test_the_budget_given_is_the_one_checked() -> None:
+    loaded = load("blocksworld", "p5")
+    assert loaded.problem is not None
+    pairs = 866 * 120
+    need = pairs * bytes_per_pair(2, 1, 0, 0, False)
+    with pytest.raises(GroundingError, match="866 reachable states times 120 ground actions"):
+        LearningEnvironment(loaded.domain, loaded.problem, 1.0, 100.0, max_memory=need // 2)
+    env = LearningEnvironment(loaded.domain, loaded.problem, 1.0, 100.0,
+                              max_memory=2 * need)
+    assert len(env.states) == 866 and env.n_actions == 120
