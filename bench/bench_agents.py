@@ -13,10 +13,19 @@ run's): set-up seconds (load, learning environment, teacher with V_T, agent) and
 after it, V_T and the default epsilon, the first episode whose plan is worth V_T - epsilon on the
 true model (valued exactly, outside the timing), traces, observed steps per second, replans.
 
+Table 3 (issue 18, learn small, act big): per agent, learners saved after
+``--transfer-episodes`` episodes on blocksworld p4, then per bigger problem (p5, p6, p8) 5
+episodes from those learners against 5 of a fresh agent (same seed), each in a fresh
+interpreter: set-up seconds (load, learning environment, teacher with V_T, agent, learners
+loaded) and its peak RSS, V_T, epsilon (the default), traces, mean return, whether it is within
+epsilon of V_T, seconds of the episodes, observed steps per second, peak RSS. A problem over the
+memory budget is shown refused, with the time and peak RSS of refusing.
+
 Not a test: it prints tables.
 
     python bench/bench_agents.py [--blocks 4 5] [--wumpus] [--episodes 10]
-                                 [--every-step-episodes 2] [--tables 1 2] [--wild-episodes 40]
+                                 [--every-step-episodes 2] [--tables 1 2 3] [--wild-episodes 40]
+                                 [--transfer-problems p5 p6 p8] [--transfer-episodes 30]
 """
 
 from __future__ import annotations
@@ -42,6 +51,7 @@ from strips_apprentice.agent import (
     policy_value,
     run,
 )
+from strips_apprentice.errors import StripsApprenticeError
 from strips_apprentice.language import load_teacher
 from strips_apprentice.solving import planning_settings
 
@@ -142,10 +152,92 @@ def wild_table(episodes: int, seed: int) -> None:
         print(f"target {label}: {'met' if ok else 'MISSED'}")
 
 
+TRANSFER_EPISODES_ON_TARGET = 5
+
+
+def transfer_worker(problem: str, agent_name: str, learners: str, seed: int
+                    ) -> dict[str, object]:
+    """5 episodes on blocksworld ``problem`` from saved ``learners`` ('-': a fresh agent), the
+    defaults of ``learn`` otherwise, in this process."""
+    start = time.perf_counter()
+    loaded = load("blocksworld", problem)
+    assert loaded.problem is not None
+    gamma, horizon = planning_settings(loaded.problem)
+    try:
+        env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon)
+    except StripsApprenticeError as error:
+        return {"refused": error.message, "setup": time.perf_counter() - start,
+                "setup_mib": peak_mib()}
+    teacher = Teacher(env, load_teacher(None, loaded))
+    v_t = teacher.value()
+    agent = Agent(env, AgentSettings.preset(agent_name))
+    if learners != "-":
+        agent.load_learners(learners)
+    setup, setup_peak = time.perf_counter() - start, peak_mib()
+    settings = ProtocolSettings("value").resolved(env.bounds)
+    begin = time.perf_counter()
+    records = run(agent, teacher, settings, TRANSFER_EPISODES_ON_TARGET,
+                  np.random.default_rng(seed))
+    seconds = time.perf_counter() - begin
+    mean = float(np.mean([r.return_ for r in records]))
+    return {"states": len(env.states), "setup": setup, "setup_mib": setup_peak, "v_t": v_t,
+            "epsilon": settings.tolerance, "traces": sum(r.trace for r in records),
+            "mean": mean, "within": mean >= v_t - settings.tolerance, "seconds": seconds,
+            "rate": agent.counts.steps / seconds, "peak_mib": peak_mib()}
+
+
+def transfer_table(problems: list[str], episodes: int, seed: int) -> None:
+    import tempfile
+
+    header = (f"{'problem':>7} {'agent':>8} {'start':>9} {'states':>7} {'setup s':>7} "
+              f"{'setup MiB':>9} {'V_T':>6} {'eps':>5} {'traces':>6} {'mean ret':>8} "
+              f"{'in eps':>6} {'run s':>6} {'steps/s':>7} {'peak MiB':>8}")
+    print(header)
+    print("-" * len(header))
+    loaded = load("blocksworld", "p4")
+    assert loaded.problem is not None
+    gamma, horizon = planning_settings(loaded.problem)
+    env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon)
+    teacher = Teacher(env, load_teacher(None, loaded))
+    with tempfile.TemporaryDirectory() as folder:
+        files = {}
+        for name in ("kwik-mbp", "mbp", "kwik"):
+            agent = Agent(env, AgentSettings.preset(name))
+            run(agent, teacher, ProtocolSettings("value").resolved(env.bounds), episodes,
+                np.random.default_rng(seed))
+            files[name] = str(agent.save_learners(Path(folder) / f"{name}.json"))
+        for problem in problems:
+            for name in ("kwik-mbp", "mbp", "kwik"):
+                for start, learners in (("fresh", "-"), (f"p4 x{episodes}", files[name])):
+                    out = subprocess.run(
+                        [sys.executable, __file__, "--transfer-worker", problem, name,
+                         learners, str(seed)], check=True, capture_output=True,
+                        text=True).stdout
+                    r = json.loads(out.strip().splitlines()[-1])
+                    if "refused" in r:
+                        print(f"{problem:>7} {name:>8} {start:>9} refused after "
+                              f"{r['setup']:.1f} s at {r['setup_mib']:.0f} MiB: "
+                              f"{r['refused'][:150]}...")
+                        continue
+                    print(f"{problem:>7} {name:>8} {start:>9} {r['states']:>7,} "
+                          f"{r['setup']:>7.1f} {r['setup_mib']:>9.0f} {r['v_t']:>6.3g} "
+                          f"{r['epsilon']:>5.3g} {r['traces']:>6} {r['mean']:>8.3g} "
+                          f"{'yes' if r['within'] else 'no':>6} {r['seconds']:>6.1f} "
+                          f"{r['rate']:>7.0f} {r['peak_mib']:>8.0f}")
+    print(f"\nlearners saved after {episodes} episodes on p4 (seed {seed}), then "
+          f"{TRANSFER_EPISODES_ON_TARGET} episodes per row, the defaults of learn (the shipped "
+          "teacher, the value protocol, epsilon 10% of the value range); in eps: the mean "
+          "return within epsilon of V_T(s0).")
+
+
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--worker":
         name, agent, episodes, seed = sys.argv[2:6]
         print(json.dumps(wild_worker(name, agent, int(episodes), int(seed))))
+        return
+    if len(sys.argv) > 1 and sys.argv[1] == "--transfer-worker":
+        problem, agent, learners, seed = sys.argv[2:6]
+        print(json.dumps(transfer_worker(problem, agent, learners, int(seed))))
         return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--blocks", type=int, nargs="*", default=[4, 5])
@@ -155,7 +247,10 @@ def main() -> None:
     parser.add_argument("--every-step-episodes", type=int, default=None,
                         help="episodes of the replan-every-step runs (default: --episodes)")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--tables", type=int, nargs="+", default=[1, 2], choices=[1, 2])
+    parser.add_argument("--tables", type=int, nargs="+", default=[1, 2, 3], choices=[1, 2, 3])
+    parser.add_argument("--transfer-problems", nargs="+", default=["p5", "p6", "p8"])
+    parser.add_argument("--transfer-episodes", type=int, default=30,
+                        help="episodes on p4 before the learners are saved (Table 3)")
     parser.add_argument("--wild-episodes", type=int, default=40,
                         help="episodes per agent on the competition files (Table 2)")
     args = parser.parse_args()
@@ -167,6 +262,10 @@ def main() -> None:
         if 1 in args.tables:
             print()
         wild_table(args.wild_episodes, args.seed)
+    if 3 in args.tables:
+        if 1 in args.tables or 2 in args.tables:
+            print()
+        transfer_table(args.transfer_problems, args.transfer_episodes, args.seed)
 
 
 def blocks_table(args: argparse.Namespace) -> None:
