@@ -39,7 +39,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from strips_apprentice.agent.bounds import value_bounds
-from strips_apprentice.agent.footprint import bytes_per_pair, check_learning_memory
+from strips_apprentice.agent.footprint import (
+    bytes_per_pair,
+    check_learning_memory,
+    reachability_watch,
+)
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import DEFAULT_MAX_STATES, ArrayMDP, ground, reachable_mdp
 from strips_apprentice.grounding.budget import MemoryBudget
@@ -168,7 +172,14 @@ class LearningEnvironment:
         # told the preconditions, the agent knows which bindings can ever apply
         self.task = ground(domain, problem,
                            keep_inapplicable="preconditions" in self.hidden)
-        reachable = reachable_mdp(self.task, max_states=max_states, max_memory=max_memory)
+        self._budget = MemoryBudget(max_memory)
+        # K at least: the joint outcomes of each action (one slot per pattern when factored)
+        k_low = max((len(_branches(a.outcomes)[0]) for a in self.task.actions
+                     if a.outcomes is not None and not factored), default=1)
+        watch = reachability_watch(self._budget, len(self.task.actions), bytes_per_pair(
+            k_low, 1, 0, 0, factored), per_state=8 * self.task.n_words + 16)
+        reachable = reachable_mdp(self.task, max_states=max_states, max_memory=max_memory,
+                                  progress=watch)
         self.states = reachable.states
         self.describe = reachable.describe
         self.goal = reachable.mdp.goal if reachable.mdp.goal is not None else np.zeros(
@@ -176,7 +187,6 @@ class LearningEnvironment:
         self.initial_state = 0
         actions = self.task.actions
         n_s = len(self.states)
-        self._budget = MemoryBudget(max_memory)
         self._held = reachable.mdp.nbytes + self.states.nbytes
         self._index = StateIndex.of_rows(self.states)
         self._build_slots()  # first: it checks the memory budget before any dense array

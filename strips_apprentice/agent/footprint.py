@@ -11,6 +11,8 @@ the reachable MDP was built under.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from strips_apprentice.grounding.budget import MemoryBudget
 
 
@@ -31,16 +33,32 @@ def bytes_per_pair(outcomes: int, parts: int, reward_terms: int, reward_features
 
 
 def check_learning_memory(budget: MemoryBudget, held: int, n_states: int, n_actions: int,
-                          per_pair: int) -> None:
-    """Refuse (a located-free :class:`~strips_apprentice.errors.GroundingError` naming the
-    budget) when the dense learning arrays would not fit beside ``held`` bytes."""
+                          per_pair: int, so_far: bool = False) -> None:
+    """Refuse (a :class:`~strips_apprentice.errors.GroundingError` naming the budget) when the
+    dense learning arrays would not fit beside ``held`` bytes; ``so_far``: the states are those
+    found so far (more may follow)."""
     pairs = n_states * n_actions
     needed = pairs * per_pair
     if held + needed <= budget.limit:
         return
     budget.refuse(held, needed,
-                  f"{n_states:,} reachable states times {n_actions:,} ground actions are "
+                  f"{'at least ' if so_far else ''}{n_states:,} reachable states times "
+                  f"{n_actions:,} ground actions are {'at least ' if so_far else ''}"
                   f"{pairs:,} (state, action) pairs, each with its outcome slots in the learning "
                   "environment and the agent's model",
                   "learn on a smaller problem of the domain and carry the learners over "
                   "(--save-learners, --load-learners)")
+
+
+def reachability_watch(budget: MemoryBudget, n_actions: int, per_pair: int,
+                       per_state: int = 0) -> Callable[[int], None]:
+    """A ``progress`` callback of the reachable MDP's breadth-first expansion that refuses as
+    soon as the states found so far are too many for the learning arrays (``per_pair`` a lower
+    bound; ``per_state`` the bytes held per state, its row and index entry): a problem far over
+    the budget is refused early, not after its whole expansion."""
+
+    def watch(n_states: int) -> None:
+        check_learning_memory(budget, n_states * per_state, n_states, n_actions, per_pair,
+                              so_far=True)
+
+    return watch

@@ -5,6 +5,7 @@ the address space a real RLIMIT_AS leaves; the process is never killed."""
 from __future__ import annotations
 
 import os
+import re
 import resource
 import subprocess
 import sys
@@ -35,9 +36,10 @@ def learn_under_limit(*args: str) -> subprocess.CompletedProcess[str]:
 def test_learn_refuses_under_a_real_address_space_limit() -> None:
     refused = learn_under_limit("blocksworld", "p6", "--episodes", "1")
     assert refused.returncode == 1, refused.stderr
-    assert refused.stderr.startswith(
-        "error: out of memory budget: 7,057 reachable states times 168 ground actions are "
-        "1,185,576 (state, action) pairs"), refused.stderr
+    # refused while its states are found, or after: either way before the dense arrays
+    assert re.match(r"error: out of memory budget: (at least [\d,]+|7,057) reachable states "
+                    r"times 168 ground actions are (at least )?[\d,]+ \(state, action\) pairs",
+                    refused.stderr), refused.stderr
     assert "default --max-memory" in refused.stderr
     assert "--save-learners, --load-learners" in refused.stderr
     assert "Traceback" not in refused.stderr and "MemoryError" not in refused.stderr
@@ -52,8 +54,24 @@ def test_the_budget_given_is_the_one_checked() -> None:
     assert loaded.problem is not None
     pairs = 866 * 120
     need = pairs * bytes_per_pair(2, 1, 0, 0, False)
-    with pytest.raises(GroundingError, match="866 reachable states times 120 ground actions"):
+    with pytest.raises(GroundingError,
+                       match=r"([\d,]+|866) reachable states times 120 ground actions"):
         LearningEnvironment(loaded.domain, loaded.problem, 1.0, 100.0, max_memory=need // 2)
     env = LearningEnvironment(loaded.domain, loaded.problem, 1.0, 100.0,
                               max_memory=2 * need)
     assert len(env.states) == 866 and env.n_actions == 120
+
+
+def test_a_problem_far_over_the_budget_is_refused_while_its_states_are_found() -> None:
+    """blocksworld p7 (65,990 states, 224 ground actions, some 5 GiB of learning arrays)
+    under 100 MiB: refused after the first chunk of the expansion, not after all of it."""
+    loaded = load("blocksworld", "p7")
+    assert loaded.problem is not None
+    with pytest.raises(GroundingError) as caught:
+        LearningEnvironment(loaded.domain, loaded.problem, 1.0, 100.0, max_memory=100 << 20)
+    message = caught.value.message
+    assert re.match(r"out of memory budget: at least ([\d,]+) reachable states times 224 "
+                    r"ground actions", message), message
+    found = int(re.search(r"at least ([\d,]+)", message).group(1).replace(",", ""))  # type: ignore[union-attr]
+    assert found < 65_990
+    assert "over --max-memory 100.0 MiB" in message
