@@ -336,3 +336,20 @@ def test_a_killed_run_keeps_its_last_complete_episode(tmp_path: Path) -> None:
     saved = read_learners(path)
     assert saved.learned_on[0]["observed_steps"] > 0
     assert not list(tmp_path.glob(".l.json.*"))  # no temporary file left
+
+
+def test_teach_starts_the_student_from_saved_learners(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+        saved_file: Path, tmp_path: Path) -> None:
+    from .test_teach import student_episodes, teach
+
+    words = [str(RELAY / "domain.pddl"), str(RELAY / "big.pddl"), "--samples", "5",
+             "--record", str(tmp_path / "a.trace"), "--seed", "0"]
+    status, out = teach(monkeypatch, capsys, [*words, "--load-learners", str(saved_file)],
+                        ["n", "q"])
+    assert status == 0
+    ((_, _, carried_goal, *_),) = student_episodes(out)
+    status, out = teach(monkeypatch, capsys, [*words[:-4], "--record", str(tmp_path / "b.trace"),
+                                              "--seed", "0"], ["n", "q"])
+    ((_, _, fresh_goal, *_),) = student_episodes(out)
+    assert carried_goal and not fresh_goal
