@@ -379,6 +379,10 @@ def load_into(agent: Agent, saved: SavedLearners) -> None:
                             f"{difference}")
     learners = data["learners"]
     for name, state in learners["preconditions"].items():
+        if name not in agent.precondition_learners:
+            raise saved.error(("learners", "preconditions", name),
+                              f"a precondition learner for '{name}', where the agent learns "
+                              "no precondition of it")
         _load_precondition(saved, agent.precondition_learners[name], state,
                            ("learners", "preconditions", name))
     if agent.outcome_learner is not None:
@@ -439,9 +443,17 @@ def _load_outcomes(agent: Agent, saved: SavedLearners, learners: dict[str, Any])
                                 "tabular outcome learners are per state and ground action of "
                                 f"one problem, {_tabular(learners.get('tabular_problem'))}, "
                                 f"not {_tabular(mine)}")
-        index: dict[Any, dict[str, Any]] = {int(row["key"]): row for row in rows}
+        index: dict[Any, dict[str, Any]] = {}
+        for i, row in enumerate(rows):
+            if "key" not in row:
+                raise saved.error(("learners", "outcomes", i), "missing \"key\"")
+            index[int(row["key"])] = row
     else:
-        index = {(row["schema"], int(row["lifted"])): row for row in rows}
+        index = {}
+        for i, row in enumerate(rows):
+            if "schema" not in row:
+                raise saved.error(("learners", "outcomes", i), "missing \"schema\"")
+            index[(row["schema"], int(row["lifted"]))] = row
     schemas = [a.name for a in env.task.domain.actions]
     for key in range(outcome.n_keys):
         ident = key if tabular else (schemas[int(env.parts.part_schema[key])],

@@ -353,3 +353,46 @@ def test_teach_starts_the_student_from_saved_learners(
                                               "--seed", "0"], ["n", "q"])
     ((_, _, fresh_goal, *_),) = student_episodes(out)
     assert carried_goal and not fresh_goal
+
+
+def _paths(value: object, prefix: tuple[object, ...] = ()) -> list[tuple[object, ...]]:
+    out = [prefix] if prefix else []
+    if isinstance(value, dict):
+        for key, item in value.items():
+            out += _paths(item, (*prefix, key))
+    elif isinstance(value, list):
+        for i, item in enumerate(value[:3]):
+            out += _paths(item, (*prefix, i))
+    return out
+
+
+def test_no_mutation_of_a_file_gives_anything_but_a_located_or_named_error(
+        small: tuple[LearningEnvironment, Teacher], saved_file: Path, tmp_path: Path) -> None:
+    """Every value of the file replaced by one of another kind, or removed: the load either
+    works or raises the toolkit's errors, never a KeyError, TypeError or IndexError."""
+    from strips_apprentice.errors import StripsApprenticeError
+
+    original = json.loads(saved_file.read_text())
+    settings = AgentSettings.preset("kwik-mbp", samples=5)
+    tried = 0
+    for path in _paths(original):
+        for replacement in ("x", -1, 2.5, [], {}, None, [[1, 2]], "DELETE"):
+            data = json.loads(json.dumps(original))
+            parent = data
+            for key in path[:-1]:
+                parent = parent[key]  # type: ignore[index]
+            if replacement == "DELETE":
+                if isinstance(parent, dict):
+                    del parent[path[-1]]
+                else:
+                    parent.pop(path[-1])  # type: ignore[union-attr]
+            else:
+                parent[path[-1]] = replacement  # type: ignore[index]
+            bad = tmp_path / "m.json"
+            bad.write_text(json.dumps(data, indent=1))
+            try:
+                Agent(small[0], settings).load_learners(bad)
+            except StripsApprenticeError:
+                pass
+            tried += 1
+    assert tried > 500
