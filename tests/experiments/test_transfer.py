@@ -90,3 +90,16 @@ def test_agents_without_transfer_keep_the_canonical_form_of_before(tmp_path: Pat
     assert all("transfer" not in a for a in experiment.canonical()["agents"])
     carried = load_experiment(write(tmp_path, CARRIED))
     assert any("transfer" in a for a in carried.canonical()["agents"])
+
+
+def test_the_shipped_transfer_study_is_what_docs_transfer_describes() -> None:
+    from strips_apprentice.experiments import study_files
+
+    (path,) = study_files("transfer")
+    experiment = load_experiment(path)
+    assert experiment.problem_ids == ("p5", "p6") and experiment.episodes == 30
+    assert experiment.protocol_settings() == ProtocolSettings("value", 1.0, 2.0)
+    carried = {a.label: a.start for a in experiment.agents if a.start}
+    assert carried == {f"{name}-from-p4": {"pretrain_problem": "p4", "pretrain_episodes": 30}
+                       for name in ("kwik-mbp", "mbp", "kwik")}
+    assert {a.label for a in experiment.agents} - set(carried) == {"kwik-mbp", "mbp", "kwik"}
