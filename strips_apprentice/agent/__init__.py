@@ -30,15 +30,16 @@ from strips_apprentice.agent.protocols import (
     run_episode,
     settings_warnings,
 )
+from strips_apprentice.agent.saved import SavedLearners
+from strips_apprentice.agent.saved import describe as describe_saved
 from strips_apprentice.agent.teachers import Teacher
 from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_teacher
 from strips_apprentice.model import Rule, TeacherSpec
 
 __all__ = ["ACCURACIES", "AGENTS", "COMMAND_LINE_EXPLORE_DEAD_ENDS", "DEFAULT_HIDDEN", "HIDDEN",
-           "PERSON", "PRECONDITION_LEARNERS", "PROTOCOLS", "Agent", "AgentSettings",
-           "EpisodeRecord", "LearningEnvironment", "LearningRun", "ProtocolSettings",
-           "ReplayTeacher", "Rule", "Teacher", "TeacherSpec", "TeachingSession", "TraceRecorder",
-           "UNKNOWN_OUTCOMES",
-           "agent_settings", "export_text", "give_trace", "learning_environment", "learning_run",
-           "make_teacher", "policy_value", "resolve_protocol", "run", "run_episode", "run_teacher",
-           "settings_warnings"]
+           "PERSON", "PRECONDITION_LEARNERS", "PROTOCOLS", "UNKNOWN_OUTCOMES", "Agent",
+           "AgentSettings", "EpisodeRecord", "LearningEnvironment", "LearningRun",
+           "ProtocolSettings", "ReplayTeacher", "Rule", "SavedLearners", "Teacher", "TeacherSpec",
+           "TeachingSession", "TraceRecorder", "agent_settings", "describe_saved", "export_text",
+           "give_trace", "learning_environment", "learning_run", "make_teacher", "policy_value",
+           "resolve_protocol", "run", "run_episode", "run_teacher", "settings_warnings"]

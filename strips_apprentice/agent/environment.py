@@ -39,8 +39,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from strips_apprentice.agent.bounds import discounted_steps, value_bounds
+from strips_apprentice.agent.footprint import (
+    bytes_per_pair,
+    check_learning_memory,
+    reachability_watch,
+)
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import DEFAULT_MAX_STATES, ArrayMDP, ground, reachable_mdp
+from strips_apprentice.grounding.budget import MemoryBudget
 from strips_apprentice.grounding.reachability import StateIndex, state_keys
 from strips_apprentice.grounding.task import (
     MAX_JOINT_OUTCOMES,
@@ -170,7 +176,14 @@ class LearningEnvironment:
         # told the preconditions, the agent knows which bindings can ever apply
         self.task = ground(domain, problem,
                            keep_inapplicable="preconditions" in self.hidden)
-        reachable = reachable_mdp(self.task, max_states=max_states, max_memory=max_memory)
+        self._budget = MemoryBudget(max_memory)
+        # K at least: the joint outcomes of each action (one slot per pattern when factored)
+        k_low = max((len(_branches(a.outcomes)[0]) for a in self.task.actions
+                     if a.outcomes is not None and not factored), default=1)
+        watch = reachability_watch(self._budget, len(self.task.actions), bytes_per_pair(
+            k_low, 1, 0, 0, factored), per_state=8 * self.task.n_words + 16)
+        reachable = reachable_mdp(self.task, max_states=max_states, max_memory=max_memory,
+                                  progress=watch)
         self.states = reachable.states
         self.describe = reachable.describe
         self.goal = reachable.mdp.goal if reachable.mdp.goal is not None else np.zeros(
@@ -178,10 +191,11 @@ class LearningEnvironment:
         self.initial_state = 0
         actions = self.task.actions
         n_s = len(self.states)
+        self._held = reachable.mdp.nbytes + self.states.nbytes
+        self._index = StateIndex.of_rows(self.states)
+        self._build_slots()  # first: it checks the memory budget before any dense array
         self.applicable = np.stack([a.applicable(self.states) for a in actions], axis=1) \
             if actions else np.zeros((n_s, 0), dtype=bool)
-        self._index = StateIndex.of_rows(self.states)
-        self._build_slots()
         self._build_rewards(rmax)
         same = self.successor == np.arange(n_s)[:, None, None]
         self.no_op = np.all((same & ~self._fires) | ~self.slot_exists, axis=2)
@@ -203,6 +217,9 @@ class LearningEnvironment:
         k = max((len(slots) for groups in per_action for _, slots, _ in groups), default=1)
         j_max = max((len(active) for groups in per_action for _, _, active in groups), default=1)
         self.max_outcomes = k
+        features = (len(self.task.reward_terms) + 2) if "rewards" in self.hidden else 0
+        check_learning_memory(self._budget, self._held, n_s, n_a, bytes_per_pair(
+            k, max(j_max, 1), n_t, features, self.factored))
         self.successor = np.full((n_s, n_a, k), -1, dtype=np.int64)
         """-1 where the slot does not exist, or where its successor is not reachable under the
         true model (the action does not apply there): the layout sends those to the trap."""

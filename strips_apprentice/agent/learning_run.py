@@ -88,9 +88,10 @@ class LearningRun:
 
     def to_json(self, agent: Agent, records: Sequence[EpisodeRecord], *, seed: int,
                 episodes: int, teacher_value: float | None,
-                warnings: Sequence[str]) -> dict[str, Any]:
-        """The report of a finished run (``learn --format json``): its settings, V_T(s0), the
-        warnings and every episode's record."""
+                warnings: Sequence[str],
+                learners_from: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """The report of a finished run (``learn --format json``): its settings (with the saved
+        learners it started from, if any), V_T(s0), the warnings and every episode's record."""
         env, settings, protocol, bounds = self.env, self.settings, self.protocol, self.env.bounds
         return {
             "domain": env.domain.name, "problem": env.problem.name,
@@ -109,7 +110,8 @@ class LearningRun:
                          "unknown_outcomes": settings.unknown_outcomes,
                          "gamma": env.gamma,
                          "horizon": None if math.isinf(env.horizon) else int(env.horizon),
-                         "seed": seed, "episodes": episodes},
+                         "seed": seed, "episodes": episodes,
+                         "learners_from": None if learners_from is None else dict(learners_from)},
             "teacher_value": teacher_value,
             "warnings": list(warnings),
             "replans": agent.counts.replans,

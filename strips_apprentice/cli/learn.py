@@ -18,6 +18,7 @@ from strips_apprentice.agent import (
     ProtocolSettings,
     ReplayTeacher,
     TraceRecorder,
+    describe_saved,
     export_text,
     learning_run,
     run,
@@ -99,6 +100,12 @@ def add_learn(commands: Any) -> None:
     learn.add_argument("--record-traces", type=Path, metavar="FILE",
                        help="write every trace the teacher gives to a trace file (replay it "
                             "later with --teacher FILE)")
+    learn.add_argument("--save-learners", type=Path, metavar="FILE",
+                       help="write what the learners know to FILE (JSON) after every episode, "
+                            "atomically, and at the end")
+    learn.add_argument("--load-learners", type=Path, metavar="FILE",
+                       help="start from learners saved by --save-learners, on any problem of "
+                            "the same domain")
 
 
 def _warn_unused(args: argparse.Namespace) -> None:
@@ -137,7 +144,7 @@ def _set_up(args: argparse.Namespace) -> tuple[LearningRun, float | None]:
 
 
 def _print_header(args: argparse.Namespace, setup: LearningRun, samples: int,
-                  v_t: float | None) -> None:
+                  v_t: float | None, saved: Any) -> None:
     env, settings, protocol = setup.env, setup.settings, setup.protocol
     print(f"domain {env.domain.name}, problem {env.problem.name}: "
           f"{len(env.states):,} states, {env.n_actions} ground actions; agent "
@@ -145,6 +152,9 @@ def _print_header(args: argparse.Namespace, setup: LearningRun, samples: int,
           f"{settings.granularity} probabilities, {settings.rewards} rewards, m = "
           f"{samples}); hidden {','.join(env.hidden)}; protocol {args.protocol}, k "
           f"{protocol.k:g}; gamma {env.gamma:g}, horizon {format_horizon(env.horizon)}")
+    if saved is not None:
+        print(f"starting from the learners saved in {args.load_learners}, learned on "
+              f"{'; '.join(describe_saved(saved))}")
     if setup.teacher is not None:
         print(f"teacher {setup.teacher.spec.name}: V_T(s0) = {v_t:.4g}")
     print(f"optimistic bound: {env.bounds.describe()}; an unknown outcome distribution: "
@@ -173,6 +183,8 @@ def _episodes(args: argparse.Namespace, setup: LearningRun, agent: Any,
                       f"{'yes' if record.trace else 'no':>5} {record.return_:>9.4g} "
                       f"{record.steps:>6} {record.dont_knows:>6} {record.mistakes:>6} "
                       f"{record.pessimistic:>6}", file=sys.stdout)
+        if args.save_learners is not None:  # a killed run keeps its last complete episode
+            agent.save_learners(args.save_learners)
         bar.update(1)
 
     try:
@@ -190,6 +202,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
     _warn_unused(args)
     setup, v_t = _set_up(args)
     agent = setup.agent()
+    saved = agent.load_learners(args.load_learners) if args.load_learners else None
     recorder = None
     if args.record_traces is not None and setup.teacher is not None:
         recorder = TraceRecorder(args.record_traces, setup.env, setup.teacher.spec.name)
@@ -197,7 +210,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
     for note in notes:
         print(f"warning: {note}", file=sys.stderr)
     if args.format == "text":
-        _print_header(args, setup, agent.samples, v_t)
+        _print_header(args, setup, agent.samples, v_t, saved)
     records = _episodes(args, setup, agent, recorder)
     if recorder is not None:
         print(f"{count(recorder.demonstrations, 'trace')} ({count(recorder.steps, 'step')}) "
@@ -207,6 +220,8 @@ def cmd_learn(args: argparse.Namespace) -> int:
               "demonstrations replayed", file=sys.stderr)
     if args.export_model is not None:
         write_atomically(args.export_model, export_text(agent))
+    if args.save_learners is not None:
+        agent.save_learners(args.save_learners)
     if args.format == "text":
         traces = sum(r.trace for r in records)
         print(f"{count(traces, 'trace')} in {count(len(records), 'episode')}; "
@@ -217,5 +232,8 @@ def cmd_learn(args: argparse.Namespace) -> int:
                  if agent.counts.ambiguous_outcomes else ""))
         return 0
     print(json.dumps(setup.to_json(agent, records, seed=args.seed, episodes=args.episodes,
-                                   teacher_value=v_t, warnings=notes), indent=2))
+                                   teacher_value=v_t, warnings=notes,
+                                   learners_from=None if saved is None else {
+                                       "file": str(args.load_learners),
+                                       "learned_on": saved.learned_on}), indent=2))
     return 0

@@ -57,6 +57,8 @@ def add_teach(commands: Any) -> None:
     teach.add_argument("--record", type=Path, metavar="FILE",
                        help="trace file to write (default: PROBLEM.trace here, never "
                             "overwriting one)")
+    teach.add_argument("--load-learners", type=Path, metavar="FILE",
+                       help="the student starts from learners saved by learn --save-learners")
 
 
 class _Terminal:
@@ -100,6 +102,8 @@ def _replay_command(args: argparse.Namespace, path: Path) -> str:
         words += ["--granularity", args.granularity]
     if args.hidden != DEFAULT_HIDDEN:
         words += ["--hidden", ",".join(args.hidden)]
+    if args.load_learners is not None:
+        words += ["--load-learners", str(args.load_learners)]
     words += ["--teacher", str(path), "--seed", str(args.seed)]
     return " ".join(shlex.quote(w) if i > 0 else w for i, w in enumerate(words))
 
@@ -120,6 +124,8 @@ def cmd_teach(args: argparse.Namespace) -> int:
         granularity=args.granularity, samples=args.samples,
         explore_dead_ends=args.explore_dead_ends, unknown_outcomes=args.unknown_outcomes)
     env, agent, gamma, horizon = setup.env, setup.agent(), setup.env.gamma, setup.env.horizon
+    if args.load_learners is not None:
+        agent.load_learners(args.load_learners)
     path = args.record if args.record is not None else _free_path(problem.name)
     console = _Terminal()
     console.show(f"domain {loaded.domain.name}, problem {problem.name}: "
