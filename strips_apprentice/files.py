@@ -1,20 +1,33 @@
 """Writing the files the toolkit produces (generated problems, exported models and graphs, CSV
-tables): atomically, as ordinary tools do.
+tables, figures): atomically where the target is a file, in place where it is not, as ordinary
+tools do.
 
-The text goes to a temporary file in the target's real folder, which then replaces the target in
-one step: nothing half-written is left behind, whatever stops the process. A symbolic link is
-written through (its target is replaced, the link stays); a new file gets the mode the umask
-gives (``0666 & ~umask``), an existing one keeps its own.
+A regular file (or a new path) is written through a temporary file in the target's real folder,
+which then replaces the target in one step: nothing half-written is left behind, whatever stops
+the process. A symbolic link is written through (its target is replaced, the link stays); a new
+file gets the mode the umask gives (``0666 & ~umask``), an existing one keeps its own.
+
+Anything else is never replaced: a FIFO or a character device (``/dev/null``, a terminal) is
+opened and written in place, as a shell's ``>`` would, and ``-`` is standard output. A folder, a
+block device or a socket, a read-only file and a folder that cannot be written are errors naming
+the path as the user gave it.
 """
 
 from __future__ import annotations
 
 import os
 import stat
+import sys
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import IO, Any
 
 from strips_apprentice.errors import InputFileError
+
+STDOUT = "-"
+"""The output path that means standard output."""
 
 
 def _umask() -> int:
@@ -23,29 +36,68 @@ def _umask() -> int:
     return mask
 
 
-def write_atomically(path: str | Path, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically; return the file written (links resolved)."""
+def _written_in_place(mode: int) -> bool:
+    """A FIFO or a character device: a stream to write into, never a file to replace."""
+    return stat.S_ISFIFO(mode) or stat.S_ISCHR(mode)
+
+
+def _open_mode(binary: bool) -> str:
+    return "wb" if binary else "w"
+
+
+@contextmanager
+def output_file(path: str | Path, binary: bool = False) -> Iterator[IO[Any]]:
+    """A handle to write ``path`` through (UTF-8 text, or bytes when ``binary``), for output
+    written piece by piece; the target is replaced (or written in place, see the module) when
+    the block ends without an error, and left as it was when it raises."""
+    if str(path) == STDOUT:
+        if binary:
+            sys.stdout.flush()  # text already buffered goes first
+            yield sys.stdout.buffer
+            sys.stdout.buffer.flush()
+        else:
+            yield sys.stdout
+            sys.stdout.flush()
+        return
     given = Path(path)
     target = Path(os.path.realpath(given))  # through every link, dangling or not
     shown = str(given)  # as the user gave it
+    try:
+        status: os.stat_result | None = target.stat()
+    except FileNotFoundError:
+        status = None
+    except OSError as error:
+        raise InputFileError(f"{shown}: cannot write: {error.strerror}") from None
+    if status is not None and stat.S_ISDIR(status.st_mode):
+        raise InputFileError(f"{shown}: is a folder, not a file")
+    if status is not None and _written_in_place(status.st_mode):
+        try:
+            handle = open(target, _open_mode(binary),  # noqa: SIM115 (closed below)
+                          encoding=None if binary else "utf-8")
+        except OSError as error:
+            raise InputFileError(f"{shown}: cannot write: {error.strerror}") from None
+        with handle:
+            yield handle
+        return
+    if status is not None and not stat.S_ISREG(status.st_mode):
+        raise InputFileError(f"{shown}: is neither a file, a FIFO nor a character device: "
+                             "not written")
     directory = target.parent
     if not directory.is_dir():
         raise InputFileError(f"{shown}: the folder {given.parent} does not exist")
-    if target.is_dir():
-        raise InputFileError(f"{shown}: is a folder, not a file")
-    try:
-        mode = stat.S_IMODE(target.stat().st_mode)
-    except FileNotFoundError:
-        mode = 0o666 & ~_umask()
-    except OSError as error:
-        raise InputFileError(f"{shown}: cannot write: {error.strerror}") from None
+    if status is not None and not (os.access(target, os.W_OK) and status.st_mode & 0o222):
+        # a file made read-only is not replaced behind its owner's back, even by root
+        raise InputFileError(f"{shown}: is read-only (mode {stat.S_IMODE(status.st_mode):o}): "
+                             "not replaced; make it writable or write elsewhere")
+    mode = 0o666 & ~_umask() if status is None else stat.S_IMODE(status.st_mode)
     try:
         fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{target.name}.", suffix=".tmp")
     except OSError as error:
         raise InputFileError(f"{shown}: cannot write there: {error.strerror}") from None
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
+        with os.fdopen(fd, _open_mode(binary), encoding=None if binary else "utf-8") as handle:
+            yield handle
+            handle.flush()
             os.fchmod(handle.fileno(), mode)
         os.replace(tmp, target)
     except OSError as error:
@@ -54,4 +106,11 @@ def write_atomically(path: str | Path, text: str) -> Path:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    return target
+
+
+def write_atomically(path: str | Path, text: str) -> Path:
+    """Write ``text`` (UTF-8) to ``path``, atomically where it is a file (see the module);
+    return the path written (links resolved; ``-`` for standard output)."""
+    with output_file(path) as handle:
+        handle.write(text)
+    return Path(path) if str(path) == STDOUT else Path(os.path.realpath(path))
