@@ -995,6 +995,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         raise UsageError("--workers sets the local process pool: not with Dask "
                          "(--dask-local N sets its workers)")
     files, label = _experiment_files(args.files)
+    if args.plot is not None and not args.no_plot:  # an unknown suffix before the trials
+        from strips_apprentice.experiments.plot import figure_format
+        figure_format(args.plot)
     experiments = [load_experiment(f) for f in files]
     if args.trials is not None:
         experiments = [e.with_trials(args.trials) for e in experiments]

@@ -9,13 +9,12 @@ V_T(s0), and its expected cumulative reward e * V_T(s0), are dashed. KWIK is red
 KWIK-MBP black (by agent label; other agents take other colours).
 
 matplotlib is an optional dependency (``pip install 'strips_apprentice[plot]'``); only the Agg
-canvas is used, so no display and no pyplot state is needed.
+canvas is used, so no display and no pyplot state is needed. The format is the output's suffix
+(:data:`FIGURE_FORMATS`); the file is written as every output is (:mod:`strips_apprentice.files`).
 """
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,10 +24,14 @@ import numpy as np
 
 from strips_apprentice.errors import ExperimentError, display_path
 from strips_apprentice.experiments.store import ResultStore
+from strips_apprentice.files import STDOUT, output_file
 
 COLOURS = {"kwik": "#d62728", "mbp": "#1f4fd6", "kwik-mbp": "#000000"}
 _OTHER_COLOURS = ("#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf")
 _Z95 = 1.96
+
+FIGURE_FORMATS = ("png", "svg", "pdf")
+"""The figure formats, named by the output's suffix."""
 
 
 @dataclass
@@ -58,10 +61,10 @@ def panels(store: ResultStore, study: str | None = None) -> list[Panel]:
         for row in store.episodes(experiment["name"]):
             rows[(row["problem"], row["agent"])].append(row)
         spec = experiment["spec"]
+        states = {t["problem"]: t["info"].get("states") for t in store.trials(experiment["name"])}
         for problem in spec["problem_ids"]:
-            title = experiment["name"] if len(spec["problem_ids"]) == 1 else \
-                f"{experiment['name']} {problem}"
-            panel = Panel(experiment["name"], problem, title, None)
+            panel = Panel(experiment["name"], problem,
+                          _title(spec["domain"], problem, states.get(problem)), None)
             for agent in spec["agents"]:
                 agent_rows = rows.get((problem, agent["label"]))
                 if not agent_rows:
@@ -73,7 +76,36 @@ def panels(store: ResultStore, study: str | None = None) -> list[Panel]:
                     panel.teacher_value = values[0]
             if panel.series:
                 out.append(panel)
+    titles = [p.title for p in out]
+    for panel in out:  # the same problem in two experiments: told apart by their names
+        if titles.count(panel.title) > 1:
+            panel.title = f"{panel.title}\n{panel.experiment}"
     return out
+
+
+def _title(domain: str, problem: str, states: int | None) -> str:
+    """``blocksworld p4, 125 states``: the domain (a shipped name, or the folder or file name of
+    a path), the problem as the experiment file names it, the reachable states."""
+    path = Path(domain)
+    name = domain if path.suffix != ".pddl" else (
+        path.parent.name if path.stem == "domain" and path.parent.name else path.stem)
+    size = "" if states is None else f", {states:,} state{'s' * (states != 1)}"
+    return f"{name} {problem}{size}"
+
+
+def figure_format(output: str | Path) -> str:
+    """The format of a figure file from its suffix (PNG for standard output or a device or FIFO
+    without one); an unknown suffix is an error naming the file."""
+    suffix = Path(output).suffix.lower().lstrip(".")
+    if suffix in FIGURE_FORMATS:
+        return suffix
+    if not suffix and (str(output) == STDOUT or (Path(output).exists() and
+                                                  not Path(output).is_file())):
+        return "png"
+    formats = ", ".join(f".{f}" for f in FIGURE_FORMATS)
+    what = f"the suffix '.{suffix}' is" if suffix else "no suffix is"
+    raise ExperimentError(f"{display_path(output)}: {what} no figure format: name it with "
+                          f"one of {formats}")
 
 
 def _series(rows: list[dict[str, Any]]) -> Series:
@@ -107,10 +139,26 @@ def colours(labels: list[str]) -> dict[str, str]:
 
 def plot_results(store: ResultStore, output: str | Path, study: str | None = None,
                  dpi: int = 110) -> Path:
-    """Draw the plot matrix into ``output`` (PNG, written atomically); returns the path."""
+    """Draw the plot matrix into ``output``, in the format of its suffix (:func:`figure_format`);
+    returns the path."""
+    form = figure_format(output)  # before any work
+    figure = draw_results(store, study)
+    from matplotlib import rc_context
+
+    # no date and no random ids in the file: the same results draw the same bytes
+    metadata = {"png": {}, "svg": {"Date": None}, "pdf": {"CreationDate": None}}[form]
+    with rc_context({"svg.hashsalt": "strips_apprentice"}), \
+            output_file(output, binary=True) as handle:
+        figure.savefig(handle, format=form, dpi=dpi, metadata=metadata)
+    return Path(output)
+
+
+def draw_results(store: ResultStore, study: str | None = None) -> Any:
+    """The plot matrix as a matplotlib ``Figure`` (on an Agg canvas)."""
     try:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
+        from matplotlib.ticker import MaxNLocator
     except ImportError:
         raise ExperimentError("plots need matplotlib: pip install "
                               "'strips_apprentice[plot]'") from None
@@ -147,8 +195,9 @@ def plot_results(store: ResultStore, output: str | Path, study: str | None = Non
             axes[0][col].axhline(panel.teacher_value, color="grey", ls="--", lw=1,
                                  label="V_T(s0)")
             span = np.arange(0, longest + 1)
-            axes[1][col].plot(span, span * panel.teacher_value, color="grey", ls="--", lw=1,
-                              label="teacher: e V_T(s0)")
+            (teacher,) = axes[1][col].plot(span, span * panel.teacher_value, color="grey",
+                                           ls="--", lw=1, label="teacher: e V_T(s0)")
+            axes[1][col].legend(handles=[teacher], fontsize=7, loc="best")
         for row, label in enumerate(traced, start=2):
             ax = axes[row][col]
             traces = panel.series.get(label)
@@ -160,6 +209,7 @@ def plot_results(store: ResultStore, output: str | Path, study: str | None = Non
             ax.bar(np.arange(1, len(share) + 1), share, width=0.8, color=colour[label])
             ax.set_ylim(0, 1.05)
         axes[-1][col].set_xlabel("episode")
+        axes[-1][col].xaxis.set_major_locator(MaxNLocator(integer=True))  # episodes are whole
         axes[0][col].legend(fontsize=7, loc="best")
     row_names = ["U_A(s0)", "cumulative reward"] + [f"traces: {t}" for t in traced]
     for row, name in enumerate(row_names):
@@ -167,19 +217,4 @@ def plot_results(store: ResultStore, output: str | Path, study: str | None = Non
     for ax in axes.ravel():
         ax.tick_params(labelsize=8)
         ax.grid(alpha=0.25)
-    return _save(figure, Path(output), dpi)
-
-
-def _save(figure: Any, output: Path, dpi: int) -> Path:
-    directory = output.parent if str(output.parent) else Path(".")
-    if not directory.is_dir():
-        raise ExperimentError(f"{output}: the folder {directory} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{output.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        figure.savefig(tmp, format="png", dpi=dpi)
-        os.replace(tmp, output)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return output
+    return figure

@@ -42,10 +42,18 @@ def comparable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 @pytest.fixture(scope="session")
-def tiny_reference(tmp_path_factory: pytest.TempPathFactory) -> list[dict[str, Any]]:
-    """The tiny experiment's episodes from one uninterrupted run on a pool of 2 processes."""
+def tiny_results(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The folder of the tiny experiment's results, from one uninterrupted run on a pool of 2
+    processes (read it, do not write to it)."""
     folder = tmp_path_factory.mktemp("tiny-reference")
     experiment = load_experiment(write_tiny(folder))
     with ResultStore(folder / "out") as store, process_pool(2) as pool:
         run_experiments([experiment], store, pool, show_progress=False)
+    return folder / "out"
+
+
+@pytest.fixture(scope="session")
+def tiny_reference(tiny_results: Path) -> list[dict[str, Any]]:
+    """The tiny experiment's episodes from :func:`tiny_results`."""
+    with ResultStore(tiny_results, create=False) as store:
         return comparable(store.episodes())
