@@ -40,12 +40,7 @@ from strips_apprentice.agent.interactive import PERSON, TeachingSession
 from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_teacher
 from strips_apprentice.errors import LanguageWarning, StripsApprenticeError
 from strips_apprentice.files import write_atomically
-from strips_apprentice.generators import (
-    GENERATORS,
-    LARGE_FILE,
-    MINIMUM_SIZE,
-    estimated_bytes,
-)
+from strips_apprentice.generators import GENERATORS, MINIMUM_SIZE, write_problem
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
 from strips_apprentice.grounding.budget import DEFAULT_SHARE, parse_size
 from strips_apprentice.grounding.grounder import MAX_GROUND_ACTIONS
@@ -415,11 +410,13 @@ def _add_limits(command: argparse.ArgumentParser) -> None:
 
 
 def _add_max_file_size(commands: Any) -> None:
-    for name in ("solve", "learn", "teach", "check"):
+    for name in ("solve", "learn", "teach", "check", "generate"):
         commands.choices[name].add_argument(
             "--max-file-size", type=_file_size, default=DEFAULT_MAX_FILE_SIZE, metavar="SIZE",
-            help=f"refuse to parse a file above SIZE (default {DEFAULT_MAX_FILE_SIZE // 10**6}M;"
-                 " parsing holds up to 50 bytes of memory per byte of input; 0: no limit)")
+            help=f"refuse to write a file above SIZE (default {DEFAULT_MAX_FILE_SIZE // 10**6}M;"
+                 " 0: no limit)" if name == "generate" else
+            f"refuse to parse a file above SIZE (default {DEFAULT_MAX_FILE_SIZE // 10**6}M;"
+            " parsing holds up to 50 bytes of memory per byte of input; 0: no limit)")
 
 
 # ---------------------------------------------------------------------- commands
@@ -907,17 +904,10 @@ def cmd_generate(args: argparse.Namespace) -> int:
     if args.size < MINIMUM_SIZE[args.generator]:
         raise UsageError(f"argument --size: {args.generator} needs a size of at least "
                          f"{MINIMUM_SIZE[args.generator]}, not {args.size}")
-    size = estimated_bytes(args.generator, args.size)
-    if size > LARGE_FILE:  # before building the text, not after
-        print(f"warning: {args.generator} --size {args.size} writes about "
-              f"{size / 1000**2:,.0f} MB",
-              file=sys.stderr, flush=True)
-    text = GENERATORS[args.generator](args.size, np.random.default_rng(args.seed))
-    if args.output is None:
-        sys.stdout.write(text)
-        return 0
-    write_atomically(args.output, text)
-    print(f"wrote {args.output}", file=sys.stderr)
+    write_problem(args.generator, args.size, np.random.default_rng(args.seed),
+                  args.output or "-", args.max_file_size)  # refused over the limit, streamed
+    if args.output is not None and str(args.output) != "-":
+        print(f"wrote {args.output}", file=sys.stderr)
     return 0
 
 

@@ -1,78 +1,116 @@
-"""Problem generators for the shipped domains (a plain registry feeding the CLI's choices).
+"""Problem generators for the shipped domains (plain registries feeding the CLI's choices).
 
-Each generator takes a size and a seeded ``numpy.random.Generator`` and returns problem text.
+Each generator takes a size and a seeded ``numpy.random.Generator``; :data:`STREAMS` gives its
+text piece by piece (memory independent of the text's size), :data:`GENERATORS` as one string.
+:func:`write_problem` refuses, before writing, a file over the size limit.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import itertools
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from strips_apprentice.errors import StripsApprenticeError
+from strips_apprentice.files import STDOUT, output_file
+
+_CHUNK = 1 << 16
+"""Characters gathered before a piece of text is handed on (the writes, not the memory, cost)."""
+
+_RANDOM_BATCH = 1 << 12
+"""Uniform draws taken at once: the same stream as one call per block, without an array per
+block."""
 
 
-def blocksworld(size: int, rng: np.random.Generator, horizon: int | None = 100,
-                layout: str = "random") -> str:
+def _chunked(pieces: Iterable[str]) -> Iterator[str]:
+    """``pieces`` gathered into strings of about :data:`_CHUNK` characters."""
+    batch: list[str] = []
+    held = 0
+    for piece in pieces:
+        batch.append(piece)
+        held += len(piece)
+        if held >= _CHUNK:
+            yield "".join(batch)
+            batch, held = [], 0
+    if batch:
+        yield "".join(batch)
+
+
+def _separated(items: Iterable[str], separator: str) -> Iterator[str]:
+    """``separator.join(items)``, piece by piece."""
+    for i, item in enumerate(items):
+        yield separator + item if i else item
+
+
+def blocksworld_text(size: int, rng: np.random.Generator, horizon: int | None = 100,
+                     layout: str = "random") -> Iterator[str]:
     """``size`` blocks ``b1..bn``; the goal is the tower b1 on b2 on ... on bn on the table.
 
     ``layout`` is ``table`` (every block on the table) or ``random`` (towers drawn uniformly at
-    random among the orderings and splittings of a random permutation).
+    random among the orderings and splittings of a random permutation: a new tower after each
+    block with probability 1/2). The text comes piece by piece; it holds the permutation (8
+    bytes a block), not the text.
     """
     if size < 1:
         raise StripsApprenticeError(f"blocksworld needs at least 1 block, not {size}")
-    blocks = [f"b{i}" for i in range(1, size + 1)]
-    if layout == "table":
-        towers = [[b] for b in blocks]
-    elif layout == "random":
-        order = [blocks[i] for i in rng.permutation(size)]
-        towers, current = [], [order[0]]
-        for block in order[1:]:
-            if rng.random() < 0.5:
-                towers.append(current)
-                current = [block]
-            else:
-                current.append(block)
-        towers.append(current)
-    else:
+    if layout not in ("table", "random"):
         raise StripsApprenticeError(f"unknown layout '{layout}' (table or random)")
-    init = ["(emptyhand)", "(clear table)"]
-    for tower in towers:  # tower[0] is on the table
-        init.append(f"(on {tower[0]} table)")
-        init.extend(f"(on {upper} {lower})" for lower, upper in zip(tower, tower[1:], strict=False))
-        init.append(f"(clear {tower[-1]})")
-    goal = [f"(on {upper} {lower})" for upper, lower in zip(blocks, blocks[1:], strict=False)]
-    goal.append(f"(on {blocks[-1]} table)")
-    lines = [
-        f"(define (problem blocksworld-{size})",
-        "  (:domain blocksworld)",
-        f"  (:objects {' '.join(blocks)} - block)",
-        "  (:init " + "\n         ".join(init) + ")",
-        "  (:goal (and " + " ".join(goal) + "))",
-    ]
+    return _chunked(_blocksworld_pieces(size, rng, horizon, layout))
+
+
+def _blocksworld_pieces(size: int, rng: np.random.Generator, horizon: int | None,
+                        layout: str) -> Iterator[str]:
+    yield f"(define (problem blocksworld-{size})\n  (:domain blocksworld)\n  (:objects "
+    yield from _separated((f"b{i}" for i in range(1, size + 1)), " ")
+    yield " - block)\n  (:init (emptyhand)\n         (clear table)"
+    atom = "\n         "
+    if layout == "table":
+        for i in range(1, size + 1):
+            yield f"{atom}(on b{i} table){atom}(clear b{i})"
+    else:
+        order = rng.permutation(size)  # block numbers - 1, bottom first within a tower
+        below = f"b{order[0] + 1}"
+        yield f"{atom}(on {below} table)"
+        for start in range(1, size, _RANDOM_BATCH):
+            numbers = order[start:start + _RANDOM_BATCH] + 1
+            for number, new_tower in zip(numbers.tolist(),
+                                         (rng.random(len(numbers)) < 0.5).tolist(), strict=True):
+                block = f"b{number}"
+                yield (f"{atom}(clear {below}){atom}(on {block} table)" if new_tower
+                       else f"{atom}(on {block} {below})")
+                below = block
+        yield f"{atom}(clear {below})"
+    yield ")\n  (:goal (and "
+    yield from _separated((f"(on b{i} b{i + 1})" for i in range(1, size)), " ")
+    yield f"{' ' if size > 1 else ''}(on b{size} table)))"
     if horizon is not None:
-        lines.append(f"  (:horizon {horizon})")
-    return "\n".join(lines) + ")\n"
+        yield f"\n  (:horizon {horizon})"
+    yield ")\n"
 
 
-def combination_lock(size: int, rng: np.random.Generator, horizon: int | None = None) -> str:
+def combination_lock_text(size: int, rng: np.random.Generator,
+                          horizon: int | None = None) -> Iterator[str]:
     """A domain and problem in one file: ``size`` bits, all off at the start; ``open`` works only
     in the one setting drawn here (a precondition of ``size`` literals over the constants)."""
     if size < 1:
         raise StripsApprenticeError(f"a combination lock needs at least 1 bit, not {size}")
-    bits = [f"b{i}" for i in range(1, size + 1)]
     combination = rng.random(size) < 0.5
     if not combination.any():  # the lock must not open in the start state
         combination[rng.integers(size)] = True
-    literals = " ".join(f"(set {b})" if on else f"(not (set {b}))"
-                        for b, on in zip(bits, combination, strict=True))
     horizon = horizon if horizon is not None else 3 * size
-    return f"""; A combination lock of {size} bits (Walsh, Hewlett and Morrison, section 2.2): the
+    bits = (f"b{i}" for i in range(1, size + 1))
+    literals = (f"(set b{i})" if on else f"(not (set b{i}))"
+                for i, on in enumerate(combination.tolist(), start=1))
+    return _chunked(itertools.chain([
+        f"""; A combination lock of {size} bits (Walsh, Hewlett and Morrison, section 2.2): the
 ; lock opens only when every bit has its one right setting.
 (define (domain combination-lock)
   (:requirements :strips :typing :negative-preconditions :rewards)
   (:types bit)
-  (:constants {' '.join(bits)} - bit)
+  (:constants """], _separated(bits, " "), [""" - bit)
   (:predicates (set ?b - bit) (open))
   (:step-reward -1)
   (:action flip-on
@@ -85,7 +123,7 @@ def combination_lock(size: int, rng: np.random.Generator, horizon: int | None = 
     :effect (not (set ?b)))
   (:action open
     :parameters ()
-    :precondition (and {literals})
+    :precondition (and """], _separated(literals, " "), [f""")
     :effect (open))
 )
 
@@ -95,39 +133,35 @@ def combination_lock(size: int, rng: np.random.Generator, horizon: int | None = 
   (:goal (open))
   (:horizon {horizon})
 )
-"""
+"""]))
 
 
-def gridworld(size: int, rng: np.random.Generator, horizon: int | None = None,
-              success: float = 0.8) -> str:
+def gridworld_text(size: int, rng: np.random.Generator, horizon: int | None = None,
+                   success: float = 0.8) -> Iterator[str]:
     """A ``size`` x ``size`` grid from the corner c-1-1 to the goal c-n-n (rows grow to the
     north, columns to the east). The domain's moves slip sideways; a cell beyond the edge is the
     cell itself. A flat MDP: one state per cell, learnable by exploration alone."""
     if size < 2:
         raise StripsApprenticeError(f"a grid needs a side of at least 2, not {size}")
-    cells = [f"c-{r}-{c}" for r in range(1, size + 1) for c in range(1, size + 1)]
+    return _chunked(_gridworld_pieces(size, horizon if horizon is not None else 4 * size))
 
+
+def _gridworld_pieces(size: int, horizon: int) -> Iterator[str]:
     def cell(r: int, c: int) -> str:
         return f"c-{min(max(r, 1), size)}-{min(max(c, 1), size)}"
 
-    adjacent = []
+    yield f"(define (problem gridworld-{size})\n  (:domain gridworld)\n  (:objects "
+    yield from _separated((f"c-{r}-{c}" for r in range(1, size + 1)
+                           for c in range(1, size + 1)), " ")
+    yield " - cell)\n  (:init (at c-1-1)"
     for r in range(1, size + 1):
         for c in range(1, size + 1):
             here = cell(r, c)
-            adjacent.extend([f"(north {here} {cell(r + 1, c)})", f"(south {here} {cell(r - 1, c)})",
-                             f"(east {here} {cell(r, c + 1)})", f"(west {here} {cell(r, c - 1)})"])
-    horizon = horizon if horizon is not None else 4 * size
-    lines = [
-        f"(define (problem gridworld-{size})",
-        "  (:domain gridworld)",
-        f"  (:objects {' '.join(cells)} - cell)",
-        "  (:init (at c-1-1)",
-        *(f"         {a}" for a in adjacent),
-        "  )",
-        f"  (:goal (at c-{size}-{size}))",
-        f"  (:horizon {horizon})",
-    ]
-    return "\n".join(lines) + ")\n"
+            yield (f"\n         (north {here} {cell(r + 1, c)})"
+                   f"\n         (south {here} {cell(r - 1, c)})"
+                   f"\n         (east {here} {cell(r, c + 1)})"
+                   f"\n         (west {here} {cell(r, c - 1)})")
+    yield f"\n  )\n  (:goal (at c-{size}-{size}))\n  (:horizon {horizon}))\n"
 
 
 def kill_probability(size: int, agent: int, wumpus: int) -> float:
@@ -143,7 +177,8 @@ def kill_probability(size: int, agent: int, wumpus: int) -> float:
     return round(base * sight, 2)
 
 
-def wumpus(size: int, rng: np.random.Generator, horizon: int | None = 20) -> str:
+def wumpus_text(size: int, rng: np.random.Generator,
+                horizon: int | None = 20) -> Iterator[str]:
     """The paper's Wumpus world (section 4.2) on a chain of ``size`` locations, domain and
     problem in one file: moves (0.9 success), an arrow whose kill probability depends on the
     exact locations of agent and wumpus (:func:`kill_probability`), berries, a wumpus that
@@ -152,30 +187,38 @@ def wumpus(size: int, rng: np.random.Generator, horizon: int | None = 20) -> str
     whose joint outcome distributions are too large to enumerate."""
     if size < 3:
         raise StripsApprenticeError(f"the Wumpus chain needs at least 3 locations, not {size}")
-    locs = [f"l{i}" for i in range(1, size + 1)]
+    return _chunked(itertools.chain(_separated(_wumpus_lines(size, horizon), "\n"), ["\n"]))
+
+
+def _wumpus_lines(size: int, horizon: int | None) -> Iterator[str]:
+    def loc(i: int) -> str:  # 0-based
+        return f"l{i + 1}"
 
     def moved(what: str, a: int, b: int) -> str:
-        return f"(and (not ({what} {locs[a]})) ({what} {locs[b]}))"
+        return f"(and (not ({what} {loc(a)})) ({what} {loc(b)}))"
 
-    wander = []
-    for i in range(size):
-        steps = " ".join(f"1/3 {moved('wumpus-at', i, j)}" for j in (i - 1, i + 1)
-                         if 0 <= j < size)
-        wander.append(f"      (when (and (alive) (wumpus-at {locs[i]})) (probabilistic {steps}))")
-    alive = "      (when (alive) (decrease (reward) 5))"
+    def wander() -> Iterator[str]:
+        for i in range(size):
+            steps = " ".join(f"1/3 {moved('wumpus-at', i, j)}" for j in (i - 1, i + 1)
+                             if 0 <= j < size)
+            yield f"      (when (and (alive) (wumpus-at {loc(i)})) (probabilistic {steps}))"
 
-    def action(name: str, parts: list[str], comment: str) -> list[str]:
-        return [f"  ; {comment}", f"  (:action {name}", "    :effect (and",
-                *parts, alive, *wander, "    ))"]
+    def action(name: str, parts: Iterable[str], comment: str) -> Iterator[str]:
+        yield from (f"  ; {comment}", f"  (:action {name}", "    :effect (and")
+        yield from parts
+        yield "      (when (alive) (decrease (reward) 5))"
+        yield from wander()
+        yield "    ))"
 
-    right = [f"      (when (at {locs[i]}) (probabilistic 0.9 {moved('at', i, i + 1)}))"
-             for i in range(size - 1)]
-    left = [f"      (when (at {locs[i]}) (probabilistic 0.9 {moved('at', i, i - 1)}))"
-            for i in range(1, size)]
-    shoot = [f"      (when (and (alive) (at {locs[a]}) (wumpus-at {locs[w]})) "
-             f"(probabilistic {kill_probability(size, a + 1, w + 1)} (not (alive))))"
-             for a in range(size) for w in range(size) if kill_probability(size, a + 1, w + 1)]
-    lines = [
+    def shoot() -> Iterator[str]:  # a kill needs the wumpus within 2 locations
+        for a in range(size):
+            for w in range(max(a - 2, 0), min(a + 3, size)):
+                p = kill_probability(size, a + 1, w + 1)
+                if p:
+                    yield (f"      (when (and (alive) (at {loc(a)}) (wumpus-at {loc(w)})) "
+                           f"(probabilistic {p} (not (alive))))")
+
+    yield from (
         f"; The Wumpus world of Walsh, Hewlett and Morrison (section 4.2) on {size} locations,",
         "; written by `python -m strips_apprentice generate wumpus --size N`. Every action lets",
         "; the wumpus wander while it lives and costs 5 while it lives; the kill probability of",
@@ -184,22 +227,44 @@ def wumpus(size: int, rng: np.random.Generator, horizon: int | None = 20) -> str
         "(define (domain wumpus)",
         "  (:requirements :strips :typing :conditional-effects :probabilistic-effects :rewards)",
         "  (:types location)",
-        f"  (:constants {' '.join(locs)} - location)",
-        "  (:predicates (at ?l - location) (wumpus-at ?l - location) (alive))",
-        *action("left", left, "move one location left (0.9), else stay"),
-        *action("right", right, "move one location right (0.9), else stay"),
-        *action("shoot", shoot, "fire an arrow (unlimited): it may kill the wumpus"),
-        *action("pick", ["      (increase (reward) 2)"], "pick berries (unlimited): +2"),
-        ")",
-        "",
-        f"(define (problem wumpus-{size})",
-        "  (:domain wumpus)",
-        f"  (:init (at {locs[0]}) (wumpus-at {locs[-1]}) (alive))",
-        *([f"  (:horizon {horizon})"] if horizon is not None else []),
-        ")",
-    ]
-    return "\n".join(lines) + "\n"
+        "  (:constants " + " ".join(loc(i) for i in range(size)) + " - location)",
+        "  (:predicates (at ?l - location) (wumpus-at ?l - location) (alive))")
+    yield from action("left", (f"      (when (at {loc(i)}) (probabilistic 0.9 "
+                               f"{moved('at', i, i - 1)}))" for i in range(1, size)),
+                      "move one location left (0.9), else stay")
+    yield from action("right", (f"      (when (at {loc(i)}) (probabilistic 0.9 "
+                                f"{moved('at', i, i + 1)}))" for i in range(size - 1)),
+                      "move one location right (0.9), else stay")
+    yield from action("shoot", shoot(), "fire an arrow (unlimited): it may kill the wumpus")
+    yield from action("pick", ["      (increase (reward) 2)"], "pick berries (unlimited): +2")
+    yield from (")", "", f"(define (problem wumpus-{size})", "  (:domain wumpus)",
+                f"  (:init (at {loc(0)}) (wumpus-at {loc(size - 1)}) (alive))")
+    if horizon is not None:
+        yield f"  (:horizon {horizon})"
+    yield ")"
 
+
+def _whole_text(stream: Callable[..., Iterator[str]]) -> Callable[..., str]:
+    def text(*args: Any, **kwargs: Any) -> str:
+        return "".join(stream(*args, **kwargs))
+
+    text.__name__ = stream.__name__.removesuffix("_text")
+    text.__doc__ = f"The text of :func:`{stream.__name__}` as one string."
+    return text
+
+
+blocksworld = _whole_text(blocksworld_text)
+combination_lock = _whole_text(combination_lock_text)
+gridworld = _whole_text(gridworld_text)
+wumpus = _whole_text(wumpus_text)
+
+STREAMS: dict[str, Callable[..., Iterator[str]]] = {
+    "blocksworld": blocksworld_text,
+    "combination-lock": combination_lock_text,
+    "gridworld": gridworld_text,
+    "wumpus": wumpus_text,
+}
+"""Generator name -> the function that writes its text piece by piece (size, Generator)."""
 
 GENERATORS: dict[str, Callable[..., str]] = {
     "blocksworld": blocksworld,
@@ -207,6 +272,7 @@ GENERATORS: dict[str, Callable[..., str]] = {
     "gridworld": gridworld,
     "wumpus": wumpus,
 }
+"""Generator name -> the function that returns its whole text (for small sizes)."""
 
 
 def _digits(n: int) -> int:
@@ -239,7 +305,7 @@ ESTIMATES: dict[str, Callable[[int], int]] = {
     "wumpus": lambda n: int(3000 + n * (970 + 60 * _average_digits(n))),
 }
 """Generator name -> the size in bytes of what it writes for a size, estimated without writing
-it (``generate`` warns before a file over :data:`LARGE_FILE`)."""
+it (``generate`` refuses a file over its limit, :data:`LARGE_FILE` unless raised)."""
 
 MINIMUM_SIZE = {"blocksworld": 1, "combination-lock": 1, "gridworld": 2, "wumpus": 3}
 """The smallest size each generator takes (blocks, bits, grid side, locations)."""
@@ -250,3 +316,26 @@ LARGE_FILE = 100 * 1000**2
 
 def estimated_bytes(name: str, size: int) -> int:
     return ESTIMATES[name](size)
+
+
+def write_problem(name: str, size: int, rng: np.random.Generator,
+                  output: str | Path = STDOUT, limit: int | None = LARGE_FILE) -> Path:
+    """Write generator ``name``'s problem of ``size`` to ``output`` (a file, as
+    :mod:`strips_apprentice.files` writes one, or ``-``), streamed; refused before anything is
+    written when its estimated size (:func:`estimated_bytes`) is over ``limit`` bytes (``None``:
+    no limit)."""
+    estimate = estimated_bytes(name, size)
+    if limit is not None and estimate > limit:
+        raise StripsApprenticeError(
+            f"{name} --size {size} would write about {_megabytes(estimate)} MB, above the limit "
+            f"of {_megabytes(limit)} MB for a file; raise it with --max-file-size, e.g. "
+            f"--max-file-size {max(2 * limit, estimate) // 10**6 + 1}M, or 0 for no limit")
+    chunks = STREAMS[name](size, rng)  # a bad size is refused here, before the file is opened
+    with output_file(output) as handle:
+        for chunk in chunks:
+            handle.write(chunk)
+    return Path(output)
+
+
+def _megabytes(n: int) -> str:
+    return f"{n / 10**6:,.0f}" if n >= 10**6 else f"{n / 10**6:.2g}"

@@ -20,7 +20,7 @@ import pytest
 from strips_apprentice import cli
 from strips_apprentice.cli import build_parser, main, program_name
 from strips_apprentice.files import write_atomically
-from strips_apprentice.generators import GENERATORS, estimated_bytes
+from strips_apprentice.generators import GENERATORS, STREAMS, estimated_bytes
 
 ROOT = Path(__file__).resolve().parents[1]
 BLOCKS = ROOT / "domains" / "blocksworld"
@@ -359,23 +359,32 @@ def test_the_size_estimate_is_close(name: str) -> None:
         assert abs(estimated_bytes(name, size) - written) <= 0.1 * written, size
 
 
-def test_generate_warns_before_writing_a_file_over_100_mb(
+def test_generate_refuses_a_file_over_the_limit_before_writing(
         capsys: pytest.CaptureFixture[str], tmp_path: Path,
         monkeypatch: pytest.MonkeyPatch) -> None:
-    # the estimate of gridworld 2000 (656 MB when written), then no text built: the generator is
-    # replaced by one that stops the command, so the warning came before the work
+    # the estimate of gridworld 2000 (656 MB when written), refused with the flag that raises
+    # the limit; the generator is replaced by one that stops the command, so no text was built
     assert 640e6 < estimated_bytes("gridworld", 2000) < 670e6
     code, _, err = run(capsys, "generate", "gridworld", "--size", "20")
-    assert code == 0 and "warning" not in err
+    assert code == 0 and err == ""
 
     def stop(*_: object) -> str:
         raise KeyboardInterrupt
 
-    monkeypatch.setitem(GENERATORS, "gridworld", stop)
+    monkeypatch.setitem(STREAMS, "gridworld", stop)
     code, out, err = run(capsys, "generate", "gridworld", "--size", "2000",
                          "-o", str(tmp_path / "g.pddl"))
-    assert code == 130 and out == "" and list(tmp_path.iterdir()) == []
-    assert err.startswith("warning: gridworld --size 2000 writes about 656 MB\n")
+    assert code == 1 and out == "" and list(tmp_path.iterdir()) == []
+    assert err == ("error: gridworld --size 2000 would write about 656 MB, above the limit of "
+                   "100 MB for a file; raise it with --max-file-size, e.g. --max-file-size "
+                   "657M, or 0 for no limit\n")
+    monkeypatch.undo()
+    code, _, err = run(capsys, "generate", "blocksworld", "--size", "10", "--max-file-size",
+                       "0.5k")
+    assert code == 1 and "above the limit of 0.0005 MB" in err
+    code, out, _ = run(capsys, "generate", "blocksworld", "--size", "10", "--max-file-size",
+                       "0")
+    assert code == 0 and out.startswith("(define (problem blocksworld-10)")
 
 
 # ---------------------------------------------------------------------- found trying it as a user
