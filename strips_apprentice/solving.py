@@ -34,7 +34,8 @@ from strips_apprentice.grounding import (
 from strips_apprentice.grounding.grounder import MAX_GROUND_ACTIONS
 from strips_apprentice.grounding.successors import Successors
 from strips_apprentice.language import Loaded, load
-from strips_apprentice.model import Problem
+from strips_apprentice.language.source import Source
+from strips_apprentice.model import Domain, Problem
 from strips_apprentice.planning import Rollouts, Solution, simulate, solve
 from strips_apprentice.planning.search import PLANNERS as SEARCH_PLANNERS
 from strips_apprentice.planning.search import SearchStats, TaskModel
@@ -105,6 +106,41 @@ class SolveReport:
         return simulate(self.ground_mdp.mdp, self.solution, rng, episodes=episodes,
                         horizon=self.horizon, gamma=self.gamma, record=record)
 
+    def __repr__(self) -> str:  # one line, not the arrays
+        problem = self.loaded.problem
+        name = problem.name if problem is not None else self.loaded.domain.name
+        horizon = "inf" if math.isinf(self.horizon) else f"{self.horizon:g}"
+        return (f"SolveReport({name}: value {self.value:g}, first action "
+                f"{self.first_action or 'none'}, {self.ground_mdp.mdp.n_states:,} states, "
+                f"planner {self.planner}, gamma {self.gamma:g}, horizon {horizon}, "
+                f"{self.seconds.get('total', 0.0):.2f} s)")
+
+
+def _as_loaded(domain: object, problem: object) -> Loaded:
+    """What :func:`solve_problem` was given, as one :class:`Loaded`: names or paths are loaded;
+    a :class:`Loaded`, or a domain and problem as loaded (``loaded.domain, loaded.problem``),
+    are taken as they are."""
+    if isinstance(domain, Loaded):
+        if problem is not None:
+            raise TypeError("solve_problem(): problem must be None when domain is a Loaded "
+                            f"(it holds its problem), not {type(problem).__name__}")
+        return domain
+    if isinstance(domain, Domain):
+        if not isinstance(problem, Problem):
+            raise TypeError("solve_problem(): with a Domain, problem must be a Problem (as "
+                            f"load() gives: loaded.domain, loaded.problem), not "
+                            f"{type(problem).__name__}")
+        # no text to show under a message: locations name the definitions
+        return Loaded(domain, problem, Source(f"<domain {domain.name}>", ""),
+                      Source(f"<problem {problem.name}>", ""))
+    if not isinstance(domain, str | Path):
+        raise TypeError("solve_problem(): domain must be a shipped name, a path, a Loaded or a "
+                        f"Domain, not {type(domain).__name__}")
+    if problem is not None and not isinstance(problem, str | Path):
+        raise TypeError("solve_problem(): with a name or path as domain, problem must be a "
+                        f"name, a path or None, not {type(problem).__name__}")
+    return load(domain, problem)
+
 
 @contextmanager
 def _located(loaded: Loaded) -> Iterator[None]:
@@ -136,7 +172,8 @@ def _vi(task: GroundTask, g: float, h: float, epsilon: float, max_states: int,
         reached - start
 
 
-def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None, *,
+def solve_problem(domain: str | Path | Loaded | Domain,
+                  problem: str | Path | Problem | None = None, *,
                   gamma: float | None = None, horizon: float | None = None,
                   epsilon: float = DEFAULT_EPSILON,
                   max_states: int = DEFAULT_MAX_STATES,
@@ -144,8 +181,9 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
                   heuristic: str = "hmax", dead_ends: DeadEnds | None = None,
                   seed: int = 0, max_memory: int | None = None,
                   progress: Phases | None = None) -> SolveReport:
-    """Load (paths or shipped names; or take what was loaded), ground, and solve with
-    ``planner`` (module docstring).
+    """Load (paths or shipped names; or take what was loaded: a :class:`Loaded`, or its domain
+    and problem), ground, and solve with ``planner`` (module docstring). Another type is a
+    ``TypeError`` naming the parameter.
 
     ``dead_ends`` applies to SSPs only (default: the penalty rule); ``seed`` seeds LRTDP's trials;
     ``max_memory`` is the memory budget in bytes of the reachable MDP, or of the search's graph
@@ -156,7 +194,7 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
     if planner not in PLANNERS:
         raise PlanningError(f"unknown planner '{planner}'; choose one of {', '.join(PLANNERS)}")
     start = time.perf_counter()
-    loaded = domain if isinstance(domain, Loaded) else load(domain, problem)
+    loaded = _as_loaded(domain, problem)
     the_problem = loaded.require_problem()
     g, h = planning_settings(the_problem, gamma, horizon)
     ssp = g == 1 and math.isinf(h)

@@ -30,14 +30,33 @@ def code_blocks(text: str, language: str) -> list[str]:
     return re.findall(rf"^```{language}\n(.*?)^```", text, flags=re.M | re.S)
 
 
-def test_the_library_example_runs(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
-    (code,) = code_blocks(section("Library"), "python")
-    monkeypatch.chdir(tmp_path)  # shipped names must work from any directory
+def run_block(code: str, where: str) -> list[str]:
+    """The lines a README code block prints (run in a namespace of its own)."""
     out = io.StringIO()
     namespace: dict[str, object] = {"__name__": "readme_example"}
     with contextlib.redirect_stdout(out):
-        exec(compile(code, "README.md:Library", "exec"), namespace)  # noqa: S102
-    lines = out.getvalue().splitlines()
+        exec(compile(code, where, "exec"), namespace)  # noqa: S102
+    return out.getvalue().splitlines()
+
+
+def test_every_library_block_runs(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    pytest.importorskip("matplotlib")
+    blocks = code_blocks(section("Library"), "python")
+    assert len(blocks) == 3  # a new block needs its own checks below
+    monkeypatch.chdir(tmp_path)  # shipped names must work from any directory
+    first, solved, experiments = (run_block(code, f"README.md:Library block {i}")
+                                  for i, code in enumerate(blocks, start=1))
+    check_the_layered_example(first)
+    # the report's repr is the one line the comment shows, not its arrays
+    (line,) = solved
+    shown = re.search(r"print\(report\)  # (.*)\.\.\.$", blocks[1], flags=re.M)
+    assert shown and line.startswith(shown.group(1))
+    # the experiment ran, was summarised and drawn in the format of the suffix
+    assert any(re.search(r"\bkwik-mbp\b", line) for line in experiments)
+    assert (tmp_path / "results/small/small.svg").read_bytes().startswith(b"<?xml")
+
+
+def check_the_layered_example(lines: list[str]) -> None:
     assert len(lines) == 2
     # V*(s0) of blocksworld p4 is -10 (8 moves of success 0.8) and its best first action
     value, action = lines[0].split(" ", 1)

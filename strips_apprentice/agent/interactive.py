@@ -215,6 +215,11 @@ class SessionSummary:
     def demonstrations(self) -> int:
         return sum(e.demonstrated for e in self.episodes)
 
+    def __repr__(self) -> str:  # one line, not every episode
+        n = len(self.episodes)
+        return (f"SessionSummary({n} episode{'s' * (n != 1)}, {self.demonstrations} "
+                f"demonstrated, ended by {self.ended_by})")
+
 
 YES, NO, QUIT = "yes", "no", "quit"
 _ANSWERS = {"y": YES, "yes": YES, "n": NO, "no": NO, "q": QUIT, "quit": QUIT}

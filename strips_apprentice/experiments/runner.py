@@ -104,6 +104,11 @@ class TrialResult:
     trial: dict[str, Any]
     episodes: tuple[dict[str, Any], ...]
 
+    def __repr__(self) -> str:  # one line, not every episode's row
+        k = self.key
+        return (f"TrialResult({k.experiment} {k.problem} {k.agent} trial {k.trial}: "
+                f"{len(self.episodes)} episodes, {self.trial['seconds']:.2f} s)")
+
 
 def run_trial(experiment: Experiment, key: TrialKey, version: str) -> TrialResult:
     """Run one trial (in whatever process the executor chose)."""

@@ -44,6 +44,13 @@ class AgentSummary:
         reached = [f for f in self.first_near if f is not None]
         return float(np.median(reached)) if reached else None
 
+    def __repr__(self) -> str:  # one line, not the per-trial tuples
+        near = self.first_near_median()
+        return (f"AgentSummary({self.experiment} {self.problem} {self.agent}: {self.trials} "
+                f"trials of {self.episodes} episodes, {sum(self.traces)} traces, near the "
+                f"teacher at episode {'-' if near is None else f'{near:g}'} (median), "
+                f"{len(self.violations)} violations)")
+
 
 def summarize(store: ResultStore, study: str | None = None) -> list[AgentSummary]:
     out = []
