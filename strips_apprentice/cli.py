@@ -40,7 +40,7 @@ from strips_apprentice.agent.interactive import PERSON, TeachingSession
 from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_teacher
 from strips_apprentice.errors import LanguageWarning, StripsApprenticeError
 from strips_apprentice.files import write_atomically
-from strips_apprentice.generators import GENERATORS, MINIMUM_SIZE, write_problem
+from strips_apprentice.generators import GENERATORS, MINIMUM_SIZE, generate_problem
 from strips_apprentice.grounding import DEFAULT_MAX_STATES
 from strips_apprentice.grounding.budget import DEFAULT_SHARE, parse_size
 from strips_apprentice.grounding.grounder import MAX_GROUND_ACTIONS
@@ -904,7 +904,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
     if args.size < MINIMUM_SIZE[args.generator]:
         raise UsageError(f"argument --size: {args.generator} needs a size of at least "
                          f"{MINIMUM_SIZE[args.generator]}, not {args.size}")
-    write_problem(args.generator, args.size, np.random.default_rng(args.seed),
+    generate_problem(args.generator, args.size, np.random.default_rng(args.seed),
                   args.output or "-", args.max_file_size)  # refused over the limit, streamed
     if args.output is not None and str(args.output) != "-":
         print(f"wrote {args.output}", file=sys.stderr)

@@ -2,7 +2,7 @@
 
 Each generator takes a size and a seeded ``numpy.random.Generator``; :data:`STREAMS` gives its
 text piece by piece (memory independent of the text's size), :data:`GENERATORS` as one string.
-:func:`write_problem` refuses, before writing, a file over the size limit.
+:func:`generate_problem` refuses, before writing, a file over the size limit.
 """
 
 from __future__ import annotations
@@ -318,7 +318,7 @@ def estimated_bytes(name: str, size: int) -> int:
     return ESTIMATES[name](size)
 
 
-def write_problem(name: str, size: int, rng: np.random.Generator,
+def generate_problem(name: str, size: int, rng: np.random.Generator,
                   output: str | Path = STDOUT, limit: int | None = LARGE_FILE) -> Path:
     """Write generator ``name``'s problem of ``size`` to ``output`` (a file, as
     :mod:`strips_apprentice.files` writes one, or ``-``), streamed; refused before anything is

@@ -18,8 +18,8 @@ from strips_apprentice.generators import (
     blocksworld,
     combination_lock,
     estimated_bytes,
+    generate_problem,
     gridworld,
-    write_problem,
     wumpus,
 )
 
@@ -85,11 +85,11 @@ def test_write_problem_refuses_over_the_limit_and_writes_in_place(tmp_path: Path
                                                     r"0\.0051 MB, above the limit of 0\.001 MB"
                                                     r" for a file; raise it with "
                                                     r"--max-file-size"):
-        write_problem("blocksworld", 100, np.random.default_rng(0), target, limit=1000)
+        generate_problem("blocksworld", 100, np.random.default_rng(0), target, limit=1000)
     assert not target.exists()
     assert estimated_bytes("blocksworld", 100) > 1000
-    write_problem("blocksworld", 100, np.random.default_rng(0), target, limit=None)
+    generate_problem("blocksworld", 100, np.random.default_rng(0), target, limit=None)
     assert target.read_text() == blocksworld(100, np.random.default_rng(0))
     before = os.stat(os.devnull)
-    write_problem("gridworld", 30, np.random.default_rng(0), os.devnull)
+    generate_problem("gridworld", 30, np.random.default_rng(0), os.devnull)
     assert os.stat(os.devnull).st_ino == before.st_ino
