@@ -196,14 +196,50 @@ def parse_experiment(text: str, path: str, folder: Path) -> Experiment:
 
 def _syntax_error(error: tomllib.TOMLDecodeError, text: str, path: str) -> ExperimentError:
     message = str(error)
+    lines = text.splitlines()
+    if message.startswith("Unclosed array"):
+        opened = _unclosed_bracket(text, message)
+        if opened is not None:
+            line, column = opened
+            return ExperimentError("unclosed array: no ']' closes this '['",
+                                   SourceLocation(path, line, column, lines[line - 1]))
     where = re.search(r"\(at line (\d+), column (\d+)\)$", message)
     if where is None:
         return ExperimentError(f"{path}: {message}")
     line, column = int(where.group(1)), int(where.group(2))
-    lines = text.splitlines()
     source = lines[line - 1] if 0 < line <= len(lines) else ""
     return ExperimentError(message[:where.start()].strip(),
                            SourceLocation(path, line, column, source))
+
+
+_TOML_SKIPPED = re.compile(r'"""[\s\S]*?"""'  # what holds no bracket: strings, comments
+                           r"|'''[\s\S]*?'''"
+                           r'|"(?:[^"\\\n]|\\.)*"'
+                           r"|'[^'\n]*'"
+                           r"|#[^\n]*")
+
+
+def _unclosed_bracket(text: str, message: str) -> tuple[int, int] | None:
+    """(line, column) of the innermost '[' still open where tomllib stopped (strings and
+    comments skipped; table headers close on their own line)."""
+    where = re.search(r"\(at line (\d+), column (\d+)\)$", message)
+    end = len(text)
+    if where is not None:
+        line, column = int(where.group(1)), int(where.group(2))
+        starts = [0] + [m.end() for m in re.finditer("\n", text)]
+        end = starts[line - 1] + column - 1 if line <= len(starts) else len(text)
+    code = _TOML_SKIPPED.sub(lambda m: " " * len(m.group()), text[:end])
+    opened: list[int] = []
+    for match in re.finditer(r"[\[\]]", code):
+        if match.group() == "[":
+            opened.append(match.start())
+        elif opened:
+            opened.pop()
+    if not opened:
+        return None
+    start = opened[-1]
+    line_start = text.rfind("\n", 0, start) + 1
+    return text.count("\n", 0, start) + 1, start - line_start + 1
 
 
 class _Checker:
@@ -224,6 +260,21 @@ class _Checker:
         return ExperimentError(f"key '{key}': {message}",
                                SourceLocation(self.path, line, column, self.lines[line - 1],
                                               width=len(key.rsplit(".", 1)[-1])))
+
+    def error_at(self, key: str, value: str, message: str) -> ExperimentError:
+        """An error at the string ``value`` of ``key`` (an entry of an array that may span
+        lines), else at the key."""
+        place = self.places.get(key)
+        if place is not None:
+            quoted = re.compile(rf"([\"']){re.escape(value)}\1")
+            for number in range(place[0], len(self.lines) + 1):
+                found = quoted.search(self.lines[number - 1],
+                                      place[1] - 1 if number == place[0] else 0)
+                if found:
+                    return ExperimentError(message, SourceLocation(
+                        self.path, number, found.start() + 1, self.lines[number - 1],
+                        width=len(found.group())))
+        return self.error(key, message)
 
     def unknown(self, key: str, known: typing.Iterable[str], what: str) -> ExperimentError:
         name = key.rsplit(".", 1)[-1]
@@ -278,8 +329,18 @@ class _Checker:
         teacher = data.get("teacher")
         teacher_path = None if teacher is None else self.resolve(teacher)
         domain_name = ""
-        for problem in loaded_problems:  # the language's own located errors for the files
-            loaded = load(domain, problem)
+        for written, problem in zip(problems, loaded_problems, strict=True):
+            # the language's own located errors for the files; a name that matches no file
+            # located at the name as this file writes it
+            try:
+                loaded = load(domain, problem)
+            except InputFileError as error:
+                if error.location is not None:
+                    raise
+                about_problem = error.message.startswith(f"{problem}:")
+                raise self.error_at("problems" if about_problem else "domain",
+                                    written if about_problem else data["domain"],
+                                    error.message) from None
             if loaded.problem is None:
                 raise self.error("problems", f"'{problem}' holds no problem")
             domain_name = loaded.domain.name

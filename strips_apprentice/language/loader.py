@@ -143,7 +143,26 @@ def _syntax_error(error: UnexpectedInput, source: Source) -> ParseError:
         hint = " (a name starts with a letter)"
     if not hint and "RPAR" in expected and str(token).startswith(":"):
         hint = "; is a ')' missing?"
+    if not hint and "RPAR" in expected and token.type == "LPAR" and token.start_pos is not None:
+        hint = "; is a ')' missing?" + _still_open(source, token.start_pos)
     return ParseError(message + hint, source.location(span))
+
+
+def _still_open(source: Source, end: int) -> str:
+    """`` '(:action pickup' of line 8 is still open``: the innermost '(' open at offset ``end``
+    (comments skipped), where a missing ')' most likely belongs; empty when none is."""
+    opened: list[int] = []
+    for match in _PAREN_OR_COMMENT.finditer(source.text, 0, end):
+        if match.group() == "(":
+            opened.append(match.start())
+        elif match.group() == ")" and opened:
+            opened.pop()
+    if not opened:
+        return ""
+    start = opened[-1]
+    head = re.match(r"\(\s*[^\s()]*(?:[ \t]+[^\s();]+)?", source.text[start:])
+    line = source.text.count("\n", 0, start) + 1
+    return f" '{head.group() if head else '('}' of line {line} is still open"
 
 
 def _depth(text: str, end: int) -> int:

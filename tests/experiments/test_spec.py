@@ -119,12 +119,29 @@ def test_every_agent_settings_field_is_accepted(tmp_path: Path) -> None:
      ["key 'teacher'", "half-reliable"]),
     ({"episodes = 4\n": ""}, ["exp.toml: the key 'episodes' is missing"]),
     ({"episodes = 4": "episodes = = 4"}, ["exp.toml:5:12: error: Invalid value"]),
+    # a problem or domain that matches no file: at its name in the file
+    ({'problems = ["p3"]': 'problems = ["p3", "p33"]'},
+     ["exp.toml:3:19: error: p33: no such file", "did you mean 'p3'?"]),
+    ({'problems = ["p3"]': 'problems = [\n  "p3",\n  "p9",\n]'},
+     ["exp.toml:5:3: error: p9: no such file"]),
+    ({'domain = "blocksworld"': 'domain = "blockworld"'},
+     ["exp.toml:2:10: error: blockworld: no such file", "did you mean 'blocksworld'?"]),
+    # an unclosed array: at its '[', whether the file goes on or ends there
+    ({'problems = ["p3"]': 'problems = ["p3"'},
+     ["exp.toml:3:12: error: unclosed array: no ']' closes this '['"]),
 ])
 def test_errors_name_the_file_the_key_and_a_close_name(tmp_path: Path, replace: dict[str, str],
                                                         expected: list[str]) -> None:
     message = error_of(tmp_path, tiny(**replace))
     for part in expected:
         assert part in message, message
+
+
+def test_an_array_unclosed_at_the_end_of_the_file_is_located(tmp_path: Path) -> None:
+    text = tiny().rstrip("\n") + '\nhidden = ["preconditions", # [ in a comment\n  "probabilities"'
+    message = error_of(tmp_path, text)
+    line = len(text.splitlines()) - 1
+    assert f"exp.toml:{line}:10: error: unclosed array" in message, message
 
 
 def test_a_located_error_shows_the_line_with_a_caret(tmp_path: Path) -> None:
