@@ -20,9 +20,11 @@ every step would cost time quadratic in the length of long ``learn`` runs.
 
 **Replaying** gives the recorded transitions themselves, not the recorded actions to a fresh
 simulation: each step must be possible (positive probability under the true model, with the
-recorded reward) in the state the run has reached, else the replay stops with an error naming
-the step's line. So a replayed demonstration has exactly the effect on the learners that the
-original had, whatever the seed.
+recorded reward) in the state the run has reached, else it is an error naming the step's line.
+Every trace starts from s0 and a replay follows the recorded transitions, so the states a replay
+reaches are known when the file is loaded: every step of every demonstration is checked then,
+not in the middle of a run. So a replayed demonstration has exactly the effect on the learners
+that the original had, whatever the seed.
 """
 
 from __future__ import annotations
@@ -163,6 +165,19 @@ class ReplayTeacher(Teacher):
                                for d in recording.demonstrations]
         self.replayed = 0
         self._index = StateIndex.of_rows(env.states)
+        for steps in self.demonstrations:  # every step possible where the replay will be
+            self._check(steps)
+
+    def _check(self, steps: list[_Step]) -> None:
+        """Replay ``steps`` from s0, as a trace is given: an impossible step, or one after the
+        goal, is an error at its line."""
+        state = self.env.initial_state
+        for i, recorded in enumerate(steps):
+            if self.env.is_terminal(state):
+                raise self._error("the demonstration goes on after reaching the goal"
+                                  if i else "s0 is terminal: the demonstration cannot start",
+                                  recorded.span)
+            _, state = self._replay(state, recorded)
 
     @property
     def remaining(self) -> int:

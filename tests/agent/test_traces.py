@@ -186,6 +186,33 @@ def test_bad_recordings_fail_with_located_errors(blocks: LearningEnvironment, pa
     assert str(error).startswith(f"{path.name}:{expect.group(1)}:{expect.group(2)}: error: ")
 
 
+STEP_ERRORS = ("beyond-the-goal", "does-not-apply", "precondition-false", "wrong-reward")
+
+
+@pytest.mark.parametrize("name", STEP_ERRORS)
+def test_a_step_that_cannot_happen_is_found_when_the_file_is_loaded(
+        blocks: LearningEnvironment, name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    text = (BAD / f"{name}.trace").read_text(encoding="utf-8")
+    problem = re.search(r"^; problem: (\S+)$", text, flags=re.M)
+    env = blocks if problem is None else environment(problem.group(1))
+    monkeypatch.chdir(BAD)
+    with pytest.raises(errors.ModelError, match=r"does not apply|goes on after"):
+        replay_teacher(env, Path(f"{name}.trace"))  # no trace asked for yet
+
+
+def test_a_bad_step_in_a_later_demonstration_is_found_at_once(
+        blocks: LearningEnvironment, tmp_path: Path) -> None:
+    good = "(step (pickup b1 b4) :reward -1)\n"  # an attempt that changed nothing: possible
+    bad = "(step (putdown b1 table) :reward -1 :add (clear b1) :delete (holding b1))\n"
+    path = tmp_path / "later.trace"
+    path.write_text("(trace :domain blocksworld :problem blocksworld-4)\n"
+                    f"(demonstration 1)\n{good}(demonstration 2)\n{good}{good}{bad}",
+                    encoding="utf-8")
+    with pytest.raises(errors.ModelError) as caught:
+        replay_teacher(blocks, path)
+    assert caught.value.location is not None and caught.value.location.line == 7
+
+
 def test_learn_records_its_traces_and_replays_them(capsys: pytest.CaptureFixture[str],
                                                    tmp_path: Path) -> None:
     from strips_apprentice.cli import main
