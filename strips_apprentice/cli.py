@@ -871,10 +871,11 @@ def cmd_teach(args: argparse.Namespace) -> int:
         summary = TeachingSession(agent, console, recorder, args.seed, args.episodes).run()
     if summary.ended_by in ("interrupt", "end of input"):  # the cursor is after a prompt
         console.show("")
+    recorded = (f"{_count(recorder.demonstrations, 'demonstration')} "
+                f"({_count(recorder.steps, 'step')}) recorded in {path}"
+                if recorder.demonstrations else "nothing recorded (no file written)")
     console.show(f"Session over ({summary.ended_by}) after "
-                 f"{_count(len(summary.episodes), 'episode')}: "
-                 f"{_count(recorder.demonstrations, 'demonstration')} "
-                 f"({_count(recorder.steps, 'step')}) recorded in {path}.")
+                 f"{_count(len(summary.episodes), 'episode')}: {recorded}.")
     if recorder.demonstrations:
         console.show(f"Replay them: {_replay_command(args, path)}")
     return 130 if summary.ended_by == "interrupt" else 0

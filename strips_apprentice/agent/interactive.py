@@ -245,7 +245,9 @@ class TeachingSession:
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> SessionSummary:
-        """Run until the episodes are done, the person quits, the input ends or Ctrl-C."""
+        """Run until the episodes are done, the person quits (at either prompt), the input
+        ends or Ctrl-C."""
+        self.console.show(f"initial state: {self.env.describe(self.env.initial_state)}")
         try:
             episode = 1
             while self.episodes is None or episode <= self.episodes:
@@ -253,6 +255,8 @@ class TeachingSession:
                     self.summary.ended_by = "quit"
                     break
                 episode += 1
+        except _Quit:
+            self.summary.ended_by = "quit"
         except EOFError:
             self.summary.ended_by = "end of input"
         except KeyboardInterrupt:
@@ -295,7 +299,8 @@ class TeachingSession:
         self.console.show(f"Demonstration from the initial state (at most "
                           f"{_horizon(env.horizon)} steps), towards the goal "
                           f"{write_condition(env.problem.goal)}. Pick an action by its number "
-                          "or name; 'e' ends the demonstration, '?' lists the actions again.")
+                          "or name; 'e' ends the demonstration, 'q' the session, '?' lists the "
+                          "actions again.")
         record = (self.recorder.demonstration(self._episode, PERSON)
                   if self.recorder is not None else None)
 
@@ -338,6 +343,8 @@ class TeachingSession:
             word = text.lower()
             if word in _END:
                 return None
+            if _ANSWERS.get(word) == QUIT:
+                raise _Quit  # the steps taken so far are recorded already
             if not word:
                 continue
             if word in _LIST:
@@ -382,6 +389,10 @@ class TeachingSession:
             f"{'reached' if goal else 'not reached'} ({shown or 'no action'}). "
             f"So far K {total.dont_knows}, M {total.mistakes}, P {total.pessimistic}.")
         return ret, steps, goal
+
+
+class _Quit(Exception):
+    """'q' at the action prompt: the session ends there."""
 
 
 def _horizon(horizon: float) -> int:

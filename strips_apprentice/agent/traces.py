@@ -13,10 +13,12 @@ A step is the ground action taken, the fluent atoms it made true (``:add``) and 
 (``:delete``), and the reward paid; a step without changes is an attempt that changed nothing.
 
 **Recording** appends each line and flushes it at once (and syncs it to disk at the end of each
-demonstration). Every line is a whole form, so the file is valid after any line: end of input,
-Ctrl-C, a closed terminal or a killed process keep every step completed so far. An atomic write
-at the end would lose a whole teaching session to a kill, and rewriting the file atomically after
-every step would cost time quadratic in the length of long ``learn`` runs.
+demonstration). The file is made with the first demonstration: a run that gives none (a ``teach``
+session quit at once) leaves no file, and a folder that cannot take it is an error at the start.
+Every line is a whole form, so the file is valid after any line: end of input, Ctrl-C, a closed
+terminal or a killed process keep every step completed so far. An atomic write at the end would lose
+a whole teaching session to a kill, and rewriting the file atomically after every step would cost
+time quadratic in the length of long ``learn`` runs.
 
 **Replaying** gives the recorded transitions themselves, not the recorded actions to a fresh
 simulation: each step must be possible (positive probability under the true model, with the
@@ -71,14 +73,30 @@ class TraceRecorder:
         self.path, self.env, self.teacher = path, env, teacher
         self.demonstrations = 0
         self.steps = 0
+        self._file: IO[str] | None = None
+        self._closed = False
+        shown = display_path(path)
+        folder = path.parent if str(path.parent) else Path(".")
+        if path.is_dir():
+            raise InputFileError(f"{shown}: is a folder, not a file")
+        if not folder.is_dir():
+            raise InputFileError(f"{shown}: cannot write: No such file or directory")
+        if not os.access(folder, os.W_OK | os.X_OK) or (path.exists()
+                                                        and not os.access(path, os.W_OK)):
+            raise InputFileError(f"{shown}: cannot write: Permission denied")
+
+    def _open(self) -> None:
+        """The file and its header, at the first demonstration."""
+        if self._file is not None or self._closed:
+            return
         try:
-            self._file: IO[str] | None = path.open("w", encoding="utf-8")
+            self._file = self.path.open("w", encoding="utf-8")
         except OSError as error:
             raise self._cannot(error) from None
-        problem = env.problem.name
+        env = self.env
         self._write(f"; demonstrations recorded by strips_apprentice; replay them with "
-                    f"--teacher {path.name}\n(trace :domain {env.domain.name} :problem "
-                    f"{problem})\n")
+                    f"--teacher {self.path.name}\n(trace :domain {env.domain.name} :problem "
+                    f"{env.problem.name})\n")
 
     def _write(self, text: str) -> None:
         if self._file is None:
@@ -102,6 +120,7 @@ class TraceRecorder:
     def demonstration(self, episode: int | None = None, teacher: str | None = None
                       ) -> StepObserver:
         """Start the next demonstration; returns the observer that records its steps."""
+        self._open()
         if self.demonstrations:
             self._sync()
         self.demonstrations += 1
@@ -124,6 +143,7 @@ class TraceRecorder:
         self.steps += 1
 
     def close(self) -> None:
+        self._closed = True
         if self._file is not None:
             self._sync()
             self._file.close()

@@ -130,10 +130,39 @@ def test_the_default_recording_never_overwrites(monkeypatch: pytest.MonkeyPatch,
                                                 tmp_path: Path) -> None:
     monkeypatch.chdir(tmp_path)
     for _ in range(2):
-        assert teach(monkeypatch, capsys, ["blocksworld", "p3"], ["q"])[0] == 0
+        assert teach(monkeypatch, capsys, ["blocksworld", "p3"], ["y", "1", "e", "q"])[0] == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["blocksworld-3-2.trace",
                                                           "blocksworld-3.trace"]
-    assert demonstrations(tmp_path / "blocksworld-3.trace").demonstrations == ()
+    for name in ("blocksworld-3.trace", "blocksworld-3-2.trace"):
+        assert len(demonstrations(tmp_path / name).demonstrations) == 1
+
+
+def test_quitting_at_once_leaves_no_file(monkeypatch: pytest.MonkeyPatch,
+                                         capsys: pytest.CaptureFixture[str],
+                                         tmp_path: Path) -> None:
+    monkeypatch.chdir(tmp_path)
+    status, out = teach(monkeypatch, capsys, ["blocksworld", "p3"], ["q"])
+    assert status == 0 and list(tmp_path.iterdir()) == []
+    assert "Session over (quit) after 0 episodes: nothing recorded (no file written)." in out
+    status, out = teach(monkeypatch, capsys, ["blocksworld", "p3", "--record",
+                                              str(tmp_path / "none" / "x.trace")], ["q"])
+    assert status == 1  # a folder that cannot take the recording: said before any question
+
+
+def test_the_initial_state_comes_before_the_first_question_and_q_quits_a_demonstration(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+        tmp_path: Path) -> None:
+    trace = tmp_path / "q.trace"
+    status, out = teach(monkeypatch, capsys, ["blocksworld", "p3", "--record", str(trace)],
+                        ["y", "(pickup b2 table)", "q", "n"])
+    assert status == 0
+    initial = out.index("initial state: (clear b1) (clear b2) (clear b3) (clear table) "
+                        "(emptyhand) (on b1 table) (on b2 table) (on b3 table)")
+    assert initial < out.index("Demonstrate before the student's episode?")
+    assert "Session over (quit) after 0 episodes: 1 demonstration (1 step)" in out
+    assert "The student's episode" not in out  # 'q' ended the session, not only the trace
+    (demo,) = demonstrations(trace).demonstrations
+    assert [str(s.action) for s in demo.steps] == ["(pickup b2 table)"]
 
 
 # ---------------------------------------------------------------------- the student's report
