@@ -30,11 +30,25 @@ The environment, in the toolkit's semantics (README, "Semantics"):
 - **Truncation** when ``horizon`` steps have been taken (the problem's ``(:horizon H)``, else 100;
   none for an infinite horizon).
 - **Randomness**: outcomes are drawn with ``self.np_random``, seeded by ``reset(seed=...)``.
+- **Relational observations** (``observation="relational"``): the state as pddlgym gives it,
+  a ``frozenset`` of the true atoms as tuples ``("on", "b1", "b2")``, the static facts included
+  (space :class:`AtomSet`).
+- **Rendering**: ``ansi`` (the true atoms as text) and ``rgb_array`` (an image drawn with
+  matplotlib: the towers of the blocks world, the grid of the gridworld, the true atoms as text
+  for other domains). ``render()`` without a render mode warns and returns None, as Gymnasium's
+  own environments do.
+
+:class:`StripsProblemsEnv` is one environment over several problems of a domain (the train
+problems of pddlgym's ``PDDLEnv``): each ``reset`` draws one with ``np_random`` (or takes
+``options={"problem": NAME}``), and the spaces are those of the largest problem, the actions
+past the drawn problem's own never applicable.
 """
 
 from __future__ import annotations
 
 import math
+import re
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -57,6 +71,46 @@ from strips_apprentice.solving import planning_settings
 
 NAMESPACE = "strips_apprentice"
 VERSION = 0
+
+Relational = frozenset[tuple[str, ...]]
+"""A relational observation: the true atoms as tuples ``(predicate, arg, ...)``."""
+
+OBSERVATIONS = ("bits", "relational")
+"""The observation kinds of :class:`StripsEnv` (``observation=``)."""
+
+
+class AtomSet(spaces.Space[Relational]):
+    """Every set of atoms drawn from ``universe`` (tuples ``(predicate, arg, ...)``), as
+    pddlgym's literal spaces hold its states. ``sample`` draws each atom with probability 1/2
+    (it knows nothing of which sets are states)."""
+
+    def __init__(self, universe: Iterable[tuple[str, ...]],
+                 seed: int | np.random.Generator | None = None) -> None:
+        self.universe: Relational = frozenset(universe)
+        self._order = sorted(self.universe)
+        super().__init__(None, None, seed)
+
+    def sample(self, mask: Any | None = None, probability: Any | None = None) -> Relational:
+        if mask is not None or probability is not None:
+            raise ProtocolError("AtomSet.sample takes no mask or probability")
+        picked = self.np_random.random(len(self._order)) < 0.5
+        return frozenset(a for a, p in zip(self._order, picked.tolist(), strict=True) if p)
+
+    def contains(self, x: Any) -> bool:
+        return isinstance(x, frozenset) and x <= self.universe
+
+    @property
+    def is_np_flattenable(self) -> bool:
+        return False
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, AtomSet) and other.universe == self.universe
+
+    def __hash__(self) -> int:
+        return hash(self.universe)
+
+    def __repr__(self) -> str:
+        return f"AtomSet({len(self.universe)} atoms)"
 
 
 class _Applicability:
@@ -91,14 +145,15 @@ class _Applicability:
 class StripsEnv(gymnasium.Env[np.ndarray, np.int64]):
     """One problem of one domain as a Gymnasium environment (see the module docstring)."""
 
-    metadata = {"render_modes": ["ansi"], "render_fps": 4}
+    metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}
 
     def __init__(self, domain: str | Path, problem: str | Path | None = None, *,
                  horizon: float | None = None, gamma: float | None = None,
-                 render_mode: str | None = None) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ProtocolError(f"render mode '{render_mode}' is not one of "
-                                f"{', '.join(self.metadata['render_modes'])}")
+                 render_mode: str | None = None, observation: str = "bits") -> None:
+        _check_render_mode(render_mode, self.metadata["render_modes"])
+        if observation not in OBSERVATIONS:
+            raise ProtocolError(f"observation '{observation}' is not one of "
+                                f"{', '.join(OBSERVATIONS)}")
         loaded = load(domain, problem)
         if loaded.problem is None:
             raise ProtocolError(f"{loaded.domain_source.path} holds no problem: name one")
@@ -111,7 +166,11 @@ class StripsEnv(gymnasium.Env[np.ndarray, np.int64]):
         self.action_names: tuple[str, ...] = tuple(a.name for a in self.task.actions)
         self.action_space = spaces.Discrete(len(self.task.actions))
         self._bits = max(len(self.atoms), 1)  # a problem without fluents still has a bit
-        self.observation_space = spaces.MultiBinary(self._bits)
+        self.observation = observation
+        self._static: Relational = frozenset(_as_tuple(a) for a in self.task.static_true)
+        self.observation_space: spaces.Space[Any] = (
+            spaces.MultiBinary(self._bits) if observation == "bits" else
+            AtomSet([*map(_as_tuple, self.task.atoms), *self._static]))
         self._applicable = _Applicability(self.task)
         self._steps = 0
         self._enter(self.task.initial_state.copy())
@@ -122,11 +181,22 @@ class StripsEnv(gymnasium.Env[np.ndarray, np.int64]):
         """The current state row (64-bit words, bit ``i`` = ``atoms[i]``), a copy."""
         return self._state.copy()
 
-    def _observation(self) -> np.ndarray:
+    def _observation(self) -> Any:
+        bits = self._bits_now()
+        if self.observation == "relational":
+            return self.true_atoms()
+        return bits
+
+    def _bits_now(self) -> np.ndarray:
         bits = np.unpackbits(self._state.astype("<u8").view(np.uint8), bitorder="little")
         out = np.zeros(self._bits, dtype=np.int8)
         out[: len(self.atoms)] = bits[: len(self.atoms)]
         return out
+
+    def true_atoms(self) -> Relational:
+        """The atoms true now as tuples, the static facts included (the relational
+        observation)."""
+        return self._static | frozenset(_as_tuple(a) for a in self.task.true_atoms(self._state))
 
     def _enter(self, state: np.ndarray) -> None:
         """Make ``state`` current, with what is known of it once: its applicable actions, goal
@@ -177,12 +247,234 @@ class StripsEnv(gymnasium.Env[np.ndarray, np.int64]):
             self._steps >= self.horizon
         return self._observation(), float(reward), self._terminal, truncated, self._info()
 
-    def render(self) -> str | None:
-        if self.render_mode != "ansi":
+    def render(self) -> str | np.ndarray | None:
+        """``ansi``: the true fluent atoms as a line of text; ``rgb_array``: an (H, W, 3)
+        ``uint8`` image (module docstring). Without a render mode: a warning, and None."""
+        if self.render_mode is None:
+            gymnasium.logger.warn(
+                "render() was called without a render mode: make the environment with "
+                "render_mode='ansi' or 'rgb_array' (gymnasium.make(id, render_mode=...))")
             return None
-        true = [self.atoms[i] for i in np.flatnonzero(self._observation()[: len(self.atoms)])]
+        true = [self.atoms[i] for i in np.flatnonzero(self._bits_now()[: len(self.atoms)])]
         goal = ", goal reached" if self._goal else ""
-        return f"step {self._steps}{goal}: {' '.join(true) or '(no fluent true)'}\n"
+        caption = f"step {self._steps}{goal}"
+        if self.render_mode == "ansi":
+            return f"{caption}: {' '.join(true) or '(no fluent true)'}\n"
+        drawer = DRAWINGS.get(self.task.domain.name, _draw_atoms)
+        return _rgb(lambda axes: drawer(axes, self), caption)
+
+
+def _as_tuple(atom: Any) -> tuple[str, ...]:
+    return (atom.predicate, *atom.args)
+
+
+def _check_render_mode(render_mode: str | None, modes: Sequence[str]) -> None:
+    if render_mode is not None and render_mode not in modes:
+        raise ProtocolError(f"render mode '{render_mode}' is not one of {', '.join(modes)}")
+
+
+# ---------------------------------------------------------------------- rgb_array drawings
+def _rgb(draw: Callable[[Any], None], caption: str) -> np.ndarray:
+    """An (H, W, 3) uint8 image of what ``draw(axes)`` draws, on matplotlib's Agg canvas."""
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+    except ImportError:
+        raise ProtocolError("render_mode='rgb_array' needs matplotlib: pip install "
+                            "'strips_apprentice[plot]'") from None
+    figure = Figure(figsize=(4, 4), dpi=80)
+    canvas = FigureCanvasAgg(figure)
+    axes = figure.add_axes((0.02, 0.02, 0.96, 0.88))
+    axes.set_axis_off()
+    draw(axes)
+    figure.suptitle(caption, fontsize=10)
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[:, :, :3].copy()
+
+
+def _draw_blocks(axes: Any, env: StripsEnv) -> None:
+    """The towers on the table, bottom up, and the block held above them."""
+    on = {a[1]: a[2] for a in env.true_atoms() if a[0] == "on" and len(a) == 3}
+    held = [a[1] for a in env.true_atoms() if a[0] == "holding"]
+    blocks = sorted({*on, *held, *(o for o in env.task.objects if o != "table")},
+                    key=_natural)
+    above = {below: block for block, below in on.items()}
+    bottoms = [b for b in blocks if on.get(b) == "table"]
+    width = max(len(bottoms) + len(held), 1)
+    height = max([1, *(_tower_height(b, above) for b in bottoms)]) + 2
+    for column, bottom in enumerate(bottoms):
+        block: str | None = bottom
+        level = 0
+        while block is not None and level <= len(blocks):
+            _block(axes, column, level, block, "#6fa8dc")
+            block, level = above.get(block), level + 1
+    for i, block in enumerate(held):  # in the hand, above the towers
+        _block(axes, len(bottoms) + i, height - 1, block, "#f6b26b")
+    axes.plot([-0.5, width - 0.5], [-0.05, -0.05], color="black", lw=3)
+    axes.set_xlim(-0.6, width - 0.4)
+    axes.set_ylim(-0.3, height + 0.1)
+    axes.set_aspect("equal")
+
+
+def _tower_height(bottom: str, above: dict[str, str]) -> int:
+    n, block = 0, bottom  # type: tuple[int, str | None]
+    while block is not None and n <= len(above) + 1:
+        n, block = n + 1, above.get(block)
+    return n
+
+
+def _block(axes: Any, x: float, y: float, name: str, colour: str) -> None:
+    from matplotlib.patches import Rectangle
+
+    axes.add_patch(Rectangle((x - 0.45, y), 0.9, 0.9, facecolor=colour, edgecolor="black"))
+    axes.text(x, y + 0.45, name, ha="center", va="center", fontsize=9)
+
+
+def _natural(name: str) -> tuple[Any, ...]:
+    return tuple(int(p) if p.isdigit() else p for p in re.split(r"(\d+)", name))
+
+
+_CELL = re.compile(r"c-(\d+)-(\d+)$")
+
+
+def _draw_grid(axes: Any, env: StripsEnv) -> None:
+    """The grid (row 1 at the bottom), the agent's cell and the goal's."""
+    cells = [tuple(map(int, m.groups())) for o in env.task.objects if (m := _CELL.match(o))]
+    rows = max((r for r, _ in cells), default=1)
+    columns = max((c for _, c in cells), default=1)
+    at = [_CELL.match(a[1]) for a in env.true_atoms() if a[0] == "at" and len(a) == 2]
+    goal = re.findall(r"\(at (c-\d+-\d+)\)", str(env.task.problem.goal))
+    from matplotlib.patches import Circle, Rectangle
+
+    for r, c in cells:
+        axes.add_patch(Rectangle((c - 1, r - 1), 1, 1, facecolor="white", edgecolor="grey"))
+    for name in goal:
+        if (m := _CELL.match(name)) is not None:
+            r, c = map(int, m.groups())
+            axes.add_patch(Rectangle((c - 1, r - 1), 1, 1, facecolor="#93c47d"))
+    for m in at:
+        if m is not None:
+            r, c = map(int, m.groups())
+            axes.add_patch(Circle((c - 0.5, r - 0.5), 0.35, facecolor="#cc0000"))
+    axes.set_xlim(0, columns)
+    axes.set_ylim(0, rows)
+    axes.set_aspect("equal")
+
+
+def _draw_atoms(axes: Any, env: StripsEnv) -> None:
+    """Any other domain: the true fluent atoms, one a line."""
+    true = sorted(" ".join(a) for a in env.true_atoms() - env._static)
+    shown = true[:24] + ([f"... {len(true) - 24} more"] if len(true) > 24 else [])
+    axes.text(0.0, 1.0, "\n".join(shown) or "(no fluent true)", va="top", ha="left",
+              family="monospace", fontsize=8, transform=axes.transAxes)
+
+
+DRAWINGS: dict[str, Callable[[Any, StripsEnv], None]] = {
+    "blocksworld": _draw_blocks,
+    "gridworld": _draw_grid,
+}
+"""Domain name -> its ``rgb_array`` drawing (other domains: the true atoms as text)."""
+
+
+# ---------------------------------------------------------------------- several problems
+class StripsProblemsEnv(gymnasium.Env[Any, np.int64]):
+    """Several problems of one domain as one environment: each ``reset`` draws a problem
+    uniformly with ``np_random`` (``options={"problem": NAME}`` picks one), then behaves as that
+    problem's :class:`StripsEnv` (see the module docstring), drawing its outcomes from the same
+    generator. The spaces are the largest problem's: an action index past the drawn problem's
+    own is never applicable (``info["action_mask"]`` is 0 there: it changes nothing and costs
+    the step reward); bits past its own atoms are 0. ``action_names`` and ``atoms`` are the drawn
+    problem's; ``info["problem"]`` names it."""
+
+    metadata = StripsEnv.metadata
+
+    def __init__(self, domain: str | Path, problems: Sequence[str | Path] | None = None, *,
+                 horizon: float | None = None, gamma: float | None = None,
+                 render_mode: str | None = None, observation: str = "bits") -> None:
+        if problems is None:
+            problems = problem_names(_domain_file(domain))
+        if not problems:
+            raise ProtocolError(f"no problems for the domain {domain}: name them")
+        self.problems = {Path(str(p)).stem: StripsEnv(domain, p, horizon=horizon, gamma=gamma,
+                                                     render_mode=render_mode,
+                                                     observation=observation)
+                         for p in problems}
+        if len(self.problems) < len(problems):
+            raise ProtocolError("two problems have the same name")
+        envs = list(self.problems.values())
+        self.render_mode = render_mode
+        self._actions = max(len(e.action_names) for e in envs)
+        self.action_space = spaces.Discrete(self._actions)
+        self._bits = max(e._bits for e in envs)
+        self.observation_space: spaces.Space[Any] = (
+            spaces.MultiBinary(self._bits) if observation == "bits" else
+            AtomSet(set().union(*(e.observation_space.universe for e in envs))))  # type: ignore[attr-defined]
+        self.current = envs[0]
+
+    @property
+    def problem(self) -> str:
+        """The name of the problem drawn at the last reset."""
+        return next(n for n, e in self.problems.items() if e is self.current)
+
+    @property
+    def action_names(self) -> tuple[str, ...]:
+        return self.current.action_names
+
+    @property
+    def atoms(self) -> tuple[str, ...]:
+        return self.current.atoms
+
+    def action_masks(self) -> np.ndarray:
+        out = np.zeros(self._actions, dtype=np.bool_)
+        mask = self.current.action_masks()
+        out[: len(mask)] = mask
+        return out
+
+    def _pad(self, obs: Any, info: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
+        info = dict(info, problem=self.problem, action_mask=self.action_masks().astype(np.int8))
+        if isinstance(obs, np.ndarray):
+            padded = np.zeros(self._bits, dtype=np.int8)
+            padded[: len(obs)] = obs
+            obs = padded
+        return obs, info
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[Any, dict[str, Any]]:
+        super().reset(seed=seed)
+        names = list(self.problems)
+        chosen = (options or {}).get("problem")
+        if chosen is None:
+            chosen = names[int(self.np_random.integers(len(names)))]
+        elif chosen not in self.problems:
+            raise ProtocolError(f"no problem '{chosen}' here (problems: {', '.join(names)})")
+        self.current = self.problems[chosen]
+        self.current.np_random = self.np_random  # one generator for the draws and the outcomes
+        return self._pad(*self.current.reset())
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        if not self.action_space.contains(action):
+            raise ProtocolError(f"action {action!r} is not in {self.action_space}")
+        if int(action) >= len(self.current.action_names):  # not an action of this problem
+            env = self.current
+            if env._terminal:
+                obs, info = self._pad(env._observation(), env._info())
+                return obs, 0.0, True, False, info
+            env._steps += 1
+            truncated = not math.isinf(env.horizon) and env._steps >= env.horizon
+            obs, info = self._pad(env._observation(), env._info())
+            return obs, float(env.task.step_reward), False, truncated, info
+        obs, reward, terminated, truncated, info = self.current.step(action)
+        obs, info = self._pad(obs, info)
+        return obs, reward, terminated, truncated, info
+
+    def render(self) -> str | np.ndarray | None:
+        return self.current.render()
+
+
+def _domain_file(domain: str | Path) -> Path:
+    from strips_apprentice.language.loader import resolve_domain
+
+    return resolve_domain(domain)
 
 
 # ---------------------------------------------------------------------- registration
