@@ -906,7 +906,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
         raise UsageError(f"argument --size: {args.generator} needs a size of at least "
                          f"{MINIMUM_SIZE[args.generator]}, not {args.size}")
     generate_problem(args.generator, args.size, np.random.default_rng(args.seed),
-                  args.output or "-", args.max_file_size)  # refused over the limit, streamed
+                     args.output or "-", args.max_file_size)  # refused over the limit, streamed
     if args.output is not None and str(args.output) != "-":
         print(f"wrote {args.output}", file=sys.stderr)
     return 0
