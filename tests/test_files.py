@@ -50,7 +50,7 @@ def test_a_fifo_is_written_in_place_and_stays_a_fifo(tmp_path: Path) -> None:
     assert identity(fifo) == before and sorted(tmp_path.iterdir()) == [fifo]
 
 
-def test_generate_and_export_csv_into_a_fifo(tmp_path: Path,
+def test_generate_into_a_fifo(tmp_path: Path,
                                              capsys: pytest.CaptureFixture[str]) -> None:
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)

@@ -92,3 +92,29 @@ def test_experiment_refuses_an_unknown_figure_suffix_before_running(
     assert main(["experiment", str(path), "--out", str(out), "--plot", "f.gif"]) == 1
     assert "f.gif: the suffix '.gif' is no figure format" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_export_csv_and_the_figure_into_fifos(tiny_results: Path, tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    import threading
+
+    got: dict[str, bytes] = {}
+
+    def read(path: Path) -> None:
+        with open(path, "rb") as handle:
+            got[path.name] = handle.read()
+
+    for name in ("episodes", "figure"):
+        os.mkfifo(tmp_path / name)
+    readers = [threading.Thread(target=read, args=(tmp_path / n,), daemon=True)
+               for n in ("episodes", "figure")]
+    for reader in readers:
+        reader.start()
+    assert main(["plot", str(tiny_results), "--export-csv", str(tmp_path / "episodes"),
+                 "-o", str(tmp_path / "figure")]) == 0  # no suffix: PNG into a FIFO
+    for reader in readers:
+        reader.join(timeout=60)
+    assert got["episodes"].startswith(b"experiment,agent,problem,trial,episode,")
+    assert got["figure"].startswith(MAGIC["png"])
+    assert all(stat.S_ISFIFO(os.stat(tmp_path / n).st_mode) for n in ("episodes", "figure"))
+    capsys.readouterr()
