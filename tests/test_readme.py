@@ -106,3 +106,23 @@ def test_the_shipped_domains_table_matches_the_folders() -> None:
     table = section("Shipped domains")
     named = set(re.findall(r"^\| `([a-z-]+)` \|", table, flags=re.M))
     assert named == set(shipped_domains())
+
+
+@pytest.mark.parametrize("command", ["experiment", "plot", "generate"])
+def test_the_usage_lines_name_every_option(command: str) -> None:
+    from strips_apprentice.cli import build_parser
+
+    (usage,) = code_blocks(section("Command line"), "")
+    start = usage.index(f"python -m strips_apprentice {command} ")
+    end = usage.find("python -m strips_apprentice ", start + 1)
+    shown = usage[start:end if end >= 0 else None]
+    parser = build_parser("python -m strips_apprentice")
+    sub = next(a for a in parser._subparsers._actions  # type: ignore[union-attr]
+               if a.choices and command in a.choices).choices[command]
+    options = {max(a.option_strings, key=len) for a in sub._actions if a.option_strings}
+    missing = {o for o in options - {"--help", "--debug"}
+               if not re.search(rf"(?<![\w-]){re.escape(o)}(?![\w-])", shown)
+               and not any(re.search(rf"(?<![\w-]){re.escape(s)}(?![\w-])", shown)
+                           for a in sub._actions if o in a.option_strings
+                           for s in a.option_strings)}
+    assert not missing, missing
