@@ -4,6 +4,9 @@ learner could ever find it."""
 
 from __future__ import annotations
 
+import functools
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -13,6 +16,16 @@ from strips_apprentice.learning.features import extended_states, schema_features
 from strips_apprentice.model import And, Atom, Condition, Equals, Not
 
 SHIPPED = [("blocksworld", "p4"), ("combination-lock", "p8"), ("gridworld", "p3")]
+
+
+@functools.cache
+def shipped(domain: str, problem: str) -> tuple[Any, LearningEnvironment, dict[str, Any]]:
+    """The loaded problem, its learning environment and its schemas' features, built once for
+    the module's tests (gridworld's take most of a minute; read them, do not change them)."""
+    loaded = load(domain, problem)
+    assert loaded.problem is not None
+    env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=10)
+    return loaded, env, schema_features(env.task)
 
 
 @pytest.fixture(scope="module")
@@ -39,14 +52,14 @@ def test_pickup_literals_include_its_precondition(blocksworld_env: LearningEnvir
 
 @pytest.mark.parametrize(("domain", "problem"), SHIPPED, ids=[d for d, _ in SHIPPED])
 def test_every_feature_is_well_typed(domain: str, problem: str) -> None:
-    loaded = load(domain, problem)
+    loaded, _, features = shipped(domain, problem)
     d = loaded.domain
     constants = {c.name: c.type for c in d.constants}
     signatures = {p.name: p for p in d.predicates}
     for action in d.actions:
         types = {p.name: p.type for p in action.parameters} | constants
         assert loaded.problem is not None
-        feats = schema_features(LearningEnvironment(d, loaded.problem, 1.0, 10).task)[action.name]
+        feats = features[action.name]
         for template in feats.templates:
             if isinstance(template, Equals):
                 a, b = types[template.left], types[template.right]
@@ -76,10 +89,8 @@ def literal_name(literal: Condition) -> str:
 
 @pytest.mark.parametrize(("domain", "problem"), SHIPPED, ids=[d for d, _ in SHIPPED])
 def test_the_true_precondition_is_expressible(domain: str, problem: str) -> None:
-    loaded = load(domain, problem)
+    loaded, env, features = shipped(domain, problem)
     assert loaded.problem is not None
-    env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=10)
-    features = schema_features(env.task)
     extended = extended_states(env.task, env.states)
     states = np.arange(len(env.states))
     for action in loaded.domain.actions:
