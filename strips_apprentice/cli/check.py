@@ -11,8 +11,7 @@ import numpy as np
 
 from strips_apprentice.cli.options import UsageError, positive, seed_type
 from strips_apprentice.errors import StripsApprenticeError
-from strips_apprentice.files import write_atomically
-from strips_apprentice.generators import GENERATORS, LARGE_FILE, MINIMUM_SIZE, estimated_bytes
+from strips_apprentice.generators import GENERATORS, MINIMUM_SIZE, generate_problem
 from strips_apprentice.language import load_each
 
 
@@ -68,15 +67,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
     if args.size < MINIMUM_SIZE[args.generator]:
         raise UsageError(f"argument --size: {args.generator} needs a size of at least "
                          f"{MINIMUM_SIZE[args.generator]}, not {args.size}")
-    size = estimated_bytes(args.generator, args.size)
-    if size > LARGE_FILE:  # before building the text, not after
-        print(f"warning: {args.generator} --size {args.size} writes about "
-              f"{size / 1000**2:,.0f} MB",
-              file=sys.stderr, flush=True)
-    text = GENERATORS[args.generator](args.size, np.random.default_rng(args.seed))
-    if args.output is None:
-        sys.stdout.write(text)
-        return 0
-    write_atomically(args.output, text)
-    print(f"wrote {args.output}", file=sys.stderr)
+    generate_problem(args.generator, args.size, np.random.default_rng(args.seed),
+                     args.output or "-", args.max_file_size)  # refused over the limit, streamed
+    if args.output is not None and str(args.output) != "-":
+        print(f"wrote {args.output}", file=sys.stderr)
     return 0

@@ -208,11 +208,13 @@ def add_shared(commands: Any) -> None:
         command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                              help="show tracebacks on errors")
         command.set_defaults(subparser=command)  # its usage line for errors found after argparse
-    for name in ("solve", "learn", "teach", "check"):
+    for name in ("solve", "learn", "teach", "check", "generate"):
         commands.choices[name].add_argument(
             "--max-file-size", type=file_size, default=DEFAULT_MAX_FILE_SIZE, metavar="SIZE",
-            help=f"refuse to parse a file above SIZE (default {DEFAULT_MAX_FILE_SIZE // 10**6}M;"
-                 " parsing holds up to 50 bytes of memory per byte of input; 0: no limit)")
+            help=f"refuse to write a file above SIZE (default {DEFAULT_MAX_FILE_SIZE // 10**6}M;"
+                 " 0: no limit)" if name == "generate" else
+            f"refuse to parse a file above SIZE (default {DEFAULT_MAX_FILE_SIZE // 10**6}M;"
+            " parsing holds up to 50 bytes of memory per byte of input; 0: no limit)")
 
 
 # ---------------------------------------------------------------------- shared by the commands
