@@ -1,14 +1,19 @@
-"""Expensive fixtures shared across test modules, built once per session.
+"""Expensive fixtures shared across test modules, built once per session, and the helpers that
+run the command line in-process (``from tests.conftest import run, run_json, usage_error``).
 
-They are read-only by contract: environments and teachers hold the true model, which no test may
-change (agents keep their own state). A test that needs a modified world builds its own.
+The fixtures are read-only by contract: environments and teachers hold the true model, which no
+test may change (agents keep their own state). A test that needs a modified world builds its own.
 """
 from __future__ import annotations
+
+import json
+from typing import Any
 
 import pytest
 
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.agent.teachers import Teacher
+from strips_apprentice.cli import main
 from strips_apprentice.language.loader import Loaded, load, load_teacher
 
 
@@ -26,3 +31,26 @@ def blocks_p4(blocks_p4_loaded: Loaded) -> tuple[LearningEnvironment, Teacher]:
     assert loaded.problem is not None
     env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=100)
     return env, Teacher(env, load_teacher(None, loaded))
+
+
+# ---------------------------------------------------------------------- the command line
+def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    """``main(argv)`` in-process: its exit status, stdout and stderr."""
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def run_json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict[str, Any]:
+    """The JSON document of ``argv --format json``, which must succeed."""
+    code, out, err = run(capsys, *argv, "--format", "json")
+    assert code == 0, err
+    return json.loads(out)
+
+
+def usage_error(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
+    """The stderr of ``argv``, which argparse must refuse as bad usage (exit status 2)."""
+    with pytest.raises(SystemExit) as exit_info:
+        main(list(argv))
+    assert exit_info.value.code == 2
+    return capsys.readouterr().err

@@ -21,6 +21,7 @@ import pytest
 from strips_apprentice import InputFileError, ParseError, load, solve_problem
 from strips_apprentice.cli import main
 from strips_apprentice.generators import blocksworld as generate_blocksworld
+from tests.conftest import run, run_json, usage_error
 from tests.reference_planner import ReferenceModel, explore
 from tests.reference_planner import backward_induction as reference_induction
 
@@ -28,25 +29,6 @@ ROOT = Path(__file__).resolve().parents[1]
 JSON_KEYS = {"states", "ground_actions", "transitions", "state_action_pairs", "iterations",
              "residual", "value", "first_action", "seconds", "timings"}
 SIMULATION_KEYS = {"mean_return", "return_std", "goal_rate"}
-
-
-def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def run_json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict[str, Any]:
-    code, out, err = run(capsys, *argv, "--format", "json")
-    assert code == 0, err
-    return json.loads(out)
-
-
-def usage_error(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
-    with pytest.raises(SystemExit) as exit_info:
-        main(list(argv))
-    assert exit_info.value.code == 2
-    return capsys.readouterr().err
 
 
 def attempts_exceed(t: int, moves: int, p: float = 0.8) -> float:

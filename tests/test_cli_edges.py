@@ -21,22 +21,10 @@ from strips_apprentice import cli
 from strips_apprentice.cli import build_parser, main, program_name
 from strips_apprentice.files import write_atomically
 from strips_apprentice.generators import GENERATORS, estimated_bytes
+from tests.conftest import run, usage_error
 
 ROOT = Path(__file__).resolve().parents[1]
 BLOCKS = ROOT / "domains" / "blocksworld"
-
-
-def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def usage_error(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
-    with pytest.raises(SystemExit) as exit_info:
-        main(list(argv))
-    assert exit_info.value.code == 2
-    return capsys.readouterr().err
 
 
 def python_m(*argv: str, **options: object) -> subprocess.CompletedProcess[str]:

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -19,27 +18,16 @@ from strips_apprentice.agent import (
     LearningEnvironment,
     ProtocolSettings,
     Teacher,
-    run,
 )
+from strips_apprentice.agent import run as run_protocol
 from strips_apprentice.cli import main
 from strips_apprentice.language import load_teacher
 from strips_apprentice.resources import shipped_domains
+from tests.conftest import run, run_json
 
 BLOCKS = shipped_domains()["blocksworld"]
 EPISODE_FIELDS = {"episode", "expected_utility", "teacher_value", "trace", "return", "steps",
                   "dont_knows", "mistakes"}
-
-
-def learn(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(["learn", *argv])
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def learn_json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict[str, Any]:
-    code, out, err = learn(capsys, *argv, "--format", "json")
-    assert code == 0, err
-    return json.loads(out)
 
 
 def library_records(agent: str, episodes: int, seed: int) -> list[EpisodeRecord]:
@@ -47,12 +35,12 @@ def library_records(agent: str, episodes: int, seed: int) -> list[EpisodeRecord]
     assert loaded.problem is not None
     env = LearningEnvironment(loaded.domain, loaded.problem, gamma=1.0, horizon=100)
     teacher = Teacher(env, load_teacher(None, loaded))
-    return run(Agent(env, AgentSettings.preset(agent)), teacher, ProtocolSettings("value"),
-               episodes, np.random.default_rng(seed))
+    return run_protocol(Agent(env, AgentSettings.preset(agent)), teacher,
+                        ProtocolSettings("value"), episodes, np.random.default_rng(seed))
 
 
 def test_text_rows(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, err = learn(capsys, "blocksworld", "p4", "--episodes", "4", "--seed", "3")
+    code, out, err = run(capsys, "learn", "blocksworld", "p4", "--episodes", "4", "--seed", "3")
     assert code == 0, err
     lines = out.splitlines()
     assert lines[0].startswith("domain blocksworld, problem blocksworld-4: 125 states, "
@@ -83,7 +71,7 @@ def test_text_rows(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_json_document(capsys: pytest.CaptureFixture[str]) -> None:
-    data = learn_json(capsys, "blocksworld", "p4", "--agent", "mbp", "--episodes", "3",
+    data = run_json(capsys, "learn", "blocksworld", "p4", "--agent", "mbp", "--episodes", "3",
                       "--seed", "5")
     assert {"settings", "episodes", "teacher_value", "domain", "problem"} <= set(data)
     settings = data["settings"]
@@ -102,19 +90,20 @@ def test_json_document(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_json_for_other_settings(capsys: pytest.CaptureFixture[str]) -> None:
-    data = learn_json(capsys, "gridworld", "p3", "--hidden", "probabilities", "--granularity",
-                      "tabular", "--samples", "5", "--episodes", "5", "--protocol",
-                      "no-communication", "--epsilon", "0.5")
+    data = run_json(capsys, "learn", "gridworld", "p3", "--hidden", "probabilities",
+                    "--granularity", "tabular", "--samples", "5", "--episodes", "5",
+                    "--protocol", "no-communication", "--epsilon", "0.5")
     s = data["settings"]
     assert (s["hidden"], s["granularity"], s["samples"], s["protocol"], s["epsilon"]) == (
         ["probabilities"], "tabular", 5, "no-communication", 0.5)
     v_t = data["teacher_value"]
     for e in data["episodes"]:
         assert e["trace"] == (e["return"] < v_t - 0.5)
-    alone = learn_json(capsys, "gridworld", "p3", "--protocol", "autonomous", "--episodes", "2")
+    alone = run_json(capsys, "learn", "gridworld", "p3", "--protocol", "autonomous",
+                     "--episodes", "2")
     assert alone["teacher_value"] is None and alone["settings"]["teacher"] is None
     assert not any(e["trace"] for e in alone["episodes"])
-    observed = learn_json(capsys, "blocksworld", "p4", "--protocol", "observation",
+    observed = run_json(capsys, "learn", "blocksworld", "p4", "--protocol", "observation",
                           "--episodes", "4", "--observe-episodes", "2")
     assert observed["settings"]["k"] == 4.0  # the observation protocol's default
     assert [e["trace"] for e in observed["episodes"]][0::2] == [False, False]
@@ -122,15 +111,15 @@ def test_json_for_other_settings(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_same_seed_same_output(capsys: pytest.CaptureFixture[str]) -> None:
     argv = ("blocksworld", "p4", "--episodes", "3", "--seed", "11", "--format", "json")
-    first = learn(capsys, *argv)
-    assert first == learn(capsys, *argv)
+    first = run(capsys, "learn", *argv)
+    assert first == run(capsys, "learn", *argv)
 
 
 def test_export_model_writes_a_domain_that_solve_loads(capsys: pytest.CaptureFixture[str],
                                                        tmp_path: Path) -> None:
     model = tmp_path / "learned.pddl"
-    code, _, err = learn(capsys, "blocksworld", "p4", "--agent", "mbp", "--episodes", "20",
-                         "--export-model", str(model))
+    code, _, err = run(capsys, "learn", "blocksworld", "p4", "--agent", "mbp", "--episodes",
+                       "20", "--export-model", str(model))
     assert code == 0, err
     text = model.read_text()
     assert text.startswith("; learned by strips_apprentice (mbp preconditions, mbp schema "
@@ -144,8 +133,8 @@ def test_export_model_writes_a_domain_that_solve_loads(capsys: pytest.CaptureFix
 
 
 def test_unknown_teacher_name(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, err = learn(capsys, "blocksworld", "p4", "--teacher", "half-unreliabel",
-                           "--episodes", "1")
+    code, out, err = run(capsys, "learn", "blocksworld", "p4", "--teacher",
+                         "half-unreliabel", "--episodes", "1")
     assert code == 1
     assert "did you mean 'half-unreliable'?" in err
     assert "Traceback" not in err and out == ""
@@ -166,7 +155,8 @@ def test_bad_usage_exits_2(capsys: pytest.CaptureFixture[str], argv: list[str]) 
 def test_a_protocol_the_settings_cannot_run_is_an_error(capsys: pytest.CaptureFixture[str]
                                                         ) -> None:
     # settings that contradict each other are bad usage: exit status 2
-    code, _, err = learn(capsys, "blocksworld", "p4", "--protocol", "observation", "--k", "2")
+    code, _, err = run(capsys, "learn", "blocksworld", "p4", "--protocol", "observation",
+                       "--k", "2")
     assert code == 2
     assert "needs --k 4 or more" in err and "Traceback" not in err
     # a bad option value is found by argparse: exit 2 with the usage line
