@@ -27,7 +27,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -125,6 +125,77 @@ class SolveReport:
             return None
         steps = self.fond.worst_case_steps[self.ground_mdp.mdp.initial_state]
         return None if steps == UNSOLVED else int(steps)
+
+    def to_json(self, rollouts: Rollouts | None = None) -> dict[str, Any]:
+        """The report as ``solve --format json`` prints it: sizes, iterations, V*(s0), the first
+        action and the timings, the planner's own fields, and the summary of ``rollouts``
+        (simulated episodes) when given. A FOND plan gives its kind and worst-case steps
+        instead of values."""
+        if self.fond is not None:
+            return self._fond_json(rollouts)
+        g = self.ground_mdp
+        out: dict[str, Any] = {
+            "domain": self.loaded.domain.name,
+            "problem": self.loaded.problem.name if self.loaded.problem else None,
+            "gamma": self.gamma,
+            "horizon": None if math.isinf(self.horizon) else int(self.horizon),
+            "states": g.mdp.n_states,
+            "ground_actions": len(g.task.actions),
+            "state_action_pairs": g.mdp.n_rows,
+            "transitions": g.mdp.n_entries,
+            "iterations": self.solution.iterations,
+            "residual": self.solution.residual,
+            "value": self.value,
+            "first_action": self.first_action,
+            "seconds": self.seconds["total"],
+            "timings": self.seconds,
+            "planner": self.planner,
+        }
+        out.update(self._planner_json())
+        if rollouts is not None:
+            out.update(episodes=len(rollouts.returns), mean_return=rollouts.mean_return,
+                       return_std=rollouts.return_std, goal_rate=rollouts.goal_rate)
+        return out
+
+    def _planner_json(self) -> dict[str, Any]:
+        """The dead-end rule, the goal probability and the search's counts, where they apply."""
+        out: dict[str, Any] = {}
+        dead_ends = self.solution.dead_ends
+        if dead_ends is not None:
+            out["dead_ends"] = dead_ends.rule
+            out["dead_end_penalty"] = dead_ends.penalty if dead_ends.rule == "penalty" else None
+        if self.goal_probability is not None:
+            out["goal_probability"] = self.goal_probability
+        if self.search is not None:
+            st = self.search
+            out.update(heuristic=st.heuristic, states_expanded=st.states_expanded,
+                       states_generated=st.states_generated, nodes=st.nodes,
+                       threshold=st.threshold)
+        return out
+
+    def _fond_json(self, rollouts: Rollouts | None) -> dict[str, Any]:
+        plan, g = self.fond, self.ground_mdp
+        assert plan is not None
+        mdp = g.mdp
+        out: dict[str, Any] = {
+            "domain": self.loaded.domain.name, "problem": self.loaded.require_problem().name,
+            "planner": self.planner, "states": mdp.n_states, "ground_actions": len(g.task.actions),
+            "state_action_pairs": mdp.n_rows, "transitions": mdp.n_entries,
+            "solution": self.fond_kind, "worst_case_steps": self.worst_case_steps,
+            **self.fond_counts, "iterations": plan.iterations,
+            "first_action": self.first_action, "seconds": self.seconds["total"]}
+        if rollouts is not None:
+            out.update(episodes=len(rollouts.returns), goal_rate=rollouts.goal_rate,
+                       mean_steps=float(np.mean(rollouts.steps)))
+        return out
+
+    @property
+    def fond_counts(self) -> dict[str, int]:
+        """The states with a strong-cyclic solution and, of them, with a strong one (FOND)."""
+        if self.fond is None:
+            return {}
+        return {"strong_cyclic_states": int(self.fond.strong_cyclic.sum()),
+                "strong_states": int((self.fond.worst_case_steps != UNSOLVED).sum())}
 
     def simulate(self, episodes: int, rng: np.random.Generator, record: bool = False) -> Rollouts:
         if self.fond is not None:  # the branches drawn with the loader's probabilities (1/n)

@@ -433,3 +433,17 @@ def test_version_is_printed(capsys: pytest.CaptureFixture[str]) -> None:
         main(["--version"])
     assert exit_info.value.code == 0
     assert capsys.readouterr().out.strip().endswith(__version__)
+
+
+def test_the_json_document_is_the_reports_own(capsys: pytest.CaptureFixture[str]) -> None:
+    # issue 20: SolveReport.to_json, not the command line, writes it (FOND plans included)
+    for argv, kwargs in ((("blocksworld", "p4"), {}),
+                         ((str(ROOT / "tests/fixtures/fond/gamble-or-walk.pddl"),),
+                          {"planner": "strong-cyclic"})):
+        planner = ("--planner", kwargs["planner"]) if kwargs else ()
+        printed = run_json(capsys, "solve", *argv, *planner, "--simulate", "3")
+        report = solve_problem(*argv, **kwargs)
+        own = report.to_json(report.simulate(3, np.random.default_rng(0)))
+        for document in (printed, own):
+            document.pop("seconds"), document.pop("timings", None)
+        assert printed == own

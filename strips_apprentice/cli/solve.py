@@ -31,7 +31,6 @@ from strips_apprentice.planning import (
     FOND_PLANNERS,
     HEURISTICS,
     PLANNERS,
-    UNSOLVED,
     DeadEnds,
 )
 from strips_apprentice.progress import Phases
@@ -121,7 +120,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     for note in _unused_solve_options(args, report):
         print(f"warning: {note}", file=sys.stderr)
     if not text:
-        print(json.dumps(_solve_json(report, rollouts), indent=2))
+        print(json.dumps(report.to_json(rollouts), indent=2))
         return 0
     _print_solve(report, rollouts, args.seed)
     return 0
@@ -153,20 +152,9 @@ def _print_fond(args: argparse.Namespace, report: SolveReport, rollouts: Any) ->
     if plan is None:
         raise UsageError(f"--planner {args.planner} gave no FOND plan")
     mdp, kind, steps = g.mdp, report.fond_kind, report.worst_case_steps
-    counts = {"strong_cyclic_states": int(plan.strong_cyclic.sum()),
-              "strong_states": int((plan.worst_case_steps != UNSOLVED).sum())}
+    counts = report.fond_counts
     if args.format == "json":
-        out: dict[str, Any] = {
-            "domain": report.loaded.domain.name, "problem": problem.name,
-            "planner": args.planner, "states": mdp.n_states, "ground_actions": len(g.task.actions),
-            "state_action_pairs": mdp.n_rows, "transitions": mdp.n_entries,
-            "solution": kind, "worst_case_steps": steps, **counts,
-            "iterations": plan.iterations, "first_action": report.first_action,
-            "seconds": report.seconds["total"]}
-        if rollouts is not None:
-            out.update(episodes=len(rollouts.returns), goal_rate=rollouts.goal_rate,
-                       mean_steps=float(np.mean(rollouts.steps)))
-        print(json.dumps(out, indent=2))
+        print(json.dumps(report.to_json(rollouts), indent=2))
         return 0
     print(f"domain {report.loaded.domain.name}, problem {problem.name}")
     print(f"reachability: {mdp.n_states:,} states, {mdp.n_rows:,} state-action pairs, "
@@ -182,48 +170,6 @@ def _print_fond(args: argparse.Namespace, report: SolveReport, rollouts: Any) ->
         print(f"{len(rollouts.returns)} simulated episodes (branches drawn 1/n): goal rate "
               f"{rollouts.goal_rate:.3f}, mean steps {np.mean(rollouts.steps):.3g}")
     return 0
-
-
-def _solve_json(report: SolveReport, rollouts: Any) -> dict[str, Any]:
-    g = report.ground_mdp
-    out: dict[str, Any] = {
-        "domain": report.loaded.domain.name,
-        "problem": report.loaded.problem.name if report.loaded.problem else None,
-        "gamma": report.gamma,
-        "horizon": None if math.isinf(report.horizon) else int(report.horizon),
-        "states": g.mdp.n_states,
-        "ground_actions": len(g.task.actions),
-        "state_action_pairs": g.mdp.n_rows,
-        "transitions": g.mdp.n_entries,
-        "iterations": report.solution.iterations,
-        "residual": report.solution.residual,
-        "value": report.value,
-        "first_action": report.first_action,
-        "seconds": report.seconds["total"],
-        "timings": report.seconds,
-        "planner": report.planner,
-    }
-    out.update(_planner_json(report))
-    if rollouts is not None:
-        out.update(episodes=len(rollouts.returns), mean_return=rollouts.mean_return,
-                   return_std=rollouts.return_std, goal_rate=rollouts.goal_rate)
-    return out
-
-
-def _planner_json(report: SolveReport) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    if report.solution.dead_ends is not None:
-        out["dead_ends"] = report.solution.dead_ends.rule
-        out["dead_end_penalty"] = (report.solution.dead_ends.penalty
-                                   if report.solution.dead_ends.rule == "penalty" else None)
-    if report.goal_probability is not None:
-        out["goal_probability"] = report.goal_probability
-    if report.search is not None:
-        st = report.search
-        out.update(heuristic=st.heuristic, states_expanded=st.states_expanded,
-                   states_generated=st.states_generated, nodes=st.nodes,
-                   threshold=st.threshold)
-    return out
 
 
 def _print_planner(report: SolveReport) -> None:
