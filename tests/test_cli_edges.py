@@ -416,3 +416,17 @@ def test_running_out_of_memory_names_the_commands_own_limits(
     code, out, err = run(capsys, command, "blocksworld", "p3")
     assert code == 1 and out == ""
     assert err == f"error: out of memory in {command}; lower {limits}, or solve a smaller problem\n"
+
+
+def test_every_size_option_reads_sizes_by_one_rule() -> None:
+    # issue 20: --max-memory took 'M' as 2^20 and --max-file-size as 10^6
+    parser = build_parser()
+    for written, size in (("10M", 10 << 20), ("10MiB", 10 << 20), ("10MB", 10_000_000),
+                          ("3G", 3 << 30), ("3GB", 3 * 10**9), ("500k", 500 << 10),
+                          ("500kB", 500_000), ("1234", 1234)):
+        args = parser.parse_args(["solve", "blocksworld", "--max-memory", written,
+                                  "--max-file-size", written])
+        assert args.max_memory == args.max_file_size == size, written
+    helps = [" ".join((a.help or "").split()) for name in ("solve", "learn", "check")
+             for a in subcommands()[name]._actions if a.dest in ("max_memory", "max_file_size")]
+    assert len(helps) == 5 and all("kB, MB, GB decimal" in h for h in helps)

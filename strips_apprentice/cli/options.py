@@ -91,7 +91,7 @@ def _whole(text: str) -> int | None:
 
 
 def memory_size(text: str) -> int:
-    """--max-memory: a size such as 800M or 4G (binary units) or a number of bytes."""
+    """--max-memory: a size by :func:`~strips_apprentice.grounding.parse_size`'s rule."""
     try:
         return parse_size(text)
     except ValueError as error:
@@ -99,18 +99,15 @@ def memory_size(text: str) -> int:
 
 
 def file_size(text: str) -> int | None:
-    """--max-file-size: ``200M``, ``2G``, ``500k`` or a number of bytes; ``0`` for no limit."""
-    units = {"k": 10**3, "m": 10**6, "g": 10**9}
-    written, unit = (text[:-1], units[text[-1].lower()]) if text[-1:].lower() in units else (
-        text, 1)
+    """--max-file-size: a size by the same rule; ``0`` for no limit (None)."""
     try:
-        value = float(written)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected a size such as 200M, 2G or 0 (no limit), not '{text}'") from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"a size is a number >= 0, not '{text}'")
-    return int(value * unit) or None
+        return parse_size(text, minimum=0) or None
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+SIZE_RULE = "K, M, G binary (or KiB, MiB, GiB), kB, MB, GB decimal"
+"""The units of every SIZE option, as their help says."""
 
 
 def seed_type(text: str) -> int:
@@ -176,7 +173,7 @@ def add_limits(command: argparse.ArgumentParser) -> None:
                               f"(default {DEFAULT_MAX_STATES:,})")
     command.add_argument("--max-memory", type=memory_size, metavar="SIZE",
                          help="memory budget of the reachable MDP or of the search graph, "
-                              "e.g. 800M or 4G (default: "
+                              f"e.g. 800M or 4G ({SIZE_RULE}) (default: "
                               f"{round(DEFAULT_SHARE * 100)}%% of the available memory)")
 
 
@@ -194,8 +191,9 @@ def add_shared(commands: Any) -> None:
     for name in ("solve", "learn", "teach", "check"):
         commands.choices[name].add_argument(
             "--max-file-size", type=file_size, default=DEFAULT_MAX_FILE_SIZE, metavar="SIZE",
-            help=f"refuse to parse a file above SIZE (default {DEFAULT_MAX_FILE_SIZE // 10**6}M;"
-                 " parsing holds up to 50 bytes of memory per byte of input; 0: no limit)")
+            help=f"refuse to parse a file above SIZE, e.g. 200MB or 2G ({SIZE_RULE}; 0: no "
+                 f"limit) (default {DEFAULT_MAX_FILE_SIZE // 10**6}MB; parsing holds up to 50 "
+                 "bytes of memory per byte of input)")
 
 
 # ---------------------------------------------------------------------- shared by the commands

@@ -1,5 +1,6 @@
 """A memory budget for building the reachable MDP: the default share of the machine's memory,
-sizes as written on the command line, and the check made before every large allocation.
+sizes as written on the command line (one rule for every SIZE option, :func:`parse_size`), and
+the check made before every large allocation.
 
 The default budget is half the memory the kernel reports as available (``MemAvailable`` in
 ``/proc/meminfo``, else ``os.sysconf`` of the free physical pages), and at most half of what is
@@ -22,7 +23,7 @@ from strips_apprentice.errors import GroundingError
 DEFAULT_SHARE = 0.5
 """The share of the available memory (and of the address space left) the default budget takes."""
 
-_UNITS = {"": 1, "K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}
+_POWERS = {"": 0, "K": 1, "M": 2, "G": 3, "T": 4}
 
 
 def _meminfo_bytes(key: str) -> int | None:
@@ -68,14 +69,23 @@ def default_max_memory() -> int:
     return int(available * DEFAULT_SHARE) if available else 1 << 30
 
 
-def parse_size(text: str) -> int:
-    """Bytes of a size such as ``800M``, ``4G``, ``2.5GiB`` or ``1000000`` (binary units)."""
-    match = re.fullmatch(r"\s*(\d+(?:\.\d*)?|\.\d+)\s*([kKmMgGtT]?)(?:i?[bB])?\s*", text)
+def parse_size(text: str, minimum: int = 1) -> int:
+    """Bytes of a size as the command line writes one (``--max-memory``, ``--max-file-size``),
+    by one rule: ``K``, ``M``, ``G``, ``T`` and ``KiB``, ``MiB``, ``GiB``, ``TiB`` are binary
+    (1024^n), ``kB``, ``MB``, ``GB``, ``TB`` decimal (1000^n), a bare number is bytes (``B``
+    too); the letter's case does not matter. ``800M`` is 800 MiB, ``800MB`` 800,000,000 bytes.
+    ``ValueError`` below ``minimum`` bytes."""
+    match = re.fullmatch(r"\s*(\d+(?:\.\d*)?|\.\d+)\s*(?:([kmgt])(i?b)?|b)?\s*", text,
+                         flags=re.I)
     if match is None:
-        raise ValueError(f"not a size: {text!r} (write e.g. 800M, 4G or a number of bytes)")
-    value = float(match.group(1)) * _UNITS[match.group(2).upper()]
-    if not value >= 1:
-        raise ValueError(f"a memory budget must be at least 1 byte, not {text!r}")
+        raise ValueError(f"not a size: {text!r} (write e.g. 800M or 4GiB (binary), 500MB "
+                         "(decimal) or a number of bytes)")
+    letter, suffix = (match.group(2) or "").upper(), (match.group(3) or "").lower()
+    base = 1000 if suffix == "b" else 1024
+    value = float(match.group(1)) * base ** _POWERS[letter]
+    if not value >= minimum:
+        raise ValueError(f"a size of at least {minimum} byte{'s' * (minimum != 1)}, not "
+                         f"{text!r}")
     return int(value)
 
 

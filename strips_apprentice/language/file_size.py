@@ -40,5 +40,5 @@ def check_size(path: str, text: str) -> None:
         raise InputFileError(
             f"{path}: {len(text) / MB:.1f} MB, above the limit of {limit / MB:g} MB for a file "
             f"(parsing holds up to 50 bytes of memory per byte); raise it with "
-            f"--max-file-size, e.g. --max-file-size {max(2 * limit, len(text) + MB) // MB}M, "
+            f"--max-file-size, e.g. --max-file-size {max(2 * limit, len(text) + MB) // MB}MB, "
             "or 0 for no limit")

@@ -107,7 +107,13 @@ def test_the_budget_and_sizes() -> None:
     assert parse_size("800M") == 800 * MIB
     assert parse_size("2.5GiB") == int(2.5 * (1 << 30))
     assert parse_size("1000") == 1000
-    for bad in ("", "4X", "-1G", "0"):
+    # one rule for every SIZE: a letter or letter-iB binary, letter-B decimal, any case
+    assert parse_size("800MiB") == parse_size("800m") == 800 * MIB
+    assert parse_size("800MB") == parse_size("800mb") == 800_000_000
+    assert (parse_size("2k"), parse_size("2kB"), parse_size("2KB"), parse_size("3B")) == (
+        2048, 2000, 2000, 3)
+    assert parse_size("0", minimum=0) == 0
+    for bad in ("", "4X", "-1G", "0", "4Gi", "4 iB"):
         with pytest.raises(ValueError):
             parse_size(bad)
     assert 0 < default_max_memory()

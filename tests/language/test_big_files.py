@@ -105,7 +105,7 @@ def test_a_file_above_the_limit_is_refused_before_parsing(tmp_path: Path) -> Non
     # read it and refuse it
     path = tmp_path / "atoms.pddl"
     path.write_text(atoms_domain(30 * MB))
-    done = run_limited(100 * MB, "check", "--max-file-size", "10M", str(path))
+    done = run_limited(100 * MB, "check", "--max-file-size", "10MB", str(path))
     assert done.returncode == 1, done.stderr
     assert "30.0 MB, above the limit of 10 MB" in done.stderr
     assert "--max-file-size" in done.stderr
@@ -119,7 +119,7 @@ def test_the_limit_can_be_lifted_and_a_bad_size_is_bad_usage(
     path = tmp_path / "atoms.pddl"
     path.write_text(atoms_domain(50_000))
     assert main(["check", "--max-file-size", "0", str(path)]) == 0
-    assert main(["check", "--max-file-size", "10k", str(path)]) == 1
+    assert main(["check", "--max-file-size", "10kB", str(path)]) == 1  # decimal: 10,000 bytes
     assert "above the limit of 0.01 MB" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exit_:
         main(["check", "--max-file-size", "lots", str(path)])
