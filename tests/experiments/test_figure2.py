@@ -97,3 +97,34 @@ def test_the_dead_end_option_speeds_kwik_mbp_up_at_5_blocks(tmp_path: Path) -> N
     assert np.median(remedy.first_near) + 10 < np.median(
         [40 if f is None else f for f in plain.first_near])
     assert np.mean(remedy.below) < 0.5 * np.mean(plain.below)
+
+
+def test_the_page_counts_the_trials_the_study_runs() -> None:
+    # issue 22: `experiment figure2` runs the Wumpus column too (270 trials) where the page said
+    # 180 without saying of what
+    page = (Path(__file__).resolve().parents[2] / "docs" / "figure2.md").read_text()
+    experiments = [load_experiment(f) for f in study_files("figure2")]
+    total = sum(e.trials * len(e.agents) * len(e.problems) for e in experiments)
+    blocks = sum(e.trials * len(e.agents) * len(e.problems) for e in experiments
+                 if "blocksworld" in str(e.domain))
+    assert f"{total} trials in all" in page
+    for n in (blocks, total - blocks):
+        assert f"({n} trials)" in page or f"({n})" in page
+    assert "of the 180 trials" not in page
+
+
+def test_the_readme_usage_names_every_option_of_experiment_and_plot() -> None:
+    # issue 22: the usage line of `experiment` left out --no-plot and --plot
+    import argparse
+
+    from strips_apprentice.cli import build_parser
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    usage = readme[readme.index("## Command line"):readme.index("## Command line: input")]
+    (commands,) = [a for a in build_parser()._actions
+                   if isinstance(a, argparse._SubParsersAction)]
+    for name in ("experiment", "plot"):
+        lines = usage[usage.index(f"strips_apprentice {name} "):].split("python -m")[0]
+        for action in commands.choices[name]._actions:
+            if action.option_strings and action.dest not in ("help", "debug"):
+                assert any(s in lines for s in action.option_strings), (name, action.dest)
