@@ -84,14 +84,21 @@ def test_every_subcommand_has_a_description() -> None:
     assert "every problem" in subcommands()["check"].format_help()
 
 
-def test_every_option_of_learn_shows_help_and_default() -> None:
-    learn = subcommands()["learn"]
-    for action in learn._actions:
-        if action.dest in ("help", "debug") or action.help == argparse.SUPPRESS:
-            continue
-        assert action.help, action.dest
-        if action.option_strings and action.metavar != "FILE":  # FILE: written only if given
-            assert "default" in action.help, action.option_strings
+def test_every_option_of_learn_and_teach_shows_help_and_default() -> None:
+    # issue 22: teach --help had no text for DOMAIN, PROBLEM, --rmax and --seed
+    for name in ("learn", "teach"):
+        for action in subcommands()[name]._actions:
+            if action.dest in ("help", "debug") or action.help == argparse.SUPPRESS:
+                continue
+            assert action.help, (name, action.dest)
+            if action.option_strings and action.metavar != "FILE":  # FILE: written if given
+                assert "default" in action.help, (name, action.option_strings)
+
+
+def test_every_argument_of_every_command_has_help_text() -> None:
+    for name, command in subcommands().items():
+        assert all(a.help for a in command._actions), (name, [a.dest for a in command._actions
+                                                              if not a.help])
 
 
 def test_the_program_name_follows_how_it_was_invoked() -> None:

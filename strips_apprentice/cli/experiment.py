@@ -47,7 +47,8 @@ def add_plot(commands: Any) -> None:
     plot = commands.add_parser("plot", help="redraw the figure of a results folder",
                                description="Draw the Figure 2 plot matrix of the results in "
                                            "DIR/results.sqlite.")
-    plot.add_argument("out", type=Path, metavar="DIR")
+    plot.add_argument("out", type=Path, metavar="DIR",
+                      help="results folder of an experiment (holding results.sqlite)")
     plot.add_argument("-o", "--output", type=Path, metavar="FILE",
                       help="figure file (default: DIR/NAME.png, NAME the stored study)")
     plot.add_argument("--study", help="plot only the experiments of this study")

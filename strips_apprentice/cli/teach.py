@@ -43,17 +43,24 @@ def add_teach(commands: Any) -> None:
                     "recorded to a trace file as it happens (replay it with learn --teacher "
                     "FILE). End of input, Ctrl-C and 'q' end the session, keeping the "
                     "recording.")
-    teach.add_argument("domain", metavar="DOMAIN")
-    teach.add_argument("problem", metavar="PROBLEM", nargs="?")
+    teach.add_argument("domain", metavar="DOMAIN",
+                       help="domain file, or a shipped domain's name (not -: your answers "
+                            "come on standard input)")
+    teach.add_argument("problem", metavar="PROBLEM", nargs="?",
+                       help="problem file, or the name of a problem beside the domain")
     add_learner(teach, rewards=False)
-    teach.add_argument("--samples", type=positive(int),
-                       help="m, samples per outcome parameter (default: Hoeffding's)")
-    teach.add_argument("--rmax", type=number)
+    teach.add_argument("--samples", type=positive(int), metavar="M",
+                       help="m, samples per outcome parameter (default: Hoeffding's of "
+                            "epsilon_T 0.2 and delta 0.05)")
+    teach.add_argument("--rmax", type=number,
+                       help="R_max: the trap pays it on entry and at every step (default: the "
+                            "optimistic bound from the rewards, the horizon and gamma)")
     add_discounting(teach)
     add_limits(teach)
-    teach.add_argument("--episodes", type=positive(int),
+    teach.add_argument("--episodes", type=positive(int), metavar="N",
                        help="stop after N episodes (default: when you quit)")
-    teach.add_argument("--seed", type=seed_type, default=0)
+    teach.add_argument("--seed", type=seed_type, default=0,
+                       help="seed of the episodes' outcomes (default 0)")
     teach.add_argument("--record", type=Path, metavar="FILE",
                        help="trace file to write (default: PROBLEM.trace here, never "
                             "overwriting one)")
