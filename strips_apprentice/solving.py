@@ -264,7 +264,8 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
     parsed = time.perf_counter()
     if progress is not None:
         progress.phase("grounding")
-    task = ground(loaded.domain, the_problem, max_actions=max_actions)
+    with _located(loaded):  # the --max-actions refusal, at the problem it refuses
+        task = ground(loaded.domain, the_problem, max_actions=max_actions)
     grounded = time.perf_counter()
     seconds = {"parse": parsed - start, "ground": grounded - parsed}
     if "fond" in PLANNER_TABLE[planner].criteria:

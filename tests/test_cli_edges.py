@@ -21,7 +21,7 @@ from strips_apprentice import cli
 from strips_apprentice.cli import build_parser, main, program_name
 from strips_apprentice.files import write_atomically
 from strips_apprentice.generators import GENERATORS, estimated_bytes
-from tests.conftest import run, usage_error
+from tests.conftest import run, run_json, usage_error
 
 ROOT = Path(__file__).resolve().parents[1]
 BLOCKS = ROOT / "domains" / "blocksworld"
@@ -437,3 +437,85 @@ def test_every_size_option_reads_sizes_by_one_rule() -> None:
     helps = [" ".join((a.help or "").split()) for name in ("solve", "learn", "check")
              for a in subcommands()[name]._actions if a.dest in ("max_memory", "max_file_size")]
     assert len(helps) == 5 and all("kB, MB, GB decimal" in h for h in helps)
+
+
+# ---------------------------------------------------------------------- issue 22, the smaller list
+ONE_PLURAL = re.compile(r"(?<![\d.,])1 (type|predicate|action|object|initial atom|state|step|round"
+                        r"|backup|iteration|stage|transition|trial|episode|worker|problem)(s|es)\b")
+
+
+def test_one_of_a_thing_is_singular(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    domain = tmp_path / "one.pddl"
+    domain.write_text("(define (domain one) (:types cell) (:predicates (at ?c - cell))\n"
+                      "  (:action go :parameters (?c - cell) :effect (at ?c)))\n"
+                      "(define (problem one-1) (:domain one) (:objects c - cell) (:init)\n"
+                      "  (:goal (at c)))\n")
+    outputs = []
+    for argv in (("check", str(domain)), ("solve", str(domain)),
+                 ("solve", str(ROOT / "tests/fixtures/fond/gamble-or-walk.pddl"), "--planner",
+                  "strong-cyclic"),
+                 ("solve", "blocksworld", "p3", "--horizon", "1", "--simulate", "1")):
+        code, out, err = run(capsys, *argv)
+        assert code == 0, err
+        outputs.append(out + err)
+    text = "\n".join(outputs)
+    assert "1 type, 1 predicate, 1 action: ok" in text and "1 object, 0 initial atoms" in text
+    assert "1 round" in text and "1 simulated episode:" in text and "1 step," in text
+    assert ONE_PLURAL.search(text) is None, ONE_PLURAL.search(text)
+
+
+def test_learn_says_why_it_has_more_ground_actions_than_solve(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    # p4: 80 typed bindings, of which solve keeps the 64 whose (not (= ?x ?from)) can hold
+    solve_out = run(capsys, "solve", "blocksworld", "p4")[1]
+    assert "grounding:    64 ground actions" in solve_out
+    learn_out = run(capsys, "learn", "blocksworld", "p4", "--episodes", "1")[1]
+    assert "80 ground actions (every typed binding: the preconditions are hidden" in learn_out
+    told = run(capsys, "learn", "blocksworld", "p4", "--episodes", "1", "--hidden",
+               "probabilities")[1]
+    assert "64 ground actions; agent" in told  # told the preconditions: solve's count
+
+
+def test_the_problem_is_named_with_the_file_the_user_gave(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    shown = re.compile(r"domain blocksworld, problem blocksworld-3 \(\S*p3\.pddl\)")
+    for argv in (("solve", "blocksworld", "p3"), ("learn", "blocksworld", "p3", "--episodes",
+                                                  "1")):
+        code, out, err = run(capsys, *argv)
+        assert code == 0 and shown.match(out), out.splitlines()[0]
+
+
+def test_strong_cyclic_is_not_told_to_use_strong_cyclic(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    fond = str(ROOT / "tests/fixtures/fond/gamble-or-walk.pddl")
+    code, _, err = run(capsys, "solve", fond, "--planner", "strong-cyclic")
+    assert code == 0 and "oneof" not in err
+    code, _, err = run(capsys, "solve", fond)  # planned as 1/n: the warning stays
+    assert code == 0 and "solve --planner strong-cyclic plans for any branch" in err
+
+
+def test_solve_json_times_its_parsing(capsys: pytest.CaptureFixture[str],
+                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    # the command line parses before solve_problem, which timed no parsing (1e-05 s) and left
+    # it out of total; a parse made to take 0.3 s at least must show in both
+    import time
+
+    from strips_apprentice.cli import solve as solve_command
+
+    real_load = solve_command.load
+
+    def slow_load(*args: object) -> object:
+        time.sleep(0.3)
+        return real_load(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(solve_command, "load", slow_load)
+    timings = run_json(capsys, "solve", "blocksworld", "p3")["timings"]
+    assert timings["parse"] >= 0.3
+    assert timings["total"] >= sum(v for k, v in timings.items() if k != "total")
+
+
+def test_the_max_actions_refusal_is_located(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(capsys, "solve", "blocksworld", "p4", "--max-actions", "10")
+    assert code == 1
+    assert re.match(r"\S*domains/blocksworld/p4\.pddl:1:1: error: problem 'blocksworld-4' has "
+                    r"more than 10 ground actions", err), err

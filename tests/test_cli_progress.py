@@ -146,7 +146,8 @@ def test_learn_prints_its_rows_above_the_bar_on_a_terminal() -> None:
     # the set-up's phases, each shown until the next (cleared before the header)
     assert raw.index("building the learning environment") < raw.index("planning the teacher")
     visible = [line.rsplit("\r", 1)[-1] for line in _lines(raw)]
-    assert visible[0].startswith("domain blocksworld, problem blocksworld-3: ")  # not the bar's
+    assert visible[0].startswith(  # not the bar's
+        "domain blocksworld, problem blocksworld-3 (domains/blocksworld/p3.pddl): ")
     rows = [line for line in visible if re.match(r"^\s+\d+\s+-?[\d.]+\s", line)]
     # every row whole, at the start of its line (before: after the bar's text)
     assert [int(row.split()[0]) for row in rows] == list(range(1, 13))

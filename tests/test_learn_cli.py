@@ -43,8 +43,9 @@ def test_text_rows(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, err = run(capsys, "learn", "blocksworld", "p4", "--episodes", "4", "--seed", "3")
     assert code == 0, err
     lines = out.splitlines()
-    assert lines[0].startswith("domain blocksworld, problem blocksworld-4: 125 states, "
-                               "80 ground actions; agent kwik-mbp")
+    assert lines[0].startswith("domain blocksworld, problem blocksworld-4 (")
+    assert "p4.pddl): 125 states, 80 ground actions (every typed binding: the preconditions are "\
+        "hidden; solve counts only those that static facts allow); agent kwik-mbp" in lines[0]
     assert lines[1] == "teacher half-unreliable: V_T(s0) = -16"
     # -1 a step and no goal reward: nothing is worth more than -1 nor less than -100
     assert lines[2].startswith("optimistic bound: a don't-know is worth at most -1 from s0")

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from strips_apprentice.cli.options import UsageError, positive, seed_type
+from strips_apprentice.cli.options import UsageError, count, positive, seed_type
 from strips_apprentice.errors import StripsApprenticeError
 from strips_apprentice.files import write_atomically
 from strips_apprentice.generators import GENERATORS, LARGE_FILE, MINIMUM_SIZE, estimated_bytes
@@ -47,8 +47,8 @@ def add_generate(commands: Any) -> None:
 def cmd_check(args: argparse.Namespace) -> int:
     domain, problems = load_each(args.domain, args.problem)
     d = domain.as_written[0] if domain.as_written else domain.domain  # the file's own words
-    print(f"{domain.domain_source.path}: domain {d.name}: {len(d.types)} types, "
-          f"{len(d.predicates)} predicates, {len(d.actions)} actions: ok")
+    print(f"{domain.domain_source.path}: domain {d.name}: {count(len(d.types), 'type')}, "
+          f"{count(len(d.predicates), 'predicate')}, {count(len(d.actions), 'action')}: ok")
     failed = 0
     for each in problems:
         if isinstance(each, StripsApprenticeError):
@@ -57,10 +57,11 @@ def cmd_check(args: argparse.Namespace) -> int:
         elif each.problem_source is not None:
             p = each.as_written[1] if each.as_written else each.problem
             assert p is not None
-            print(f"{each.problem_source.path}: problem {p.name}: {len(p.objects)} objects, "
-                  f"{len(p.init)} initial atoms: ok")
+            print(f"{each.problem_source.path}: problem {p.name}: "
+                  f"{count(len(p.objects), 'object')}, {count(len(p.init), 'initial atom')}: ok")
     if failed:
-        print(f"{failed} of {len(problems)} problems failed their checks", file=sys.stderr)
+        print(f"{failed} of {count(len(problems), 'problem')} failed "
+              f"{'its' if failed == 1 else 'their'} checks", file=sys.stderr)
     return 1 if failed else 0
 
 

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from strips_apprentice.cli.options import UsageError, positive
+from strips_apprentice.cli.options import UsageError, count, positive
 from strips_apprentice.files import write_atomically
 
 # strips_apprentice.experiments is imported in the commands, not here: it brings sqlite3,
@@ -103,24 +103,26 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if args.dask_scheduler or args.dask_local:
         executor = dask_executor(args.dask_scheduler, args.dask_local)
         where = (f"the Dask cluster at {args.dask_scheduler}" if args.dask_scheduler
-                 else f"a local Dask cluster of {args.dask_local} workers")
+                 else f"a local Dask cluster of {count(args.dask_local, 'worker')}")
     else:
         executor = process_pool(args.workers)
         workers = args.workers or os.cpu_count() or 1
-        where = f"a pool of {workers} process{'es' if workers > 1 else ''}"
+        where = f"a pool of {count(workers, 'process', 'processes')}"
     with ResultStore(out) as store:
         pending = sum(e.trials * len(e.agents) * len(e.problems) for e in experiments)
-        print(f"{len(experiments)} experiment(s), {pending} trials, on {where}; results in "
+        print(f"{count(len(experiments), 'experiment')}, {count(pending, 'trial')}, on "
+              f"{where}; results in "
               f"{store.path}", file=sys.stderr)
         try:
             with executor as pool:
                 summary = run_experiments(experiments, store, pool)
         except KeyboardInterrupt:
             done = sum(len(store.finished(e.name)) for e in experiments)
-            print(f"interrupted: {done} of {pending} trials are in {store.path}; run the same "
+            print(f"interrupted: {done} of {count(pending, 'trial')} "
+                  f"{'is' if done == 1 else 'are'} in {store.path}; run the same "
                   "command again to resume", file=sys.stderr)
             raise
-        print(f"{summary.ran} trials run, {summary.skipped} already there, in "
+        print(f"{count(summary.ran, 'trial')} run, {summary.skipped} already there, in "
               f"{summary.seconds:.1f} s", file=sys.stderr)
         print(format_summary(summarize(store)))
         figure = None if args.no_plot else args.plot or out / f"{label}.png"

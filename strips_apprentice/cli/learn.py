@@ -33,13 +33,15 @@ from strips_apprentice.cli.options import (
     check_horizon,
     count,
     format_horizon,
+    ground_actions,
+    naming,
     number,
     positive,
     probability,
     seed_type,
 )
 from strips_apprentice.files import write_atomically
-from strips_apprentice.language import load
+from strips_apprentice.language import Loaded, load
 from strips_apprentice.progress import Phases, progress_bar
 from strips_apprentice.solving import planning_settings
 
@@ -110,9 +112,9 @@ def _warn_unused(args: argparse.Namespace) -> None:
         print("warning: the autonomous protocol gives no traces to record", file=sys.stderr)
 
 
-def _set_up(args: argparse.Namespace) -> tuple[LearningRun, float | None]:
-    """The run and V_T(s0) (None without a teacher), under phases shown on a terminal: the
-    set-up takes seconds on larger problems."""
+def _set_up(args: argparse.Namespace) -> tuple[LearningRun, float | None, Loaded]:
+    """The run, V_T(s0) (None without a teacher) and the files loaded, under phases shown on a
+    terminal: the set-up takes seconds on larger problems."""
     with Phases() as phases:
         phases.phase("parsing")
         loaded = load(args.domain, args.problem)
@@ -135,14 +137,14 @@ def _set_up(args: argparse.Namespace) -> tuple[LearningRun, float | None]:
         if setup.teacher is not None:
             phases.phase("planning the teacher's value")
             v_t = setup.teacher.value()
-    return setup, v_t
+    return setup, v_t, loaded
 
 
-def _print_header(args: argparse.Namespace, setup: LearningRun, samples: int,
+def _print_header(args: argparse.Namespace, setup: LearningRun, loaded: Loaded, samples: int,
                   v_t: float | None) -> None:
     env, settings, protocol = setup.env, setup.settings, setup.protocol
-    print(f"domain {env.domain.name}, problem {env.problem.name}: "
-          f"{len(env.states):,} states, {env.n_actions} ground actions; agent "
+    print(f"{naming(loaded)}: {count(len(env.states), 'state')}, "
+          f"{ground_actions(env.n_actions, env.hidden)}; agent "
           f"{args.agent} ({settings.preconditions} preconditions, {settings.outcomes} "
           f"{settings.granularity} probabilities, {settings.rewards} rewards, m = "
           f"{samples}); hidden {','.join(env.hidden)}; protocol {args.protocol}, k "
@@ -188,7 +190,7 @@ def _episodes(args: argparse.Namespace, setup: LearningRun, agent: Any,
 def cmd_learn(args: argparse.Namespace) -> int:
     check_horizon(args)
     _warn_unused(args)
-    setup, v_t = _set_up(args)
+    setup, v_t, loaded = _set_up(args)
     agent = setup.agent()
     recorder = None
     if args.record_traces is not None and setup.teacher is not None:
@@ -197,7 +199,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
     for note in notes:
         print(f"warning: {note}", file=sys.stderr)
     if args.format == "text":
-        _print_header(args, setup, agent.samples, v_t)
+        _print_header(args, setup, loaded, agent.samples, v_t)
     records = _episodes(args, setup, agent, recorder)
     if recorder is not None:
         print(f"{count(recorder.demonstrations, 'trace')} ({count(recorder.steps, 'step')}) "

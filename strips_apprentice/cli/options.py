@@ -9,7 +9,7 @@ from typing import Any
 
 from strips_apprentice.agent import AGENTS, DEFAULT_HIDDEN, HIDDEN, PRECONDITION_LEARNERS
 from strips_apprentice.grounding import DEFAULT_MAX_STATES, DEFAULT_SHARE, parse_size
-from strips_apprentice.language import DEFAULT_MAX_FILE_SIZE, shorten
+from strips_apprentice.language import DEFAULT_MAX_FILE_SIZE, Loaded, shorten
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
 
 
@@ -207,5 +207,23 @@ def check_horizon(args: argparse.Namespace) -> None:
         raise UsageError("--horizon inf needs --gamma below 1")
 
 
-def count(n: int, noun: str) -> str:
-    return f"{n} {noun}{'' if n == 1 else 's'}"
+def count(n: int, noun: str, plural: str | None = None) -> str:
+    """``1 step``, ``2 steps``, ``1,000 states``: a number and its noun, singular for one."""
+    return f"{n:,} {noun if n == 1 else plural or noun + 's'}"
+
+
+def naming(loaded: Loaded) -> str:
+    """``domain D, problem P (FILE)``: the names the files declare, and the problem's file as
+    the user named it (``p3`` is ``problem blocksworld-3 (domains/blocksworld/p3.pddl)``)."""
+    problem = loaded.require_problem()
+    source = loaded.problem_source
+    return (f"domain {loaded.domain.name}, problem {problem.name}"
+            + (f" ({source.path})" if source is not None else ""))
+
+
+def ground_actions(n: int, hidden: tuple[str, ...]) -> str:
+    """The ground actions of a learning environment, and why they may be more than solve's."""
+    if "preconditions" not in hidden:
+        return count(n, "ground action")
+    return (f"{count(n, 'ground action')} (every typed binding: the preconditions are hidden; "
+            "solve counts only those that static facts allow)")

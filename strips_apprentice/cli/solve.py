@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
+import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -18,9 +21,11 @@ from strips_apprentice.cli.options import (
     add_output,
     count,
     format_horizon,
+    naming,
     positive,
     seed_type,
 )
+from strips_apprentice.errors import LanguageWarning
 from strips_apprentice.files import write_atomically
 from strips_apprentice.grounding import MAX_GROUND_ACTIONS
 from strips_apprentice.language import load
@@ -86,19 +91,21 @@ def add_solve(commands: Any) -> None:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     if args.planner in FOND_PLANNERS:
-        report = solve_problem(args.domain, args.problem, planner=args.planner,
-                               max_states=args.max_states, max_actions=args.max_actions)
+        with warnings.catch_warnings():  # "oneof is planned as 1/n, use strong-cyclic": it is
+            warnings.filterwarnings("ignore", ".*oneof is non-deterministic", LanguageWarning)
+            report = solve_problem(args.domain, args.problem, planner=args.planner,
+                                   max_states=args.max_states, max_actions=args.max_actions)
         rollouts = (report.simulate(args.simulate, np.random.default_rng(args.seed or 0))
                     if args.simulate and report.fond_kind != "none" else None)
         return _print_fond(args, report, rollouts)
     text = args.format == "text"
     with Phases() as phases:
         phases.phase("parsing")
+        started = time.perf_counter()
         loaded = load(args.domain, args.problem)
-        problem = loaded.require_problem()
+        parsed = time.perf_counter() - started
         if text:  # at once: the phases after it may take long
-            path = loaded.problem_source.path if loaded.problem_source else "?"
-            phases.write(f"domain {loaded.domain.name}, problem {problem.name} ({path})")
+            phases.write(naming(loaded))
         report = solve_problem(loaded, gamma=args.gamma, horizon=args.horizon,
                                epsilon=args.epsilon, max_states=args.max_states,
                                max_actions=args.max_actions,
@@ -106,6 +113,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
                                dead_ends=DeadEnds(args.dead_ends, args.dead_end_penalty),
                                seed=args.seed or 0, max_memory=args.max_memory,
                                progress=phases)
+        report = _with_parsing(report, parsed)
         if args.export_graph is not None:
             phases.phase("writing the graph")
             import networkx as nx  # only here: networkx takes a tenth of a second to import
@@ -126,6 +134,15 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _with_parsing(report: SolveReport, parsed: float) -> SolveReport:
+    """The report with the parsing done here, before solve_problem, timed in ``parse`` and
+    ``total`` (solve_problem, given what was loaded, times no parsing)."""
+    seconds = dict(report.seconds)
+    seconds["total"] += parsed - seconds["parse"]
+    seconds["parse"] = parsed
+    return dataclasses.replace(report, seconds=seconds)
+
+
 def _unused_solve_options(args: argparse.Namespace, report: SolveReport) -> list[str]:
     """Options given that the solve did not use (they would otherwise be silently ignored)."""
     notes = []
@@ -140,7 +157,7 @@ def _unused_solve_options(args: argparse.Namespace, report: SolveReport) -> list
 # ---------------------------------------------------------------------- --planner strong-cyclic
 _FOND_ANSWERS = {
     "goal": "s0 is a goal state",
-    "strong": "strong solution: the goal in at most {steps} steps whatever the branches",
+    "strong": "strong solution: the goal in at most {steps} whatever the branches",
     "strong-cyclic": "strong-cyclic solution: the goal is reached whatever the branches, as long "
                      "as no branch is starved forever (no bound on the steps)",
     "none": "no strong-cyclic solution: whatever the policy, some branches lead to a dead end",
@@ -148,7 +165,7 @@ _FOND_ANSWERS = {
 
 
 def _print_fond(args: argparse.Namespace, report: SolveReport, rollouts: Any) -> int:
-    plan, g, problem = report.fond, report.ground_mdp, report.loaded.require_problem()
+    plan, g = report.fond, report.ground_mdp
     if plan is None:
         raise UsageError(f"--planner {args.planner} gave no FOND plan")
     mdp, kind, steps = g.mdp, report.fond_kind, report.worst_case_steps
@@ -156,18 +173,19 @@ def _print_fond(args: argparse.Namespace, report: SolveReport, rollouts: Any) ->
     if args.format == "json":
         print(json.dumps(report.to_json(rollouts), indent=2))
         return 0
-    print(f"domain {report.loaded.domain.name}, problem {problem.name}")
-    print(f"reachability: {mdp.n_states:,} states, {mdp.n_rows:,} state-action pairs, "
-          f"{mdp.n_entries:,} transitions")
+    print(naming(report.loaded))
+    print(f"reachability: {_sizes(mdp)}")
     print(f"planning:     strong-cyclic (FOND: every branch of an action may happen; rewards, "
-          f"gamma and horizon ignored): {plan.iterations} rounds "
+          f"gamma and horizon ignored): {count(plan.iterations, 'round')} "
           f"({report.seconds['total']:.2f} s in all)")
-    print(f"states:       {counts['strong_cyclic_states']:,} with a strong-cyclic solution, "
-          f"{counts['strong_states']:,} of them strong (goals included)")
-    print(_FOND_ANSWERS[kind or "none"].format(steps=steps))
+    print(f"states:       {count(counts['strong_cyclic_states'], 'state')} with a "
+          f"strong-cyclic solution, {counts['strong_states']:,} of them strong (goals "
+          "included)")
+    print(_FOND_ANSWERS[kind or "none"].format(steps=count(steps or 0, "step")))
     print(f"first action: {report.first_action or 'none'}")
     if rollouts is not None:
-        print(f"{len(rollouts.returns)} simulated episodes (branches drawn 1/n): goal rate "
+        print(f"{count(len(rollouts.returns), 'simulated episode')} (branches drawn 1/n): "
+              "goal rate "
               f"{rollouts.goal_rate:.3f}, mean steps {np.mean(rollouts.steps):.3g}")
     return 0
 
@@ -183,7 +201,7 @@ def _print_planner(report: SolveReport) -> None:
               f"({t['planning']:.2f} s)")
     else:
         print(f"planning:     {names[report.planner]} ({st.heuristic}), {criterion}: "
-              f"{st.iterations} iterations, {st.backups:,} backups, residual "
+              f"{count(st.iterations, 'iteration')}, {count(st.backups, 'backup')}, residual "
               f"{st.residual:.3g} <= {st.threshold:.3g} ({t['search']:.2f} s)")
     if st is not None and st.bounds is not None:  # the goal-probability search: certified
         print(f"certified:    the policy's P(goal) >= {report.goal_probability:.6g}, within "
@@ -202,8 +220,10 @@ def _sweeps(report: SolveReport) -> str:
         return f"{count(s.iterations, 'iteration')}, residual {s.residual:.3g}"
     horizon = int(report.horizon)
     if s.iterations < horizon:  # backward induction stopped once the values repeated
-        return (f"{s.iterations} of {horizon} backups (converged: backup {s.iterations} "
-                f"changed no value, so the other {horizon - s.iterations} stages repeat it)")
+        others = horizon - s.iterations
+        return (f"{s.iterations} of {count(horizon, 'backup')} (converged: backup "
+                f"{s.iterations} changed no value, so the other {count(others, 'stage')} "
+                f"repeat{'s' * (others == 1)} it)")
     return f"{count(s.iterations, 'backup')}, one per step of the horizon"
 
 
@@ -211,16 +231,17 @@ def _print_solve(report: SolveReport, rollouts: Any, seed: int | None) -> None:
     g, t = report.ground_mdp, report.seconds
     loaded = report.loaded
     rng = np.random.default_rng(seed or 0)
-    print(f"grounding:    {len(g.task.actions):,} ground actions, {len(g.task.atoms):,} fluent "
-          f"atoms ({t['parse'] + t['ground']:.2f} s)")
+    print(f"grounding:    {count(len(g.task.actions), 'ground action')}, "
+          f"{count(len(g.task.atoms), 'fluent atom')} ({t['parse'] + t['ground']:.2f} s)")
     if report.search is None:
-        print(f"reachability: {g.mdp.n_states:,} states, {g.mdp.n_rows:,} state-action pairs, "
-              f"{g.mdp.n_entries:,} transitions, depth {g.depth} ({t['reachability']:.2f} s)")
+        print(f"reachability: {_sizes(g.mdp)}, depth {g.depth} ({t['reachability']:.2f} s)")
     else:
         st = report.search
-        nodes = "" if st.nodes == st.states_generated else f", {st.nodes:,} (state, steps) nodes"
-        print(f"search:       {st.states_expanded:,} states expanded of {st.states_generated:,} "
-              f"generated{nodes}; {g.mdp.n_entries:,} transitions")
+        nodes = ("" if st.nodes == st.states_generated
+                 else f", {count(st.nodes, '(state, steps) node')}")
+        print(f"search:       {count(st.states_expanded, 'state')} expanded of "
+              f"{st.states_generated:,} generated{nodes}; "
+              f"{count(g.mdp.n_entries, 'transition')}")
     _print_planner(report)
     bounds = report.search.bounds if report.search is not None else None
     print(f"V*(s0) = {report.value:.6g}" if bounds is None else
@@ -232,15 +253,20 @@ def _print_solve(report: SolveReport, rollouts: Any, seed: int | None) -> None:
     reached = ("reached" if run.reached_goal[0] else "not reached") if has_goal else "none"
     origin = f"--seed {seed}" if seed is not None else "seed 0, the default"
     print(f"one simulated run ({origin}): return {run.returns[0]:.6g}, "
-          f"{run.steps[0]} steps, goal {reached}")
+          f"{count(run.steps[0], 'step')}, goal {reached}")
     shown = run.trajectory[:30]
     for i, step in enumerate(shown, 1):
         print(f"  {i:3d}  {step.action:<40s} reward {step.reward:g}")
     if len(run.trajectory) > len(shown):
-        print(f"  ... {len(run.trajectory) - len(shown)} more steps")
+        print(f"  ... {count(len(run.trajectory) - len(shown), 'more step')}")
     if rollouts is not None:
         n = len(rollouts.returns)
-        print(f"{n} simulated episodes: mean return {rollouts.mean_return:.6g} "
+        print(f"{count(n, 'simulated episode')}: mean return {rollouts.mean_return:.6g} "
               f"(std {rollouts.return_std:.3g}, standard error "
               f"{rollouts.return_std / math.sqrt(n):.3g})"
               + (f", goal rate {rollouts.goal_rate:.3f}" if has_goal else ""))
+
+
+def _sizes(mdp: Any) -> str:
+    return (f"{count(mdp.n_states, 'state')}, {count(mdp.n_rows, 'state-action pair')}, "
+            f"{count(mdp.n_entries, 'transition')}")

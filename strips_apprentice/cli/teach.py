@@ -26,6 +26,8 @@ from strips_apprentice.cli.options import (
     check_horizon,
     count,
     format_horizon,
+    ground_actions,
+    naming,
     number,
     positive,
     seed_type,
@@ -128,8 +130,8 @@ def cmd_teach(args: argparse.Namespace) -> int:
     env, agent, gamma, horizon = setup.env, setup.agent(), setup.env.gamma, setup.env.horizon
     path = args.record if args.record is not None else _free_path(problem.name)
     console = _Terminal()
-    console.show(f"domain {loaded.domain.name}, problem {problem.name}: "
-                 f"{len(env.states):,} states, {env.n_actions} ground actions; student "
+    console.show(f"{naming(loaded)}: {count(len(env.states), 'state')}, "
+                 f"{ground_actions(env.n_actions, env.hidden)}; student "
                  f"{args.agent} ({agent.settings.preconditions} preconditions, "
                  f"{agent.settings.outcomes} probabilities, m = {agent.samples}); gamma "
                  f"{gamma:g}, horizon {format_horizon(horizon)}")
