@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterator
+import warnings
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -31,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from strips_apprentice.errors import GroundingError, PlanningError
+from strips_apprentice.errors import GroundingError, LanguageWarning, PlanningError
 from strips_apprentice.grounding import (
     DEFAULT_MAX_STATES,
     GroundMDP,
@@ -126,11 +127,12 @@ class SolveReport:
         steps = self.fond.worst_case_steps[self.ground_mdp.mdp.initial_state]
         return None if steps == UNSOLVED else int(steps)
 
-    def to_json(self, rollouts: Rollouts | None = None) -> dict[str, Any]:
+    def to_json(self, rollouts: Rollouts | None = None,
+                warnings: Sequence[str] = ()) -> dict[str, Any]:
         """The report as ``solve --format json`` prints it: sizes, iterations, V*(s0), the first
-        action and the timings, the planner's own fields, and the summary of ``rollouts``
-        (simulated episodes) when given. A FOND plan gives its kind and worst-case steps
-        instead of values."""
+        action and the timings, the planner's own fields, the ``warnings`` the caller gave,
+        and the summary of ``rollouts`` (simulated episodes) when given. A FOND plan gives its
+        kind and worst-case steps instead of values (and no warnings)."""
         if self.fond is not None:
             return self._fond_json(rollouts)
         g = self.ground_mdp
@@ -150,6 +152,7 @@ class SolveReport:
             "seconds": self.seconds["total"],
             "timings": self.seconds,
             "planner": self.planner,
+            "warnings": list(warnings),
         }
         out.update(self._planner_json())
         if rollouts is not None:
@@ -256,7 +259,10 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
         raise PlanningError(f"unknown planner '{planner}'; choose one of "
                             f"{', '.join(PLANNER_TABLE)}")
     start = time.perf_counter()
-    loaded = domain if isinstance(domain, Loaded) else load(domain, problem)
+    with warnings.catch_warnings():
+        if "fond" in PLANNER_TABLE[planner].criteria:  # not told to use the planner it uses
+            warnings.filterwarnings("ignore", ".*oneof is non-deterministic", LanguageWarning)
+        loaded = domain if isinstance(domain, Loaded) else load(domain, problem)
     the_problem = loaded.require_problem()
     g, h = planning_settings(the_problem, gamma, horizon)
     ssp = g == 1 and math.isinf(h)

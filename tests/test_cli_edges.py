@@ -519,3 +519,32 @@ def test_the_max_actions_refusal_is_located(capsys: pytest.CaptureFixture[str]) 
     assert code == 1
     assert re.match(r"\S*domains/blocksworld/p4\.pddl:1:1: error: problem 'blocksworld-4' has "
                     r"more than 10 ground actions", err), err
+
+
+GOAL_ONLY = ("(define (domain walk) (:requirements :probabilistic-effects)\n"
+             "  (:predicates (at-end))\n"
+             "  (:action try :effect (probabilistic 0.5 (at-end))))\n"
+             "(define (problem walk-1) (:domain walk) (:init) (:goal (at-end))\n"
+             "  (:goal-reward 1) (:metric maximize (reward)))\n")
+
+
+def test_a_goal_only_file_at_the_default_horizon_is_told_of_horizon_inf(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    # issue 22 item 4: IPPC-2008 blocksworld p05 ran for 15 minutes at the default horizon 100
+    path = tmp_path / "walk.pddl"
+    path.write_text(GOAL_ONLY)
+    code, out, err = run(capsys, "solve", str(path))
+    assert code == 0, err
+    lines = out.splitlines()
+    notes = [line for line in lines if line.startswith("note:")]
+    assert len(notes) == 1 and lines[1] == notes[0]  # once, in the header
+    assert "the goal is the only reward" in notes[0] and "--horizon inf" in notes[0]
+    (warning,) = run_json(capsys, "solve", str(path))["warnings"]
+    assert "--horizon inf" in warning
+    for given in (("--horizon", "100"), ("--horizon", "inf"), ("--gamma", "0.9")):
+        code, out, err = run(capsys, "solve", str(path), *given)
+        assert code == 0 and "note:" not in out and "--horizon inf" not in err, given
+    # a step reward is more than the goal: no note
+    code, out, _ = run(capsys, "solve", "blocksworld", "p3")
+    assert code == 0 and "note:" not in out
+    assert run_json(capsys, "solve", "blocksworld", "p3")["warnings"] == []

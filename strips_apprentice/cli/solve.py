@@ -8,7 +8,6 @@ import json
 import math
 import sys
 import time
-import warnings
 from pathlib import Path
 from typing import Any
 
@@ -25,11 +24,10 @@ from strips_apprentice.cli.options import (
     positive,
     seed_type,
 )
-from strips_apprentice.errors import LanguageWarning
 from strips_apprentice.files import write_atomically
 from strips_apprentice.grounding import MAX_GROUND_ACTIONS
-from strips_apprentice.language import load
-from strips_apprentice.model import FALSE
+from strips_apprentice.language import Loaded, load
+from strips_apprentice.model import FALSE, RewardEffect, walk_effect
 from strips_apprentice.planning import (
     DEAD_END_RULES,
     DEFAULT_PENALTY,
@@ -42,6 +40,7 @@ from strips_apprentice.progress import Phases
 from strips_apprentice.solving import (
     AUTO_MAX_STATES,
     DEFAULT_EPSILON,
+    DEFAULT_HORIZON,
     SolveReport,
     solve_problem,
 )
@@ -91,10 +90,8 @@ def add_solve(commands: Any) -> None:
 
 def cmd_solve(args: argparse.Namespace) -> int:
     if args.planner in FOND_PLANNERS:
-        with warnings.catch_warnings():  # "oneof is planned as 1/n, use strong-cyclic": it is
-            warnings.filterwarnings("ignore", ".*oneof is non-deterministic", LanguageWarning)
-            report = solve_problem(args.domain, args.problem, planner=args.planner,
-                                   max_states=args.max_states, max_actions=args.max_actions)
+        report = solve_problem(args.domain, args.problem, planner=args.planner,
+                               max_states=args.max_states, max_actions=args.max_actions)
         rollouts = (report.simulate(args.simulate, np.random.default_rng(args.seed or 0))
                     if args.simulate and report.fond_kind != "none" else None)
         return _print_fond(args, report, rollouts)
@@ -104,8 +101,14 @@ def cmd_solve(args: argparse.Namespace) -> int:
         started = time.perf_counter()
         loaded = load(args.domain, args.problem)
         parsed = time.perf_counter() - started
+        notes = _horizon_notes(args, loaded)
         if text:  # at once: the phases after it may take long
             phases.write(naming(loaded))
+            for note in notes:
+                phases.write(f"note:         {note}")
+        else:  # before the solve, which may take long
+            for note in notes:
+                print(f"warning: {note}", file=sys.stderr)
         report = solve_problem(loaded, gamma=args.gamma, horizon=args.horizon,
                                epsilon=args.epsilon, max_states=args.max_states,
                                max_actions=args.max_actions,
@@ -125,10 +128,11 @@ def cmd_solve(args: argparse.Namespace) -> int:
             phases.phase("simulating")
         rng = np.random.default_rng(args.seed or 0)
         rollouts = report.simulate(args.simulate, rng) if args.simulate else None
-    for note in _unused_solve_options(args, report):
+    unused = _unused_solve_options(args, report)
+    for note in unused:
         print(f"warning: {note}", file=sys.stderr)
     if not text:
-        print(json.dumps(report.to_json(rollouts), indent=2))
+        print(json.dumps(report.to_json(rollouts, notes + unused), indent=2))
         return 0
     _print_solve(report, rollouts, args.seed)
     return 0
@@ -141,6 +145,31 @@ def _with_parsing(report: SolveReport, parsed: float) -> SolveReport:
     seconds["total"] += parsed - seconds["parse"]
     seconds["parse"] = parsed
     return dataclasses.replace(report, seconds=seconds)
+
+
+def _horizon_notes(args: argparse.Namespace, loaded: Loaded) -> list[str]:
+    """What to say before solving a goal-only file with the default finite horizon: its value is
+    the chance of the goal within H steps, planned stage by stage, where the user of such a file
+    (IPPC goal-probability problems) most likely means the goal with no step limit."""
+    problem = loaded.require_problem()
+    domain = loaded.domain
+    if args.horizon is not None or problem.horizon is not None:
+        return []
+    gamma = args.gamma if args.gamma is not None else problem.discount
+    if gamma is not None and gamma < 1:  # the default horizon is then infinite
+        return []
+    if (domain.step_reward or 0) != 0 or any(isinstance(e, RewardEffect)
+                                             for a in domain.actions
+                                             for e in walk_effect(a.effect)):
+        return []
+    goal = problem.goal_reward if problem.goal_reward is not None else (
+        1.0 if domain.step_reward is None else 0.0)  # no reward at all: 1 at the goal
+    if goal <= 0:
+        return []
+    return [f"the goal is the only reward and the horizon is the default {DEFAULT_HORIZON}: "
+            f"this plans the best chance of the goal within {DEFAULT_HORIZON} steps, stage by "
+            "stage, which is slow on large problems; --horizon inf plans for reaching the goal "
+            "with no step limit (a stochastic shortest path, searched from s0)"]
 
 
 def _unused_solve_options(args: argparse.Namespace, report: SolveReport) -> list[str]:

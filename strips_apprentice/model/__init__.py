@@ -30,6 +30,7 @@ from strips_apprentice.model.effects import (
     ProbabilisticEffect,
     RewardEffect,
     UniversalEffect,
+    walk_effect,
 )
 from strips_apprentice.model.numeric import (
     COST_FLUENT,
@@ -97,6 +98,7 @@ __all__ = [
     "RecordedStep",
     "Recording",
     "RewardEffect",
+    "walk_effect",
     "Span",
     "TypedName",
     "UniversalEffect",
