@@ -81,7 +81,8 @@ def test_sigkill_midway_then_the_same_command_ends_with_the_uninterrupted_record
     again = subprocess.run(command(path, out), cwd=tmp_path, env=env, capture_output=True,
                            text=True, timeout=120)
     assert again.returncode == 0, again.stderr
-    assert f"{2 * TRIALS - done} trials run, {done} already there" in again.stderr
+    ran = 2 * TRIALS - done
+    assert f"{ran} trial{'s' * (ran != 1)} run, {done} already there" in again.stderr
     reference = reference_records(path, tmp_path / "reference")
     with ResultStore(out) as store:
         assert comparable(store.episodes()) == reference
@@ -118,4 +119,5 @@ def test_sigint_stops_with_a_message_and_exit_130_and_the_run_resumes(tmp_path: 
     again = subprocess.run(command(path, out), cwd=tmp_path, env=env, capture_output=True,
                            text=True, timeout=120)
     assert again.returncode == 0, again.stderr
-    assert f"{2 * TRIALS - done} trials run, {done} already there" in again.stderr
+    ran = 2 * TRIALS - done
+    assert f"{ran} trial{'s' * (ran != 1)} run, {done} already there" in again.stderr
