@@ -21,6 +21,7 @@ import pytest
 from strips_apprentice import InputFileError, ParseError, load, solve_problem
 from strips_apprentice.cli import main
 from strips_apprentice.generators import blocksworld as generate_blocksworld
+from tests.conftest import run, run_json, usage_error
 from tests.reference_planner import ReferenceModel, explore
 from tests.reference_planner import backward_induction as reference_induction
 
@@ -28,25 +29,6 @@ ROOT = Path(__file__).resolve().parents[1]
 JSON_KEYS = {"states", "ground_actions", "transitions", "state_action_pairs", "iterations",
              "residual", "value", "first_action", "seconds", "timings"}
 SIMULATION_KEYS = {"mean_return", "return_std", "goal_rate"}
-
-
-def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def run_json(capsys: pytest.CaptureFixture[str], *argv: str) -> dict[str, Any]:
-    code, out, err = run(capsys, *argv, "--format", "json")
-    assert code == 0, err
-    return json.loads(out)
-
-
-def usage_error(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
-    with pytest.raises(SystemExit) as exit_info:
-        main(list(argv))
-    assert exit_info.value.code == 2
-    return capsys.readouterr().err
 
 
 def attempts_exceed(t: int, moves: int, p: float = 0.8) -> float:
@@ -451,3 +433,17 @@ def test_version_is_printed(capsys: pytest.CaptureFixture[str]) -> None:
         main(["--version"])
     assert exit_info.value.code == 0
     assert capsys.readouterr().out.strip().endswith(__version__)
+
+
+def test_the_json_document_is_the_reports_own(capsys: pytest.CaptureFixture[str]) -> None:
+    # issue 20: SolveReport.to_json, not the command line, writes it (FOND plans included)
+    for argv, kwargs in ((("blocksworld", "p4"), {}),
+                         ((str(ROOT / "tests/fixtures/fond/gamble-or-walk.pddl"),),
+                          {"planner": "strong-cyclic"})):
+        planner = ("--planner", kwargs["planner"]) if kwargs else ()
+        printed = run_json(capsys, "solve", *argv, *planner, "--simulate", "3")
+        report = solve_problem(*argv, **kwargs)
+        own = report.to_json(report.simulate(3, np.random.default_rng(0)))
+        for document in (printed, own):
+            document.pop("seconds"), document.pop("timings", None)
+        assert printed == own

@@ -21,22 +21,10 @@ from strips_apprentice import cli
 from strips_apprentice.cli import build_parser, main, program_name
 from strips_apprentice.files import write_atomically
 from strips_apprentice.generators import GENERATORS, STREAMS, estimated_bytes
+from tests.conftest import run, run_json, usage_error
 
 ROOT = Path(__file__).resolve().parents[1]
 BLOCKS = ROOT / "domains" / "blocksworld"
-
-
-def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def usage_error(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
-    with pytest.raises(SystemExit) as exit_info:
-        main(list(argv))
-    assert exit_info.value.code == 2
-    return capsys.readouterr().err
 
 
 def python_m(*argv: str, **options: object) -> subprocess.CompletedProcess[str]:
@@ -96,14 +84,21 @@ def test_every_subcommand_has_a_description() -> None:
     assert "every problem" in subcommands()["check"].format_help()
 
 
-def test_every_option_of_learn_shows_help_and_default() -> None:
-    learn = subcommands()["learn"]
-    for action in learn._actions:
-        if action.dest in ("help", "debug") or action.help == argparse.SUPPRESS:
-            continue
-        assert action.help, action.dest
-        if action.option_strings and action.metavar != "FILE":  # FILE: written only if given
-            assert "default" in action.help, action.option_strings
+def test_every_option_of_learn_and_teach_shows_help_and_default() -> None:
+    # issue 22: teach --help had no text for DOMAIN, PROBLEM, --rmax and --seed
+    for name in ("learn", "teach"):
+        for action in subcommands()[name]._actions:
+            if action.dest in ("help", "debug") or action.help == argparse.SUPPRESS:
+                continue
+            assert action.help, (name, action.dest)
+            if action.option_strings and action.metavar != "FILE":  # FILE: written if given
+                assert "default" in action.help, (name, action.option_strings)
+
+
+def test_every_argument_of_every_command_has_help_text() -> None:
+    for name, command in subcommands().items():
+        assert all(a.help for a in command._actions), (name, [a.dest for a in command._actions
+                                                              if not a.help])
 
 
 def test_the_program_name_follows_how_it_was_invoked() -> None:
@@ -437,3 +432,128 @@ def test_running_out_of_memory_names_the_commands_own_limits(
     code, out, err = run(capsys, command, "blocksworld", "p3")
     assert code == 1 and out == ""
     assert err == f"error: out of memory in {command}; lower {limits}, or solve a smaller problem\n"
+
+
+def test_every_size_option_reads_sizes_by_one_rule() -> None:
+    # issue 20: --max-memory took 'M' as 2^20 and --max-file-size as 10^6
+    parser = build_parser()
+    for written, size in (("10M", 10 << 20), ("10MiB", 10 << 20), ("10MB", 10_000_000),
+                          ("3G", 3 << 30), ("3GB", 3 * 10**9), ("500k", 500 << 10),
+                          ("500kB", 500_000), ("1234", 1234)):
+        args = parser.parse_args(["solve", "blocksworld", "--max-memory", written,
+                                  "--max-file-size", written])
+        assert args.max_memory == args.max_file_size == size, written
+    helps = [" ".join((a.help or "").split()) for name in ("solve", "learn", "check")
+             for a in subcommands()[name]._actions if a.dest in ("max_memory", "max_file_size")]
+    assert len(helps) == 5 and all("kB, MB, GB decimal" in h for h in helps)
+
+
+# ---------------------------------------------------------------------- issue 22, the smaller list
+ONE_PLURAL = re.compile(r"(?<![\d.,])1 (type|predicate|action|object|initial atom|state|step|round"
+                        r"|backup|iteration|stage|transition|trial|episode|worker|problem)(s|es)\b")
+
+
+def test_one_of_a_thing_is_singular(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    domain = tmp_path / "one.pddl"
+    domain.write_text("(define (domain one) (:types cell) (:predicates (at ?c - cell))\n"
+                      "  (:action go :parameters (?c - cell) :effect (at ?c)))\n"
+                      "(define (problem one-1) (:domain one) (:objects c - cell) (:init)\n"
+                      "  (:goal (at c)))\n")
+    outputs = []
+    for argv in (("check", str(domain)), ("solve", str(domain)),
+                 ("solve", str(ROOT / "tests/fixtures/fond/gamble-or-walk.pddl"), "--planner",
+                  "strong-cyclic"),
+                 ("solve", "blocksworld", "p3", "--horizon", "1", "--simulate", "1")):
+        code, out, err = run(capsys, *argv)
+        assert code == 0, err
+        outputs.append(out + err)
+    text = "\n".join(outputs)
+    assert "1 type, 1 predicate, 1 action: ok" in text and "1 object, 0 initial atoms" in text
+    assert "1 round" in text and "1 simulated episode:" in text and "1 step," in text
+    assert ONE_PLURAL.search(text) is None, ONE_PLURAL.search(text)
+
+
+def test_learn_says_why_it_has_more_ground_actions_than_solve(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    # p4: 80 typed bindings, of which solve keeps the 64 whose (not (= ?x ?from)) can hold
+    solve_out = run(capsys, "solve", "blocksworld", "p4")[1]
+    assert "grounding:    64 ground actions" in solve_out
+    learn_out = run(capsys, "learn", "blocksworld", "p4", "--episodes", "1")[1]
+    assert "80 ground actions (every typed binding: the preconditions are hidden" in learn_out
+    told = run(capsys, "learn", "blocksworld", "p4", "--episodes", "1", "--hidden",
+               "probabilities")[1]
+    assert "64 ground actions; agent" in told  # told the preconditions: solve's count
+
+
+def test_the_problem_is_named_with_the_file_the_user_gave(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    shown = re.compile(r"domain blocksworld, problem blocksworld-3 \(\S*p3\.pddl\)")
+    for argv in (("solve", "blocksworld", "p3"), ("learn", "blocksworld", "p3", "--episodes",
+                                                  "1")):
+        code, out, err = run(capsys, *argv)
+        assert code == 0 and shown.match(out), out.splitlines()[0]
+
+
+def test_strong_cyclic_is_not_told_to_use_strong_cyclic(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    fond = str(ROOT / "tests/fixtures/fond/gamble-or-walk.pddl")
+    code, _, err = run(capsys, "solve", fond, "--planner", "strong-cyclic")
+    assert code == 0 and "oneof" not in err
+    code, _, err = run(capsys, "solve", fond)  # planned as 1/n: the warning stays
+    assert code == 0 and "solve --planner strong-cyclic plans for any branch" in err
+
+
+def test_solve_json_times_its_parsing(capsys: pytest.CaptureFixture[str],
+                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    # the command line parses before solve_problem, which timed no parsing (1e-05 s) and left
+    # it out of total; a parse made to take 0.3 s at least must show in both
+    import time
+
+    from strips_apprentice.cli import solve as solve_command
+
+    real_load = solve_command.load
+
+    def slow_load(*args: object) -> object:
+        time.sleep(0.3)
+        return real_load(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(solve_command, "load", slow_load)
+    timings = run_json(capsys, "solve", "blocksworld", "p3")["timings"]
+    assert timings["parse"] >= 0.3
+    assert timings["total"] >= sum(v for k, v in timings.items() if k != "total")
+
+
+def test_the_max_actions_refusal_is_located(capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run(capsys, "solve", "blocksworld", "p4", "--max-actions", "10")
+    assert code == 1
+    assert re.match(r"\S*domains/blocksworld/p4\.pddl:1:1: error: problem 'blocksworld-4' has "
+                    r"more than 10 ground actions", err), err
+
+
+GOAL_ONLY = ("(define (domain walk) (:requirements :probabilistic-effects)\n"
+             "  (:predicates (at-end))\n"
+             "  (:action try :effect (probabilistic 0.5 (at-end))))\n"
+             "(define (problem walk-1) (:domain walk) (:init) (:goal (at-end))\n"
+             "  (:goal-reward 1) (:metric maximize (reward)))\n")
+
+
+def test_a_goal_only_file_at_the_default_horizon_is_told_of_horizon_inf(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    # issue 22 item 4: IPPC-2008 blocksworld p05 ran for 15 minutes at the default horizon 100
+    path = tmp_path / "walk.pddl"
+    path.write_text(GOAL_ONLY)
+    code, out, err = run(capsys, "solve", str(path))
+    assert code == 0, err
+    lines = out.splitlines()
+    notes = [line for line in lines if line.startswith("note:")]
+    assert len(notes) == 1 and lines[1] == notes[0]  # once, in the header
+    assert "the goal is the only reward" in notes[0] and "--horizon inf" in notes[0]
+    (warning,) = run_json(capsys, "solve", str(path))["warnings"]
+    assert "--horizon inf" in warning
+    for given in (("--horizon", "100"), ("--horizon", "inf"), ("--gamma", "0.9")):
+        code, out, err = run(capsys, "solve", str(path), *given)
+        assert code == 0 and "note:" not in out and "--horizon inf" not in err, given
+    # a step reward is more than the goal: no note
+    code, out, _ = run(capsys, "solve", "blocksworld", "p3")
+    assert code == 0 and "note:" not in out
+    assert run_json(capsys, "solve", "blocksworld", "p3")["warnings"] == []

@@ -16,7 +16,7 @@ from strips_apprentice.agent import (
     UNKNOWN_OUTCOMES,
 )
 from strips_apprentice.grounding import DEFAULT_MAX_STATES, DEFAULT_SHARE, parse_size
-from strips_apprentice.language import DEFAULT_MAX_FILE_SIZE, shorten
+from strips_apprentice.language import DEFAULT_MAX_FILE_SIZE, Loaded, shorten
 from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
 
 
@@ -98,7 +98,7 @@ def _whole(text: str) -> int | None:
 
 
 def memory_size(text: str) -> int:
-    """--max-memory: a size such as 800M or 4G (binary units) or a number of bytes."""
+    """--max-memory: a size by :func:`~strips_apprentice.grounding.parse_size`'s rule."""
     try:
         return parse_size(text)
     except ValueError as error:
@@ -106,18 +106,15 @@ def memory_size(text: str) -> int:
 
 
 def file_size(text: str) -> int | None:
-    """--max-file-size: ``200M``, ``2G``, ``500k`` or a number of bytes; ``0`` for no limit."""
-    units = {"k": 10**3, "m": 10**6, "g": 10**9}
-    written, unit = (text[:-1], units[text[-1].lower()]) if text[-1:].lower() in units else (
-        text, 1)
+    """--max-file-size: a size by the same rule; ``0`` for no limit (None)."""
     try:
-        value = float(written)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected a size such as 200M, 2G or 0 (no limit), not '{text}'") from None
-    if not math.isfinite(value) or value < 0:
-        raise argparse.ArgumentTypeError(f"a size is a number >= 0, not '{text}'")
-    return int(value * unit) or None
+        return parse_size(text, minimum=0) or None
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+SIZE_RULE = "K, M, G binary (or KiB, MiB, GiB), kB, MB, GB decimal"
+"""The units of every SIZE option, as their help says."""
 
 
 def seed_type(text: str) -> int:
@@ -193,7 +190,7 @@ def add_limits(command: argparse.ArgumentParser) -> None:
                               f"(default {DEFAULT_MAX_STATES:,})")
     command.add_argument("--max-memory", type=memory_size, metavar="SIZE",
                          help="memory budget of the reachable MDP or of the search graph, "
-                              "e.g. 800M or 4G (default: "
+                              f"e.g. 800M or 4G ({SIZE_RULE}) (default: "
                               f"{round(DEFAULT_SHARE * 100)}%% of the available memory)")
 
 
@@ -211,10 +208,11 @@ def add_shared(commands: Any) -> None:
     for name in ("solve", "learn", "teach", "check", "generate"):
         commands.choices[name].add_argument(
             "--max-file-size", type=file_size, default=DEFAULT_MAX_FILE_SIZE, metavar="SIZE",
-            help=f"refuse to write a file above SIZE (default {DEFAULT_MAX_FILE_SIZE // 10**6}M;"
-                 " 0: no limit)" if name == "generate" else
-            f"refuse to parse a file above SIZE (default {DEFAULT_MAX_FILE_SIZE // 10**6}M;"
-            " parsing holds up to 50 bytes of memory per byte of input; 0: no limit)")
+            help=f"refuse to write a file above SIZE, e.g. 200MB or 2G ({SIZE_RULE}; 0: no "
+                 f"limit) (default {DEFAULT_MAX_FILE_SIZE // 10**6}MB)" if name == "generate" else
+            f"refuse to parse a file above SIZE, e.g. 200MB or 2G ({SIZE_RULE}; 0: no "
+            f"limit) (default {DEFAULT_MAX_FILE_SIZE // 10**6}MB; parsing holds up to 50 "
+            "bytes of memory per byte of input)")
 
 
 # ---------------------------------------------------------------------- shared by the commands
@@ -228,5 +226,23 @@ def check_horizon(args: argparse.Namespace) -> None:
         raise UsageError("--horizon inf needs --gamma below 1")
 
 
-def count(n: int, noun: str) -> str:
-    return f"{n} {noun}{'' if n == 1 else 's'}"
+def count(n: int, noun: str, plural: str | None = None) -> str:
+    """``1 step``, ``2 steps``, ``1,000 states``: a number and its noun, singular for one."""
+    return f"{n:,} {noun if n == 1 else plural or noun + 's'}"
+
+
+def naming(loaded: Loaded) -> str:
+    """``domain D, problem P (FILE)``: the names the files declare, and the problem's file as
+    the user named it (``p3`` is ``problem blocksworld-3 (domains/blocksworld/p3.pddl)``)."""
+    problem = loaded.require_problem()
+    source = loaded.problem_source
+    return (f"domain {loaded.domain.name}, problem {problem.name}"
+            + (f" ({source.path})" if source is not None else ""))
+
+
+def ground_actions(n: int, hidden: tuple[str, ...]) -> str:
+    """The ground actions of a learning environment, and why they may be more than solve's."""
+    if "preconditions" not in hidden:
+        return count(n, "ground action")
+    return (f"{count(n, 'ground action')} (every typed binding: the preconditions are hidden; "
+            "solve counts only those that static facts allow)")

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -18,26 +20,27 @@ from strips_apprentice.cli.options import (
     add_output,
     count,
     format_horizon,
+    naming,
     positive,
     seed_type,
 )
 from strips_apprentice.files import write_atomically
 from strips_apprentice.grounding import MAX_GROUND_ACTIONS
-from strips_apprentice.language import load
-from strips_apprentice.model import FALSE
+from strips_apprentice.language import Loaded, load
+from strips_apprentice.model import FALSE, RewardEffect, walk_effect
 from strips_apprentice.planning import (
     DEAD_END_RULES,
     DEFAULT_PENALTY,
     FOND_PLANNERS,
     HEURISTICS,
     PLANNERS,
-    UNSOLVED,
     DeadEnds,
 )
 from strips_apprentice.progress import Phases
 from strips_apprentice.solving import (
     AUTO_MAX_STATES,
     DEFAULT_EPSILON,
+    DEFAULT_HORIZON,
     SolveReport,
     solve_problem,
 )
@@ -95,11 +98,17 @@ def cmd_solve(args: argparse.Namespace) -> int:
     text = args.format == "text"
     with Phases() as phases:
         phases.phase("parsing")
+        started = time.perf_counter()
         loaded = load(args.domain, args.problem)
-        problem = loaded.require_problem()
+        parsed = time.perf_counter() - started
+        notes = _horizon_notes(args, loaded)
         if text:  # at once: the phases after it may take long
-            path = loaded.problem_source.path if loaded.problem_source else "?"
-            phases.write(f"domain {loaded.domain.name}, problem {problem.name} ({path})")
+            phases.write(naming(loaded))
+            for note in notes:
+                phases.write(f"note:         {note}")
+        else:  # before the solve, which may take long
+            for note in notes:
+                print(f"warning: {note}", file=sys.stderr)
         report = solve_problem(loaded, gamma=args.gamma, horizon=args.horizon,
                                epsilon=args.epsilon, max_states=args.max_states,
                                max_actions=args.max_actions,
@@ -107,6 +116,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
                                dead_ends=DeadEnds(args.dead_ends, args.dead_end_penalty),
                                seed=args.seed or 0, max_memory=args.max_memory,
                                progress=phases)
+        report = _with_parsing(report, parsed)
         if args.export_graph is not None:
             phases.phase("writing the graph")
             import networkx as nx  # only here: networkx takes a tenth of a second to import
@@ -118,13 +128,48 @@ def cmd_solve(args: argparse.Namespace) -> int:
             phases.phase("simulating")
         rng = np.random.default_rng(args.seed or 0)
         rollouts = report.simulate(args.simulate, rng) if args.simulate else None
-    for note in _unused_solve_options(args, report):
+    unused = _unused_solve_options(args, report)
+    for note in unused:
         print(f"warning: {note}", file=sys.stderr)
     if not text:
-        print(json.dumps(_solve_json(report, rollouts), indent=2))
+        print(json.dumps(report.to_json(rollouts, notes + unused), indent=2))
         return 0
     _print_solve(report, rollouts, args.seed)
     return 0
+
+
+def _with_parsing(report: SolveReport, parsed: float) -> SolveReport:
+    """The report with the parsing done here, before solve_problem, timed in ``parse`` and
+    ``total`` (solve_problem, given what was loaded, times no parsing)."""
+    seconds = dict(report.seconds)
+    seconds["total"] += parsed - seconds["parse"]
+    seconds["parse"] = parsed
+    return dataclasses.replace(report, seconds=seconds)
+
+
+def _horizon_notes(args: argparse.Namespace, loaded: Loaded) -> list[str]:
+    """What to say before solving a goal-only file with the default finite horizon: its value is
+    the chance of the goal within H steps, planned stage by stage, where the user of such a file
+    (IPPC goal-probability problems) most likely means the goal with no step limit."""
+    problem = loaded.require_problem()
+    domain = loaded.domain
+    if args.horizon is not None or problem.horizon is not None:
+        return []
+    gamma = args.gamma if args.gamma is not None else problem.discount
+    if gamma is not None and gamma < 1:  # the default horizon is then infinite
+        return []
+    if (domain.step_reward or 0) != 0 or any(isinstance(e, RewardEffect)
+                                             for a in domain.actions
+                                             for e in walk_effect(a.effect)):
+        return []
+    goal = problem.goal_reward if problem.goal_reward is not None else (
+        1.0 if domain.step_reward is None else 0.0)  # no reward at all: 1 at the goal
+    if goal <= 0:
+        return []
+    return [f"the goal is the only reward and the horizon is the default {DEFAULT_HORIZON}: "
+            f"this plans the best chance of the goal within {DEFAULT_HORIZON} steps, stage by "
+            "stage, which is slow on large problems; --horizon inf plans for reaching the goal "
+            "with no step limit (a stochastic shortest path, searched from s0)"]
 
 
 def _unused_solve_options(args: argparse.Namespace, report: SolveReport) -> list[str]:
@@ -141,7 +186,7 @@ def _unused_solve_options(args: argparse.Namespace, report: SolveReport) -> list
 # ---------------------------------------------------------------------- --planner strong-cyclic
 _FOND_ANSWERS = {
     "goal": "s0 is a goal state",
-    "strong": "strong solution: the goal in at most {steps} steps whatever the branches",
+    "strong": "strong solution: the goal in at most {steps} whatever the branches",
     "strong-cyclic": "strong-cyclic solution: the goal is reached whatever the branches, as long "
                      "as no branch is starved forever (no bound on the steps)",
     "none": "no strong-cyclic solution: whatever the policy, some branches lead to a dead end",
@@ -149,81 +194,29 @@ _FOND_ANSWERS = {
 
 
 def _print_fond(args: argparse.Namespace, report: SolveReport, rollouts: Any) -> int:
-    plan, g, problem = report.fond, report.ground_mdp, report.loaded.require_problem()
+    plan, g = report.fond, report.ground_mdp
     if plan is None:
         raise UsageError(f"--planner {args.planner} gave no FOND plan")
     mdp, kind, steps = g.mdp, report.fond_kind, report.worst_case_steps
-    counts = {"strong_cyclic_states": int(plan.strong_cyclic.sum()),
-              "strong_states": int((plan.worst_case_steps != UNSOLVED).sum())}
+    counts = report.fond_counts
     if args.format == "json":
-        out: dict[str, Any] = {
-            "domain": report.loaded.domain.name, "problem": problem.name,
-            "planner": args.planner, "states": mdp.n_states, "ground_actions": len(g.task.actions),
-            "state_action_pairs": mdp.n_rows, "transitions": mdp.n_entries,
-            "solution": kind, "worst_case_steps": steps, **counts,
-            "iterations": plan.iterations, "first_action": report.first_action,
-            "seconds": report.seconds["total"]}
-        if rollouts is not None:
-            out.update(episodes=len(rollouts.returns), goal_rate=rollouts.goal_rate,
-                       mean_steps=float(np.mean(rollouts.steps)))
-        print(json.dumps(out, indent=2))
+        print(json.dumps(report.to_json(rollouts), indent=2))
         return 0
-    print(f"domain {report.loaded.domain.name}, problem {problem.name}")
-    print(f"reachability: {mdp.n_states:,} states, {mdp.n_rows:,} state-action pairs, "
-          f"{mdp.n_entries:,} transitions")
+    print(naming(report.loaded))
+    print(f"reachability: {_sizes(mdp)}")
     print(f"planning:     strong-cyclic (FOND: every branch of an action may happen; rewards, "
-          f"gamma and horizon ignored): {plan.iterations} rounds "
+          f"gamma and horizon ignored): {count(plan.iterations, 'round')} "
           f"({report.seconds['total']:.2f} s in all)")
-    print(f"states:       {counts['strong_cyclic_states']:,} with a strong-cyclic solution, "
-          f"{counts['strong_states']:,} of them strong (goals included)")
-    print(_FOND_ANSWERS[kind or "none"].format(steps=steps))
+    print(f"states:       {count(counts['strong_cyclic_states'], 'state')} with a "
+          f"strong-cyclic solution, {counts['strong_states']:,} of them strong (goals "
+          "included)")
+    print(_FOND_ANSWERS[kind or "none"].format(steps=count(steps or 0, "step")))
     print(f"first action: {report.first_action or 'none'}")
     if rollouts is not None:
-        print(f"{len(rollouts.returns)} simulated episodes (branches drawn 1/n): goal rate "
+        print(f"{count(len(rollouts.returns), 'simulated episode')} (branches drawn 1/n): "
+              "goal rate "
               f"{rollouts.goal_rate:.3f}, mean steps {np.mean(rollouts.steps):.3g}")
     return 0
-
-
-def _solve_json(report: SolveReport, rollouts: Any) -> dict[str, Any]:
-    g = report.ground_mdp
-    out: dict[str, Any] = {
-        "domain": report.loaded.domain.name,
-        "problem": report.loaded.problem.name if report.loaded.problem else None,
-        "gamma": report.gamma,
-        "horizon": None if math.isinf(report.horizon) else int(report.horizon),
-        "states": g.mdp.n_states,
-        "ground_actions": len(g.task.actions),
-        "state_action_pairs": g.mdp.n_rows,
-        "transitions": g.mdp.n_entries,
-        "iterations": report.solution.iterations,
-        "residual": report.solution.residual,
-        "value": report.value,
-        "first_action": report.first_action,
-        "seconds": report.seconds["total"],
-        "timings": report.seconds,
-        "planner": report.planner,
-    }
-    out.update(_planner_json(report))
-    if rollouts is not None:
-        out.update(episodes=len(rollouts.returns), mean_return=rollouts.mean_return,
-                   return_std=rollouts.return_std, goal_rate=rollouts.goal_rate)
-    return out
-
-
-def _planner_json(report: SolveReport) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    if report.solution.dead_ends is not None:
-        out["dead_ends"] = report.solution.dead_ends.rule
-        out["dead_end_penalty"] = (report.solution.dead_ends.penalty
-                                   if report.solution.dead_ends.rule == "penalty" else None)
-    if report.goal_probability is not None:
-        out["goal_probability"] = report.goal_probability
-    if report.search is not None:
-        st = report.search
-        out.update(heuristic=st.heuristic, states_expanded=st.states_expanded,
-                   states_generated=st.states_generated, nodes=st.nodes,
-                   threshold=st.threshold)
-    return out
 
 
 def _print_planner(report: SolveReport) -> None:
@@ -237,7 +230,7 @@ def _print_planner(report: SolveReport) -> None:
               f"({t['planning']:.2f} s)")
     else:
         print(f"planning:     {names[report.planner]} ({st.heuristic}), {criterion}: "
-              f"{st.iterations} iterations, {st.backups:,} backups, residual "
+              f"{count(st.iterations, 'iteration')}, {count(st.backups, 'backup')}, residual "
               f"{st.residual:.3g} <= {st.threshold:.3g} ({t['search']:.2f} s)")
     if st is not None and st.bounds is not None:  # the goal-probability search: certified
         print(f"certified:    the policy's P(goal) >= {report.goal_probability:.6g}, within "
@@ -256,8 +249,10 @@ def _sweeps(report: SolveReport) -> str:
         return f"{count(s.iterations, 'iteration')}, residual {s.residual:.3g}"
     horizon = int(report.horizon)
     if s.iterations < horizon:  # backward induction stopped once the values repeated
-        return (f"{s.iterations} of {horizon} backups (converged: backup {s.iterations} "
-                f"changed no value, so the other {horizon - s.iterations} stages repeat it)")
+        others = horizon - s.iterations
+        return (f"{s.iterations} of {count(horizon, 'backup')} (converged: backup "
+                f"{s.iterations} changed no value, so the other {count(others, 'stage')} "
+                f"repeat{'s' * (others == 1)} it)")
     return f"{count(s.iterations, 'backup')}, one per step of the horizon"
 
 
@@ -265,16 +260,17 @@ def _print_solve(report: SolveReport, rollouts: Any, seed: int | None) -> None:
     g, t = report.ground_mdp, report.seconds
     loaded = report.loaded
     rng = np.random.default_rng(seed or 0)
-    print(f"grounding:    {len(g.task.actions):,} ground actions, {len(g.task.atoms):,} fluent "
-          f"atoms ({t['parse'] + t['ground']:.2f} s)")
+    print(f"grounding:    {count(len(g.task.actions), 'ground action')}, "
+          f"{count(len(g.task.atoms), 'fluent atom')} ({t['parse'] + t['ground']:.2f} s)")
     if report.search is None:
-        print(f"reachability: {g.mdp.n_states:,} states, {g.mdp.n_rows:,} state-action pairs, "
-              f"{g.mdp.n_entries:,} transitions, depth {g.depth} ({t['reachability']:.2f} s)")
+        print(f"reachability: {_sizes(g.mdp)}, depth {g.depth} ({t['reachability']:.2f} s)")
     else:
         st = report.search
-        nodes = "" if st.nodes == st.states_generated else f", {st.nodes:,} (state, steps) nodes"
-        print(f"search:       {st.states_expanded:,} states expanded of {st.states_generated:,} "
-              f"generated{nodes}; {g.mdp.n_entries:,} transitions")
+        nodes = ("" if st.nodes == st.states_generated
+                 else f", {count(st.nodes, '(state, steps) node')}")
+        print(f"search:       {count(st.states_expanded, 'state')} expanded of "
+              f"{st.states_generated:,} generated{nodes}; "
+              f"{count(g.mdp.n_entries, 'transition')}")
     _print_planner(report)
     bounds = report.search.bounds if report.search is not None else None
     print(f"V*(s0) = {report.value:.6g}" if bounds is None else
@@ -286,15 +282,20 @@ def _print_solve(report: SolveReport, rollouts: Any, seed: int | None) -> None:
     reached = ("reached" if run.reached_goal[0] else "not reached") if has_goal else "none"
     origin = f"--seed {seed}" if seed is not None else "seed 0, the default"
     print(f"one simulated run ({origin}): return {run.returns[0]:.6g}, "
-          f"{run.steps[0]} steps, goal {reached}")
+          f"{count(run.steps[0], 'step')}, goal {reached}")
     shown = run.trajectory[:30]
     for i, step in enumerate(shown, 1):
         print(f"  {i:3d}  {step.action:<40s} reward {step.reward:g}")
     if len(run.trajectory) > len(shown):
-        print(f"  ... {len(run.trajectory) - len(shown)} more steps")
+        print(f"  ... {count(len(run.trajectory) - len(shown), 'more step')}")
     if rollouts is not None:
         n = len(rollouts.returns)
-        print(f"{n} simulated episodes: mean return {rollouts.mean_return:.6g} "
+        print(f"{count(n, 'simulated episode')}: mean return {rollouts.mean_return:.6g} "
               f"(std {rollouts.return_std:.3g}, standard error "
               f"{rollouts.return_std / math.sqrt(n):.3g})"
               + (f", goal rate {rollouts.goal_rate:.3f}" if has_goal else ""))
+
+
+def _sizes(mdp: Any) -> str:
+    return (f"{count(mdp.n_states, 'state')}, {count(mdp.n_rows, 'state-action pair')}, "
+            f"{count(mdp.n_entries, 'transition')}")
