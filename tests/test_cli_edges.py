@@ -375,7 +375,7 @@ def test_generate_refuses_a_file_over_the_limit_before_writing(
                    "657M, or 0 for no limit\n")
     monkeypatch.undo()
     code, _, err = run(capsys, "generate", "blocksworld", "--size", "10", "--max-file-size",
-                       "0.5k")
+                       "0.5kB")
     assert code == 1 and "above the limit of 0.0005 MB" in err
     code, out, _ = run(capsys, "generate", "blocksworld", "--size", "10", "--max-file-size",
                        "0")

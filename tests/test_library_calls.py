@@ -50,6 +50,6 @@ def test_reports_print_as_one_short_line() -> None:
     assert "\n" not in text and len(text) < 200, text
     assert text.startswith("SolveReport(gridworld-5: value ") and "states, planner vi" in text
     assert str(report) == text
-    session = SessionSummary([EpisodeSummary(1, -3.0, 1.0, 0.0, True, 4, -4.0, 4, True, 0, 0, 0)],
+    session = SessionSummary([EpisodeSummary(1, -3.0, 1.0, 0.0, True, -4.0, 4, True, 0, 0, 0)],
                              "quit")
     assert repr(session) == "SessionSummary(1 episode, 1 demonstrated, ended by quit)"

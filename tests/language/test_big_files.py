@@ -79,7 +79,7 @@ def test_a_dense_half_megabyte_and_parses_in_80_bytes_per_byte(tmp_path: Path) -
     path.write_text(atoms_domain(MB // 2))
     done = run_limited(80 * MB // 2, "check", str(path))
     assert done.returncode == 0, done.stderr
-    assert "1 actions: ok" in done.stdout
+    assert "1 action: ok" in done.stdout
 
 
 @pytest.mark.slow
