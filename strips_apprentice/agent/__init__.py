@@ -1,6 +1,13 @@
 """The apprenticeship protocol: the learning task, the mixed model, agents, teachers."""
 
 from strips_apprentice.agent.agents import AGENTS, PRECONDITION_LEARNERS, Agent, AgentSettings
+from strips_apprentice.agent.communications import (
+    EquivalenceQuery,
+    ObservationLength,
+    goal_probability,
+    observation_length,
+    teacher_goal_probability,
+)
 from strips_apprentice.agent.environment import DEFAULT_HIDDEN, HIDDEN, LearningEnvironment
 from strips_apprentice.agent.export import export_text
 from strips_apprentice.agent.interactive import PERSON, TeachingSession
@@ -13,11 +20,14 @@ from strips_apprentice.agent.learning_run import (
     run_teacher,
 )
 from strips_apprentice.agent.protocols import (
+    PROTOCOL_TABLE,
     PROTOCOLS,
     EpisodeRecord,
     ProtocolSettings,
     give_trace,
+    observation_phase,
     policy_value,
+    resolved_for,
     run,
     run_episode,
     settings_warnings,
@@ -27,8 +37,11 @@ from strips_apprentice.agent.traces import ReplayTeacher, TraceRecorder, make_te
 from strips_apprentice.model import Rule, TeacherSpec
 
 __all__ = ["ACCURACIES", "AGENTS", "DEFAULT_HIDDEN", "HIDDEN", "PERSON", "PRECONDITION_LEARNERS",
-           "PROTOCOLS", "Agent", "AgentSettings", "EpisodeRecord", "LearningEnvironment",
-           "LearningRun", "ProtocolSettings", "ReplayTeacher", "Rule", "Teacher", "TeacherSpec",
+           "PROTOCOLS", "PROTOCOL_TABLE", "Agent", "AgentSettings", "EpisodeRecord",
+           "EquivalenceQuery", "LearningEnvironment", "LearningRun", "ObservationLength",
+           "ProtocolSettings", "ReplayTeacher", "Rule", "Teacher", "TeacherSpec",
            "TeachingSession", "TraceRecorder", "agent_settings", "export_text", "give_trace",
-           "learning_environment", "learning_run", "make_teacher", "policy_value", "run",
-           "run_episode", "run_teacher", "settings_warnings"]
+           "goal_probability", "learning_environment", "learning_run", "make_teacher",
+           "observation_length", "observation_phase", "policy_value", "resolved_for", "run",
+           "run_episode",
+           "run_teacher", "settings_warnings", "teacher_goal_probability"]

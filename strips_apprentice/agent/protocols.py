@@ -11,7 +11,16 @@
 - ``observation`` (section 5): the teacher watches ``observe_episodes`` episodes from s0,
   estimates V_A by their mean return, and steps in when the estimate is below
   V_T - ((k-1)/k) epsilon (Remark 1 needs k >= 4).
+- ``goal-probability`` (section 4, a form the paper names): the agent announces P_A, its
+  plan's chance of reaching the goal (or the trap: optimistic) within the horizon in its mixed
+  model; the teacher gives a trace iff P_A < P_T - ((k-1)/k) epsilon_G
+  (:mod:`~strips_apprentice.agent.communications`: what carries over from Theorem 2).
+- ``equivalence-query`` (section 4, likewise): the agent exposes its mixed model; the teacher
+  gives a trace iff U_T < V_T - epsilon/k (Definition 5) and V_A < V_T - epsilon.
 - ``autonomous``: no teacher.
+
+``observe_episodes = "auto"`` takes the observation phase's length from Remark 1's
+m = A_1 + A_2 (:func:`~strips_apprentice.agent.communications.observation_length`).
 """
 
 from __future__ import annotations
@@ -24,14 +33,43 @@ from typing import Protocol
 import numpy as np
 
 from strips_apprentice.agent.agents import Agent, AgentSettings
-from strips_apprentice.agent.bounds import ValueBounds, accuracy_warning, trace_warning
+from strips_apprentice.agent.bounds import (
+    EPSILON_FRACTION,
+    ValueBounds,
+    accuracy_warning,
+    trace_warning,
+)
+from strips_apprentice.agent.communications import (
+    EquivalenceQuery,
+    GoalAnswer,
+    ObservationLength,
+    goal_probability,
+    observation_length,
+    teacher_goal_probability,
+)
 from strips_apprentice.agent.compact import StagePolicy
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.agent.teachers import Chooser, Stepper, Teacher
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.planning import evaluate_policy
 
-PROTOCOLS = ("value", "no-communication", "observation", "autonomous")
+PROTOCOL_TABLE: dict[str, str] = {
+    "value": "the teacher demonstrates when the agent's expected value falls short of its own "
+             "(Algorithm 1, default)",
+    "no-communication": "after an episode whose return fell short (Example 1)",
+    "observation": "after watching --observe-episodes episodes whose mean return fell short "
+                   "(section 5)",
+    "goal-probability": "when the agent's announced chance of reaching the goal (the trap "
+                        "counted as the goal) falls short of the teacher's by the margin",
+    "equivalence-query": "the agent exposes its model; a trace only when it undervalues the "
+                         "teacher's policy by epsilon/k and the agent's plan is not within "
+                         "epsilon",
+    "autonomous": "no teacher",
+}
+"""Every protocol with what makes the teacher step in: the CLI's choices and help, experiment
+files and the library read this one table."""
+PROTOCOLS = tuple(PROTOCOL_TABLE)
+AUTO = "auto"
 MINIMUM_K = {"observation": 4.0}
 """The least accuracy factor k of a protocol (2 for the others): the observation protocol's
 bound holds for k >= 4 (Remark 1, section 5); it is also the protocol's default k."""
@@ -61,6 +99,14 @@ class EpisodeRecord:
     evaluated exactly on the true model. Replans later in the episode are not part of it."""
     trace_steps: int = 0
     """Length of the episode's trace (0 without one)."""
+    goal_probability: float | None = None
+    """P_A (goal-probability protocol): the agent's announced chance of the goal or the trap."""
+    teacher_goal_probability: float | None = None
+    """P_T (goal-probability protocol)."""
+    told: int = 0
+    """What the teacher learned of the agent this episode, in numbers: 1 (U_A, P_A, or the
+    return), the episode's steps watched (observation), the exposed model's size
+    (equivalence query), 0 (autonomous)."""
 
     def as_json(self) -> dict[str, object]:
         out = asdict(self)
@@ -78,7 +124,11 @@ class ProtocolSettings:
     protocol: str = "value"
     epsilon: float | None = None
     k: float = None  # type: ignore[assignment]  # None: the protocol's least k, made a number
-    observe_episodes: int = 5
+    observe_episodes: int | str = 5
+    """Episodes per observation phase, or ``"auto"``: Remark 1's m (resolved by :func:`run`)."""
+    goal_epsilon: float | None = None
+    """epsilon_G, the goal-probability protocol's tolerance on a probability (None:
+    EPSILON_FRACTION of the probability range [0, 1], as epsilon is of the value range)."""
 
     def __post_init__(self) -> None:
         if self.protocol not in PROTOCOLS:
@@ -92,14 +142,30 @@ class ProtocolSettings:
         if self.k < minimum:
             raise ProtocolError(f"the {self.protocol} protocol needs k >= {minimum}, "
                                 f"not {self.k}")
-        if self.observe_episodes < 1:
+        if isinstance(self.observe_episodes, str):
+            if self.observe_episodes != AUTO:
+                raise ProtocolError(f"the observation phase's length is a number of episodes "
+                                    f"or 'auto', not '{self.observe_episodes}'")
+        elif self.observe_episodes < 1:
             raise ProtocolError("the observation phase needs at least one episode")
+        if self.goal_epsilon is not None and not 0 < self.goal_epsilon <= 1:
+            raise ProtocolError(f"the goal-probability margin epsilon_G must be in (0, 1], not "
+                                f"{self.goal_epsilon}")
 
     def resolved(self, bounds: ValueBounds) -> ProtocolSettings:
-        """These settings with the default epsilon made a number: 10% of the value range."""
+        """These settings with the default epsilon made a number: 10% of the value range (and
+        epsilon_G 10% of a probability's)."""
+        out = self
+        if self.goal_epsilon is None:
+            out = replace(out, goal_epsilon=EPSILON_FRACTION)
         if self.epsilon is not None:
-            return self
-        return replace(self, epsilon=bounds.default_epsilon())
+            return out
+        return replace(out, epsilon=bounds.default_epsilon())
+
+    def goal_threshold(self, teacher_probability: float) -> float:
+        """P_T - ((k-1)/k) epsilon_G: below it the goal-probability teacher steps in."""
+        margin = EPSILON_FRACTION if self.goal_epsilon is None else self.goal_epsilon
+        return teacher_probability - (self.k - 1) / self.k * margin
 
     @property
     def tolerance(self) -> float:
@@ -121,6 +187,10 @@ class ProtocolSettings:
             return None
         if self.protocol == "no-communication":
             return teacher_value - self.tolerance
+        if self.protocol == "goal-probability":  # on probabilities: goal_threshold
+            return None
+        if self.protocol == "equivalence-query":  # on U_T, with V_A < V_T - epsilon
+            return teacher_value - self.tolerance / self.k
         return teacher_value - self.threshold_margin
 
     def warnings(self, teacher_value: float | None, bounds: ValueBounds) -> list[str]:
@@ -225,6 +295,24 @@ def give_trace(teacher: Demonstrator, agent: Agent, rng: np.random.Generator,
     return _rollout(agent, rng, choose, step, observer)[1]
 
 
+def resolved_for(agent: Agent, settings: ProtocolSettings, episodes: int) -> ProtocolSettings:
+    """``settings`` resolved for a run of ``episodes`` episodes of ``agent``: epsilon a number,
+    and ``observe_episodes = "auto"`` Remark 1's m (:func:`observation_phase`)."""
+    settings = settings.resolved(agent.env.bounds)
+    if settings.observe_episodes == AUTO:
+        length = observation_phase(agent, settings, episodes).episodes
+        settings = replace(settings, observe_episodes=length)
+    return settings
+
+
+def observation_phase(agent: Agent, settings: ProtocolSettings, episodes: int
+                      ) -> ObservationLength:
+    """Remark 1's m = A_1 + A_2 for this agent and a run of ``episodes`` episodes."""
+    settings = settings.resolved(agent.env.bounds)
+    return observation_length(agent, settings.tolerance, settings.k, episodes,
+                              MAX_EPISODE_STEPS)
+
+
 def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episodes: int,
         rng: np.random.Generator,
         progress: Callable[[EpisodeRecord], None] | None = None,
@@ -240,29 +328,44 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
     def observer(episode: int) -> StepObserver | None:
         return traces(episode) if traces is not None else None
 
-    settings = settings.resolved(agent.env.bounds)
-    v_t = teacher.value() if teacher is not None and settings.protocol != "autonomous" else None
+    settings = resolved_for(agent, settings, episodes)
+    protocol = settings.protocol
+    v_t = teacher.value() if teacher is not None and protocol != "autonomous" else None
+    p_t = (teacher_goal_probability(teacher, MAX_EPISODE_STEPS)
+           if teacher is not None and protocol == "goal-probability" else None)
+    query = (EquivalenceQuery(teacher, settings.tolerance, settings.k)
+             if teacher is not None and protocol == "equivalence-query" else None)
     records: list[EpisodeRecord] = []
     phase_returns: list[float] = []
     for episode in range(1, episodes + 1):
         u_a = agent.expected_utility()
         v_a = policy_value(agent) if evaluate_agent else None
         u_t = None
-        if settings.protocol == "value" and teacher is not None and agent.mixed is not None:
+        if protocol in ("value", "goal-probability", "equivalence-query") \
+                and teacher is not None and agent.mixed is not None:
             u_t = teacher.value_in(agent.mixed, agent.mixed_reward)
         threshold = settings.trace_threshold(v_t)
-        trace, trace_steps = False, 0
-        if settings.protocol == "value" and threshold is not None and u_a < threshold:
+        trace, trace_steps, told = False, 0, 1 if protocol != "autonomous" else 0
+        wants_trace = protocol == "value" and threshold is not None and u_a < threshold
+        goal: GoalAnswer | None = None
+        if p_t is not None:
+            goal = GoalAnswer(goal_probability(agent, MAX_EPISODE_STEPS), p_t,
+                              settings.goal_threshold(p_t))
+            threshold, wants_trace = goal.threshold, goal.trace
+        if query is not None:
+            answer = query.ask(agent)
+            v_a, told, wants_trace = answer.agent_value, answer.told, answer.trace
+        if wants_trace:
             assert teacher is not None
             trace_steps = give_trace(teacher, agent, rng, observer(episode))
             trace = True
         ret, steps = run_episode(agent, rng)
-        if settings.protocol == "no-communication" and threshold is not None \
-                and ret < threshold:
+        if protocol == "no-communication" and threshold is not None and ret < threshold:
             assert teacher is not None
             trace_steps = give_trace(teacher, agent, rng, observer(episode))
             trace = True
-        if settings.protocol == "observation" and threshold is not None:
+        if protocol == "observation" and threshold is not None:
+            told = steps  # the teacher watched the episode
             phase_returns.append(ret)
             if len(phase_returns) == settings.observe_episodes:
                 if float(np.mean(phase_returns)) < threshold:
@@ -275,7 +378,8 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
             settings.k
         record = EpisodeRecord(episode, u_a, v_t, trace, ret, steps, total.dont_knows,
                                total.mistakes, total.pessimistic, agent.counts.replans, threshold,
-                               u_t, undervalued, v_a, trace_steps)
+                               u_t, undervalued, v_a, trace_steps,
+                               goal.student if goal is not None else None, p_t, told)
         records.append(record)
         if progress is not None:
             progress(record)

@@ -55,6 +55,7 @@ class Teacher:
         self._value_in: tuple[np.ndarray, float] | None = None
         self._policy: StagePolicy | None = None  # indexed for U_T, once
         self._stage_weights: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._indicator_policy: StagePolicy | None = None  # the goal probability's, once
 
     # ------------------------------------------------------------------ construction
     def _twins(self) -> np.ndarray:
@@ -214,6 +215,24 @@ class Teacher:
             self._policy = StagePolicy.of(lay, [self._sparse_weights(t)
                                                 for t in range(1, len(self.stages) + 1)])
         return self._policy.values(lay, probability, env.gamma, int(env.horizon), reward)
+
+    def indicator_probability(self, indicator: np.ndarray, steps: int,
+                              probability: np.ndarray | None = None) -> float:
+        """The expected number of entries flagged in ``indicator`` ((rows, slots) on the layout,
+        0 or 1) that the teacher's policy takes from s0 in ``steps`` steps, undiscounted, on the
+        true model or the model of these layout probabilities: a probability where the flagged
+        entries lead into absorbing states (the goal probability P_T,
+        :mod:`~strips_apprentice.agent.communications`). An infinite horizon's stationary
+        policy is run for ``steps`` steps."""
+        probability = self._true_probabilities() if probability is None else probability
+        if self._indicator_policy is None:
+            stages = (range(1, len(self.stages) + 1) if not math.isinf(self.env.horizon)
+                      else range(1, 2))
+            self._indicator_policy = StagePolicy.of(
+                self.env.layout, [self._sparse_weights(t) for t in stages])
+        values = self._indicator_policy.values(self.env.layout, probability, 1.0, steps,
+                                               indicator)
+        return float(values[self.env.initial_state])
 
     def demonstrator(self, rng: np.random.Generator) -> tuple[Chooser, Stepper | None]:
         """How the next trace is given: the action per (state, steps to go), and the step

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from strips_apprentice.agent import (
+    PROTOCOL_TABLE,
     PROTOCOLS,
     EpisodeRecord,
     LearningRun,
@@ -20,9 +21,12 @@ from strips_apprentice.agent import (
     TraceRecorder,
     export_text,
     learning_run,
+    observation_phase,
     run,
     settings_warnings,
+    teacher_goal_probability,
 )
+from strips_apprentice.agent.protocols import AUTO, MAX_EPISODE_STEPS
 from strips_apprentice.cli.options import (
     UsageError,
     add_discounting,
@@ -58,10 +62,8 @@ def add_learn(commands: Any) -> None:
                                          "domain (default: the domain's only teacher), or a "
                                          "recording FILE.trace to replay")
     learn.add_argument("--protocol", choices=PROTOCOLS, default="value",
-                       help="value: the teacher demonstrates when the agent's expected value "
-                            "falls short of its own (Algorithm 1, default); no-communication: "
-                            "after an episode whose return fell short; observation: after "
-                            "watching --observe-episodes episodes; autonomous: no teacher")
+                       help="; ".join(f"{name}: {what}" for name, what in
+                                      PROTOCOL_TABLE.items()).replace("%", "%%"))
     learn.add_argument("--episodes", type=positive(int), default=20,
                        help="episodes to run (default 20)")
     learn.add_argument("--seed", type=seed_type, default=0, help="seed of the run (default 0)")
@@ -70,8 +72,15 @@ def add_learn(commands: Any) -> None:
                             "value range V_max - V_min)")
     learn.add_argument("--k", type=positive(float), default=None,
                        help="accuracy factor k (default 2; 4 for the observation protocol)")
-    learn.add_argument("--observe-episodes", type=positive(int), default=5,
-                       help="episodes per observation phase (observation protocol; default 5)")
+    learn.add_argument("--observe-episodes", type=_observe_episodes, default=5,
+                       help="episodes per observation phase (observation protocol; default "
+                            "5), or 'auto': Remark 1's m = A_1 + A_2 from the learners' "
+                            "bounds and Hoeffding, printed with its parts")
+    learn.add_argument("--goal-epsilon", type=probability, default=None,
+                       help="the goal-probability protocol's tolerance on a probability "
+                            "(default 0.1: 10%% of the probability range, as epsilon is of "
+                            "the value range); a trace when the agent's is below the "
+                            "teacher's by more than ((k-1)/k) of it")
     learn.add_argument("--samples", type=positive(int),
                        help="m, samples per outcome parameter (default: Hoeffding of "
                             "--epsilon-t and --delta)")
@@ -101,6 +110,12 @@ def add_learn(commands: Any) -> None:
                             "later with --teacher FILE)")
 
 
+def _observe_episodes(text: str) -> int | str:
+    if text == AUTO:
+        return text
+    return positive(int)(text)  # type: ignore[no-any-return]
+
+
 def _warn_unused(args: argparse.Namespace) -> None:
     if args.protocol == "observation" and args.k is not None and args.k < 4:
         raise UsageError("the observation protocol needs --k 4 or more (section 5)")
@@ -121,7 +136,8 @@ def _set_up(args: argparse.Namespace) -> tuple[LearningRun, float | None]:
         if args.accuracy == "theory" and not 0 < gamma < 1:
             raise UsageError("--accuracy theory needs a discount below 1 (--gamma)")
         phases.phase("building the learning environment")
-        protocol = ProtocolSettings(args.protocol, args.epsilon, args.k, args.observe_episodes)
+        protocol = ProtocolSettings(args.protocol, args.epsilon, args.k, args.observe_episodes,
+                                    args.goal_epsilon)
         setup = learning_run(
             loaded, args.agent, protocol, teacher=args.teacher, gamma=args.gamma,
             horizon=args.horizon, hidden=args.hidden, accuracy=args.accuracy,
@@ -156,8 +172,26 @@ def _print_header(args: argparse.Namespace, setup: LearningRun, samples: int,
     if threshold is not None:
         line += f"; trace threshold {threshold:.4g}"
     print(line)
+    _print_communication(args, setup)
     print(f"{'episode':>7} {'U_A(s0)':>10} {'V_T(s0)':>10} {'trace':>5} {'return':>9} "
           f"{'steps':>6} {'K':>6} {'M':>6} {'P':>6}")
+
+
+def _print_communication(args: argparse.Namespace, setup: LearningRun) -> None:
+    """The goal-probability margin and threshold, the equivalence query's rule, the observation
+    phase's length with its parts."""
+    protocol, teacher = setup.protocol, setup.teacher
+    if args.protocol == "goal-probability" and teacher is not None:
+        p_t = teacher_goal_probability(teacher, MAX_EPISODE_STEPS)
+        origin = "given" if args.goal_epsilon is not None else "10% of a probability's range"
+        print(f"goal probability: P_T(s0) = {p_t:.4g}; epsilon_G {protocol.goal_epsilon:g} "
+              f"({origin}); a trace when the agent's P_A (the trap counted as the goal: "
+              f"optimistic) is below {protocol.goal_threshold(p_t):.4g}")
+    if args.protocol == "equivalence-query":
+        print("equivalence query: a trace when U_T(s0) < V_T - epsilon/k and V_A(s0) < V_T - "
+              "epsilon; the agent exposes its whole model")
+    if args.protocol == "observation" and args.observe_episodes == AUTO:
+        print(observation_phase(setup.agent(), protocol, args.episodes).describe())
 
 
 def _episodes(args: argparse.Namespace, setup: LearningRun, agent: Any,

@@ -52,7 +52,10 @@ def theorem_violations(episodes: Iterable[Mapping[str, Any]], protocol: str, eps
     """What the proof of Theorem 2 and line 8 of Algorithm 1 rule out, found in stored
     episodes (rows with ``expected_utility``, ``agent_value``, ``teacher_value``,
     ``teacher_in_model``, ``trace``, ``theorem_case``): empty when all holds. Only the value
-    protocol's episodes are checked."""
+    protocol's episodes are checked here; the goal-probability and equivalence-query protocols'
+    trace rules by :func:`communication_violations`."""
+    if protocol in ("goal-probability", "equivalence-query"):
+        return communication_violations(episodes, protocol, epsilon, k)
     if protocol != "value":
         return []
     out = []
@@ -77,4 +80,39 @@ def theorem_violations(episodes: Iterable[Mapping[str, Any]], protocol: str, eps
                 v_t - epsilon - _SLACK:
             out.append(f"{where}: explore (pessimistic, no trace) with V_A "
                        f"{row['agent_value']:.6g} <= V_T - epsilon")
+    return out
+
+
+def communication_violations(episodes: Iterable[Mapping[str, Any]], protocol: str,
+                             epsilon: float, k: float) -> list[str]:
+    """The trace rules of the goal-probability protocol (a trace iff P_A < the stored threshold
+    P_T - ((k-1)/k) epsilon_G, both probabilities in [0, 1]) and of the equivalence query (a
+    trace iff U_T < V_T - epsilon/k and V_A < V_T - epsilon, so that every trace shows a
+    pessimistic mistake, Definition 5), found in stored episodes: empty when all holds."""
+    out = []
+    for row in episodes:
+        where = (f"{row.get('agent')} {row.get('problem')} trial {row.get('trial')} "
+                 f"episode {row.get('episode')}")
+        trace, v_t = bool(row["trace"]), row["teacher_value"]
+        if protocol == "goal-probability":
+            p_a, p_t = row["goal_probability"], row["teacher_goal_probability"]
+            threshold = row["trace_threshold"]
+            if p_a is None or p_t is None or threshold is None:
+                out.append(f"{where}: no goal probabilities under the goal-probability protocol")
+                continue
+            if not (-_SLACK <= p_a <= 1 + _SLACK and -_SLACK <= p_t <= 1 + _SLACK):
+                out.append(f"{where}: a goal probability outside [0, 1] ({p_a}, {p_t})")
+            if trace != (p_a < threshold):
+                out.append(f"{where}: trace {trace} with P_A {p_a:.6g} against the threshold "
+                           f"{threshold:.6g}")
+            continue
+        u_t, v_a = row["teacher_in_model"], row["agent_value"]
+        if v_t is None or u_t is None or v_a is None:
+            out.append(f"{where}: no U_T, V_A or V_T under the equivalence query")
+            continue
+        wanted = u_t < v_t - epsilon / k and v_a < v_t - epsilon
+        if trace != wanted:
+            out.append(f"{where}: trace {trace} with U_T {u_t:.6g}, V_A {v_a:.6g} against "
+                       f"V_T - epsilon/k {v_t - epsilon / k:.6g} and V_T - epsilon "
+                       f"{v_t - epsilon:.6g}")
     return out

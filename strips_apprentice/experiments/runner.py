@@ -33,6 +33,7 @@ from strips_apprentice.agent import (
     LearningEnvironment,
     Teacher,
     learning_environment,
+    resolved_for,
     run,
     run_teacher,
 )
@@ -110,8 +111,9 @@ def run_trial(experiment: Experiment, key: TrialKey, version: str) -> TrialResul
     env, teacher = _world(experiment, key.problem)
     spec = experiment.agent(key.agent)
     settings = spec.settings()
-    protocol = experiment.protocol_settings().resolved(env.bounds)  # epsilon: a number
     agent = Agent(env, settings)
+    # epsilon a number, an "auto" observation phase Remark 1's m (recorded in the info)
+    protocol = resolved_for(agent, experiment.protocol_settings(), spec.episodes)
     seed = experiment.seed_sequence(key)
     rng = np.random.default_rng(seed)
     seconds: list[float] = []

@@ -18,7 +18,9 @@ Tables (one row per ...):
   (``expected_utility`` = U_A(s0), ``agent_value`` = V_A(s0), ``teacher_value`` = V_T(s0),
   ``teacher_in_model`` = U_T(s0), ``trace``, ``trace_steps``, ``return``, ``steps``,
   ``dont_knows`` = K, ``mistakes`` = M, ``pessimistic`` = P, ``replans``,
-  ``trace_threshold``, ``undervalued``), ``theorem_case`` (:mod:`.cases`) and ``seconds``.
+  ``trace_threshold``, ``undervalued``, ``goal_probability`` = P_A and
+  ``teacher_goal_probability`` = P_T (goal-probability protocol), ``told``: what the teacher
+  learned of the agent, in numbers), ``theorem_case`` (:mod:`.cases`) and ``seconds``.
 """
 
 from __future__ import annotations
@@ -34,13 +36,13 @@ from strips_apprentice.errors import ExperimentError
 from strips_apprentice.experiments.spec import Experiment
 from strips_apprentice.files import display_path
 
-SCHEMA_VERSION = "1"
+SCHEMA_VERSION = "2"  # 2: the communications' goal_probability, teacher_goal_probability, told
 DATABASE = "results.sqlite"
 EPISODE_COLUMNS = (
     "experiment", "agent", "problem", "trial", "episode", "expected_utility", "agent_value",
     "teacher_value", "teacher_in_model", "trace", "trace_steps", "return", "steps",
     "dont_knows", "mistakes", "pessimistic", "replans", "trace_threshold", "undervalued",
-    "theorem_case", "seconds")
+    "theorem_case", "goal_probability", "teacher_goal_probability", "told", "seconds")
 
 _SCHEMA = f"""
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -59,7 +61,8 @@ CREATE TABLE IF NOT EXISTS episodes (
     trace_steps INTEGER NOT NULL, return REAL NOT NULL, steps INTEGER NOT NULL,
     dont_knows INTEGER NOT NULL, mistakes INTEGER NOT NULL, pessimistic INTEGER NOT NULL,
     replans INTEGER NOT NULL, trace_threshold REAL, undervalued INTEGER NOT NULL,
-    theorem_case TEXT, seconds REAL NOT NULL,
+    theorem_case TEXT, goal_probability REAL, teacher_goal_probability REAL,
+    told INTEGER NOT NULL, seconds REAL NOT NULL,
     PRIMARY KEY (experiment, agent, problem, trial, episode),
     FOREIGN KEY (experiment, agent, problem, trial)
         REFERENCES trials(experiment, agent, problem, trial));

@@ -59,11 +59,13 @@ def test_protocol_settings_are_checked() -> None:
     for epsilon in (0.0, -1.0):
         with pytest.raises(ProtocolError, match="epsilon must be positive"):
             ProtocolSettings("value", epsilon=epsilon)
-    with pytest.raises(ProtocolError, match="value, no-communication, observation, autonomous"):
+    with pytest.raises(ProtocolError, match="value, no-communication, observation, "
+                                            "goal-probability, equivalence-query, autonomous"):
         ProtocolSettings("valu")
     with pytest.raises(ProtocolError, match="at least one episode"):
         ProtocolSettings("observation", k=4, observe_episodes=0)
-    assert set(PROTOCOLS) == {"value", "no-communication", "observation", "autonomous"}
+    assert set(PROTOCOLS) == {"value", "no-communication", "observation", "goal-probability",
+                              "equivalence-query", "autonomous"}
     assert ProtocolSettings("value", epsilon=2.0, k=4).threshold_margin == pytest.approx(1.5)
 
 
@@ -198,5 +200,6 @@ def test_records_serialise_with_return_not_return_() -> None:
     assert set(data) == {"episode", "expected_utility", "teacher_value", "trace", "return",
                          "steps", "dont_knows", "mistakes", "pessimistic", "replans",
                          "trace_threshold", "teacher_in_model", "undervalued", "agent_value",
-                         "trace_steps"}
+                         "trace_steps", "goal_probability", "teacher_goal_probability",
+                         "told"}
     assert not math.isnan(data["expected_utility"])  # type: ignore[arg-type]

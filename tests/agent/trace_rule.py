@@ -10,6 +10,11 @@
   V_T(s0) - epsilon.
 - ``observation`` (section 5): traces only at the end of a phase of ``observe_episodes``
   episodes, exactly when the phase's mean return is below V_T(s0) - ((k-1)/k) epsilon.
+- ``goal-probability``: P_A and P_T are probabilities, the threshold is P_T - ((k-1)/k)
+  epsilon_G, and a trace comes in exactly the episodes where P_A fell below it.
+- ``equivalence-query``: a trace in exactly the episodes where U_T < V_T - epsilon/k
+  (Definition 5) and V_A < V_T - epsilon; so every trace shows a pessimistic mistake, and
+  Theorem 2's count holds as for ``value``. The teacher reads the whole model (``told``).
 - ``autonomous``: no teacher, no trace.
 """
 
@@ -63,6 +68,28 @@ def assert_trace_rule(records: list[EpisodeRecord], settings: ProtocolSettings,
             else:
                 mean = np.mean([q.return_ for q in records[r.episode - phase: r.episode]])
                 assert r.trace == (mean < teacher_value - margin), r
+    elif settings.protocol == "goal-probability":
+        goal_epsilon = settings.goal_epsilon if settings.goal_epsilon is not None else 0.1
+        for r in records:
+            assert r.goal_probability is not None and r.teacher_goal_probability is not None
+            assert -1e-9 <= r.goal_probability <= 1 + 1e-9, r
+            assert -1e-9 <= r.teacher_goal_probability <= 1 + 1e-9, r
+            threshold = r.teacher_goal_probability - (settings.k - 1) / settings.k * goal_epsilon
+            assert r.trace_threshold == pytest.approx(threshold)
+            assert r.trace == (r.goal_probability < r.trace_threshold), r
+            assert r.told == 1
+    elif settings.protocol == "equivalence-query":
+        for r in records:
+            assert r.teacher_in_model is not None and r.agent_value is not None, r
+            assert r.teacher_in_model <= r.expected_utility + 1e-9, r  # U_T <= U_A
+            wanted = (r.teacher_in_model < teacher_value - settings.epsilon / settings.k
+                      and r.agent_value < teacher_value - settings.epsilon)
+            assert r.trace == wanted, r
+            assert r.undervalued == (r.teacher_in_model
+                                     < teacher_value - settings.epsilon / settings.k)
+            assert r.told > 1  # the whole model, not one number
+        if theorem_2:
+            assert_traces_within_pessimistic_mistakes(records)
     else:  # pragma: no cover - a protocol this helper does not know
         raise AssertionError(f"unknown protocol {settings.protocol}")
 

@@ -1,0 +1,7 @@
+(define (problem ferry-5)
+  (:domain ferry)
+  (:objects l0 l1 l2 l3 l4 l5 - landing)
+  (:init (at l0) (next l0 l1) (next l1 l2) (next l2 l3) (next l3 l4) (next l4 l5))
+  (:goal (at l5))
+  (:goal-reward 10)
+  (:horizon 6))
