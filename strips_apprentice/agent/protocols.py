@@ -339,7 +339,8 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
     phase_returns: list[float] = []
     for episode in range(1, episodes + 1):
         u_a = agent.expected_utility()
-        v_a = policy_value(agent) if evaluate_agent else None
+        # the equivalence query's teacher computes V_A itself, once per model
+        v_a = policy_value(agent) if evaluate_agent and query is None else None
         u_t = None
         if protocol in ("value", "goal-probability", "equivalence-query") \
                 and teacher is not None and agent.mixed is not None:

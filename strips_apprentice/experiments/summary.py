@@ -58,12 +58,26 @@ def summarize(store: ResultStore, study: str | None = None) -> list[AgentSummary
             lambda: defaultdict(list))
         for row in store.episodes(experiment["name"]):
             groups[(row["problem"], row["agent"])][row["trial"]].append(row)
+        resolved = _resolved_tolerances(store, experiment["name"])
         for problem in spec["problem_ids"]:
             for agent in spec["agents"]:
                 trials = groups.get((problem, agent["label"]))
                 if trials:
+                    eps, kk = resolved.get(problem, (epsilon, k))
                     out.append(_agent_summary(experiment["name"], problem, agent["label"],
-                                              trials, name, epsilon, k))
+                                              trials, name, eps, kk))
+    return out
+
+
+def _resolved_tolerances(store: ResultStore, experiment: str
+                         ) -> dict[str, tuple[float, float]]:
+    """Per problem, the epsilon and k its trials ran with (the default epsilon is resolved
+    against each problem's value range when a trial starts, and kept in its info)."""
+    out = {}
+    for trial in store.trials(experiment):
+        protocol = trial["info"].get("protocol") or {}
+        if protocol.get("epsilon") is not None and protocol.get("k") is not None:
+            out[trial["problem"]] = (float(protocol["epsilon"]), float(protocol["k"]))
     return out
 
 
