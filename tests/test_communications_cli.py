@@ -15,8 +15,12 @@ import pytest
 from strips_apprentice import load
 from strips_apprentice.agent import ProtocolSettings, learning_run, run
 from strips_apprentice.cli import main
-from strips_apprentice.experiments import ResultStore, load_experiment, process_pool
-from strips_apprentice.experiments import run_experiments
+from strips_apprentice.experiments import (
+    ResultStore,
+    load_experiment,
+    process_pool,
+    run_experiments,
+)
 from strips_apprentice.experiments.communications import (
     communication_rows,
     format_communications,

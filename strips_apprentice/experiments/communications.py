@@ -78,9 +78,9 @@ def communication_rows(store: ResultStore, study: str = "communications"
         for agent, trials in by_agent.items():
             traces, firsts, cumulative, told, curves = [], [], [], [], []
             useful = total_traces = 0
-            for trial, rows in trials.items():
+            for trial_id, rows in trials.items():
                 rows.sort(key=lambda r: r["episode"])
-                epsilon, k = tolerance[(agent, trial)]
+                epsilon, k = tolerance[(agent, trial_id)]
                 traces.append(sum(r["trace"] for r in rows))
                 within = [r["episode"] for r in rows if r["agent_value"] is not None
                           and r["teacher_value"] is not None
