@@ -110,3 +110,23 @@ def test_the_study_runs_and_tabulates(tmp_path: Path) -> None:
     table = format_communications(rows)
     assert table.count("\n") == 13 and "| ferry | equivalence-query |" in table
     assert figure.stat().st_size > 10_000
+
+
+def test_stored_episodes_that_break_the_rules_are_found() -> None:
+    from strips_apprentice.experiments import theorem_violations
+    base = {"agent": "mbp", "problem": "p5", "trial": 0, "episode": 1, "teacher_value": -6.0,
+            "expected_utility": -24.0, "theorem_case": None, "goal_probability": None,
+            "teacher_goal_probability": None, "trace_threshold": None}
+    # U_T = V_T: the model does not undervalue the teacher, so no trace may come
+    eq = base | {"teacher_in_model": -6.0, "agent_value": -24.0}
+    assert theorem_violations([eq | {"trace": 0}], "equivalence-query", 2.0, 2.0) == []
+    assert theorem_violations([eq | {"trace": 1}], "equivalence-query", 2.0, 2.0)
+    # undervalued and a poor plan: a trace must come
+    poor = base | {"teacher_in_model": -24.0, "agent_value": -24.0}
+    assert theorem_violations([poor | {"trace": 0}], "equivalence-query", 2.0, 2.0)
+    goal = base | {"goal_probability": 0.5, "teacher_goal_probability": 1.0,
+                   "trace_threshold": 0.95, "teacher_in_model": None, "agent_value": None}
+    assert theorem_violations([goal | {"trace": 1}], "goal-probability", 2.0, 2.0) == []
+    assert theorem_violations([goal | {"trace": 0}], "goal-probability", 2.0, 2.0)
+    assert theorem_violations([goal | {"trace": 1, "goal_probability": 1.2}],
+                              "goal-probability", 2.0, 2.0)
