@@ -159,8 +159,9 @@ def plot_communications(store: ResultStore, output: str | Path,
             hatch = None if agents.index(r.agent) == 0 else "//"
             axes[i][1].bar(j + offset, r.traces, width, color=colour, hatch=hatch,
                            edgecolor="white")
-            axes[i][2].bar(j + offset, max(r.told, 0.5), width, color=colour, hatch=hatch,
-                           edgecolor="white")
+            if r.told > 0:  # nothing learned (autonomous): no bar on the log scale
+                axes[i][2].bar(j + offset, r.told, width, color=colour, hatch=hatch,
+                               edgecolor="white")
         axes[i][0].set_ylabel(f"{domain}\n(a) cumulative reward", fontsize=9)
         axes[i][1].set_ylabel("(b) traces per trial", fontsize=9)
         axes[i][2].set_ylabel("(c) teacher learned (numbers)", fontsize=9)
