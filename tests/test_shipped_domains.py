@@ -43,7 +43,7 @@ PROBLEMS = problem_params()
 
 
 def test_the_glob_finds_the_shipped_files() -> None:
-    assert {p.parent.name for p in DOMAIN_FILES} == {"blocksworld", "combination-lock",
+    assert {p.parent.name for p in DOMAIN_FILES} == {"blocksworld", "combination-lock", "ferry",
                                                       "gridworld", "sysadmin", "wumpus"}
     assert len(PROBLEMS) >= 10
 
@@ -95,10 +95,18 @@ def test_problem_loads_round_trips_grounds_and_solves(domain_file: Path, problem
         assert not mdp.goal.any() and g.task.step_reward == 0.0
     else:
         assert mdp.goal.any() and not mdp.goal[mdp.initial_state]
-        # the goal domains charge -1 per step and pay nothing for the goal
-        assert (g.task.goal_reward, g.task.step_reward) == (0.0, -1.0)
-        assert np.all(mdp.reward == -1.0)
-        assert math.isfinite(report.value) and -report.horizon <= report.value < 0
+        # the goal domains charge -1 per step and pay nothing for the goal, but the ferry,
+        # which pays only its goal reward (the communications study: values are goal
+        # probabilities)
+        expected = (10.0, 0.0) if loaded.domain.name == "ferry" else (0.0, -1.0)
+        assert (g.task.goal_reward, g.task.step_reward) == expected
+        if loaded.domain.name == "ferry":  # the goal reward on entering the goal, else 0
+            goal_entry = mdp.goal[mdp.next_state]
+            assert np.all(mdp.reward == np.where(goal_entry, 10.0, 0.0))
+            assert 0 < report.value <= 10
+        else:
+            assert np.all(mdp.reward == -1.0)
+            assert math.isfinite(report.value) and -report.horizon <= report.value < 0
     assert report.first_action is not None
     # a row's probabilities sum to one
     assert np.allclose(np.add.reduceat(mdp.probability, mdp.row_ptr[:-1]), 1.0)
