@@ -337,6 +337,7 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
              if teacher is not None and protocol == "equivalence-query" else None)
     records: list[EpisodeRecord] = []
     phase_returns: list[float] = []
+    announced: tuple[object, float] | None = None  # P_A of the last plan: once per plan
     for episode in range(1, episodes + 1):
         u_a = agent.expected_utility()
         # the equivalence query's teacher computes V_A itself, once per model
@@ -350,8 +351,9 @@ def run(agent: Agent, teacher: Teacher | None, settings: ProtocolSettings, episo
         wants_trace = protocol == "value" and threshold is not None and u_a < threshold
         goal: GoalAnswer | None = None
         if p_t is not None:
-            goal = GoalAnswer(goal_probability(agent, MAX_EPISODE_STEPS), p_t,
-                              settings.goal_threshold(p_t))
+            if announced is None or announced[0] is not agent.solution:
+                announced = (agent.solution, goal_probability(agent, MAX_EPISODE_STEPS))
+            goal = GoalAnswer(announced[1], p_t, settings.goal_threshold(p_t))
             threshold, wants_trace = goal.threshold, goal.trace
         if query is not None:
             answer = query.ask(agent)
