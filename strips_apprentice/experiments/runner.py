@@ -34,7 +34,7 @@ from strips_apprentice.agent import (
     LearningEnvironment,
     Teacher,
     learning_environment,
-    resolve_protocol,
+    resolved_for,
     run,
     run_teacher,
 )
@@ -124,10 +124,11 @@ def run_trial(experiment: Experiment, key: TrialKey, version: str) -> TrialResul
     env, teacher = _world(experiment, key.problem)
     spec = experiment.agent(key.agent)
     settings = spec.settings()
-    v_t = teacher.value() if teacher is not None else None
-    protocol = resolve_protocol(experiment.protocol_settings(), env, v_t)  # epsilon: a number
     agent = Agent(env, settings)
     learners_from = _start_learners(experiment, key, agent)
+    v_t = teacher.value() if teacher is not None else None
+    # epsilon a number, an "auto" observation phase Remark 1's m (recorded in the info)
+    protocol = resolved_for(agent, experiment.protocol_settings(), spec.episodes, v_t)
     seed = experiment.seed_sequence(key)
     rng = np.random.default_rng(seed)
     seconds: list[float] = []
