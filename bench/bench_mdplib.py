@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import re
 import resource
 import statistics
@@ -83,14 +84,19 @@ def child_cpu() -> float:
 
 
 def run_once(command: list[str], timeout: float) -> tuple[float, str | None, str]:
-    """(user CPU seconds of the child, its stdout or None on failure, the reason)."""
+    """(user CPU seconds of the child, its stdout or None on failure, the reason). The child
+    gets ``timeout`` seconds of CPU (``RLIMIT_CPU``): on a loaded machine a wall-clock limit
+    would stop a run after a fraction of that."""
+
+    def limit_cpu() -> None:
+        resource.setrlimit(resource.RLIMIT_CPU, (math.ceil(timeout), math.ceil(timeout) + 5))
+
     before = child_cpu()
-    try:
-        done = subprocess.run(command, capture_output=True, text=True, check=False,
-                              timeout=timeout, cwd=ROOT)
-    except subprocess.TimeoutExpired:
-        return child_cpu() - before, None, f"over {timeout:g} s wall"
+    done = subprocess.run(command, capture_output=True, text=True, check=False, cwd=ROOT,
+                          preexec_fn=limit_cpu)
     cpu = child_cpu() - before
+    if done.returncode < 0 and cpu >= timeout - 1:
+        return cpu, None, f"over {timeout:g} s CPU"
     if done.returncode != 0:
         last = (done.stderr.strip().splitlines() or ["?"])[-1]
         return cpu, None, last[:70]
@@ -182,7 +188,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--cases", nargs="+", default=list(CASES), choices=CASES)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--epsilon", type=float, default=1e-6)
-    parser.add_argument("--timeout", type=float, default=900.0, help="wall seconds per run")
+    parser.add_argument("--timeout", type=float, default=300.0, help="CPU seconds per run")
     parser.add_argument("--max-states", type=int, default=2_000_000)
     parser.add_argument("--corpus", type=Path, default=DEFAULT_CORPUS)
     parser.add_argument("--skip", nargs="*", default=[], metavar="CASE:SIDE:PLANNER",
