@@ -212,8 +212,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     folder = Path(tmp) / f"{case}-{rep}-{side}-{planner}"
                     folder.mkdir()
                     r = measure(case, side, planner, args, folder)
-                    print(f"  {key} run {rep + 1}: {r['cpu']:.2f} s "
-                          f"{r.get('error', '')}", file=sys.stderr, flush=True)
+                    print(f"  {key} run {rep + 1}: {json.dumps(r)}", file=sys.stderr,
+                          flush=True)
                     results.append(r)
     print_tables(results, args)
     return 0
