@@ -151,7 +151,7 @@ def print_tables(results: list[dict[str, Any]], args: argparse.Namespace) -> Non
           f"mdp-lib heuristic {args.mdplib_heuristic}, ours h_max)")
     heads = ["file", "ILAO* ours", "LAO* mdp-lib", "LRTDP ours", "LRTDP mdp-lib"]
     print(table(heads, [[c, *(cell(c, s, p) for s, p in PLANNERS)] for c in args.cases]))
-    print("\nSolve CPU seconds alone (ours: the search's own timer, wall clock; mdp-lib: "
+    print("\nThe planner alone, seconds (ours: the search's own timer, wall clock; mdp-lib: CPU, "
           "clock() around solve())")
     print(table(heads, [[c, *(cell(c, s, p, "solve") for s, p in PLANNERS)]
                         for c in args.cases]))
