@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from strips_apprentice.errors import ExperimentError
-from strips_apprentice.experiments.plot import _mean_band, _save
+from strips_apprentice.experiments.plot import _mean_band, figure_format, save_figure
 from strips_apprentice.experiments.store import ResultStore
 from strips_apprentice.files import display_path
 
@@ -126,7 +126,9 @@ def format_communications(rows: list[CommunicationRow]) -> str:
 def plot_communications(store: ResultStore, output: str | Path,
                         study: str = "communications", dpi: int = 110) -> Path:
     """A row per domain: (a) cumulative reward per episode per protocol, (b) traces per
-    trial, (c) what the teacher learned per trial (log scale)."""
+    trial, (c) what the teacher learned per trial (log scale); in the format of ``output``'s
+    suffix."""
+    figure_format(output)  # before any work
     try:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
@@ -176,4 +178,4 @@ def plot_communications(store: ResultStore, output: str | Path,
     for ax in axes.ravel():
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.25)
-    return _save(figure, Path(output), dpi)
+    return save_figure(figure, output, dpi)

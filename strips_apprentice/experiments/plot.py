@@ -141,11 +141,18 @@ def plot_results(store: ResultStore, output: str | Path, study: str | None = Non
                  dpi: int = 110) -> Path:
     """Draw the plot matrix into ``output``, in the format of its suffix (:func:`figure_format`);
     returns the path."""
-    form = figure_format(output)  # before any work
-    figure = draw_results(store, study)
+    figure_format(output)  # before any work
+    return save_figure(draw_results(store, study), output, dpi)
+
+
+def save_figure(figure: Any, output: str | Path, dpi: int = 110) -> Path:
+    """Write a matplotlib figure to ``output`` in the format of its suffix
+    (:func:`figure_format`), through :func:`~strips_apprentice.files.output_file` (a regular file
+    replaced atomically, a device or FIFO written in place, the mode from the umask), with no
+    date and no random ids: the same figure draws the same bytes."""
+    form = figure_format(output)
     from matplotlib import rc_context
 
-    # no date and no random ids in the file: the same results draw the same bytes
     metadata = {"png": {}, "svg": {"Date": None}, "pdf": {"CreationDate": None}}[form]
     with rc_context({"svg.hashsalt": "strips_apprentice"}), \
             output_file(output, binary=True) as handle:
