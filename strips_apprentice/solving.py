@@ -9,7 +9,10 @@ Planners (:data:`strips_apprentice.planning.planners.PLANNERS`, the one table): 
 enumerates the reachable MDP and solves it exactly (backward induction or value iteration);
 ``lao`` and ``lrtdp`` search from s0 over lazily grounded states
 (:mod:`strips_apprentice.planning.search`); ``auto`` enumerates while the reachable space has at
-most :data:`AUTO_MAX_STATES` states and otherwise searches with LAO*; ``strong-cyclic``
+chooses among them from an estimate made before anything is enumerated
+(:func:`~strips_apprentice.planning.planners.choose_planner` on :func:`estimate`: a
+breadth-first probe of a few thousand states, the horizon, the discount and the rewards) and
+says why (``SolveReport.planner_reason``); ``strong-cyclic``
 enumerates the reachable MDP and plans for FOND (:mod:`strips_apprentice.planning.fond`: every
 branch possible, rewards, gamma and horizon ignored).
 
@@ -39,7 +42,9 @@ from strips_apprentice.grounding import (
     ground,
     reachable_mdp,
 )
+from strips_apprentice.grounding.budget import default_max_memory
 from strips_apprentice.grounding.grounder import MAX_GROUND_ACTIONS
+from strips_apprentice.grounding.reachability import StateIndex
 from strips_apprentice.grounding.successors import Successors
 from strips_apprentice.language import Loaded, load
 from strips_apprentice.model import Problem
@@ -47,7 +52,8 @@ from strips_apprentice.planning import Rollouts, Solution, simulate, solve
 from strips_apprentice.planning.backup import DeadEnds
 from strips_apprentice.planning.fond import UNSOLVED, FondSolution, strong_cyclic_plan
 from strips_apprentice.planning.planners import PLANNERS as PLANNER_TABLE
-from strips_apprentice.planning.search import SearchStats, TaskModel
+from strips_apprentice.planning.planners import PROBE_STATES, Choice, Estimate, choose_planner
+from strips_apprentice.planning.search import SearchStats, TaskModel, maxprob_within
 
 if TYPE_CHECKING:
     from strips_apprentice.progress import Phases
@@ -55,8 +61,6 @@ if TYPE_CHECKING:
 DEFAULT_GAMMA = 1.0
 DEFAULT_HORIZON = 100
 DEFAULT_EPSILON = 1e-6
-AUTO_MAX_STATES = 1_000_000
-"""``auto`` enumerates up to this many reachable states, and searches beyond."""
 
 
 def planning_settings(problem: Problem, gamma: float | None = None,
@@ -90,6 +94,8 @@ class SolveReport:
     seconds: dict[str, float]
     planner: str = "vi"
     search: SearchStats | None = None
+    planner_reason: str = ""
+    """Why ``auto`` chose ``planner`` (empty: the planner was named)."""
     fond: FondSolution | None = None
     """The FOND plan (``strong-cyclic``); rewards are then ignored and ``solution`` holds its
     policy with zero values (no expectation is computed)."""
@@ -146,6 +152,42 @@ def _located(loaded: Loaded) -> Iterator[None]:
         raise GroundingError(error.message, source.location(None, 1, 1)) from None
 
 
+VI_BYTES_PER_ENTRY = 24
+"""Bytes of the exact planner per transition (next state, probability, reward, and the
+solver's per-entry temporaries)."""
+VI_BYTES_PER_ROW = 24
+VI_BYTES_PER_STATE = 96
+"""Bytes per reachable state besides its rows and transitions (index, goal flag, values)."""
+
+
+def estimate(task: GroundTask, model: TaskModel, gamma: float, horizon: float,
+             max_states: int, max_memory: int | None) -> Estimate:
+    """The :class:`~strips_apprentice.planning.planners.Estimate` of ``auto``: a breadth-first
+    probe from s0, whole layers, until :data:`PROBE_STATES` states are seen or none are left."""
+    successors = model.successors
+    index = StateIndex.of_rows(task.initial_state[None, :])
+    frontier = task.initial_state[None, :]
+    layers = [1]
+    expanded = entries = rows = 0
+    while len(frontier) and index.count < PROBE_STATES:
+        live = frontier[~successors.is_goal(frontier)]
+        exp = successors.expand(live)
+        expanded += len(live)
+        entries += len(exp.probability)
+        rows += exp.n_rows
+        added, _ = index.add(exp.next_rows)
+        frontier = index.rows[added]
+        layers.append(len(added))
+    exhausted = not len(frontier)
+    per = 1 / max(expanded, 1)
+    bytes_per_state = (VI_BYTES_PER_ENTRY * entries * per + VI_BYTES_PER_ROW * rows * per
+                       + VI_BYTES_PER_STATE + 16 * task.n_words)
+    return Estimate(len(task.actions), index.count, exhausted, len(layers) - 1,
+                    tuple(layers[-3:]), bytes_per_state, gamma, horizon,
+                    model.bounds.step < 0, model.goal_reward_only,
+                    max_memory if max_memory is not None else default_max_memory(), max_states)
+
+
 def _vi(task: GroundTask, g: float, h: float, epsilon: float, max_states: int,
         dead_ends: DeadEnds | None, loaded: Loaded, max_memory: int | None,
         progress: Phases | None = None) -> tuple[GroundMDP, Solution, float]:
@@ -198,20 +240,20 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
     seconds = {"parse": parsed - start, "ground": grounded - parsed}
     if "fond" in PLANNER_TABLE[planner].criteria:
         return _fond(loaded, task, g, h, max_states, max_memory, planner, start, seconds)
-    chosen = planner
+    chosen, reason, route = planner, "", "vi" if planner == "vi" else "search"
     mdp = solution = None
+    successors: Successors | None = None
     if planner == "auto":
+        successors = Successors(task)
+        choice = _choose(task, TaskModel(successors), g, h, max_states, max_memory, dead_ends,
+                         progress)
+        chosen, reason, route = choice.planner, choice.reason, choice.route
+        seconds["choice"] = time.perf_counter() - grounded
+        if route == "refuse":
+            source = loaded.problem_source or loaded.domain_source
+            raise PlanningError(f"auto: {reason}", source.location(None, 1, 1))
+    if route == "vi":
         chosen = "vi"
-        try:
-            mdp, solution, seconds["reachability"] = _vi(
-                task, g, h, epsilon, min(max_states, AUTO_MAX_STATES), dead_ends, loaded,
-                max_memory, progress)
-        except GroundingError:
-            if max_states <= AUTO_MAX_STATES or (dead_ends is not None
-                                                 and dead_ends.rule == "maxprob"):
-                raise  # the caller's own limit, or a rule only vi has
-            chosen = "lao"
-    elif planner == "vi":
         mdp, solution, seconds["reachability"] = _vi(task, g, h, epsilon, max_states,
                                                      dead_ends, loaded, max_memory, progress)
     stats = None
@@ -227,19 +269,40 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
             if search.search is None:
                 raise PlanningError(f"planner '{chosen}' is not a search")
             seeded = {"rng": np.random.default_rng(seed)} if search.seeded else {}
-            result = search.search(
-                TaskModel(Successors(task)), g, h, epsilon, heuristic,
-                dead_end_penalty=dead_ends.penalty if dead_ends is not None else None,
-                max_states=max_states, max_memory=max_memory, **seeded)
+            model = TaskModel(successors if successors is not None else Successors(task))
+            if route == "goal-bounds":
+                result = maxprob_within(search.search, model, int(h), epsilon, None,
+                                        max_states, seeded.get("rng"), max_memory)
+            else:
+                result = search.search(
+                    model, g, h, epsilon, heuristic,
+                    dead_end_penalty=dead_ends.penalty if dead_ends is not None else None,
+                    max_states=max_states, max_memory=max_memory, **seeded)
         solution, stats = result.solution, result.stats
         if dead_ends is not None:
             solution = replace(solution, dead_ends=dead_ends)
         mdp = GroundMDP(task, result.mdp, result.states, 0)
         seconds["search"] = time.perf_counter() - searched
     else:
-        seconds["planning"] = time.perf_counter() - grounded - seconds["reachability"]
+        seconds["planning"] = (time.perf_counter() - grounded - seconds["reachability"]
+                               - seconds.get("choice", 0.0))
     seconds["total"] = time.perf_counter() - start
-    return SolveReport(loaded, mdp, solution, g, h, seconds, chosen, stats)
+    return SolveReport(loaded, mdp, solution, g, h, seconds, chosen, stats,
+                       planner_reason=reason)
+
+
+def _choose(task: GroundTask, model: TaskModel, g: float, h: float, max_states: int,
+            max_memory: int | None, dead_ends: DeadEnds | None,
+            progress: Phases | None) -> Choice:
+    """``auto``'s choice (:func:`~strips_apprentice.planning.planners.choose_planner`) on the
+    :func:`estimate`; the maxprob dead-end rule has only vi."""
+    if progress is not None:
+        progress.phase("choosing a planner")
+    choice = choose_planner(estimate(task, model, g, h, max_states, max_memory))
+    if dead_ends is not None and dead_ends.rule == "maxprob" and choice.route != "vi":
+        return Choice("vi", "vi", f"{choice.reason.split(';')[0]}; the maxprob dead-end rule "
+                                  "needs the whole reachable MDP: value iteration")
+    return choice
 
 
 def _fond(loaded: Loaded, task: GroundTask, g: float, h: float, max_states: int,

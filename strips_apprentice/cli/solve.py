@@ -36,7 +36,6 @@ from strips_apprentice.planning import (
 )
 from strips_apprentice.progress import Phases
 from strips_apprentice.solving import (
-    AUTO_MAX_STATES,
     DEFAULT_EPSILON,
     SolveReport,
     solve_problem,
@@ -71,8 +70,8 @@ def add_solve(commands: Any) -> None:
     solve.add_argument("--planner", choices=tuple(PLANNERS), default="auto",
                        help="vi: enumerate the reachable MDP and solve it exactly; lao (ILAO*) "
                             "or lrtdp: heuristic search from s0 over lazily grounded states; "
-                            f"auto (default): vi up to {AUTO_MAX_STATES:,} reachable states, "
-                            "else lao; strong-cyclic: FOND, a policy that reaches the goal "
+                            "auto (default): chosen from an estimate of the problem, with the "
+                            "reason printed; strong-cyclic: FOND, a policy that reaches the goal "
                             "whatever branch each oneof takes (rewards ignored)")
     solve.add_argument("--heuristic", choices=HEURISTICS, default="hmax",
                        help="admissible heuristic of lao/lrtdp: hmax (h_max of the all-outcomes "

@@ -12,6 +12,7 @@ tables here (:data:`HEURISTICS`, :data:`DEAD_END_RULES`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -25,9 +26,9 @@ MDP_CRITERIA = frozenset({"finite", "discounted", "ssp"})
 @dataclass(frozen=True)
 class Planner:
     """``needs``: ``"reachable"`` (the whole reachable MDP, enumerated), ``"search"`` (states
-    generated lazily from s0) or ``"either"`` (``auto``: enumerate, search beyond a size);
-    ``search``: the search function of a ``"search"`` planner; ``seeded``: its trials draw
-    outcomes from the seeded generator."""
+    generated lazily from s0) or ``"either"`` (``auto``: chosen from an estimate,
+    :func:`choose_planner`); ``search``: the search function of a ``"search"`` planner;
+    ``seeded``: its trials draw outcomes from the seeded generator."""
 
     name: str
     summary: str
@@ -38,7 +39,8 @@ class Planner:
 
 
 PLANNERS: dict[str, Planner] = {p.name: p for p in (
-    Planner("auto", "vi while the reachable space is small, else lao", "either", MDP_CRITERIA),
+    Planner("auto", "vi, lao or a refusal, chosen from an estimate (choose_planner)", "either",
+            MDP_CRITERIA),
     Planner("vi", "backward induction or value iteration on the reachable MDP", "reachable",
             MDP_CRITERIA),
     Planner("lao", "ILAO* from s0 (Hansen and Zilberstein 2001)", "search", MDP_CRITERIA,
@@ -58,3 +60,138 @@ HEURISTICS = SEARCH_HEURISTICS
 
 DEAD_END_RULES = DEAD_END_RULE_NAMES
 """The dead-end rules of an SSP (``--dead-ends``)."""
+
+
+# ---------------------------------------------------------------------- auto's choice
+PROBE_STATES = 4096
+"""States ``auto``'s breadth-first probe reaches at most before it chooses (a few tenths of a
+second on the blocks world; :class:`Estimate`)."""
+LOOKAHEAD_LAYERS = 4
+"""Layers past the probe over which :attr:`Estimate.states` projects its growth. A projection
+this short is an underestimate wherever the search space is tens of layers deep, as planning
+problems' are: a finite horizon is refused at once only where even it is past the budget.
+Projected over as many layers again as the probe took, the estimate was useless: 2,400x over the
+true count on the generated 7-block problem and 12x under it at 10 blocks."""
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What is cheap to know before enumerating anything, for :func:`choose_planner`.
+
+    ``states_seen``, ``layers`` and ``last_layers`` come from a breadth-first probe from s0 of at
+    most :data:`PROBE_STATES` states (``exhausted``: it reached every reachable state);
+    ``bytes_per_state`` is the exact planner's cost per reachable state, from the probe's
+    rows and transitions; ``step_costs``: every step costs (a negative step reward, so that a
+    search for a stochastic shortest path is sound); ``goal_only``: the only reward is a constant
+    on entering the goal; ``max_memory`` the budget in bytes.
+    """
+
+    ground_actions: int
+    states_seen: int
+    exhausted: bool
+    layers: int
+    last_layers: tuple[int, ...]
+    bytes_per_state: float
+    gamma: float
+    horizon: float
+    step_costs: bool
+    goal_only: bool
+    max_memory: int
+    max_states: int
+
+    @property
+    def growth(self) -> float:
+        """States per layer over the last two layers (a geometric mean: the blocks world's
+        layers alternate picking up and putting down)."""
+        sizes = [n for n in self.last_layers if n > 0]
+        if len(sizes) < 3:
+            return 1.0 if len(sizes) < 2 else sizes[-1] / sizes[-2]
+        return float((sizes[-1] / sizes[-3]) ** 0.5)
+
+    @property
+    def states(self) -> float:
+        """The reachable states: the count if the probe saw them all; else the states seen
+        with the next :data:`LOOKAHEAD_LAYERS` layers grown at :attr:`growth` (a shrinking
+        frontier: its geometric tail)."""
+        if self.exhausted:
+            return float(self.states_seen)
+        g, last = self.growth, (self.last_layers[-1] if self.last_layers else 1)
+        if g < 1:
+            return self.states_seen + last * g / (1 - g)
+        return self.states_seen + last * sum(g ** k for k in range(1, LOOKAHEAD_LAYERS + 1))
+
+    @property
+    def vi_bytes(self) -> float:
+        return self.states * self.bytes_per_state
+
+
+@dataclass(frozen=True)
+class Choice:
+    """``planner``: a name of :data:`PLANNERS`; ``route``: ``"vi"``, ``"search"``,
+    ``"goal-bounds"`` (a finite horizon with the goal the only reward: the goal-probability
+    search's policy, valued by its probability of the goal within the horizon, a lower bound)
+    or ``"refuse"``; ``reason``: one sentence for the header and the JSON."""
+
+    planner: str
+    route: str
+    reason: str
+
+
+def _size(e: Estimate) -> str:
+    if e.exhausted:
+        return f"all {e.states_seen:,} reachable states seen by the probe"
+    return (f"more than {e.states_seen:,} reachable states after {e.layers} layers, growing "
+            f"x{e.growth:.2g} per layer (at least {e.states:.2g} within "
+            f"{LOOKAHEAD_LAYERS} more at that rate)")
+
+
+def choose_planner(e: Estimate) -> Choice:
+    """``auto``'s choice, from the estimate alone (nothing enumerated yet):
+
+    1. the probe saw every reachable state: ``vi`` (exact and cheap);
+    2. an infinite horizon: ``lao`` (ILAO* from s0 expands only what its greedy policy reaches),
+       for a discount, for an SSP whose steps all cost and for a goal-probability SSP (the goal
+       the only reward, :func:`~strips_apprentice.planning.search.maxprob_search`); ``vi`` for an
+       SSP with free steps (a search is unsound there: zero-reward cycles);
+    3. a finite horizon with the goal the only reward and gamma = 1 (a probability of the goal
+       within H steps): the goal-probability search's policy, valued within the horizon, with the
+       bound on any policy's value (``goal-bounds``: certified when they meet within epsilon);
+    4. another finite horizon: ``vi`` (backward induction) unless even the short projection of
+       :attr:`Estimate.states` is past the budget; then a refusal, at once (the search's
+       (state, steps to go) nodes hold each state up to H times, so it is no way out of a space
+       vi cannot hold).
+    """
+    size = _size(e)
+    if e.exhausted:
+        kind = "backward induction" if not math.isinf(e.horizon) else "value iteration"
+        return Choice("vi", "vi", f"{size}: exact {kind}")
+    if math.isinf(e.horizon):
+        if e.gamma < 1:
+            return Choice("lao", "search", f"{size}; a discounted infinite horizon: ILAO* from "
+                                           "s0 expands only what its greedy policy reaches")
+        if e.goal_only:
+            return Choice("lao", "search", f"{size}; the goal the only reward (goal "
+                                           "probability): the step-cost search from s0 and its "
+                                           "policy's goal probability")
+        if e.step_costs:
+            return Choice("lao", "search", f"{size}; an SSP whose every step costs: ILAO* from "
+                                           "s0 expands only what its greedy policy reaches")
+        return Choice("vi", "vi", f"{size}; an SSP with free steps (a search is unsound there): "
+                                  "value iteration on the reachable MDP")
+    budget = min(float(e.max_memory), e.max_states * e.bytes_per_state)
+    if e.goal_only and e.gamma == 1:
+        return Choice("lao", "goal-bounds",
+                      f"{size}; the goal the only reward and gamma 1: the goal-probability "
+                      "search's policy, valued by its probability of the goal within "
+                      f"{int(e.horizon)} steps (a lower bound on V*)")
+    if e.vi_bytes <= budget:
+        return Choice("vi", "vi", f"{size}: backward induction on the reachable MDP, its "
+                                  f"enumeration checking the budget {budget / 2**30:.2g} GiB as it "
+                                  "goes (a search over (state, steps to go) nodes holds each "
+                                  f"state up to {int(e.horizon)} times)")
+    return Choice("auto", "refuse",
+                  f"{size}, so about {e.vi_bytes / 2**30:.2g} GiB for backward induction, over "
+                  f"the budget {budget / 2**30:.2g} GiB, and a search over (state, steps to go) "
+                  f"nodes holds each state up to {int(e.horizon)} times: use --horizon inf or a "
+                  "discount (then auto searches from s0), a smaller problem, or name "
+                  "--planner vi or lao to try anyway")

@@ -26,7 +26,11 @@ goal-probability route (:mod:`.maxprob`).
 from strips_apprentice.planning.search.graph import INFINITE, SearchResult, SearchStats
 from strips_apprentice.planning.search.lao import ilao
 from strips_apprentice.planning.search.lrtdp import lrtdp
-from strips_apprentice.planning.search.maxprob import goal_probability, maxprob_search
+from strips_apprentice.planning.search.maxprob import (
+    goal_probability,
+    maxprob_search,
+    maxprob_within,
+)
 from strips_apprentice.planning.search.models import (
     GUIDE,
     HEURISTICS,
@@ -38,4 +42,4 @@ from strips_apprentice.planning.search.models import (
 
 __all__ = ["GUIDE", "HEURISTICS", "INFINITE", "ArrayModel", "SearchModel", "SearchResult",
            "SearchStats", "TaskModel", "goal_probability", "heuristic_of", "ilao", "lrtdp",
-           "maxprob_search"]
+           "maxprob_search", "maxprob_within"]

@@ -120,6 +120,39 @@ def maxprob_search(planner: Callable[..., SearchResult], model: SearchModel, eps
     ``upper - lower <= epsilon`` (pi is then epsilon-optimal), and raises otherwise (dead
     ends the step costs trade for the penalty, or a policy that gives up: ``--planner vi
     --dead-ends maxprob`` solves those exactly)."""
+    result = _bounded(planner, model, math.inf, epsilon, dead_end_penalty, max_states, rng,
+                      max_memory)
+    lower, upper = result.stats.bounds or (0.0, 0.0)
+    if upper - lower > epsilon:
+        raise PlanningError(
+            f"goal-probability search: the policy found reaches the goal with probability "
+            f"{lower / model.goal_reward:.6g} (after {result.solution.iterations:,} steps), the "
+            f"bound is {upper / model.goal_reward:.6g}; dead ends or a policy that gives up keep "
+            "them apart: use --planner vi --dead-ends maxprob")
+    return result
+
+
+def maxprob_within(planner: Callable[..., SearchResult], model: SearchModel, horizon: int,
+                   epsilon: float, dead_end_penalty: float | None, max_states: int,
+                   rng: np.random.Generator | None, max_memory: int | None = None
+                   ) -> SearchResult:
+    """A finite horizon H with gamma = 1 and the goal the only reward: V*_H(s) = G P*_H(s),
+    the best probability of entering the goal within H steps. The policy pi of
+    :func:`maxprob_search`'s auxiliary SSP, run for H steps, gives ``G P_pi,H(s0) <= V*_H(s0)``
+    (:func:`goal_probability` with at most H sweeps); the bound above is ``G`` where h_max
+    reaches the goal in at most H steps of the relaxation, else 0. Both are returned (the
+    stats' ``bounds``, its residual their gap) whether or not they meet within epsilon: pi is
+    stationary, so where the horizon cuts its runs short the gap stays open, and the caller
+    reports it."""
+    return _bounded(planner, model, horizon, epsilon, dead_end_penalty, max_states, rng,
+                    max_memory)
+
+
+def _bounded(planner: Callable[..., SearchResult], model: SearchModel, horizon: float,
+             epsilon: float, dead_end_penalty: float | None, max_states: int,
+             rng: np.random.Generator | None, max_memory: int | None) -> SearchResult:
+    """The auxiliary search, its policy's goal probability within ``horizon`` steps, and the
+    two bounds (:func:`maxprob_search`)."""
     start = time.perf_counter()
     seeded = {} if rng is None else {"rng": rng}  # ILAO* draws nothing
     aux = planner(_StepCostModel(model), 1.0, math.inf, epsilon, GUIDE,
@@ -128,23 +161,18 @@ def maxprob_search(planner: Callable[..., SearchResult], model: SearchModel, eps
     goal_reward = model.goal_reward
     mdp = aux.mdp
     goal = goal_flags(mdp)
+    steps = GOAL_ENTRY_STEPS if math.isinf(horizon) else int(horizon)
     probability, _, sweeps = goal_probability(mdp, aux.solution.policy,
-                                              epsilon / goal_reward)
+                                              epsilon / goal_reward, max_sweeps=steps)
     values = np.where(goal, 0.0, goal_reward * probability)  # G is paid on entering
     distance = float(heuristic_of(model, "hmax").steps(model.initial_state[None, :])[0])
-    upper = goal_reward if 0 < distance < math.inf else 0.0
+    upper = goal_reward if 0 < distance <= horizon else 0.0
     lower = float(values[mdp.initial_state])
-    if upper - lower > epsilon:
-        raise PlanningError(
-            f"goal-probability search: the policy found reaches the goal with probability "
-            f"{lower / goal_reward:.6g} (after {sweeps:,} steps), the bound is "
-            f"{upper / goal_reward:.6g}; dead ends or a policy that gives up keep them apart: "
-            "use --planner vi --dead-ends maxprob")
     explicit = ArrayMDP(mdp.state_ptr, mdp.row_action, mdp.row_ptr, mdp.next_state,
                         mdp.probability, np.where(goal[mdp.next_state], goal_reward, 0.0),
                         mdp.action_names, mdp.initial_state, mdp.goal)
     solution = Solution(values, bellman_backup(explicit, values, 1.0), aux.solution.policy,
-                        aux.solution.iterations + sweeps, upper - lower, 1.0, math.inf,
+                        aux.solution.iterations + sweeps, upper - lower, 1.0, horizon,
                         goal_probability=probability)
     stats = dataclasses.replace(aux.stats, heuristic=f"{GUIDE} (then P_pi)",
                                 residual=upper - lower, threshold=epsilon,

@@ -94,7 +94,7 @@ class TaskModel:
         self.goal_reward_only = (task.step_reward == 0 and task.goal_reward > 0 and all(
             change.reward == 0 for action in task.actions for change in action.changes()))
         self.goal_reward = task.goal_reward
-        self.heuristics: dict[str, Callable[[], Heuristic]] = {
+        self.heuristics: Mapping[str, Callable[[], Heuristic]] = {
             "hmax": functools.cache(lambda: HMax(task)),
             "blind": functools.cache(lambda: Blind(self.is_goal)),
             GUIDE: functools.cache(lambda: Weighted(GoalCount(task), GUIDE_WEIGHT)),
@@ -126,7 +126,7 @@ class ArrayModel:
         self.goal_reward = float(entry_rewards[0]) if len(entry_rewards) == 1 else 0.0
         self.goal_reward_only = self.goal_reward > 0 and not mdp.reward[~entering].any()
         exact = functools.cache(lambda: ExactDistance(mdp))
-        self.heuristics: dict[str, Callable[[], Heuristic]] = {
+        self.heuristics: Mapping[str, Callable[[], Heuristic]] = {
             "hmax": exact, "blind": functools.cache(lambda: Blind(self.is_goal)), GUIDE: exact}
 
     def is_goal(self, rows: np.ndarray) -> np.ndarray:
