@@ -14,6 +14,7 @@ import struct
 import subprocess
 import sys
 import termios
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -151,3 +152,31 @@ def test_learn_prints_its_rows_above_the_bar_on_a_terminal() -> None:
     # every row whole, at the start of its line (before: after the bar's text)
     assert [int(row.split()[0]) for row in rows] == list(range(1, 13))
     assert all(len(row.split()) == 9 for row in rows)
+
+
+def test_off_a_terminal_a_long_phase_logs_its_count_and_memory() -> None:
+    log = io.StringIO()
+    with Phases(enabled=False, interval=0.01, stream=log, command="solve") as phases:
+        phases.phase("reachable states", "{n:,} found")
+        phases.count(12_345)
+        for _ in range(500):  # until the logging thread has written a line (it must)
+            if "12,345" in log.getvalue():
+                break
+            threading.Event().wait(0.01)
+    lines = log.getvalue().splitlines()
+    assert lines and lines[-1].startswith("solve: reachable states: 12,345 found; ")
+    assert "MiB held" in lines[-1]
+    written = len(lines)
+    threading.Event().wait(0.05)
+    assert len(log.getvalue().splitlines()) == written  # closed: the thread has stopped
+
+
+def test_quiet_logs_nothing_and_a_short_run_logs_nothing(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    quiet = Phases(enabled=False, log=False, interval=0.01)
+    quiet.phase("grounding")
+    threading.Event().wait(0.05)
+    quiet.close()
+    assert main(["solve", "blocksworld", "p3", "--quiet"]) == 0
+    _, err = capsys.readouterr()
+    assert err == ""

@@ -113,7 +113,7 @@ def _warn_unused(args: argparse.Namespace) -> None:
 def _set_up(args: argparse.Namespace) -> tuple[LearningRun, float | None]:
     """The run and V_T(s0) (None without a teacher), under phases shown on a terminal: the
     set-up takes seconds on larger problems."""
-    with Phases() as phases:
+    with Phases(log=False) as phases:
         phases.phase("parsing")
         loaded = load(args.domain, args.problem)
         problem = loaded.require_problem()

@@ -64,6 +64,9 @@ def add_solve(commands: Any) -> None:
                        metavar="N", help="refuse, before grounding, a problem with more ground "
                                          f"actions (default {MAX_GROUND_ACTIONS:,})")
     add_output(solve)
+    solve.add_argument("--quiet", action="store_true",
+                       help="no progress: neither the line on a terminal nor, off one, the "
+                            "line on stderr every 10 s of a long run (phase, count, memory)")
     solve.add_argument("--export-graph", type=Path, metavar="FILE",
                        help="also write the reachable state graph as GraphML (networkx)")
     # planners and stochastic shortest paths (gamma 1, horizon inf)
@@ -92,7 +95,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
                     if args.simulate and report.fond_kind != "none" else None)
         return _print_fond(args, report, rollouts)
     text = args.format == "text"
-    with Phases() as phases:
+    quiet = False if args.quiet else None
+    with Phases(enabled=quiet, log=quiet, command="solve") as phases:
         phases.phase("parsing")
         loaded = load(args.domain, args.problem)
         problem = loaded.require_problem()
@@ -201,6 +205,7 @@ def _solve_json(report: SolveReport, rollouts: Any) -> dict[str, Any]:
         "seconds": report.seconds["total"],
         "timings": report.seconds,
         "planner": report.planner,
+        "planner_reason": report.planner_reason or None,
     }
     out.update(_planner_json(report))
     if rollouts is not None:
@@ -237,10 +242,19 @@ def _print_planner(report: SolveReport) -> None:
     else:
         print(f"planning:     {names[report.planner]} ({st.heuristic}), {criterion}: "
               f"{st.iterations} iterations, {st.backups:,} backups, residual "
-              f"{st.residual:.3g} <= {st.threshold:.3g} ({t['search']:.2f} s)")
-    if st is not None and st.bounds is not None:  # the goal-probability search: certified
-        print(f"certified:    the policy's P(goal) >= {report.goal_probability:.6g}, within "
-              f"{st.threshold:.3g} of the bound {st.bounds[1]:.6g} on any policy's value")
+              f"{st.residual:.3g} {'<=' if st.residual <= st.threshold else '>'} "
+              f"{st.threshold:.3g} ({t['search']:.2f} s)")
+    if st is not None and st.bounds is not None:  # the goal-probability search
+        within = "" if math.isinf(report.horizon) else f" within {int(report.horizon)} steps"
+        if st.residual <= st.threshold:
+            print(f"certified:    the policy's P(goal{within}) >= "
+                  f"{report.goal_probability:.6g}, within {st.threshold:.3g} of the bound "
+                  f"{st.bounds[1]:.6g} on any policy's value")
+        else:
+            print(f"not certified: the policy's P(goal{within}) >= "
+                  f"{report.goal_probability:.6g}, any policy's value <= {st.bounds[1]:.6g}: "
+                  f"a gap of {st.residual:.3g} > epsilon {st.threshold:.3g} (a stationary "
+                  "policy cut short by the horizon; --horizon inf is the goal probability)")
         return
     if s.dead_ends is not None:
         print(f"dead ends:    {s.dead_ends.describe()}")
@@ -266,6 +280,9 @@ def _print_solve(report: SolveReport, rollouts: Any, seed: int | None) -> None:
     rng = np.random.default_rng(seed or 0)
     print(f"grounding:    {len(g.task.actions):,} ground actions, {len(g.task.atoms):,} fluent "
           f"atoms ({t['parse'] + t['ground']:.2f} s)")
+    if report.planner_reason:
+        print(f"planner:      auto chose {report.planner}: {report.planner_reason} "
+              f"({t.get('choice', 0.0):.2f} s)")
     if report.search is None:
         print(f"reachability: {g.mdp.n_states:,} states, {g.mdp.n_rows:,} state-action pairs, "
               f"{g.mdp.n_entries:,} transitions, depth {g.depth} ({t['reachability']:.2f} s)")
