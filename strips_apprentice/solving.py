@@ -241,6 +241,7 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
     if "fond" in PLANNER_TABLE[planner].criteria:
         return _fond(loaded, task, g, h, max_states, max_memory, planner, start, seconds)
     chosen, reason, route = planner, "", "vi" if planner == "vi" else "search"
+    choice: Choice | None = None
     mdp = solution = None
     successors: Successors | None = None
     if planner == "auto":
@@ -253,9 +254,16 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
             source = loaded.problem_source or loaded.domain_source
             raise PlanningError(f"auto: {reason}", source.location(None, 1, 1))
     if route == "vi":
-        chosen = "vi"
-        mdp, solution, seconds["reachability"] = _vi(task, g, h, epsilon, max_states,
-                                                     dead_ends, loaded, max_memory, progress)
+        cap = choice.vi_states if choice is not None and choice.vi_states else max_states
+        try:
+            mdp, solution, seconds["reachability"] = _vi(task, g, h, epsilon, cap, dead_ends,
+                                                         loaded, max_memory, progress)
+            chosen = "vi"
+        except GroundingError:
+            if choice is None or choice.fallback is None:
+                raise
+            route, chosen = choice.fallback, "lao"  # at once: past vi's cap or the budget
+            reason += f"; past {cap:,} states (or the budget): switched"
     stats = None
     if mdp is None or solution is None:
         if dead_ends is not None and dead_ends.rule == "maxprob":
@@ -270,22 +278,32 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
                 raise PlanningError(f"planner '{chosen}' is not a search")
             seeded = {"rng": np.random.default_rng(seed)} if search.seeded else {}
             model = TaskModel(successors if successors is not None else Successors(task))
-            if route == "goal-bounds":
-                result = maxprob_within(search.search, model, int(h), epsilon, None,
-                                        max_states, seeded.get("rng"), max_memory)
-            else:
-                result = search.search(
-                    model, g, h, epsilon, heuristic,
-                    dead_end_penalty=dead_ends.penalty if dead_ends is not None else None,
-                    max_states=max_states, max_memory=max_memory, **seeded)
-        solution, stats = result.solution, result.stats
-        if dead_ends is not None:
-            solution = replace(solution, dead_ends=dead_ends)
-        mdp = GroundMDP(task, result.mdp, result.states, 0)
-        seconds["search"] = time.perf_counter() - searched
-    else:
+            try:
+                if route == "goal-bounds":
+                    result = maxprob_within(search.search, model, int(h), epsilon, None,
+                                            max_states, seeded.get("rng"), max_memory)
+                else:
+                    result = search.search(
+                        model, g, h, epsilon, heuristic,
+                        dead_end_penalty=dead_ends.penalty if dead_ends is not None else None,
+                        max_states=max_states, max_memory=max_memory, **seeded)
+            except PlanningError as error:
+                if choice is None or choice.fallback != "vi":
+                    raise
+                # the goal-probability bounds did not meet: the exact planner decides
+                seconds["search"] = time.perf_counter() - searched
+                chosen, reason = "vi", f"{reason}; {error.message.split(';')[0]}: switched to vi"
+                mdp, solution, seconds["reachability"] = _vi(
+                    task, g, h, epsilon, max_states, dead_ends, loaded, max_memory, progress)
+        if mdp is None or solution is None:
+            solution, stats = result.solution, result.stats
+            if dead_ends is not None:
+                solution = replace(solution, dead_ends=dead_ends)
+            mdp = GroundMDP(task, result.mdp, result.states, 0)
+            seconds["search"] = time.perf_counter() - searched
+    if "reachability" in seconds and stats is None:
         seconds["planning"] = (time.perf_counter() - grounded - seconds["reachability"]
-                               - seconds.get("choice", 0.0))
+                               - seconds.get("choice", 0.0) - seconds.get("search", 0.0))
     seconds["total"] = time.perf_counter() - start
     return SolveReport(loaded, mdp, solution, g, h, seconds, chosen, stats,
                        planner_reason=reason)
@@ -299,7 +317,8 @@ def _choose(task: GroundTask, model: TaskModel, g: float, h: float, max_states: 
     if progress is not None:
         progress.phase("choosing a planner")
     choice = choose_planner(estimate(task, model, g, h, max_states, max_memory))
-    if dead_ends is not None and dead_ends.rule == "maxprob" and choice.route != "vi":
+    if dead_ends is not None and dead_ends.rule == "maxprob" and (
+            choice.route != "vi" or choice.fallback is not None):
         return Choice("vi", "vi", f"{choice.reason.split(';')[0]}; the maxprob dead-end rule "
                                   "needs the whole reachable MDP: value iteration")
     return choice

@@ -127,14 +127,26 @@ class Estimate:
 
 @dataclass(frozen=True)
 class Choice:
-    """``planner``: a name of :data:`PLANNERS`; ``route``: ``"vi"``, ``"search"``,
-    ``"goal-bounds"`` (a finite horizon with the goal the only reward: the goal-probability
-    search's policy, valued by its probability of the goal within the horizon, a lower bound)
-    or ``"refuse"``; ``reason``: one sentence for the header and the JSON."""
+    """``planner``: a name of :data:`PLANNERS` (the first one tried); ``route``: ``"vi"``,
+    ``"search"``, ``"goal-bounds"`` (a finite horizon with the goal the only reward: the
+    goal-probability search's policy, valued by its probability of the goal within the
+    horizon, a lower bound) or ``"refuse"``; ``vi_states``: where ``route`` is ``"vi"``, the
+    enumeration's cap past which ``fallback`` is taken at once (None: the caller's
+    ``--max-states``, no fallback); ``reason``: one sentence for the header and the JSON."""
 
     planner: str
     route: str
     reason: str
+    vi_states: int | None = None
+    fallback: str | None = None
+
+
+AUTO_VI_STATES = 250_000
+"""Reachable states ``auto`` enumerates before it switches to a search, where a search is
+sound: value iteration on that many states takes a few seconds, and below it a search is never
+far ahead of it and can be far behind (shipped blocksworld p7 as an SSP, 65,990 states: ``vi``
+14.6 s, ``lao`` over 200 s under load 13; IPPC-2006 blocksworld p01 with a step cost, 103,120
+states: issue 19's 6.7 s against 2.5 s)."""
 
 
 def _size(e: Estimate) -> str:
@@ -149,41 +161,44 @@ def choose_planner(e: Estimate) -> Choice:
     """``auto``'s choice, from the estimate alone (nothing enumerated yet):
 
     1. the probe saw every reachable state: ``vi`` (exact and cheap);
-    2. an infinite horizon: ``lao`` (ILAO* from s0 expands only what its greedy policy reaches),
-       for a discount, for an SSP whose steps all cost and for a goal-probability SSP (the goal
-       the only reward, :func:`~strips_apprentice.planning.search.maxprob_search`); ``vi`` for an
-       SSP with free steps (a search is unsound there: zero-reward cycles);
-    3. a finite horizon with the goal the only reward and gamma = 1 (a probability of the goal
-       within H steps): the goal-probability search's policy, valued within the horizon, with the
-       bound on any policy's value (``goal-bounds``: certified when they meet within epsilon);
-    4. another finite horizon: ``vi`` (backward induction) unless even the short projection of
-       :attr:`Estimate.states` is past the budget; then a refusal, at once (the search's
-       (state, steps to go) nodes hold each state up to H times, so it is no way out of a space
-       vi cannot hold).
+    2. an SSP whose only reward is the goal's (a goal probability): the goal-probability search
+       from s0 (:func:`~strips_apprentice.planning.search.maxprob_search`); an SSP with free
+       steps: ``vi`` (a search is unsound there: zero-reward cycles);
+    3. a discount or an SSP whose every step costs: ``vi`` up to :data:`AUTO_VI_STATES` states,
+       then at once ``lao`` (ILAO* from s0 expands only what its greedy policy reaches);
+    4. a finite horizon with the goal the only reward and gamma = 1 (a probability of the goal
+       within H steps): ``vi`` up to :data:`AUTO_VI_STATES`, then the goal-probability search's
+       policy valued within the horizon, with the bound on any policy's value (``goal-bounds``:
+       certified where they meet within epsilon);
+    5. another finite horizon: ``vi`` (backward induction, its enumeration checking the budget)
+       unless even the short projection of :attr:`Estimate.states` is past the budget; then a
+       refusal, at once (the search's (state, steps to go) nodes hold each state up to H times,
+       so it is no way out of a space vi cannot hold).
     """
     size = _size(e)
+    budget = min(float(e.max_memory), e.max_states * e.bytes_per_state)
+    cap = int(min(AUTO_VI_STATES, e.max_states, budget / e.bytes_per_state))
     if e.exhausted:
         kind = "backward induction" if not math.isinf(e.horizon) else "value iteration"
         return Choice("vi", "vi", f"{size}: exact {kind}")
     if math.isinf(e.horizon):
-        if e.gamma < 1:
-            return Choice("lao", "search", f"{size}; a discounted infinite horizon: ILAO* from "
-                                           "s0 expands only what its greedy policy reaches")
-        if e.goal_only:
-            return Choice("lao", "search", f"{size}; the goal the only reward (goal "
+        if e.gamma == 1 and e.goal_only:
+            return Choice("lao", "search", f"{size}; the goal the only reward (a goal "
                                            "probability): the step-cost search from s0 and its "
-                                           "policy's goal probability")
-        if e.step_costs:
-            return Choice("lao", "search", f"{size}; an SSP whose every step costs: ILAO* from "
-                                           "s0 expands only what its greedy policy reaches")
-        return Choice("vi", "vi", f"{size}; an SSP with free steps (a search is unsound there): "
-                                  "value iteration on the reachable MDP")
-    budget = min(float(e.max_memory), e.max_states * e.bytes_per_state)
+                                           "policy's goal probability", fallback="vi")
+        if e.gamma == 1 and not e.step_costs:
+            return Choice("vi", "vi", f"{size}; an SSP with free steps (a search is unsound "
+                                      "there): value iteration on the reachable MDP")
+        kind = "a discounted infinite horizon" if e.gamma < 1 else "an SSP whose every step costs"
+        return Choice("vi", "vi", f"{size}; {kind}: value iteration up to {cap:,} reachable "
+                                  "states, past them ILAO* from s0 (it expands only what its "
+                                  "greedy policy reaches)", cap, "search")
     if e.goal_only and e.gamma == 1:
-        return Choice("lao", "goal-bounds",
-                      f"{size}; the goal the only reward and gamma 1: the goal-probability "
-                      "search's policy, valued by its probability of the goal within "
-                      f"{int(e.horizon)} steps (a lower bound on V*)")
+        return Choice("vi", "vi",
+                      f"{size}; the goal the only reward and gamma 1: backward induction up to "
+                      f"{cap:,} reachable states, past them the goal-probability search's "
+                      f"policy, valued by its probability of the goal within {int(e.horizon)} "
+                      "steps (a lower bound on V*)", cap, "goal-bounds")
     if e.vi_bytes <= budget:
         return Choice("vi", "vi", f"{size}: backward induction on the reachable MDP, its "
                                   f"enumeration checking the budget {budget / 2**30:.2g} GiB as it "

@@ -17,7 +17,7 @@ from strips_apprentice.generators import GENERATORS
 from strips_apprentice.grounding import ground
 from strips_apprentice.grounding.successors import Successors
 from strips_apprentice.language import load
-from strips_apprentice.planning.planners import Estimate, choose_planner
+from strips_apprentice.planning.planners import AUTO_VI_STATES, Estimate, choose_planner
 from strips_apprentice.planning.search import TaskModel
 from strips_apprentice.solving import estimate, planning_settings, solve_problem
 
@@ -78,36 +78,44 @@ def test_thirty_blocks_finite_horizon_is_refused_at_once(tmp_path: Path) -> None
 
 def test_a_goal_only_finite_horizon_is_the_goal_probability_within_the_horizon() -> None:
     choice = choose_planner(measured())
-    assert (choice.planner, choice.route) == ("lao", "goal-bounds")
+    assert (choice.planner, choice.vi_states, choice.fallback) == ("vi", AUTO_VI_STATES,
+                                                                   "goal-bounds")
     assert "within 100 steps" in choice.reason
-    # the same problem with a step cost is backward induction; with --horizon inf, a search
-    assert choose_planner(measured(goal_only=False, step_costs=True)).route == "vi"
-    assert choose_planner(measured(horizon=math.inf)).route == "search"
+    # the same problem with a step cost is backward induction, uncapped: no search is better
+    costs = choose_planner(measured(goal_only=False, step_costs=True))
+    assert (costs.route, costs.vi_states, costs.fallback) == ("vi", None, None)
+    # with --horizon inf, the goal-probability search at once, vi if its bounds do not meet
+    goal = choose_planner(measured(horizon=math.inf))
+    assert (goal.planner, goal.route, goal.fallback) == ("lao", "search", "vi")
 
 
-def test_an_ssp_with_a_step_cost_beyond_the_probe_is_searched() -> None:
+def test_an_ssp_with_a_step_cost_beyond_the_probe_is_enumerated_then_searched() -> None:
     # IPPC-2006 blocksworld p01 with (:step-reward -1), as measured by the probe
     e = measured(ground_actions=330, states_seen=5369, layers=7, last_layers=(590, 1427, 3030),
                  bytes_per_state=485.0, horizon=math.inf, step_costs=True, goal_only=False)
     choice = choose_planner(e)
-    assert (choice.planner, choice.route) == ("lao", "search") and "SSP" in choice.reason
+    assert (choice.planner, choice.vi_states, choice.fallback) == ("vi", AUTO_VI_STATES,
+                                                                   "search")
+    assert "SSP" in choice.reason and "ILAO*" in choice.reason
     free = choose_planner(Estimate(**{**e.__dict__, "step_costs": False}))
-    assert free.planner == "vi" and "unsound" in free.reason  # zero-cost cycles: no search
+    assert free.fallback is None and "unsound" in free.reason  # zero-cost cycles: no search
     discounted = choose_planner(Estimate(**{**e.__dict__, "gamma": 0.9}))
-    assert discounted.planner == "lao"
+    assert discounted.fallback == "search"
+    tight = choose_planner(Estimate(**{**e.__dict__, "max_memory": 1 << 20}))
+    assert tight.vi_states == (1 << 20) // 485  # the cap within the budget
 
 
 @pytest.mark.skipif(not IPPC.is_dir(), reason="the IPPC corpus is not beside the repository")
 @pytest.mark.filterwarnings("ignore:a step reward used without declaring")  # the added cost
 def test_the_ippc_cases_probed(tmp_path: Path) -> None:
     p05 = probe(str(IPPC / "ippc2008" / "blocksworld" / "p05.pddl"), None)
-    assert choose_planner(p05).route == "goal-bounds"
+    assert choose_planner(p05).fallback == "goal-bounds"
     domain = tmp_path / "domain.pddl"
     domain.write_text(with_step_cost((IPPC / "ippc2006" / "blocksworld" / "domain.pddl")
                                      .read_text()))
     p01 = probe(str(domain), str(IPPC / "ippc2006" / "blocksworld" / "p01.pddl"),
                 horizon=math.inf, gamma=1.0)
-    assert choose_planner(p01).route == "search"
+    assert choose_planner(p01).fallback == "search"
 
 
 def test_a_space_the_probe_exhausts_is_solved_exactly() -> None:

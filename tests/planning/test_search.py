@@ -230,14 +230,17 @@ def test_value_bound_is_the_best_trajectory_of_its_kind(gamma: float, togo: floa
         value_bound(np.array([1.0]), math.inf, 1.0, RewardBounds(1.0, 1.0))
 
 
-def test_auto_searches_beyond_its_probe(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_auto_searches_beyond_its_enumeration_cap(monkeypatch: pytest.MonkeyPatch) -> None:
     from strips_apprentice import solving
+    from strips_apprentice.planning import planners
 
-    monkeypatch.setattr(solving, "PROBE_STATES", 50)
+    monkeypatch.setattr(solving, "PROBE_STATES", 20)
+    monkeypatch.setattr(planners, "AUTO_VI_STATES", 50)
     small = solving.solve_problem("blocksworld", "p3", horizon=math.inf)  # 22 states
     large = solving.solve_problem("blocksworld", "p4", horizon=math.inf)  # 125 states
     assert (small.planner, large.planner) == ("vi", "lao")
     assert small.search is None and large.search is not None
+    assert "past 50 states (or the budget): switched" in large.planner_reason
     assert large.value == pytest.approx(-10.0, abs=1e-5)
     assert large.first_action == "(pickup b1 b4)"
 
