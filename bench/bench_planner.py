@@ -445,6 +445,7 @@ PLANNER_CASES = {
     "shipped-bw-p7": ("shipped", "p7"),
     "shipped-bw-p8": ("shipped", "p8"),
     "shipped-bw-p9": ("generated", "9"),
+    "generated-bw-30": ("generated", "30"),
 }
 """Every case is solved as an SSP (gamma 1, horizon inf, dead-end penalty 500) with a cost of 1
 per step: the IPPC-2006 blocksworld and triangle-tireworld files get ``(:step-reward -1)`` added
@@ -456,7 +457,8 @@ that form (``reward`` without parentheses) is not in the toolkit's grammar, so i
 OWN_COSTS = ("ippc08-bw-p03", "ippc08-bw-p04", "ippc08-bw-p05")
 
 DEFAULT_PLANNER_CASES = [c for c in PLANNER_CASES if c not in ("ippc08-bw-p05",
-                                                                 "shipped-bw-p9")]
+                                                                 "shipped-bw-p9",
+                                                                 "generated-bw-30")]
 
 
 def with_step_cost(text: str) -> str:
@@ -465,8 +467,10 @@ def with_step_cost(text: str) -> str:
     return text[:at] + "(:step-reward -1)\n  " + text[at:]
 
 
-def case_files(case: str, folder: Path, corpus: Path) -> tuple[str, str | None]:
-    """Paths (or shipped names) of a case, modified copies written into ``folder``."""
+def case_files(case: str, folder: Path, corpus: Path,
+               defaults: bool = False) -> tuple[str, str | None]:
+    """Paths (or shipped names) of a case, modified copies written into ``folder`` (with
+    ``defaults``, the IPPC files as they are: no step cost added)."""
     domain, problem = PLANNER_CASES[case]
     if domain == "shipped":
         return DOMAIN, problem
@@ -480,7 +484,9 @@ def case_files(case: str, folder: Path, corpus: Path) -> tuple[str, str | None]:
         return str(loaded_domain), str(path)
     out = folder / Path(domain).name
     text = (corpus / domain).read_text()
-    if case in OWN_COSTS:
+    if defaults:
+        out.write_text(text)
+    elif case in OWN_COSTS:
         out.write_text(re.sub(r"\((increase|decrease)\s+reward\b", r"(\1 (reward)", text))
     else:
         out.write_text(with_step_cost(text))
@@ -492,7 +498,7 @@ def case_files(case: str, folder: Path, corpus: Path) -> tuple[str, str | None]:
 
 
 def measure_planner(case: str, planner: str, epsilon: float, max_states: int,
-                    corpus: Path) -> dict[str, Any]:
+                    corpus: Path, defaults: bool = False) -> dict[str, Any]:
     import tempfile
     import warnings
 
@@ -501,10 +507,11 @@ def measure_planner(case: str, planner: str, epsilon: float, max_states: int,
     out: dict[str, Any] = {"case": case, "planner": planner}
     with tempfile.TemporaryDirectory() as folder, warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        domain, problem = case_files(case, Path(folder), corpus)
+        domain, problem = case_files(case, Path(folder), corpus, defaults)
         start = time.perf_counter()
-        report = solve_problem(domain, problem, gamma=1.0, horizon=math.inf, planner=planner,
-                               epsilon=epsilon, max_states=max_states)
+        settings: dict[str, float] = {} if defaults else {"gamma": 1.0, "horizon": math.inf}
+        report = solve_problem(domain, problem, planner=planner, epsilon=epsilon,
+                               max_states=max_states, **settings)
         seconds = time.perf_counter() - start
     stats = report.search
     mdp = report.ground_mdp.mdp
@@ -515,14 +522,16 @@ def measure_planner(case: str, planner: str, epsilon: float, max_states: int,
         expanded=stats.states_expanded if stats else mdp.n_states,
         generated=stats.states_generated if stats else mdp.n_states,
         reachable=None if stats else mdp.n_states,
-        iterations=report.solution.iterations, residual=report.solution.residual)
+        iterations=report.solution.iterations, residual=report.solution.residual,
+        chosen=report.planner, horizon=report.horizon,
+        bounds=stats.bounds if stats is not None else None)
     return out
 
 
 def run_planner_worker(case: str, planner: str, args: argparse.Namespace) -> dict[str, Any]:
     command = [sys.executable, __file__, "--planner-worker", case, planner,
                "--epsilon", repr(args.epsilon), "--max-states", str(args.max_states),
-               "--corpus", str(args.corpus)]
+               "--corpus", str(args.corpus)] + (["--defaults"] if args.defaults else [])
     try:
         done = subprocess.run(command, capture_output=True, text=True, check=False,
                               timeout=args.timeout)
@@ -538,18 +547,27 @@ def run_planner_worker(case: str, planner: str, args: argparse.Namespace) -> dic
 
 
 def print_planner_table(results: list[dict[str, Any]], args: argparse.Namespace) -> None:
-    print(f"Planner table: SSP (gamma 1, horizon inf, cost 1 per step, dead-end penalty 500), "
-          f"epsilon {args.epsilon:g}; each run in a fresh process")
+    if args.defaults:
+        print(f"Planner table: each file's own settings (its horizon, else 100; no cost added), "
+              f"epsilon {args.epsilon:g}; each run in a fresh process")
+    else:
+        print(f"Planner table: SSP (gamma 1, horizon inf, cost 1 per step, dead-end penalty "
+              f"500), epsilon {args.epsilon:g}; each run in a fresh process")
     rows = []
     for r in results:
+        name = r["planner"] if r["planner"] != "auto" or "chosen" not in r else \
+            f"auto ({r['chosen']})"
         if "error" in r:
-            rows.append([r["case"], r["planner"], "failed: " + r["error"], "", "", "", ""])
+            rows.append([r["case"], name, "failed: " + r["error"], "", "", "", ""])
             continue
         expanded = f"{r['expanded']:,}"
         reach = f"{r['reachable']:,}" if r["reachable"] is not None else \
             f"{r['generated']:,} gen."
-        rows.append([r["case"], r["planner"], expanded, reach, fmt_s(r["seconds"]),
-                     f"{r['peak_rss'] / MIB:.0f}", f"{r['value']:.8f}"])
+        value = f"{r['value']:.8f}"
+        if r.get("bounds") and r["bounds"][1] - r["bounds"][0] > args.epsilon:
+            value = f">= {value} (<= {r['bounds'][1]:g})"
+        rows.append([r["case"], name, expanded, reach, fmt_s(r["seconds"]),
+                     f"{r['peak_rss'] / MIB:.0f}", value])
     print(table(["problem", "planner", "expanded", "reachable", "seconds", "peak RSS MiB",
                  "V(s0)"], rows))
     print("  expanded = states whose successors were generated (vi: every reachable state); "
@@ -724,10 +742,14 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--profile-top", type=int, default=15, metavar="N")
     parser.add_argument("--worker", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--planners", nargs="*", metavar="CASE",
-                        help="print the planner table instead (vi, lao, lrtdp on these cases; "
+                        help="print the planner table instead (auto, vi, lao, lrtdp on these "
+                             "cases; "
                              f"none given: {' '.join(DEFAULT_PLANNER_CASES)}; also "
-                             "ippc08-bw-p05 and shipped-bw-p9)")
-    parser.add_argument("--planner-list", nargs="+", default=["vi", "lao", "lrtdp"],
+                             "ippc08-bw-p05, shipped-bw-p9 and generated-bw-30)")
+    parser.add_argument("--defaults", action="store_true",
+                        help="planner table: each file's own horizon and discount (else 100 "
+                             "and 1) and no step cost added, as `solve FILE` runs it")
+    parser.add_argument("--planner-list", nargs="+", default=["auto", "vi", "lao", "lrtdp"],
                         metavar="PLANNER", help="planners of the planner table")
     parser.add_argument("--timeout", type=float, default=600.0,
                         help="seconds per planner-table run (default 600)")
@@ -758,7 +780,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     if args.planner_worker is not None:
         case, planner = args.planner_worker
-        result = measure_planner(case, planner, args.epsilon, args.max_states, args.corpus)
+        result = measure_planner(case, planner, args.epsilon, args.max_states, args.corpus,
+                                 args.defaults)
         print(RESULT_TAG + json.dumps(result), flush=True)
         return 0
     if args.phases_worker is not None:
