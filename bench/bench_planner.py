@@ -541,9 +541,11 @@ def run_planner_worker(case: str, planner: str, args: argparse.Namespace) -> dic
         if line.startswith(RESULT_TAG):
             result: dict[str, Any] = json.loads(line[len(RESULT_TAG):])
             return result
-    last = (done.stderr.strip().splitlines() or ["?"])[-1]
+    lines = done.stderr.strip().splitlines() or ["?"]
+    last = next((line for line in reversed(lines) if "error: " in line), lines[-1])
+    last = re.sub(r"^\S+:\d+:\d+: ", "", last)  # a located error: the message
     last = re.sub(r"^[\w.]+Error: (error: )?", "", last)  # the message, not the class
-    return {"case": case, "planner": planner, "error": last[:70]}
+    return {"case": case, "planner": planner, "error": last[:100]}
 
 
 def print_planner_table(results: list[dict[str, Any]], args: argparse.Namespace) -> None:
