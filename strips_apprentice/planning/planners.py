@@ -143,10 +143,12 @@ class Choice:
 
 AUTO_VI_STATES = 250_000
 """Reachable states ``auto`` enumerates before it switches to a search, where a search is
-sound: value iteration on that many states takes a few seconds, and below it a search is never
-far ahead of it and can be far behind (shipped blocksworld p7 as an SSP, 65,990 states: ``vi``
-14.6 s, ``lao`` over 200 s under load 13; IPPC-2006 blocksworld p01 with a step cost, 103,120
-states: issue 19's 6.7 s against 2.5 s)."""
+sound: value iteration on that many states takes seconds, and below it a search gains seconds
+where it is ahead and can lose minutes where it is behind (shipped blocksworld p7 as an SSP,
+65,990 states: ``vi`` 14.6 s, ``lao`` over 200 s under load 13). The price is where it is ahead:
+IPPC-2006 blocksworld p01 with a step cost (103,120 states) is enumerated, ``vi`` 3.5-8.5x slower
+than ``lao`` there (bench_planner, load 14). The probe sees no difference between the two: both grow
+about x2 per layer; telling them apart needs a search budget that falls back to ``vi``."""
 
 
 def _size(e: Estimate) -> str:
