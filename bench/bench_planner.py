@@ -543,8 +543,8 @@ def run_planner_worker(case: str, planner: str, args: argparse.Namespace) -> dic
             return result
     lines = done.stderr.strip().splitlines() or ["?"]
     last = next((line for line in reversed(lines) if "error: " in line), lines[-1])
-    last = re.sub(r"^\S+:\d+:\d+: ", "", last)  # a located error: the message
-    last = re.sub(r"^[\w.]+Error: (error: )?", "", last)  # the message, not the class
+    last = re.sub(r"^[\w.]+Error: ", "", last)  # the message, not the class
+    last = re.sub(r"^(\S+:\d+:\d+: )?error: ", "", last)  # nor its place
     return {"case": case, "planner": planner, "error": last[:100]}
 
 
