@@ -271,13 +271,14 @@ def solve_problem(domain: str | Path | Loaded, problem: str | Path | None = None
                                 "--planner vi, or --dead-ends penalty")
         searched = time.perf_counter()
         if progress is not None:
-            progress.phase(f"searching ({chosen})")
+            progress.phase(f"searching ({chosen})", "{n:,} states expanded")
         with _located(loaded):
             search = PLANNER_TABLE[chosen]
             if search.search is None:
                 raise PlanningError(f"planner '{chosen}' is not a search")
             seeded = {"rng": np.random.default_rng(seed)} if search.seeded else {}
-            model = TaskModel(successors if successors is not None else Successors(task))
+            model = TaskModel(successors if successors is not None else Successors(task),
+                              progress.count if progress is not None else None)
             try:
                 if route == "goal-bounds":
                     result = maxprob_within(search.search, model, int(h), epsilon, None,

@@ -1,8 +1,8 @@
 """``auto``'s choice (issue 19): made from an estimate before anything is enumerated, tested on
 the choice and its reason, never on the time. The big cases are probed (a few thousand states),
 never solved: the generated 9- and 30-block problems, IPPC-2008 blocksworld p05 with its default
-horizon and IPPC-2006 blocksworld p01 as an SSP with a step cost (those two from the IPPC corpus
-beside the repository, when it is there, and from the estimates measured on them otherwise)."""
+horizon and IPPC-2006 blocksworld p01 as an SSP with a step cost (tests/fixtures/ippc), and the
+decision function on estimates as the probe measured them."""
 
 from __future__ import annotations
 
@@ -23,10 +23,7 @@ from strips_apprentice.solving import estimate, planning_settings, solve_problem
 
 GIB = 1 << 30
 BUDGET = 4 * GIB  # the issue's targets: 4 GiB
-_HERE = Path(__file__).resolve()
-IPPC = next((folder for folder in (_HERE.parents[n] / "shared" / "corpus" / "ippc"
-                                   for n in (3, 4)) if folder.is_dir()), Path("absent"))
-"""``shared/corpus/ippc`` beside the repository (or beside the folder of its worktrees)."""
+IPPC = Path(__file__).resolve().parents[2] / "tests" / "fixtures" / "ippc"
 
 
 def probe(domain: str, problem: str | None, horizon: float | None = None,
@@ -41,11 +38,6 @@ def generated(blocks: int, folder: Path) -> str:
     path = folder / f"bw{blocks}.pddl"
     path.write_text(GENERATORS["blocksworld"](blocks, np.random.default_rng(0)))
     return str(path)
-
-
-def with_step_cost(text: str) -> str:
-    at = text.lower().index("(:action")
-    return text[:at] + "(:step-reward -1)\n  " + text[at:]
 
 
 def measured(**changes: object) -> Estimate:
@@ -105,16 +97,14 @@ def test_an_ssp_with_a_step_cost_beyond_the_probe_is_enumerated_then_searched() 
     assert tight.vi_states == (1 << 20) // 485  # the cap within the budget
 
 
-@pytest.mark.skipif(not IPPC.is_dir(), reason="the IPPC corpus is not beside the repository")
-@pytest.mark.filterwarnings("ignore:a step reward used without declaring")  # the added cost
-def test_the_ippc_cases_probed(tmp_path: Path) -> None:
+def test_the_ippc_cases_probed() -> None:
     p05 = probe(str(IPPC / "ippc2008" / "blocksworld" / "p05.pddl"), None)
+    assert (p05.horizon, p05.goal_only, p05.exhausted) == (100, True, False)
     assert choose_planner(p05).fallback == "goal-bounds"
-    domain = tmp_path / "domain.pddl"
-    domain.write_text(with_step_cost((IPPC / "ippc2006" / "blocksworld" / "domain.pddl")
-                                     .read_text()))
-    p01 = probe(str(domain), str(IPPC / "ippc2006" / "blocksworld" / "p01.pddl"),
+    blocks = IPPC / "ippc2006" / "blocksworld"
+    p01 = probe(str(blocks / "domain-step-reward.pddl"), str(blocks / "p01.pddl"),
                 horizon=math.inf, gamma=1.0)
+    assert p01.step_costs and not p01.exhausted
     assert choose_planner(p01).fallback == "search"
 
 

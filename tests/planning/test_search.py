@@ -330,3 +330,12 @@ def test_ippc2008_blocksworld_p05_reaches_the_goal_to_epsilon(planner: str) -> N
     assert report.search is not None and report.search.states_expanded < 20_000
     rollouts = report.simulate(200, np.random.default_rng(0))
     assert rollouts.reached_goal.mean() >= 0.95  # P(goal) >= 0.999: all but a few of 200
+
+
+def test_a_task_model_reports_the_states_expanded_as_the_search_goes() -> None:
+    loaded = load("blocksworld", "p4")
+    seen: list[int] = []
+    model = TaskModel(Successors(ground(loaded.domain, loaded.require_problem())), seen.append)
+    result = ilao(model, 1.0, math.inf)
+    assert seen and seen == sorted(seen) and len(set(seen)) == len(seen)  # growing
+    assert seen[-1] == result.stats.states_expanded

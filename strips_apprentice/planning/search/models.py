@@ -77,10 +77,14 @@ def heuristic_name(heuristic: Heuristic | str) -> str:
 
 class TaskModel:
     """A ground task searched through :class:`Successors`; ``hmax``, ``blind`` and the
-    goal-count guide."""
+    goal-count guide; ``progress`` follows the states expanded."""
 
-    def __init__(self, successors: Successors) -> None:
+    def __init__(self, successors: Successors,
+                 progress: Callable[[int], None] | None = None) -> None:
         self.successors = successors
+        self.progress = progress
+        """Called with the states expanded so far after every expansion (a progress line)."""
+        self.expanded = 0
         task = successors.task
         self.n_words = task.n_words
         self.initial_state = task.initial_state
@@ -104,7 +108,11 @@ class TaskModel:
         return self.successors.is_goal(rows)
 
     def expand(self, rows: np.ndarray) -> Expansion:
-        return self.successors.expand(rows)
+        expansion = self.successors.expand(rows)
+        self.expanded += len(rows)
+        if self.progress is not None:
+            self.progress(self.expanded)
+        return expansion
 
 
 class ArrayModel:
