@@ -38,7 +38,6 @@ from strips_apprentice.planning import (
 )
 from strips_apprentice.progress import Phases
 from strips_apprentice.solving import (
-    AUTO_MAX_STATES,
     DEFAULT_EPSILON,
     DEFAULT_HORIZON,
     SolveReport,
@@ -68,14 +67,17 @@ def add_solve(commands: Any) -> None:
                        metavar="N", help="refuse, before grounding, a problem with more ground "
                                          f"actions (default {MAX_GROUND_ACTIONS:,})")
     add_output(solve)
+    solve.add_argument("--quiet", action="store_true",
+                       help="no progress: neither the line on a terminal nor, off one, the "
+                            "line on stderr every 10 s of a long run (phase, count, memory)")
     solve.add_argument("--export-graph", type=Path, metavar="FILE",
                        help="also write the reachable state graph as GraphML (networkx)")
     # planners and stochastic shortest paths (gamma 1, horizon inf)
     solve.add_argument("--planner", choices=tuple(PLANNERS), default="auto",
                        help="vi: enumerate the reachable MDP and solve it exactly; lao (ILAO*) "
                             "or lrtdp: heuristic search from s0 over lazily grounded states; "
-                            f"auto (default): vi up to {AUTO_MAX_STATES:,} reachable states, "
-                            "else lao; strong-cyclic: FOND, a policy that reaches the goal "
+                            "auto (default): chosen from an estimate of the problem, with the "
+                            "reason printed; strong-cyclic: FOND, a policy that reaches the goal "
                             "whatever branch each oneof takes (rewards ignored)")
     solve.add_argument("--heuristic", choices=HEURISTICS, default="hmax",
                        help="admissible heuristic of lao/lrtdp: hmax (h_max of the all-outcomes "
@@ -96,7 +98,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
                     if args.simulate and report.fond_kind != "none" else None)
         return _print_fond(args, report, rollouts)
     text = args.format == "text"
-    with Phases() as phases:
+    quiet = False if args.quiet else None
+    with Phases(enabled=quiet, log=quiet, command="solve") as phases:
         phases.phase("parsing")
         started = time.perf_counter()
         loaded = load(args.domain, args.problem)
@@ -231,10 +234,19 @@ def _print_planner(report: SolveReport) -> None:
     else:
         print(f"planning:     {names[report.planner]} ({st.heuristic}), {criterion}: "
               f"{count(st.iterations, 'iteration')}, {count(st.backups, 'backup')}, residual "
-              f"{st.residual:.3g} <= {st.threshold:.3g} ({t['search']:.2f} s)")
-    if st is not None and st.bounds is not None:  # the goal-probability search: certified
-        print(f"certified:    the policy's P(goal) >= {report.goal_probability:.6g}, within "
-              f"{st.threshold:.3g} of the bound {st.bounds[1]:.6g} on any policy's value")
+              f"{st.residual:.3g} {'<=' if st.residual <= st.threshold else '>'} "
+              f"{st.threshold:.3g} ({t['search']:.2f} s)")
+    if st is not None and st.bounds is not None:  # the goal-probability search
+        within = "" if math.isinf(report.horizon) else f" within {int(report.horizon)} steps"
+        if st.residual <= st.threshold:
+            print(f"certified:    the policy's P(goal{within}) >= "
+                  f"{report.goal_probability:.6g}, within {st.threshold:.3g} of the bound "
+                  f"{st.bounds[1]:.6g} on any policy's value")
+        else:
+            print(f"not certified: the policy's P(goal{within}) >= "
+                  f"{report.goal_probability:.6g}, any policy's value <= {st.bounds[1]:.6g}: "
+                  f"a gap of {st.residual:.3g} > epsilon {st.threshold:.3g} (a stationary "
+                  "policy cut short by the horizon; --horizon inf is the goal probability)")
         return
     if s.dead_ends is not None:
         print(f"dead ends:    {s.dead_ends.describe()}")
@@ -262,6 +274,9 @@ def _print_solve(report: SolveReport, rollouts: Any, seed: int | None) -> None:
     rng = np.random.default_rng(seed or 0)
     print(f"grounding:    {count(len(g.task.actions), 'ground action')}, "
           f"{count(len(g.task.atoms), 'fluent atom')} ({t['parse'] + t['ground']:.2f} s)")
+    if report.planner_reason:
+        print(f"planner:      auto chose {report.planner}: {report.planner_reason} "
+              f"({t.get('choice', 0.0):.2f} s)")
     if report.search is None:
         print(f"reachability: {_sizes(g.mdp)}, depth {g.depth} ({t['reachability']:.2f} s)")
     else:

@@ -230,14 +230,17 @@ def test_value_bound_is_the_best_trajectory_of_its_kind(gamma: float, togo: floa
         value_bound(np.array([1.0]), math.inf, 1.0, RewardBounds(1.0, 1.0))
 
 
-def test_auto_searches_beyond_its_enumeration_limit(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_auto_searches_beyond_its_enumeration_cap(monkeypatch: pytest.MonkeyPatch) -> None:
     from strips_apprentice import solving
+    from strips_apprentice.planning import planners
 
-    monkeypatch.setattr(solving, "AUTO_MAX_STATES", 50)
+    monkeypatch.setattr(solving, "PROBE_STATES", 20)
+    monkeypatch.setattr(planners, "AUTO_VI_STATES", 50)
     small = solving.solve_problem("blocksworld", "p3", horizon=math.inf)  # 22 states
     large = solving.solve_problem("blocksworld", "p4", horizon=math.inf)  # 125 states
     assert (small.planner, large.planner) == ("vi", "lao")
     assert small.search is None and large.search is not None
+    assert "past 50 states (or the budget): switched" in large.planner_reason
     assert large.value == pytest.approx(-10.0, abs=1e-5)
     assert large.first_action == "(pickup b1 b4)"
 
@@ -327,3 +330,12 @@ def test_ippc2008_blocksworld_p05_reaches_the_goal_to_epsilon(planner: str) -> N
     assert report.search is not None and report.search.states_expanded < 20_000
     rollouts = report.simulate(200, np.random.default_rng(0))
     assert rollouts.reached_goal.mean() >= 0.95  # P(goal) >= 0.999: all but a few of 200
+
+
+def test_a_task_model_reports_the_states_expanded_as_the_search_goes() -> None:
+    loaded = load("blocksworld", "p4")
+    seen: list[int] = []
+    model = TaskModel(Successors(ground(loaded.domain, loaded.require_problem())), seen.append)
+    result = ilao(model, 1.0, math.inf)
+    assert seen and seen == sorted(seen) and len(set(seen)) == len(seen)  # growing
+    assert seen[-1] == result.stats.states_expanded

@@ -77,10 +77,14 @@ def heuristic_name(heuristic: Heuristic | str) -> str:
 
 class TaskModel:
     """A ground task searched through :class:`Successors`; ``hmax``, ``blind`` and the
-    goal-count guide."""
+    goal-count guide; ``progress`` follows the states expanded."""
 
-    def __init__(self, successors: Successors) -> None:
+    def __init__(self, successors: Successors,
+                 progress: Callable[[int], None] | None = None) -> None:
         self.successors = successors
+        self.progress = progress
+        """Called with the states expanded so far after every expansion (a progress line)."""
+        self.expanded = 0
         task = successors.task
         self.n_words = task.n_words
         self.initial_state = task.initial_state
@@ -94,7 +98,7 @@ class TaskModel:
         self.goal_reward_only = (task.step_reward == 0 and task.goal_reward > 0 and all(
             change.reward == 0 for action in task.actions for change in action.changes()))
         self.goal_reward = task.goal_reward
-        self.heuristics: dict[str, Callable[[], Heuristic]] = {
+        self.heuristics: Mapping[str, Callable[[], Heuristic]] = {
             "hmax": functools.cache(lambda: HMax(task)),
             "blind": functools.cache(lambda: Blind(self.is_goal)),
             GUIDE: functools.cache(lambda: Weighted(GoalCount(task), GUIDE_WEIGHT)),
@@ -104,7 +108,11 @@ class TaskModel:
         return self.successors.is_goal(rows)
 
     def expand(self, rows: np.ndarray) -> Expansion:
-        return self.successors.expand(rows)
+        expansion = self.successors.expand(rows)
+        self.expanded += len(rows)
+        if self.progress is not None:
+            self.progress(self.expanded)
+        return expansion
 
 
 class ArrayModel:
@@ -126,7 +134,7 @@ class ArrayModel:
         self.goal_reward = float(entry_rewards[0]) if len(entry_rewards) == 1 else 0.0
         self.goal_reward_only = self.goal_reward > 0 and not mdp.reward[~entering].any()
         exact = functools.cache(lambda: ExactDistance(mdp))
-        self.heuristics: dict[str, Callable[[], Heuristic]] = {
+        self.heuristics: Mapping[str, Callable[[], Heuristic]] = {
             "hmax": exact, "blind": functools.cache(lambda: Blind(self.is_goal)), GUIDE: exact}
 
     def is_goal(self, rows: np.ndarray) -> np.ndarray:
