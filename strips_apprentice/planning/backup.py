@@ -20,6 +20,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any, cast
 
 import numpy as np
 
@@ -213,7 +214,8 @@ class GroupedBackup:
         import scipy.sparse as sp  # imported when first needed: a fast start for the CLI
 
         self.n_states, self.n_rows = mdp.n_states, mdp.n_rows
-        index = np.int32 if max(mdp.n_rows, mdp.n_entries, mdp.n_states) < 2**31 else np.int64
+        index: type[np.signedinteger[Any]] = (
+            np.int32 if max(mdp.n_rows, mdp.n_entries, mdp.n_states) < 2**31 else np.int64)
         # scipy only reads these arrays in a mat-vec (nothing here canonicalises the matrix)
         self.matrix = sp.csr_matrix(
             (mdp.probability, mdp.next_state.astype(index, copy=False),
@@ -254,7 +256,9 @@ class GroupedBackup:
         new = np.zeros(self.n_states)
         largest = max((end - start for start, end, _ in self.groups), default=0)
         best_buffer, other_buffer = np.empty(largest), np.empty(largest)
-        row_buffer = np.empty(largest, dtype=self._first.dtype)
+        # the rows' index type (int32 or int64), which numpy's stubs cannot follow
+        row_buffer = cast("np.ndarray[Any, np.dtype[np.signedinteger[Any]]]",
+                          np.empty(largest, dtype=self._first.dtype))
         slot_buffer = np.empty(largest, dtype=self._first.dtype)
         for start, end, c in self.groups:
             n = end - start

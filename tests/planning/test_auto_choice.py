@@ -97,7 +97,7 @@ def test_an_ssp_with_a_step_cost_beyond_the_probe_is_enumerated_then_searched() 
     assert tight.vi_states == (1 << 20) // 485  # the cap within the budget
 
 
-@pytest.mark.filterwarnings("ignore:a step reward used without declaring")  # the fixture's
+@pytest.mark.filterwarnings("ignore:.*a step reward used without declaring")  # the fixture's
 def test_the_ippc_cases_probed() -> None:
     p05 = probe(str(IPPC / "ippc2008" / "blocksworld" / "p05.pddl"), None)
     assert (p05.horizon, p05.goal_only, p05.exhausted) == (100, True, False)
