@@ -8,10 +8,10 @@ stochastic shortest path (:mod:`strips_apprentice.planning.ssp`), under a dead-e
 Planners (:data:`strips_apprentice.planning.planners.PLANNERS`, the one table): ``vi``
 enumerates the reachable MDP and solves it exactly (backward induction or value iteration);
 ``lao`` and ``lrtdp`` search from s0 over lazily grounded states
-(:mod:`strips_apprentice.planning.search`); ``auto`` enumerates while the reachable space has at
-chooses among them from an estimate made before anything is enumerated
-(:func:`~strips_apprentice.planning.planners.choose_planner` on :func:`estimate`: a
-breadth-first probe of a few thousand states, the horizon, the discount and the rewards) and
+(:mod:`strips_apprentice.planning.search`); ``auto`` chooses among them from an estimate
+made before anything is enumerated
+(:func:`~strips_apprentice.planning.planners.choose_planner` on :func:`estimate`: a breadth-first
+probe of a few thousand states, the horizon, the discount and the rewards) and
 says why (``SolveReport.planner_reason``); ``strong-cyclic``
 enumerates the reachable MDP and plans for FOND (:mod:`strips_apprentice.planning.fond`: every
 branch possible, rewards, gamma and horizon ignored).
@@ -357,7 +357,8 @@ def solve_problem(domain: str | Path | Loaded | Domain,
     seconds = {"parse": parsed - start, "ground": grounded - parsed}
     if "fond" in PLANNER_TABLE[planner].criteria:
         return _fond(loaded, task, g, h, max_states, max_memory, planner, start, seconds)
-    chosen, reason, route = planner, "", "vi" if planner == "vi" else "search"
+    chosen, reason = planner, ""
+    route = "search" if PLANNER_TABLE[planner].needs == "search" else "vi"
     choice: Choice | None = None
     mdp = solution = None
     successors: Successors | None = None

@@ -101,6 +101,8 @@ class LearningRun:
                          "hidden": list(env.hidden), "protocol": protocol.protocol,
                          "teacher": self.teacher.spec.name if self.teacher else None,
                          "epsilon": protocol.epsilon, "k": protocol.k, "samples": agent.samples,
+                         "observe_episodes": protocol.observe_episodes,
+                         "goal_epsilon": protocol.goal_epsilon,
                          "trace_threshold": protocol.trace_threshold(teacher_value),
                          "bound": {"v_max": bounds.v_max, "v_min": bounds.v_min,
                                    "trap_entry": bounds.trap_entry,

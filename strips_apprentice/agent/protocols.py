@@ -162,7 +162,8 @@ class ProtocolSettings:
         where the trace threshold that gives lies at or below ``waiting_value`` (what an agent
         that believes nothing applies reports: :attr:`LearningEnvironment.waiting_value`) while
         the teacher's ``teacher_value`` is above it, 10% of V_T - waiting value (at least
-        ``EPSILON_FLOOR`` of the value range). Otherwise such an agent plans to wait, reports
+        ``EPSILON_FLOOR`` of the value range where that floor still leaves the threshold above
+        the waiting value). Otherwise such an agent plans to wait, reports
         U_A(s0) at or above the threshold, and never gets the trace it needs (issue 17: V_T 1.71,
         waiting 0, the range's epsilon 7, threshold -1.79). epsilon_G (the goal-probability
         protocol's margin) defaults to 10% of a probability's range."""
@@ -180,7 +181,7 @@ class ProtocolSettings:
         gap = teacher_value - waiting_value
         floor = EPSILON_FLOOR * bounds.value_range
         return replace(out, epsilon=max(EPSILON_FRACTION * gap, floor)
-                       if floor * self._threshold_ratio < gap else EPSILON_FRACTION * gap)
+                       if floor * self.threshold_ratio < gap else EPSILON_FRACTION * gap)
 
     def epsilon_origin(self, bounds: ValueBounds) -> str:
         """How the default epsilon was chosen, for a header (once :meth:`resolved`)."""
@@ -190,9 +191,15 @@ class ProtocolSettings:
             "teacher"
 
     @property
-    def _threshold_ratio(self) -> float:
-        """How much of epsilon the threshold lies below V_T."""
-        return 1.0 if self.protocol == "no-communication" else (self.k - 1) / self.k
+    def threshold_ratio(self) -> float:
+        """How much of epsilon the trace threshold lies below V_T (:meth:`trace_threshold`): 1
+        for the return (no-communication), 1/k for U_T (equivalence-query), (k-1)/k for U_A or
+        the observed mean return."""
+        if self.protocol == "no-communication":
+            return 1.0
+        if self.protocol == "equivalence-query":
+            return 1.0 / self.k
+        return (self.k - 1) / self.k
 
     def goal_threshold(self, teacher_probability: float) -> float:
         """P_T - ((k-1)/k) epsilon_G: below it the goal-probability teacher steps in."""
@@ -217,13 +224,10 @@ class ProtocolSettings:
         V_T - ((k-1)/k) epsilon for U_A or the observed mean return; None without a teacher."""
         if teacher_value is None or self.protocol == "autonomous":
             return None
-        if self.protocol == "no-communication":
-            return teacher_value - self.tolerance
         if self.protocol == "goal-probability":  # on probabilities: goal_threshold
             return None
-        if self.protocol == "equivalence-query":  # on U_T, with V_A < V_T - epsilon
-            return teacher_value - self.tolerance / self.k
-        return teacher_value - self.threshold_margin
+        # equivalence-query: on U_T, with V_A < V_T - epsilon besides
+        return teacher_value - self.threshold_ratio * self.tolerance
 
     def warnings(self, teacher_value: float | None, bounds: ValueBounds,
                  waiting_value: float | None = None) -> list[str]:
@@ -234,11 +238,12 @@ class ProtocolSettings:
         message = trace_warning(teacher_value, teacher_value - threshold, bounds)
         if message is None and waiting_value is not None and threshold <= waiting_value \
                 < teacher_value:
-            message = (f"the trace threshold V_T(s0) - ((k-1)/k) epsilon = {threshold:.4g} is "
+            message = (f"the trace threshold V_T(s0) - {self.threshold_ratio:.3g} epsilon = "
+                       f"{threshold:.4g} is "
                        f"at or below {waiting_value:.4g}, what an agent that believes nothing "
                        "applies reports (it plans to wait): the teacher never steps in for it; "
                        f"give an --epsilon below "
-                       f"{(teacher_value - waiting_value) / self._threshold_ratio:.4g}")
+                       f"{(teacher_value - waiting_value) / self.threshold_ratio:.4g}")
         return [message] if message else []
 
 
@@ -358,8 +363,11 @@ def resolved_for(agent: Agent, settings: ProtocolSettings, episodes: int,
 
 def observation_phase(agent: Agent, settings: ProtocolSettings, episodes: int
                       ) -> ObservationLength:
-    """Remark 1's m = A_1 + A_2 for this agent and a run of ``episodes`` episodes."""
-    settings = settings.resolved(agent.env.bounds)
+    """Remark 1's m = A_1 + A_2 for this agent and a run of ``episodes`` episodes; ``settings``
+    resolved (epsilon a number: :func:`resolved_for`), so that m is the run's own."""
+    if settings.epsilon is None:
+        raise ProtocolError("the observation phase's length needs epsilon resolved on the "
+                            "problem first (resolved_for or resolve_protocol)")
     return observation_length(agent, settings.tolerance, settings.k, episodes,
                               MAX_EPISODE_STEPS)
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -162,7 +163,7 @@ def _set_up(args: argparse.Namespace) -> tuple[LearningRun, float | None, Loaded
 
 
 def _print_header(args: argparse.Namespace, setup: LearningRun, loaded: Loaded, samples: int,
-                  v_t: float | None, saved: Any) -> None:
+                  v_t: float | None, saved: Any, phase: Any) -> None:
     env, settings, protocol = setup.env, setup.settings, setup.protocol
     print(f"{naming(loaded)}: {count(len(env.states), 'state')}, "
           f"{ground_actions(env.n_actions, env.hidden)}; agent "
@@ -184,14 +185,14 @@ def _print_header(args: argparse.Namespace, setup: LearningRun, loaded: Loaded, 
     if threshold is not None:
         line += f"; trace threshold {threshold:.4g}"
     print(line)
-    _print_communication(args, setup)
+    _print_communication(args, setup, phase)
     print(f"{'episode':>7} {'U_A(s0)':>10} {'V_T(s0)':>10} {'trace':>5} {'return':>9} "
           f"{'steps':>6} {'K':>6} {'M':>6} {'P':>6}")
 
 
-def _print_communication(args: argparse.Namespace, setup: LearningRun) -> None:
+def _print_communication(args: argparse.Namespace, setup: LearningRun, phase: Any) -> None:
     """The goal-probability margin and threshold, the equivalence query's rule, the observation
-    phase's length with its parts."""
+    phase's length with its parts (``phase``, for ``--observe-episodes auto``)."""
     protocol, teacher = setup.protocol, setup.teacher
     if args.protocol == "goal-probability" and teacher is not None:
         p_t = teacher_goal_probability(teacher, MAX_EPISODE_STEPS)
@@ -202,8 +203,8 @@ def _print_communication(args: argparse.Namespace, setup: LearningRun) -> None:
     if args.protocol == "equivalence-query":
         print("equivalence query: a trace when U_T(s0) < V_T - epsilon/k and V_A(s0) < V_T - "
               "epsilon; the agent exposes its whole model")
-    if args.protocol == "observation" and args.observe_episodes == AUTO:
-        print(observation_phase(setup.agent(), protocol, args.episodes).describe())
+    if phase is not None:
+        print(phase.describe())
 
 
 def _episodes(args: argparse.Namespace, setup: LearningRun, agent: Any,
@@ -239,6 +240,10 @@ def cmd_learn(args: argparse.Namespace) -> int:
     setup, v_t, loaded = _set_up(args)
     agent = setup.agent()
     saved = agent.load_learners(args.load_learners) if args.load_learners else None
+    phase = None
+    if setup.protocol.observe_episodes == AUTO:  # Remark 1's m, once, for the agent that runs
+        phase = observation_phase(agent, setup.protocol, args.episodes)
+        setup = replace(setup, protocol=replace(setup.protocol, observe_episodes=phase.episodes))
     recorder = None
     if args.record_traces is not None and setup.teacher is not None:
         recorder = TraceRecorder(args.record_traces, setup.env, setup.teacher.spec.name)
@@ -246,7 +251,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
     for note in notes:
         print(f"warning: {note}", file=sys.stderr)
     if args.format == "text":
-        _print_header(args, setup, loaded, agent.samples, v_t, saved)
+        _print_header(args, setup, loaded, agent.samples, v_t, saved, phase)
     records = _episodes(args, setup, agent, recorder)
     if recorder is not None:
         print(f"{count(recorder.demonstrations, 'trace')} ({count(recorder.steps, 'step')}) "

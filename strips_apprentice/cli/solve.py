@@ -93,7 +93,8 @@ def add_solve(commands: Any) -> None:
 def cmd_solve(args: argparse.Namespace) -> int:
     if args.planner in FOND_PLANNERS:
         report = solve_problem(args.domain, args.problem, planner=args.planner,
-                               max_states=args.max_states, max_actions=args.max_actions)
+                               max_states=args.max_states, max_actions=args.max_actions,
+                               max_memory=args.max_memory)
         rollouts = (report.simulate(args.simulate, np.random.default_rng(args.seed or 0))
                     if args.simulate and report.fond_kind != "none" else None)
         return _print_fond(args, report, rollouts)

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from strips_apprentice.agent import (
+    COMMAND_LINE_EXPLORE_DEAD_ENDS,
     DEFAULT_HIDDEN,
     PERSON,
     ProtocolSettings,
@@ -113,6 +114,10 @@ def _replay_command(args: argparse.Namespace, path: Path) -> str:
         words += ["--hidden", ",".join(args.hidden)]
     if args.load_learners is not None:
         words += ["--load-learners", str(args.load_learners)]
+    if args.unknown_outcomes != "best":
+        words += ["--unknown-outcomes", args.unknown_outcomes]
+    if args.explore_dead_ends != COMMAND_LINE_EXPLORE_DEAD_ENDS:
+        words.append("--explore-dead-ends" if args.explore_dead_ends else "--no-explore-dead-ends")
     words += ["--teacher", str(path), "--seed", str(args.seed)]
     return " ".join(shlex.quote(w) if i > 0 else w for i, w in enumerate(words))
 

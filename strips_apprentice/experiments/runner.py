@@ -176,11 +176,12 @@ def _start_learners(experiment: Experiment, key: TrialKey, agent: Agent
         return None
     env, teacher = _world_of(experiment, start["pretrain_problem"])
     first = Agent(env, agent.settings)
-    protocol = experiment.protocol_settings().resolved(env.bounds)
     seed = np.random.SeedSequence([experiment.seed, name_key(key.agent),
                                    name_key(f"pretrain {start['pretrain_problem']}"),
                                    key.trial])
-    run(first, teacher, protocol, start["pretrain_episodes"], np.random.default_rng(seed))
+    # resolved by run() on the pretraining problem, as a trial's is on its own (V_T included)
+    run(first, teacher, experiment.protocol_settings(), start["pretrain_episodes"],
+        np.random.default_rng(seed))
     saved = parse_learners(json.dumps(learners_data(first)), f"{key.agent} pretrained")
     agent.load_learners(saved)
     return {"pretrain_problem": start["pretrain_problem"],

@@ -78,8 +78,8 @@ def trial_settings(trial: dict[str, Any], episodes: list[dict[str, Any]]) -> Tri
         raise ExperimentError(f"trial {trial['trial']} of {trial['agent']} on "
                               f"{trial['problem']} ({trial['experiment']}) stores neither its "
                               "epsilon nor a trace threshold to recover it from")
-    ratio = 1.0 if protocol.protocol == "no-communication" else (protocol.k - 1) / protocol.k
-    return TrialSettings(protocol.protocol, float(np.median(margins)) / ratio, protocol.k)
+    return TrialSettings(protocol.protocol, float(np.median(margins)) / protocol.threshold_ratio,
+                         protocol.k)
 
 
 def summarize(store: ResultStore, study: str | None = None) -> list[AgentSummary]:

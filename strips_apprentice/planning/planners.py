@@ -52,7 +52,6 @@ PLANNERS: dict[str, Planner] = {p.name: p for p in (
 )}
 """Every planner by name (the CLI's ``--planner`` choices, in this order)."""
 
-SEARCH_PLANNERS = tuple(name for name, p in PLANNERS.items() if p.needs == "search")
 FOND_PLANNERS = tuple(name for name, p in PLANNERS.items() if "fond" in p.criteria)
 
 HEURISTICS = SEARCH_HEURISTICS
@@ -164,7 +163,8 @@ def choose_planner(e: Estimate) -> Choice:
 
     1. the probe saw every reachable state: ``vi`` (exact and cheap);
     2. an SSP whose only reward is the goal's (a goal probability): the goal-probability search
-       from s0 (:func:`~strips_apprentice.planning.search.maxprob_search`); an SSP with free
+       from s0 (:func:`~strips_apprentice.planning.search.maxprob_search`, through ``lao``),
+       ``vi`` where its bounds do not meet; an SSP with free
        steps: ``vi`` (a search is unsound there: zero-reward cycles);
     3. a discount or an SSP whose every step costs: ``vi`` up to :data:`AUTO_VI_STATES` states,
        then at once ``lao`` (ILAO* from s0 expands only what its greedy policy reaches);
@@ -206,9 +206,11 @@ def choose_planner(e: Estimate) -> Choice:
                                   f"enumeration checking the budget {budget / 2**30:.2g} GiB as it "
                                   "goes (a search over (state, steps to go) nodes holds each "
                                   f"state up to {int(e.horizon)} times)")
+    limit = (f"the budget {budget / 2**30:.2g} GiB" if budget >= e.max_memory else
+             f"what --max-states {e.max_states:,} allows ({budget / 2**30:.2g} GiB)")
     return Choice("auto", "refuse",
                   f"{size}, so about {e.vi_bytes / 2**30:.2g} GiB for backward induction, over "
-                  f"the budget {budget / 2**30:.2g} GiB, and a search over (state, steps to go) "
+                  f"{limit}, and a search over (state, steps to go) "
                   f"nodes holds each state up to {int(e.horizon)} times: use --horizon inf or a "
                   "discount (then auto searches from s0), a smaller problem, or name "
                   "--planner vi or lao to try anyway")

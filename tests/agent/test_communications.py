@@ -225,7 +225,7 @@ def test_auto_falls_back_to_the_practical_length_and_says_so(
     env, teacher = lock
     agent = Agent(env, AgentSettings.preset("kwik-mbp"))
     settings = ProtocolSettings("observation", observe_episodes="auto")
-    length = observation_phase(agent, settings, 30)
+    length = observation_phase(agent, settings.resolved(env.bounds), 30)
     assert length.a2 == hoeffding_episodes(23.0, 2.3 / 4, 0.05) > 30
     assert length.practical and length.episodes == PRACTICAL_OBSERVE_EPISODES
     assert "never speak" in length.describe() and "A_2 = 2,952" in length.describe()
@@ -251,7 +251,8 @@ def test_kwik_learners_state_their_dont_know_bounds(
         ferry: tuple[LearningEnvironment, Teacher]) -> None:
     env, _ = ferry
     agent = Agent(env, AgentSettings.preset("kwik"))
-    parts = dict(observation_phase(agent, ProtocolSettings("observation"), 20).a1_parts)
+    parts = dict(observation_phase(agent, ProtocolSettings("observation").resolved(env.bounds),
+                                   20).a1_parts)
     assert set(parts) == {"outcomes", "preconditions"}
     unknown = int((~agent.outcome_learner.predict(  # type: ignore[union-attr]
         np.arange(agent.outcome_learner.n_keys)).known).sum())  # type: ignore[union-attr]
