@@ -13,6 +13,10 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 from strips_apprentice.errors import ProtocolError  # noqa: E402
 from strips_apprentice.gym import AtomSet, StripsEnv, StripsProblemsEnv  # noqa: E402
 
+# check_env on an environment made directly, not through gymnasium.make: it cannot try the other
+# render modes, and says so
+pytestmark = pytest.mark.filterwarnings("ignore:.*alternative render modes")
+
 
 def test_several_problems_each_reset_draws_one_seeded() -> None:
     env = StripsProblemsEnv("blocksworld", ["p3", "p4", "p5"])
