@@ -252,7 +252,7 @@ def _as_loaded(domain: object, problem: object) -> Loaded:
 
 
 @contextmanager
-def _located(loaded: Loaded) -> Iterator[None]:
+def located(loaded: Loaded) -> Iterator[None]:
     """A limit of this problem (a GroundingError without a place) located as its file."""
     try:
         yield
@@ -305,7 +305,7 @@ def _vi(task: GroundTask, g: float, h: float, epsilon: float, max_states: int,
     start = time.perf_counter()
     if progress is not None:
         progress.phase("reachable states", "{n:,} found")
-    with _located(loaded):
+    with located(loaded):
         mdp = reachable_mdp(task, max_states=max_states, max_memory=max_memory,
                             progress=progress.count if progress is not None else None)
     reached = time.perf_counter()
@@ -351,7 +351,7 @@ def solve_problem(domain: str | Path | Loaded | Domain,
     parsed = time.perf_counter()
     if progress is not None:
         progress.phase("grounding")
-    with _located(loaded):  # the --max-actions refusal, at the problem it refuses
+    with located(loaded):  # the --max-actions refusal, at the problem it refuses
         task = ground(loaded.domain, the_problem, max_actions=max_actions)
     grounded = time.perf_counter()
     seconds = {"parse": parsed - start, "ground": grounded - parsed}
@@ -390,7 +390,7 @@ def solve_problem(domain: str | Path | Loaded | Domain,
         searched = time.perf_counter()
         if progress is not None:
             progress.phase(f"searching ({chosen})", "{n:,} states expanded")
-        with _located(loaded):
+        with located(loaded):
             search = PLANNER_TABLE[chosen]
             if search.search is None:
                 raise PlanningError(f"planner '{chosen}' is not a search")
@@ -447,7 +447,7 @@ def _fond(loaded: Loaded, task: GroundTask, g: float, h: float, max_states: int,
           max_memory: int | None, planner: str, start: float,
           seconds: dict[str, float]) -> SolveReport:
     """The FOND route: the reachable MDP's outcome graph planned strong-cyclically."""
-    with _located(loaded):
+    with located(loaded):
         reached = reachable_mdp(task, max_states=max_states, max_memory=max_memory)
     mdp = reached.mdp
     done = time.perf_counter()

@@ -16,7 +16,7 @@ from strips_apprentice.agent.teachers import Teacher
 from strips_apprentice.agent.traces import make_teacher
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.language import Loaded, load_teacher
-from strips_apprentice.solving import planning_settings
+from strips_apprentice.solving import located, planning_settings
 
 ACCURACIES = ("practical", "theory")
 
@@ -27,11 +27,13 @@ def learning_environment(loaded: Loaded, gamma: float | None = None,
                          **options: Any) -> LearningEnvironment:
     """The learning environment of a loaded problem; gamma and horizon None take the problem's
     (:func:`~strips_apprentice.solving.planning_settings`); ``options`` go to
-    :class:`LearningEnvironment` (max_states, rmax, max_memory)."""
+    :class:`LearningEnvironment` (max_states, rmax, max_memory). A limit it meets (states,
+    memory) is located at the problem's file, as ``solve``'s are."""
     problem = loaded.require_problem()
     gamma, horizon = planning_settings(problem, gamma, horizon)
-    return LearningEnvironment(loaded.domain, problem, gamma, horizon, hidden,
-                               factored=factored, **options)
+    with located(loaded):
+        return LearningEnvironment(loaded.domain, problem, gamma, horizon, hidden,
+                                   factored=factored, **options)
 
 
 def run_teacher(env: LearningEnvironment, loaded: Loaded, protocol: ProtocolSettings,

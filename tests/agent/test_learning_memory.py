@@ -36,9 +36,10 @@ def learn_under_limit(*args: str) -> subprocess.CompletedProcess[str]:
 def test_learn_refuses_under_a_real_address_space_limit() -> None:
     refused = learn_under_limit("blocksworld", "p6", "--episodes", "1")
     assert refused.returncode == 1, refused.stderr
-    # refused while its states are found, or after: either way before the dense arrays
-    assert re.match(r"error: out of memory budget: (at least [\d,]+|7,057) reachable states "
-                    r"times 168 ground actions are (at least )?[\d,]+ \(state, action\) pairs",
+    # refused while its states are found, or after: either way before the dense arrays, and
+    # located at the problem's file as solve's refusals are
+    assert re.match(r"\S*p6\.pddl:1:1: error: out of memory budget: (at least [\d,]+|7,057) "
+                    r"reachable states times 168 ground actions are (at least )?[\d,]+ \(state, action\) pairs",
                     refused.stderr), refused.stderr
     assert "default --max-memory" in refused.stderr
     assert "--save-learners, --load-learners" in refused.stderr
