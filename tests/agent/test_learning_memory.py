@@ -39,7 +39,8 @@ def test_learn_refuses_under_a_real_address_space_limit() -> None:
     # refused while its states are found, or after: either way before the dense arrays, and
     # located at the problem's file as solve's refusals are
     assert re.match(r"\S*p6\.pddl:1:1: error: out of memory budget: (at least [\d,]+|7,057) "
-                    r"reachable states times 168 ground actions are (at least )?[\d,]+ \(state, action\) pairs",
+                    r"reachable states times 168 ground actions are (at least )?[\d,]+ "
+                    r"\(state, action\) pairs",
                     refused.stderr), refused.stderr
     assert "default --max-memory" in refused.stderr
     assert "--save-learners, --load-learners" in refused.stderr
