@@ -135,9 +135,9 @@ def _warn_unused(args: argparse.Namespace) -> None:
         print("warning: the autonomous protocol gives no traces to record", file=sys.stderr)
 
 
-def _set_up(args: argparse.Namespace) -> tuple[LearningRun, float | None, Loaded]:
-    """The run, V_T(s0) (None without a teacher) and the files loaded, under phases shown on a
-    terminal: the set-up takes seconds on larger problems."""
+def _set_up(args: argparse.Namespace) -> tuple[LearningRun, Loaded]:
+    """The run (with V_T(s0), None without a teacher) and the files loaded, under phases shown
+    on a terminal: the set-up takes seconds on larger problems."""
     with Phases(log=False) as phases:
         phases.phase("parsing")
         loaded = load(args.domain, args.problem)
@@ -159,12 +159,12 @@ def _set_up(args: argparse.Namespace) -> tuple[LearningRun, float | None, Loaded
             kwik_size=args.kwik_size, explore_dead_ends=args.explore_dead_ends,
             unknown_outcomes=args.unknown_outcomes,
             phase=phases.phase)
-    return setup, setup.teacher_value, loaded
+    return setup, loaded
 
 
 def _print_header(args: argparse.Namespace, setup: LearningRun, loaded: Loaded, samples: int,
-                  v_t: float | None, saved: Any, phase: Any) -> None:
-    env, settings, protocol = setup.env, setup.settings, setup.protocol
+                  saved: Any, phase: Any) -> None:
+    env, settings, protocol, v_t = setup.env, setup.settings, setup.protocol, setup.teacher_value
     print(f"{naming(loaded)}: {count(len(env.states), 'state')}, "
           f"{ground_actions(env.n_actions, env.hidden)}; agent "
           f"{args.agent} ({settings.preconditions} preconditions, {settings.outcomes} "
@@ -237,7 +237,8 @@ def _episodes(args: argparse.Namespace, setup: LearningRun, agent: Any,
 def cmd_learn(args: argparse.Namespace) -> int:
     check_horizon(args)
     _warn_unused(args)
-    setup, v_t, loaded = _set_up(args)
+    setup, loaded = _set_up(args)
+    v_t = setup.teacher_value
     agent = setup.agent()
     saved = agent.load_learners(args.load_learners) if args.load_learners else None
     phase = None
@@ -251,7 +252,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
     for note in notes:
         print(f"warning: {note}", file=sys.stderr)
     if args.format == "text":
-        _print_header(args, setup, loaded, agent.samples, v_t, saved, phase)
+        _print_header(args, setup, loaded, agent.samples, saved, phase)
     records = _episodes(args, setup, agent, recorder)
     if recorder is not None:
         print(f"{count(recorder.demonstrations, 'trace')} ({count(recorder.steps, 'step')}) "
