@@ -631,6 +631,82 @@ def memory_phases(blocks: int, horizon: float) -> None:
           f"{after_solve[0] * 1024 / n:.0f}, RSS {after_solve[1] * 1024 / n:.0f} B/state")
 
 
+# ---------------------------------------------------------------------- memory of a search
+def search_memory(blocks: int, horizon: float, planner: str, max_memory: int | None) -> None:
+    """Bytes per generated state of a search's explicit graph on ``generate blocksworld --size
+    <blocks>`` (seed 0): the budget's estimate (``Memory.held``, what ``--max-memory`` is
+    checked against) and the process's peak resident set, at the end or where the budget
+    stopped it; and the capacity of each of the graph's arrays (the attributes of its
+    ``Search``, found by walking it: the same code measures any version of the layout)."""
+    import tempfile
+
+    import strips_apprentice.planning.search.graph as graph
+    from strips_apprentice.errors import GroundingError
+    from strips_apprentice.grounding import ground
+    from strips_apprentice.grounding.successors import Successors
+    from strips_apprentice.language import load
+    from strips_apprentice.planning.search import TaskModel, ilao, lrtdp
+
+    with tempfile.TemporaryDirectory() as folder:
+        domain, problem = phase_problem(blocks, Path(folder)) if blocks > 8 else (
+            str(Path(__file__).resolve().parents[1] / "domains" / DOMAIN / "domain.pddl"),
+            str(Path(folder) / f"bw{blocks}.pddl"))
+        if blocks <= 8:
+            from strips_apprentice.generators import GENERATORS
+
+            Path(problem).write_text(GENERATORS["blocksworld"](blocks, np.random.default_rng(0)))
+        loaded = load(domain, problem)
+    task = ground(loaded.domain, loaded.require_problem())
+    searches: list[Any] = []
+    init = graph.Search.__init__
+
+    def keep(self: Any, *args: Any, **kwargs: Any) -> None:
+        searches.append(self)
+        init(self, *args, **kwargs)
+
+    graph.Search.__init__ = keep  # type: ignore[method-assign]
+    baseline = peak_rss_bytes()
+    start, cpu = time.perf_counter(), time.process_time()
+    stop = "finished"
+    value = math.nan
+    try:
+        search = ilao if planner == "lao" else lrtdp
+        result = search(TaskModel(Successors(task)), 1.0, horizon, 1e-6, max_memory=max_memory)
+        value = result.solution.value(0)
+    except GroundingError as error:
+        stop = str(error).split(";")[0]
+    finally:
+        graph.Search.__init__ = init  # type: ignore[method-assign]
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
+    s = searches[0]
+    n = s.rows.n
+    nodes = getattr(s, "n_nodes", None) or s.value.n
+    parts: dict[str, int] = {}
+
+    def walk(prefix: str, obj: Any, depth: int = 0) -> None:
+        for name, item in vars(obj).items():
+            if isinstance(item, np.ndarray):
+                parts[prefix + name] = parts.get(prefix + name, 0) + item.nbytes
+            elif hasattr(item, "data") and isinstance(item.data, np.ndarray):
+                parts[prefix + name] = parts.get(prefix + name, 0) + item.data.nbytes
+            elif depth < 1 and hasattr(item, "__dict__") and name not in ("model", "memory",
+                                                                          "heuristic"):
+                walk(prefix + name + ".", item, depth + 1)
+
+    walk("", s)
+    print(f"{planner} on generate blocksworld --size {blocks}, horizon {horizon:g}: {stop} "
+          f"after {seconds:.1f} s ({cpu:.1f} s CPU); V(s0) {value:.6f}")
+    print(f"  {n:,} states generated, {s.expanded_states:,} expanded, {nodes:,} nodes "
+          f"({nodes / n:.1f} per generated state)")
+    print(f"  held (the budget's estimate) {s.memory.held / MIB:,.0f} MiB = "
+          f"{s.memory.held / n:,.0f} B per generated state; peak RSS {peak_rss_bytes() / MIB:,.0f}"
+          f" MiB (after imports and grounding {baseline / MIB:,.0f}) = "
+          f"{(peak_rss_bytes() - baseline) / n:,.0f} B per generated state above that")
+    rows = [[name, f"{size / MIB:,.1f}", f"{size / n:,.0f}"]
+            for name, size in sorted(parts.items(), key=lambda kv: -kv[1]) if size >= n]
+    print(table(["array (capacity)", "MiB", "B per generated state"], rows))
+
+
 # ---------------------------------------------------------------------- phases of one solve
 PHASE_SOLVERS = ("ssp", "bi")
 """``ssp``: value iteration for the SSP (gamma 1, horizon inf, dead-end penalty 500), the
@@ -763,6 +839,14 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         help="print bytes per state by phase for N blocks instead")
     parser.add_argument("--memory-horizon", type=float, default=math.inf, metavar="H",
                         help="horizon of --memory-phases (default inf: SSP value iteration)")
+    parser.add_argument("--search-memory", type=int, metavar="N",
+                        help="print the bytes per generated state of a search on "
+                             "`generate blocksworld --size N` instead")
+    parser.add_argument("--search-horizon", type=float, default=100.0, metavar="H",
+                        help="horizon of --search-memory (default 100, the file's)")
+    parser.add_argument("--search-planner", choices=("lao", "lrtdp"), default="lao")
+    parser.add_argument("--search-max-memory", metavar="SIZE",
+                        help="--max-memory of --search-memory (default: the default budget)")
     parser.add_argument("--planner-worker", nargs=2, help=argparse.SUPPRESS)
     parser.add_argument("--phases", type=int, nargs="+", metavar="N",
                         help="print seconds per phase and peak RSS of a full solve of N blocks "
@@ -800,6 +884,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     if args.memory_phases is not None:
         memory_phases(args.memory_phases, args.memory_horizon)
+        return 0
+    if args.search_memory is not None:
+        from strips_apprentice.grounding.budget import parse_size
+
+        search_memory(args.search_memory, args.search_horizon, args.search_planner,
+                      None if args.search_max_memory is None else
+                      parse_size(args.search_max_memory))
         return 0
     if args.planners is not None:
         unknown = [c for c in args.planners if c not in PLANNER_CASES]

@@ -159,15 +159,15 @@ def test_lrtdp_is_reproducible_from_its_seed() -> None:
 @pytest.mark.parametrize("planner", ["lao", "lrtdp"])
 def test_search_stops_at_its_memory_budget(planner: str) -> None:
     """The search's arrays and its Python objects are counted against ``max_memory`` before
-    they grow: a budget too small stops it with the count reached; one large enough changes
-    nothing."""
+    they grow: a budget too small (32 KiB; ILAO*'s whole graph here holds about 57 KiB)
+    stops it with the count reached; one large enough changes nothing."""
     model = TaskModel(Successors(task_of("shipped-p5")))
     search = PLANNERS[planner]
     with pytest.raises(GroundingError, match=r"out of memory budget: the search generated "
                                              r"[\d,]+ states, about .* held, .* over "
-                                             r"--max-memory 64\.0 KiB; raise --max-memory, "
+                                             r"--max-memory 32\.0 KiB; raise --max-memory, "
                                              r"try another heuristic or solve a smaller problem"):
-        search(model, 1.0, 10.0, EPSILON, rng=np.random.default_rng(0), max_memory=64 << 10)
+        search(model, 1.0, 10.0, EPSILON, rng=np.random.default_rng(0), max_memory=32 << 10)
     free, bounded = (search(model, 1.0, 10.0, EPSILON, rng=np.random.default_rng(0),
                             max_memory=budget) for budget in (None, 1 << 30))
     assert dataclasses.replace(free.stats, seconds=0) == \

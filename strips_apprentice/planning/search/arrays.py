@@ -1,5 +1,7 @@
 """The growable arrays of the explicit graph and the memory they hold, checked against the
-``--max-memory`` budget before they grow."""
+``--max-memory`` budget before they grow: the states' rows and entries (:class:`Store`), stored
+once, and the search nodes (:class:`Stages`), which keep only what differs between the stages
+of a state (its value, greedy row and flags)."""
 
 from __future__ import annotations
 
@@ -8,13 +10,14 @@ from collections.abc import Callable
 import numpy as np
 
 from strips_apprentice.grounding.budget import MemoryBudget
+from strips_apprentice.planning.backup import ranges
 
 
 class Memory:
     """The bytes a search holds, checked against a :class:`MemoryBudget` before it grows: the
-    capacity of its arrays, and an estimate of its Python objects (the state and node keys'
-    dict entries and the greedy successor lists, :data:`PY_BYTES_PER_STATE` and
-    :data:`PY_BYTES_PER_NODE`)."""
+    capacity of its arrays, and an estimate of its Python objects (the state keys' dict
+    entries, :data:`PY_BYTES_PER_STATE`, and the rows kept as lists,
+    :data:`PY_BYTES_PER_KEPT_ENTRY`). A negative ``extra`` gives bytes back."""
 
     def __init__(self, budget: MemoryBudget) -> None:
         self.budget = budget
@@ -23,7 +26,7 @@ class Memory:
         """The states generated so far (for the message)."""
 
     def grow(self, extra: int) -> None:
-        if self.held + extra > self.budget.limit:
+        if extra > 0 and self.held + extra > self.budget.limit:
             n = self.generated()
             self.budget.refuse(self.held, extra,
                                f"the search generated {n:,} state{'s' * (n != 1)}",
@@ -32,18 +35,22 @@ class Memory:
 
 
 PY_BYTES_PER_STATE = 150
-"""A generated state's entry in a dict of keys, with its key and value (measured with
-tracemalloc: 116 B for one-word state rows, 141 B for two-word ones); a finite horizon's node
-keys are counted the same."""
-PY_BYTES_PER_NODE = 220
-"""A node's greedy successor list (measured: 224 B for a list of 4 successor ids)."""
+"""A generated state's entry in the dict of state keys, with its key and value (measured with
+tracemalloc: 116 B for one-word state rows, 141 B for two-word ones)."""
 ENTRIES_KEPT = 1 << 16
 """Entries of the rows that :meth:`~strips_apprentice.planning.search.graph.Search.rows_of`
-keeps as Python lists (100 to 250 B each with their rows' lists: some 15 MiB at most)."""
+keeps as Python lists (then all dropped and rebuilt as they are met again)."""
+PY_BYTES_PER_KEPT_ENTRY = 200
+"""An entry kept as Python lists, with its share of its rows' lists and tuples (100 to 250 B:
+some 13 MiB for :data:`ENTRIES_KEPT`)."""
+GROWTH = 1.5
+"""The factor by which a full array grows: each growth copies, and the budget counts the
+capacity (about 1.2 times what is used on average, 1.5 at most; doubling would hold up to 2)."""
 
 
 class Grow:
-    """An appendable numpy array (capacity doubling), its growth counted in ``memory``."""
+    """An appendable numpy array (capacity growing by :data:`GROWTH`), its growth counted in
+    ``memory``."""
 
     def __init__(self, dtype: type | np.dtype, width: int | None = None, fill: float = 0,
                  memory: Memory | None = None) -> None:
@@ -51,6 +58,8 @@ class Grow:
         self._fill = fill
         self.memory = memory
         self.data = np.full((64, *self._shape), fill, dtype=dtype)
+        if memory is not None:
+            memory.grow(self.data.nbytes)
         self.n = 0
 
     def extend(self, values: np.ndarray) -> int:
@@ -62,28 +71,42 @@ class Grow:
 
     def reserve(self, size: int) -> None:
         if size > len(self.data):
-            capacity = max(size, 2 * len(self.data))
-            if self.memory is not None:
-                self.memory.grow((capacity - len(self.data)) * self.data[:1].nbytes)
-            bigger = np.full((capacity, *self._shape), self._fill, dtype=self.data.dtype)
-            bigger[:self.n] = self.data[:self.n]
-            self.data = bigger
+            self.resize(max(size, int(GROWTH * len(self.data))))
+
+    def resize(self, capacity: int, dtype: type | np.dtype | None = None) -> None:
+        """Reallocate to ``capacity`` items (and another dtype), keeping the first ``n``."""
+        dtype = self.data.dtype if dtype is None else np.dtype(dtype)
+        bigger = np.full((capacity, *self._shape), self._fill, dtype=dtype)
+        if self.memory is not None:
+            self.memory.grow(bigger.nbytes - self.data.nbytes)
+        bigger[:self.n] = self.data[:self.n]
+        self.data = bigger
 
     @property
     def view(self) -> np.ndarray:
         return self.data[:self.n]
 
 
-class Store:
-    """Rows and entries of expanded owners (states or nodes), each owner's rows contiguous."""
+def index_dtype(limit: int) -> type:
+    """The smallest signed integer type that holds every index below ``limit``."""
+    for dtype in (np.int8, np.int16, np.int32):
+        if limit <= np.iinfo(dtype).max:
+            return dtype
+    return np.int64
 
-    def __init__(self, memory: Memory | None = None) -> None:
-        self.row0 = Grow(np.int64, fill=-1, memory=memory)   # per owner; -1: not expanded
-        self.nrows = Grow(np.int64, memory=memory)
-        self.action = Grow(np.int32, memory=memory)          # per row
-        self.e0 = Grow(np.int64, memory=memory)
-        self.ne = Grow(np.int64, memory=memory)
-        self.next = Grow(np.int64, memory=memory)            # per entry
+
+class Store:
+    """Rows and entries of the expanded states, each state's rows contiguous and each row's
+    entries contiguous, so a row's entries run from ``e0[r]`` to ``e0[r + 1]`` (``e0`` keeps one
+    more item than there are rows). ``next`` holds state ids, below ``max_states``."""
+
+    def __init__(self, max_states: int, n_actions: int, memory: Memory | None = None) -> None:
+        self.row0 = Grow(np.int64, fill=-1, memory=memory)   # per state; -1: not expanded
+        self.nrows = Grow(np.int32, memory=memory)
+        self.action = Grow(index_dtype(max(n_actions, 1)), memory=memory)  # per row
+        self.e0 = Grow(np.int64, memory=memory)              # per row, and one more
+        self.e0.extend(np.zeros(1, dtype=np.int64))
+        self.next = Grow(index_dtype(max_states), memory=memory)  # per entry
         self.prob = Grow(np.float64, memory=memory)
         self.reward = Grow(np.float64, memory=memory)
 
@@ -102,5 +125,169 @@ class Store:
         e_base = self.next.extend(nxt)
         self.prob.extend(prob)
         self.reward.extend(reward)
-        self.e0.extend(e_base + row_ptr[:-1])
-        self.ne.extend(np.diff(row_ptr))
+        self.e0.n -= 1  # the end of the last row becomes the start of the first new one
+        self.e0.extend(e_base + row_ptr)
+
+    def entry_counts(self, rows: np.ndarray) -> np.ndarray:
+        return self.e0.data[rows + 1] - self.e0.data[rows]
+
+
+GENERATED, EXPANDED, TERMINAL, MARK = 1, 2, 4, 8
+"""The flag bits of a node: generated (its value set from the heuristic), expanded (its
+successors generated), terminal (a goal, no steps to go, or a dead end) and met by the
+greedy traversal under way."""
+
+
+class Stages:
+    """The search nodes and what differs between them: the value V_t(s) (float64), the greedy
+    row as an offset into the state's rows (-1: none) and the flag bits, in one arena of slots.
+
+    For a finite horizon H a node is a pair (state s, steps to go t), named by the key
+    ``s (H + 1) + t``; each state has a window of consecutive steps to go ``[lo[s], lo[s] +
+    width[s])`` at the slots ``base[s]...``, so node (s, t) lives at slot ``base[s] + t -
+    lo[s]``. A window that must widen moves to the arena's end (with slack on the side it grew,
+    the stage values of a state filling nearly all of the range between its extremes), and the
+    arena, when full, is compacted into a new one (the windows moved away from left behind),
+    :data:`GROWTH` times what is live. Any move or compaction increments ``epoch`` (slots kept
+    elsewhere are then stale). For an infinite horizon the key, the slot and the state are the
+    same number (the width-1 window)."""
+
+    def __init__(self, horizon: int | None, memory: Memory) -> None:
+        self.memory = memory
+        self.finite = horizon is not None
+        self.horizon = horizon if horizon is not None else 0
+        self.stride = self.horizon + 1
+        self.epoch = 0
+        self.used = 0
+        self.capacity = 0
+        self.value = np.zeros(0, dtype=np.float64)
+        self.best = np.zeros(0, dtype=np.int8)
+        self.flags = np.zeros(0, dtype=np.uint8)
+        self._realloc(64)
+        if self.finite:
+            window = index_dtype(self.stride + 1)
+            self.base = Grow(np.int64, memory=memory)
+            self.lo = Grow(window, memory=memory)
+            self.width = Grow(window, memory=memory)
+
+    @property
+    def bytes_per_slot(self) -> int:
+        return self.value.itemsize + self.best.itemsize + self.flags.itemsize
+
+    def _realloc(self, capacity: int, moves: tuple[np.ndarray, np.ndarray] | None = None
+                 ) -> None:
+        """New arrays of ``capacity`` slots holding the old slots ``moves[0]`` at ``moves[1]``
+        (all of the first ``used`` in place, if None)."""
+        self.memory.grow(capacity * self.bytes_per_slot - self.capacity * self.bytes_per_slot)
+        value = np.zeros(capacity, dtype=np.float64)
+        best = np.full(capacity, -1, dtype=self.best.dtype)
+        flags = np.zeros(capacity, dtype=np.uint8)
+        src, dst = (np.arange(self.used), np.arange(self.used)) if moves is None else moves
+        value[dst], best[dst], flags[dst] = self.value[src], self.best[src], self.flags[src]
+        self.value, self.best, self.flags, self.capacity = value, best, flags, capacity
+
+    def widen_best(self, max_rows: int) -> None:
+        """Make the greedy-row offsets hold ``max_rows - 1``."""
+        dtype = np.dtype(index_dtype(max_rows))
+        if dtype.itemsize > self.best.itemsize:
+            self.memory.grow(self.capacity * (dtype.itemsize - self.best.itemsize))
+            self.best = self.best.astype(dtype)
+
+    # ------------------------------------------------------------------ slots
+    def slots(self, keys: np.ndarray) -> np.ndarray:
+        if not self.finite:
+            return keys
+        states, togo = np.divmod(keys, self.stride)
+        return self.base.data[states] + (togo - self.lo.data[states])
+
+    def slot(self, key: int) -> int:
+        if not self.finite:
+            return key
+        state, togo = divmod(key, self.stride)
+        return self.base.data.item(state) + togo - self.lo.data.item(state)
+
+    def cover(self, states: np.ndarray, togo: np.ndarray, n_states: int) -> None:
+        """Make slots for the nodes (states, togo) (sorted by state, then togo, no repeats)
+        among ``n_states`` states."""
+        if not self.finite:
+            if n_states > self.capacity:
+                self.used = self.capacity
+                self._realloc(max(n_states, int(GROWTH * self.capacity)))
+            self.used = max(self.used, n_states)
+            return
+        for g in (self.base, self.lo, self.width):
+            g.reserve(n_states)
+            g.n = max(g.n, n_states)
+        if not len(states):
+            return
+        first = np.flatnonzero(np.concatenate(([True], states[1:] != states[:-1])))
+        last = np.concatenate((first[1:], [len(states)])) - 1
+        s = states[first]
+        t_min, t_max = togo[first], togo[last]
+        lo = self.lo.data[s].astype(np.int64)
+        width = self.width.data[s].astype(np.int64)
+        has = width > 0
+        below = has & (t_min < lo)
+        above = has & (t_max > lo + width - 1)
+        move = ~has | below | above
+        if not move.any():
+            return
+        s, lo, width, has = s[move], lo[move], width[move], has[move]
+        below, above = below[move], above[move]
+        new_lo = np.where(has, np.minimum(lo, t_min[move]), t_min[move])
+        new_hi = np.where(has, np.maximum(lo + width - 1, t_max[move]), t_max[move])
+        slack = np.maximum((new_hi - new_lo + 1) // 2, 2)
+        new_lo = np.maximum(new_lo - np.where(below | ~has, slack, 0), 0)
+        new_hi = np.minimum(new_hi + np.where(above | ~has, slack, 0), self.horizon)
+        self._move(s, new_lo, new_hi - new_lo + 1, lo, width)
+
+    def _move(self, s: np.ndarray, new_lo: np.ndarray, new_width: np.ndarray, old_lo: np.ndarray,
+              old_width: np.ndarray) -> None:
+        """Give the states ``s`` the windows ``[new_lo, new_lo + new_width)``, keeping their
+        old slots' contents."""
+        self.epoch += 1
+        total = int(new_width.sum())
+        if self.used + total > self.capacity:  # compact every window into a new arena
+            width = self.width.data[:self.width.n].astype(np.int64)
+            base = self.base.data[:self.base.n]
+            live = np.flatnonzero(width > 0)
+            moved = np.zeros(len(width), dtype=bool)
+            moved[s] = True
+            stay = live[~moved[live]]
+            # the new layout: the staying windows, then the moved ones
+            widths = np.concatenate((width[stay], new_width))
+            bases = np.cumsum(widths) - widths
+            used = int(widths.sum())
+            src = np.concatenate((ranges(base[stay], width[stay]),
+                                  ranges(base[s], old_width)))
+            dst_start = np.concatenate((bases[:len(stay)],
+                                        bases[len(stay):] + (old_lo - new_lo)))
+            dst = ranges(dst_start, np.concatenate((width[stay], old_width)))
+            self.used = used
+            self._realloc(max(64, int(GROWTH * used)), (src, dst))
+            self.base.data[stay] = bases[:len(stay)]
+            self.base.data[s] = bases[len(stay):]
+            self.lo.data[s] = new_lo
+            self.width.data[s] = new_width
+            return
+        bases = self.used + np.cumsum(new_width) - new_width
+        src = ranges(self.base.data[s], old_width)
+        dst = ranges(bases + (old_lo - new_lo), old_width)
+        self.value[dst], self.best[dst], self.flags[dst] = (
+            self.value[src], self.best[src], self.flags[src])
+        self.used += total
+        self.base.data[s] = bases
+        self.lo.data[s] = new_lo
+        self.width.data[s] = new_width
+
+    def windows(self) -> tuple[np.ndarray, np.ndarray]:
+        """(keys, slots) of every slot of every window, by state and then steps to go."""
+        if not self.finite:
+            keys = np.arange(self.used)
+            return keys, keys
+        width = self.width.data[:self.width.n].astype(np.int64)
+        states = np.repeat(np.arange(len(width)), width)
+        slots = ranges(self.base.data[:self.base.n], width)
+        togo = slots - np.repeat(self.base.data[:self.base.n], width) + \
+            np.repeat(self.lo.data[:self.lo.n].astype(np.int64), width)
+        return states * self.stride + togo, slots

@@ -19,10 +19,15 @@ from strips_apprentice.planning.backup import Solution, bellman_backup, ranges
 from strips_apprentice.planning.heuristics import Heuristic, value_bound
 from strips_apprentice.planning.search.arrays import (
     ENTRIES_KEPT,
-    PY_BYTES_PER_NODE,
+    EXPANDED,
+    GENERATED,
+    MARK,
+    PY_BYTES_PER_KEPT_ENTRY,
     PY_BYTES_PER_STATE,
+    TERMINAL,
     Grow,
     Memory,
+    Stages,
     Store,
 )
 from strips_apprentice.planning.search.models import SearchModel
@@ -62,6 +67,9 @@ class SearchStats:
     """(lower, upper) bounds on V*(s0) where the value is certified that way
     (:func:`maxprob_search`: the policy's value is the lower one); None: V(s0) is the converged
     value."""
+    held: int = 0
+    """Bytes the explicit graph held at the end, as the memory budget counts them (the
+    capacity of its arrays and the estimate of its Python objects, :class:`Memory`)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,7 +86,11 @@ class SearchResult:
 
 
 class Search:
-    """The explicit graph shared by the planners: states, nodes, values and greedy rows."""
+    """The explicit graph shared by the planners: the states, their rows and entries stored
+    once (:class:`Store`), and the nodes, which keep only what differs between the stages of a
+    state (:class:`Stages`: value, greedy row, flags). Nodes are named by their keys, which
+    stay while the slots holding them move; a node (s, t)'s rows are its state's, and the
+    successor of its entry e is the node (next state of e, t - 1)."""
 
     def __init__(self, model: SearchModel, gamma: float, horizon: float, heuristic: Heuristic,
                  penalty: float | None, max_states: int, max_memory: int | None = None,
@@ -104,21 +116,13 @@ class Search:
         memory.generated = lambda: self.rows.n
         self.goal = Grow(np.bool_, memory=memory)
         self.dist = Grow(np.float64, memory=memory)
-        self.states = Store(memory)
-        # nodes: in the infinite case node i is state i and ``self.nodes`` is ``self.states``
-        self.node_keys: dict[int, int] = {}
-        self.node_state = Grow(np.int64, memory=memory)
-        self.node_togo = Grow(np.int64, memory=memory)
-        self.value = Grow(np.float64, memory=memory)
-        self.best = Grow(np.int64, fill=-1, memory=memory)
-        self.greedy_next: list[list[int]] = []  # per node: the successors of its greedy row
-        self._rows: dict[int, tuple[int, list[tuple[list[float], list[float], list[int]]]]] = {}
-        self._rows_entries = 0
-        self.mark = Grow(np.int64, fill=-1, memory=memory)  # per node: the last traversal
-        self.epoch = 0
-        self.terminal = Grow(np.bool_, memory=memory)
-        self.nodes = self.states if not self.finite else Store(memory)
+        self.states = Store(max_states, len(model.action_names), memory)
         self.horizon = int(horizon) if self.finite else INFINITE
+        self.stages = Stages(self.horizon if self.finite else None, memory)
+        self.stride = self.stages.stride
+        self.n_nodes = 0
+        self._rows: dict[int, list[Any]] = {}
+        self._rows_entries = 0
         self.expanded_states = 0
         self.backups = 0
         self.root = int(self.node_ids(self.state_ids(model.initial_state[None, :]),
@@ -160,48 +164,65 @@ class Search:
         return ids
 
     def node_ids(self, states: np.ndarray, togo: np.ndarray) -> np.ndarray:
-        """Ids of the nodes (state, steps to go), creating new ones valued by the heuristic."""
+        """Keys of the nodes (state, steps to go), generating new ones valued by the
+        heuristic (for an infinite horizon: the key is the state, and every state registered
+        is a node)."""
+        st = self.stages
         if not self.finite:
-            added = np.arange(self.value.n, self.rows.n)
-            if len(added):
-                self._new_nodes(added, np.full(len(added), INFINITE))
+            n = self.rows.n
+            if n > self.n_nodes:
+                st.cover(states, togo, n)
+                added = np.arange(self.n_nodes, n)
+                self._new_nodes(added, np.full(len(added), INFINITE), added)
             return states
-        stride = self.horizon + 1
-        keys = (states * stride + togo).tolist()
-        get = self.node_keys.get
-        ids = np.fromiter((get(k, -1) for k in keys), dtype=np.int64, count=len(keys))
-        missing = np.flatnonzero(ids < 0)
-        if len(missing):
-            fresh: dict[int, int] = {}
-            first = []
-            for i in missing.tolist():
-                k = keys[i]
-                if k not in fresh:
-                    fresh[k] = self.value.n + len(fresh)
-                    first.append(i)
-                ids[i] = fresh[k]
-            self.memory.grow(len(fresh) * PY_BYTES_PER_STATE)
-            self.node_keys.update(fresh)
-            self._new_nodes(states[first], togo[first])
-            self.nodes.grow_owners(self.value.n)
-        return ids
+        keys = states * self.stride + togo
+        unique = np.unique(keys)
+        s, t = np.divmod(unique, self.stride)
+        st.cover(s, t, self.rows.n)
+        slots = st.slots(unique)
+        fresh = (st.flags[slots] & GENERATED) == 0
+        if fresh.any():
+            self._new_nodes(s[fresh], t[fresh], slots[fresh])
+        return keys
 
-    def _new_nodes(self, states: np.ndarray, togo: np.ndarray) -> None:
-        self.memory.grow(len(states) * PY_BYTES_PER_NODE)
-        self.node_state.extend(states)
-        self.node_togo.extend(togo)
+    def _new_nodes(self, states: np.ndarray, togo: np.ndarray, slots: np.ndarray) -> None:
+        st = self.stages
         steps_left = np.where(togo == INFINITE, math.inf, togo).astype(np.float64)
-        h = value_bound(self.dist.data[states], steps_left, self.gamma, self.model.bounds,
-                        self.penalty)
-        self.value.extend(h)
-        self.terminal.extend(self.goal.data[states] | (togo == 0))
-        self.best.extend(np.full(len(states), -1))
-        self.greedy_next.extend([] for _ in range(len(states)))
-        self.mark.extend(np.full(len(states), -1))
+        st.value[slots] = value_bound(self.dist.data[states], steps_left, self.gamma,
+                                      self.model.bounds, self.penalty)
+        terminal = self.goal.data[states] | (togo == 0)
+        st.flags[slots] = np.where(terminal, GENERATED | TERMINAL, GENERATED)
+        st.best[slots] = -1
+        self.n_nodes += len(states)
+
+    def state_of(self, keys: np.ndarray) -> np.ndarray:
+        return keys // self.stride if self.finite else keys
 
     def is_terminal(self, nodes: np.ndarray) -> np.ndarray:
         """Goal nodes, nodes with no steps to go, and expanded nodes without rows."""
-        return self.terminal.data[nodes]
+        st = self.stages
+        return (st.flags[st.slots(nodes)] & TERMINAL) != 0
+
+    def is_expanded(self, nodes: np.ndarray) -> np.ndarray:
+        st = self.stages
+        return (st.flags[st.slots(nodes)] & EXPANDED) != 0
+
+    def flags_one(self, node: int) -> int:
+        st = self.stages
+        return int(st.flags.item(st.slot(node)))
+
+    def value_one(self, node: int) -> float:
+        st = self.stages
+        return float(st.value.item(st.slot(node)))
+
+    def best_one(self, node: int) -> int:
+        """The node's greedy row, as an offset into its rows (-1: none)."""
+        st = self.stages
+        return int(st.best.item(st.slot(node)))
+
+    def values_of(self, nodes: np.ndarray) -> np.ndarray:
+        st = self.stages
+        return st.value[st.slots(nodes)]
 
     # ------------------------------------------------------------------ expansion
     def _expand_states(self, states: np.ndarray) -> None:
@@ -213,59 +234,126 @@ class Search:
         nxt = self.state_ids(exp.next_rows)
         self.states.add(states, exp.row_state, exp.row_action, exp.row_ptr, nxt,
                         exp.probability, exp.reward)
+        self.stages.widen_best(int(self.states.nrows.data[states].max()))
         self.expanded_states += len(states)
 
     def expand(self, nodes: np.ndarray) -> None:
         """Generate the successors of the (unexpanded, non-terminal) nodes."""
-        self._expand_states(self.node_state.data[nodes])
+        states = self.state_of(nodes)
+        self._expand_states(states)
+        g = self.states
         if self.finite:
-            st = self.states
-            states = self.node_state.data[nodes]
-            counts = st.nrows.data[states]
-            rows = ranges(st.row0.data[states], counts)
-            entries = ranges(st.e0.data[rows], st.ne.data[rows])
-            row_ptr = np.concatenate(([0], np.cumsum(st.ne.data[rows])))
-            owner_of_entry = np.repeat(np.repeat(np.arange(len(nodes)), counts),
-                                       st.ne.data[rows])
-            togo = self.node_togo.data[nodes][owner_of_entry] - 1
-            nxt = self.node_ids(st.next.data[entries], togo)
-            self.nodes.add(nodes, np.repeat(np.arange(len(nodes)), counts),
-                           st.action.data[rows], row_ptr, nxt, st.prob.data[entries],
-                           st.reward.data[entries])
+            counts = g.nrows.data[states]
+            rows = ranges(g.row0.data[states], counts)
+            ne = g.entry_counts(rows)
+            entries = ranges(g.e0.data[rows], ne)
+            togo = np.repeat(np.repeat(nodes % self.stride - 1, counts), ne)
+            self.node_ids(g.next.data[entries].astype(np.int64), togo)
         else:
             self.node_ids(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64))
+        st = self.stages
+        slots = st.slots(nodes)
+        st.flags[slots] |= EXPANDED
         # a dead end without rows is terminal: it earns nothing more, whatever h said
-        dead = nodes[self.nodes.nrows.data[nodes] == 0]
-        self.value.data[dead] = 0.0
-        self.terminal.data[dead] = True
+        dead = slots[g.nrows.data[states] == 0]
+        st.value[dead] = 0.0
+        st.flags[dead] |= TERMINAL
+
+    def entries(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                  np.ndarray, np.ndarray, np.ndarray,
+                                                  np.ndarray]:
+        """Of expanded nodes: their slots and states, their rows (each node's row count and
+        the rows, concatenated), the rows' entries (each row's entry count and the entries)
+        and each entry's successor slot."""
+        st, g = self.stages, self.states
+        if self.finite:
+            states, togo = np.divmod(nodes, self.stride)
+            slots = st.base.data[states] + (togo - st.lo.data[states])
+        else:
+            states = slots = nodes
+        counts = g.nrows.data[states]
+        rows = ranges(g.row0.data[states], counts)
+        ne = g.entry_counts(rows)
+        entries = ranges(g.e0.data[rows], ne)
+        nxt = g.next.data[entries]
+        if self.finite:
+            below = np.repeat(np.repeat(togo - 1, counts), ne)
+            nxt = st.base.data[nxt] + (below - st.lo.data[nxt])
+        return slots, states, counts, rows, ne, entries, nxt
 
     # ------------------------------------------------------------------ backups
-    def backup(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """max_a Q(n, a) and the first best row of each expanded node with rows."""
-        g = self.nodes
-        counts = g.nrows.data[nodes]
-        rows = ranges(g.row0.data[nodes], counts)
-        ne = g.ne.data[rows]
-        entries = ranges(g.e0.data[rows], ne)
+    def _backup(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                  np.ndarray]:
+        slots, states, counts, rows, ne, entries, nxt = self.entries(nodes)
+        g = self.states
         contrib = g.prob.data[entries] * (g.reward.data[entries]
-                                          + self.gamma * self.value.data[g.next.data[entries]])
+                                          + self.gamma * self.stages.value[nxt])
         q = np.add.reduceat(contrib, np.cumsum(ne) - ne)
         best_q, best_row = first_best(q, counts, rows)
         if self.penalty is not None:
             best_q = np.maximum(best_q, -self.penalty)
         self.backups += len(nodes)
+        return slots, states, best_q, best_row
+
+    def backup(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """max_a Q(n, a) and the first best row of each expanded node with rows."""
+        _, _, best_q, best_row = self._backup(nodes)
         return best_q, best_row
+
+    def rows_of(self, node: int) -> list[tuple[list[float], list[float], list[int]]]:
+        """An expanded node's rows as (probabilities, rewards, successor keys) lists, built on
+        first use and kept for at most :data:`ENTRIES_KEPT` entries in all (then all dropped
+        and rebuilt as they are met again: the trials keep returning to a few nodes)."""
+        kept = self._rows.get(node)
+        if kept is None:
+            if self._rows_entries >= ENTRIES_KEPT:
+                self._rows.clear()
+                self.memory.grow(-self._rows_entries * PY_BYTES_PER_KEPT_ENTRY)
+                self._rows_entries = 0
+            g = self.states
+            state, togo = divmod(node, self.stride) if self.finite else (node, 0)
+            r0 = int(g.row0.data[state])
+            r1 = r0 + int(g.nrows.data[state])
+            lo, hi = int(g.e0.data[r0]), int(g.e0.data[r1])
+            self.memory.grow((hi - lo) * PY_BYTES_PER_KEPT_ENTRY)
+            probs, rewards = g.prob.data[lo:hi].tolist(), g.reward.data[lo:hi].tolist()
+            nxt = g.next.data[lo:hi]
+            nexts = (nxt.astype(np.int64) * self.stride + (togo - 1)).tolist() if self.finite \
+                else nxt.tolist()
+            cuts = (g.e0.data[r0:r1 + 1] - lo).tolist()
+            self._rows_entries += hi - lo
+            rows = [(probs[a:b], rewards[a:b], nexts[a:b]) for a, b in itertools.pairwise(cuts)]
+            # [rows, the arena's epoch of the successor slots, the slots by row]
+            kept = self._rows[node] = [rows, 0, None if self.finite else [r[2] for r in rows]]
+        rows_kept: list[tuple[list[float], list[float], list[int]]] = kept[0]
+        return rows_kept
+
+    def _successor_slots(self, node: int) -> list[list[int]]:
+        """The slots of :meth:`rows_of`'s successor keys, by row (recomputed after the arena
+        moved a window: in Python, a few entries at a time)."""
+        kept = self._rows[node]
+        st = self.stages
+        if kept[1] != st.epoch or kept[2] is None:
+            base, lo, stride = st.base.data.item, st.lo.data.item, self.stride
+            below = node % stride - 1
+            kept[2] = [[base(n // stride) + below - lo(n // stride) for n in r[2]]
+                       for r in kept[0]]
+            kept[1] = st.epoch
+        by_row: list[list[int]] = kept[2]
+        return by_row
 
     def backup_one(self, node: int) -> tuple[float, int]:
         """:meth:`backup` of one expanded node with rows, in Python over the node's rows kept as
         lists (:meth:`rows_of`): LRTDP backs nodes up one at a time, and a dozen numpy calls on
         a few entries cost more than the sums themselves. The same sums in the same order as
-        the array backup (rows of up to 8 entries, where numpy's pairwise sum is sequential)."""
-        r0, rows = self.rows_of(node)
-        value = self.value.data.item
+        the array backup (rows of up to 8 entries, where numpy's pairwise sum is sequential).
+        Returns the value and the best row's offset in the node's rows."""
+        rows = self.rows_of(node)
+        successors = self._successor_slots(node)
+        value = self.stages.value.item
         gamma = self.gamma
         best, best_row = -math.inf, -1
-        for i, (probs, rewards, nexts) in enumerate(rows):
+        for i, ((probs, rewards, _), nexts) in enumerate(zip(rows, successors)):  # noqa: B905
             q = 0.0
             for p, r, n in zip(probs, rewards, nexts):  # noqa: B905 - the same length
                 q += p * (r + gamma * value(n))
@@ -274,73 +362,50 @@ class Search:
         if self.penalty is not None:
             best = max(best, -self.penalty)
         self.backups += 1
-        return best, r0 + best_row
-
-    def rows_of(self, node: int) -> tuple[int, list[tuple[list[float], list[float], list[int]]]]:
-        """An expanded node's first row and its rows as (probabilities, rewards, next nodes)
-        lists, built on first use and kept for at most :data:`ENTRIES_KEPT` entries in all
-        (then all dropped and rebuilt as they are met again: the trials keep returning to a
-        few nodes)."""
-        cached = self._rows.get(node)
-        if cached is None:
-            if self._rows_entries >= ENTRIES_KEPT:
-                self._rows.clear()
-                self._rows_entries = 0
-            g = self.nodes
-            r0 = int(g.row0.data[node])
-            r1 = r0 + int(g.nrows.data[node])
-            lo = int(g.e0.data[r0])
-            hi = int(g.e0.data[r1 - 1] + g.ne.data[r1 - 1])
-            probs, rewards = g.prob.data[lo:hi].tolist(), g.reward.data[lo:hi].tolist()
-            nexts = g.next.data[lo:hi].tolist()
-            cuts = (g.e0.data[r0:r1] - lo).tolist() + [hi - lo]
-            self._rows_entries += hi - lo
-            cached = self._rows[node] = (r0, [
-                (probs[a:b], rewards[a:b], nexts[a:b]) for a, b in itertools.pairwise(cuts)])
-        return cached
+        return best, best_row
 
     def update_one(self, node: int) -> float:
         """:meth:`update` of one node; the change."""
         value, row = self.backup_one(node)
-        change = abs(value - float(self.value.data[node]))
-        self.value.data[node] = value
-        self.set_best_one(node, row)
+        st = self.stages
+        slot = st.slot(node)
+        change = abs(value - st.value.item(slot))
+        st.value[slot] = value
+        st.best[slot] = row
         return change
 
     def set_best_one(self, node: int, row: int) -> None:
-        """:meth:`set_best` of one node backed up by :meth:`backup_one` (its rows' lists)."""
-        if int(self.best.data[node]) != row:
-            self.best.data[node] = row
-            r0, rows = self.rows_of(node)
-            self.greedy_next[node] = list(rows[row - r0][2])
+        """Make the row of offset ``row`` the node's greedy row."""
+        st = self.stages
+        st.best[st.slot(node)] = row
+
+    def greedy_successors(self, node: int) -> list[int]:
+        """The keys of the successors of the node's greedy row."""
+        row = self.best_one(node)
+        return self.rows_of(node)[row][2] if row >= 0 else []
 
     def update(self, nodes: np.ndarray) -> float:
         """Back the nodes up in place; the largest change."""
         if not len(nodes):
             return 0.0
-        new, best = self.backup(nodes)
-        change = float(np.max(np.abs(new - self.value.data[nodes])))
-        self.value.data[nodes] = new
-        self.set_best(nodes, best)
+        slots, states, new, best = self._backup(nodes)
+        st = self.stages
+        change = float(np.max(np.abs(new - st.value[slots])))
+        st.value[slots] = new
+        st.best[slots] = best - self.states.row0.data[states]
         return change
 
     def set_best(self, nodes: np.ndarray, rows: np.ndarray) -> None:
-        """Make ``rows`` the greedy rows of ``nodes``, refreshing their greedy successor lists
-        (the traversals below walk those lists in Python: the greedy graph is small, and numpy
-        calls on a few dozen nodes cost more than the work)."""
-        changed = np.flatnonzero(self.best.data[nodes] != rows)
-        if not len(changed):
-            return
-        nodes, rows = nodes[changed], rows[changed]
-        self.best.data[nodes] = rows
-        g = self.nodes
-        lo = g.e0.data[rows]
-        hi = lo + g.ne.data[rows]
-        nxt = g.next.data
-        greedy_next = self.greedy_next
-        for node, row, a, b in zip(nodes.tolist(), rows.tolist(), lo.tolist(), hi.tolist(),
-                                   strict=True):
-            greedy_next[node] = nxt[a:b].tolist() if row >= 0 else []
+        """Make ``rows`` (absolute; -1: none) the greedy rows of ``nodes``."""
+        st = self.stages
+        offset = rows - self.states.row0.data[self.state_of(nodes)]
+        st.best[st.slots(nodes)] = np.where(rows >= 0, offset, -1)
+
+    def best_rows(self, nodes: np.ndarray) -> np.ndarray:
+        """The greedy rows of ``nodes`` (absolute; -1: none)."""
+        st = self.stages
+        offset = st.best[st.slots(nodes)].astype(np.int64)
+        return np.where(offset >= 0, self.states.row0.data[self.state_of(nodes)] + offset, -1)
 
     def greedy_graph(self, expand: int = 0) -> tuple[list[np.ndarray], np.ndarray]:
         """Breadth-first layers of the nodes reachable from the root under the greedy rows
@@ -348,85 +413,117 @@ class Search:
         With ``expand`` > 0 the tips met are expanded and backed up on the way, and the
         traversal goes on through their greedy rows for ``expand - 1`` more layers of tips:
         the tips returned are those expanded."""
-        g = self.nodes
-        greedy_next = self.greedy_next
-        self.epoch += 1
-        epoch, mark = self.epoch, self.mark.data
-        mark[self.root] = epoch
+        st = self.stages
         frontier = np.array([self.root], dtype=np.int64)
+        st.flags[st.slot(self.root)] |= MARK
+        met = [frontier]
         layers: list[np.ndarray] = []
         tips: list[np.ndarray] = []
         while len(frontier):
-            terminal, row0 = self.terminal.data, g.row0.data
-            live = frontier[~terminal[frontier]]
-            fresh = live[row0[live] < 0]
+            flags = st.flags[st.slots(frontier)]
+            open_ = (flags & TERMINAL) == 0
+            live = frontier[open_]
+            fresh = live[(flags[open_] & EXPANDED) == 0]
             if len(fresh):
                 tips.append(fresh)
                 if expand:
                     expand -= 1
                     self.expand(fresh)
-                    self.update(fresh[~self.terminal.data[fresh]])
-                    live = live[~self.terminal.data[live]]
-                    mark = self.mark.data  # the expansion may have grown it
+                    self.update(fresh[~self.is_terminal(fresh)])
+                    live = live[~self.is_terminal(live)]
                 else:
-                    live = live[g.row0.data[live] >= 0]
+                    live = live[(flags[open_] & EXPANDED) != 0]
             if len(live):
                 layers.append(live)
-            if len(live) <= _SMALL_LAYER:  # a Python walk over the cached lists
-                nxt = []
-                for n in live.tolist():
-                    for m in greedy_next[n]:
-                        if mark[m] != epoch:
-                            mark[m] = epoch
-                            nxt.append(m)
-                frontier = np.array(nxt, dtype=np.int64)
-            else:  # one gather of the layer's greedy entries
-                rows = self.best.data[live]
-                nxt_arr = np.unique(g.next.data[ranges(g.e0.data[rows], g.ne.data[rows])])
-                frontier = nxt_arr[mark[nxt_arr] != epoch]
-                mark[frontier] = epoch
+            frontier = self._unmet_successors(live)
+            met.append(frontier)
+        st.flags[st.slots(np.concatenate(met))] &= ~np.uint8(MARK)
         return layers, np.concatenate(tips) if tips else np.zeros(0, dtype=np.int64)
+
+    def _unmet_successors(self, live: np.ndarray) -> np.ndarray:
+        """The successors of the nodes' greedy rows not yet met by this traversal, now met."""
+        st = self.stages
+        if not len(live):
+            return live
+        if not self.finite and len(live) <= _SMALL_LAYER:  # a walk over the rows kept as lists
+            offsets = st.best[st.slots(live)].tolist()
+            found: list[int] = []
+            rows_of = self.rows_of
+            for n, row in zip(live.tolist(), offsets, strict=True):
+                if row >= 0:
+                    found.extend(rows_of(n)[row][2])
+            successors = np.unique(np.array(found, dtype=np.int64))
+        else:  # one gather of the layer's greedy entries
+            rows = self.best_rows(live)
+            chosen = rows >= 0
+            rows = rows[chosen]
+            g = self.states
+            entries = ranges(g.e0.data[rows], g.entry_counts(rows))
+            successors = g.next.data[entries].astype(np.int64)
+            if self.finite:
+                below = np.repeat(live[chosen] % self.stride - 1, g.entry_counts(rows))
+                successors = successors * self.stride + below
+            successors = np.unique(successors)
+        slots = st.slots(successors)
+        unmet = (st.flags[slots] & MARK) == 0
+        st.flags[slots[unmet]] |= MARK
+        return successors[unmet]
 
     # ------------------------------------------------------------------ result
     def result(self, planner: str, iterations: int, residual: float, threshold: float,
                seconds: float) -> SearchResult:
-        g = self.nodes
-        n = self.value.n
-        g.grow_owners(n)
-        expanded = g.row0.data[:n] >= 0
-        counts = np.where(expanded, g.nrows.data[:n], 0)
-        rows = ranges(np.where(expanded, g.row0.data[:n], 0), counts)
-        ne = g.ne.data[rows]
+        """The generated nodes as an ArrayMDP (the root first: by state, and by steps to go
+        from the most), their values (0 at terminal nodes) and the greedy policy."""
+        st, g = self.stages, self.states
+        keys, slots = st.windows()
+        generated = (st.flags[slots] & GENERATED) != 0
+        keys, slots = keys[generated], slots[generated]
+        if self.finite:
+            states, togo = np.divmod(keys, self.stride)
+            order = np.lexsort((-togo, states))
+            keys, slots, states, togo = keys[order], slots[order], states[order], togo[order]
+        else:
+            states, togo = keys, np.full(len(keys), INFINITE, dtype=np.int64)
+        n = len(keys)
+        index = np.full(st.capacity, -1, dtype=np.int64)
+        index[slots] = np.arange(n)
+        flags = st.flags[slots]
+        expanded = (flags & EXPANDED) != 0
+        counts = np.where(expanded, g.nrows.data[states], 0).astype(np.int64)
+        rows = ranges(np.where(expanded, g.row0.data[states], 0), counts)
+        ne = g.entry_counts(rows)
         entries = ranges(g.e0.data[rows], ne)
-        new_row = np.full(g.action.n, -1, dtype=np.int64)
-        new_row[rows] = np.arange(len(rows))
-        states = self.node_state.data[:n]
+        nxt = g.next.data[entries]
+        if self.finite:
+            below = np.repeat(np.repeat(togo - 1, counts), ne)
+            nxt = st.base.data[nxt] + (below - st.lo.data[nxt])
         mdp = ArrayMDP(np.concatenate(([0], np.cumsum(counts))).astype(np.int64),
                        g.action.data[rows].astype(np.int32),
                        np.concatenate(([0], np.cumsum(ne))).astype(np.int64),
-                       g.next.data[entries].astype(np.int32), g.prob.data[entries].copy(),
+                       index[nxt].astype(np.int32), g.prob.data[entries].copy(),
                        g.reward.data[entries].copy(), tuple(self.model.action_names), 0,
                        self.goal.data[states].copy())
-        values = self.value.data[:n].copy()
-        values[self.is_terminal(np.arange(n))] = 0.0
-        best = self.best.data[:n]
+        values = st.value[slots].copy()
+        values[(flags & TERMINAL) != 0] = 0.0
+        best = st.best[slots].astype(np.int64)
         policy = np.full(n, -1, dtype=np.int64)
         chosen = (best >= 0) & expanded & (counts > 0)
-        policy[chosen] = new_row[best[chosen]]
+        policy[chosen] = (np.cumsum(counts) - counts)[chosen] + best[chosen]
         q = bellman_backup(mdp, values, self.gamma)
         horizon = float(self.horizon) if self.finite else math.inf
         solution = Solution(values, q, policy.astype(np.int32), iterations, residual,
                             self.gamma, horizon)
-        stats = SearchStats(planner, self.heuristic_name, self.expanded_states, self.rows.n, n,
-                            iterations, self.backups, residual, threshold,
-                            seconds)
-        return SearchResult(mdp, solution, self.rows.data[states].copy(),
-                            self.node_togo.data[:n].copy(), stats)
+        stats = SearchStats(planner, self.heuristic_name, self.expanded_states, self.rows.n,
+                            self.n_nodes, iterations, self.backups, residual, threshold,
+                            seconds, held=self.memory.held)
+        return SearchResult(mdp, solution, self.rows.data[states].copy(), togo.copy(), stats)
 
 
 _SMALL_LAYER = 48
-"""Greedy-graph layers up to this many nodes are walked in Python, larger ones in numpy (a
-numpy call costs about as much as following 50 cached successor lists)."""
+"""Greedy-graph layers up to this many nodes are walked in Python over the rows kept as lists,
+larger ones in numpy (a numpy call costs about as much as following 50 kept rows), for an
+infinite horizon; a finite one's nodes (s, t) rarely meet again at the same t, so lists kept
+for them would be built for one use: numpy walks every layer."""
 
 
 def check_epsilon(epsilon: float) -> None:

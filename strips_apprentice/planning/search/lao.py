@@ -8,7 +8,7 @@ import time
 import numpy as np
 
 from strips_apprentice.errors import PlanningError
-from strips_apprentice.planning.backup import ranges, stopping_threshold
+from strips_apprentice.planning.backup import stopping_threshold
 from strips_apprentice.planning.heuristics import Heuristic
 from strips_apprentice.planning.search.graph import Search, SearchResult, check_epsilon, first_best
 from strips_apprentice.planning.search.maxprob import is_maxprob, maxprob_search
@@ -83,27 +83,24 @@ def _within(s: Search, nodes: np.ndarray) -> bool:
     layers, tips = s.greedy_graph()
     if len(tips):
         return False
-    inside = np.zeros(s.value.n, dtype=bool)
-    inside[nodes] = True
-    return all(inside[layer].all() for layer in layers)
+    st = s.stages
+    inside = np.zeros(st.capacity, dtype=bool)
+    inside[st.slots(nodes)] = True
+    return all(inside[st.slots(layer)].all() for layer in layers)
 
 
 def _solve_within(s: Search, nodes: np.ndarray, threshold: float,
                   max_sweeps: int = 100_000) -> float:
     """Value iteration restricted to ``nodes`` (values elsewhere fixed) until the residual is
     below the threshold or the greedy rows leave ``nodes``; the last sweep's residual."""
-    g = s.nodes
-    counts = g.nrows.data[nodes]
-    rows = ranges(g.row0.data[nodes], counts)
-    ne = g.ne.data[rows]
-    entries = ranges(g.e0.data[rows], ne)
-    local = np.full(s.value.n, -1, dtype=np.int64)
-    local[nodes] = np.arange(len(nodes))
-    nxt = g.next.data[entries]
+    g, st = s.states, s.stages
+    slots, _, counts, rows, ne, entries, nxt = s.entries(nodes)
+    local = np.full(st.capacity, -1, dtype=np.int64)
+    local[slots] = np.arange(len(nodes))
     inside = local[nxt] >= 0
     entry_row = np.repeat(np.arange(len(rows)), ne)
     prob = g.prob.data[entries]
-    outside_value = np.where(inside, 0.0, s.value.data[nxt])
+    outside_value = np.where(inside, 0.0, st.value[nxt])
     fixed = np.bincount(entry_row, weights=prob * (g.reward.data[entries]
                                                    + s.gamma * outside_value),
                         minlength=len(rows))
@@ -112,7 +109,7 @@ def _solve_within(s: Search, nodes: np.ndarray, threshold: float,
     matrix = sp.csr_matrix((np.where(inside, prob, 0.0), (entry_row, np.maximum(local[nxt], 0))),
                            shape=(len(rows), len(nodes)))
     starts = np.cumsum(counts) - counts
-    values = s.value.data[nodes].copy()
+    values = st.value[slots].copy()
     residual = math.inf
     for sweep in range(max_sweeps):
         q = fixed + s.gamma * (matrix @ values)
@@ -126,7 +123,7 @@ def _solve_within(s: Search, nodes: np.ndarray, threshold: float,
             break
     s.backups += len(nodes) * (sweep + 1)
     # store V and the greedy rows of the last sweep (greedy with respect to the V before it)
-    s.value.data[nodes] = values
+    st.value[slots] = values
     s.set_best(nodes, first_best(q, counts, rows)[1])
     return residual
 
@@ -134,7 +131,7 @@ def _solve_within(s: Search, nodes: np.ndarray, threshold: float,
 def _greedy_inside(s: Search, nodes: np.ndarray, q: np.ndarray, rows: np.ndarray,
                    counts: np.ndarray) -> bool:
     """Whether the greedy rows for ``q`` keep the root's greedy graph inside ``nodes``."""
-    saved = s.best.data[nodes].copy()
+    saved = s.best_rows(nodes)
     s.set_best(nodes, first_best(q, counts, rows)[1])
     inside = _within(s, nodes)
     s.set_best(nodes, saved)

@@ -10,6 +10,7 @@ import numpy as np
 from strips_apprentice.errors import PlanningError
 from strips_apprentice.planning.backup import stopping_threshold
 from strips_apprentice.planning.heuristics import Heuristic
+from strips_apprentice.planning.search.arrays import EXPANDED, TERMINAL
 from strips_apprentice.planning.search.graph import Search, SearchResult, check_epsilon
 from strips_apprentice.planning.search.maxprob import is_maxprob, maxprob_search
 from strips_apprentice.planning.search.models import SearchModel, heuristic_name, heuristic_of
@@ -50,7 +51,7 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
     if layers:
         nodes = np.concatenate(layers)
         new, _ = s.backup(nodes)
-        residual = float(np.max(np.abs(new - s.value.data[nodes])))
+        residual = float(np.max(np.abs(new - s.values_of(nodes))))
     return s.result("lrtdp", trials, residual, threshold, time.perf_counter() - start)
 
 
@@ -65,18 +66,20 @@ class _Labels:
     def prepare(self, node: int) -> bool:
         """Expand if needed; True if the node is terminal."""
         s = self.s
-        if s.terminal.data[node]:
+        flags = s.flags_one(node)
+        if flags & TERMINAL:
             return True
-        if s.nodes.row0.data[node] < 0:
+        if not flags & EXPANDED:
             s.expand(np.array([node]))
-        return bool(s.terminal.data[node])
+            flags = s.flags_one(node)
+        return bool(flags & TERMINAL)
 
     def residual_of(self, node: int) -> float:
         """The node's residual; its greedy row is refreshed (CheckSolved follows it)."""
         s = self.s
         value, row = s.backup_one(node)
         s.set_best_one(node, row)
-        return abs(value - float(s.value.data[node]))
+        return abs(value - s.value_one(node))
 
     def trial(self, rng: np.random.Generator) -> list[int]:
         """One greedy trial from the root, each node backed up on the way; the nodes visited."""
@@ -90,8 +93,7 @@ class _Labels:
             if self.prepare(node):
                 break
             s.update_one(node)
-            r0, rows = s.rows_of(node)
-            probs, _, nexts = rows[int(s.best.data[node]) - r0]
+            probs, _, nexts = s.rows_of(node)[s.best_one(node)]
             # the first outcome whose cumulative probability passes the draw
             u, total = rng.random() * sum(probs), 0.0
             pick = len(probs) - 1
@@ -117,7 +119,7 @@ class _Labels:
             if self.residual_of(n) > self.threshold:
                 ok = False
                 continue
-            for m in s.greedy_next[n]:
+            for m in s.greedy_successors(n):
                 if m not in solved and m not in seen:
                     seen.add(m)
                     open_.append(m)
@@ -125,6 +127,6 @@ class _Labels:
             solved.update(closed)
         else:
             for n in reversed(closed):
-                if not s.terminal.data[n]:
+                if not s.flags_one(n) & TERMINAL:
                     s.update_one(n)
         return ok
