@@ -15,8 +15,7 @@ from strips_apprentice.planning.backup import ranges
 
 class Memory:
     """The bytes a search holds, checked against a :class:`MemoryBudget` before it grows: the
-    capacity of its arrays, and an estimate of its Python objects (the state keys' dict
-    entries, :data:`PY_BYTES_PER_STATE`, and the rows kept as lists,
+    capacity of its arrays, and an estimate of its Python objects (the rows kept as lists,
     :data:`PY_BYTES_PER_KEPT_ENTRY`). A negative ``extra`` gives bytes back."""
 
     def __init__(self, budget: MemoryBudget) -> None:
@@ -34,9 +33,6 @@ class Memory:
         self.held += extra
 
 
-PY_BYTES_PER_STATE = 150
-"""A generated state's entry in the dict of state keys, with its key and value (measured with
-tracemalloc: 116 B for one-word state rows, 141 B for two-word ones)."""
 ENTRIES_KEPT = 1 << 16
 """Entries of the rows that :meth:`~strips_apprentice.planning.search.graph.Search.rows_of`
 keeps as Python lists (then all dropped and rebuilt as they are met again)."""
@@ -46,6 +42,9 @@ some 13 MiB for :data:`ENTRIES_KEPT`)."""
 GROWTH = 1.5
 """The factor by which a full array grows: each growth copies, and the budget counts the
 capacity (about 1.2 times what is used on average, 1.5 at most; doubling would hold up to 2)."""
+ARENA_GROWTH = 1.25
+"""The same for the arena of :class:`Stages`, most of a finite horizon's bytes: compacted when
+full into one this many times what is live (each compaction copies only the live slots)."""
 
 
 class Grow:
@@ -148,9 +147,9 @@ class Stages:
     lo[s]``. A window that must widen moves to the arena's end (with slack on the side it grew,
     the stage values of a state filling nearly all of the range between its extremes), and the
     arena, when full, is compacted into a new one (the windows moved away from left behind),
-    :data:`GROWTH` times what is live. Any move or compaction increments ``epoch`` (slots kept
-    elsewhere are then stale). For an infinite horizon the key, the slot and the state are the
-    same number (the width-1 window)."""
+    :data:`ARENA_GROWTH` times what is live. Any move or compaction increments ``epoch``
+    (slots kept elsewhere are then stale). For an infinite horizon the key, the slot and the
+    state are the same number (the width-1 window)."""
 
     def __init__(self, horizon: int | None, memory: Memory) -> None:
         self.memory = memory
@@ -236,7 +235,7 @@ class Stages:
         below, above = below[move], above[move]
         new_lo = np.where(has, np.minimum(lo, t_min[move]), t_min[move])
         new_hi = np.where(has, np.maximum(lo + width - 1, t_max[move]), t_max[move])
-        slack = np.maximum((new_hi - new_lo + 1) // 2, 2)
+        slack = np.maximum((new_hi - new_lo + 1) // 4, 2)
         new_lo = np.maximum(new_lo - np.where(below | ~has, slack, 0), 0)
         new_hi = np.minimum(new_hi + np.where(above | ~has, slack, 0), self.horizon)
         self._move(s, new_lo, new_hi - new_lo + 1, lo, width)
@@ -264,7 +263,7 @@ class Stages:
                                         bases[len(stay):] + (old_lo - new_lo)))
             dst = ranges(dst_start, np.concatenate((width[stay], old_width)))
             self.used = used
-            self._realloc(max(64, int(GROWTH * used)), (src, dst))
+            self._realloc(max(64, int(ARENA_GROWTH * used)), (src, dst))
             self.base.data[stay] = bases[:len(stay)]
             self.base.data[s] = bases[len(stay):]
             self.lo.data[s] = new_lo
@@ -291,3 +290,74 @@ class Stages:
         togo = slots - np.repeat(self.base.data[:self.base.n], width) + \
             np.repeat(self.lo.data[:self.lo.n].astype(np.int64), width)
         return states * self.stride + togo, slots
+
+
+_MIX = np.uint64(0x9E3779B97F4A7C15)
+
+
+class StateTable:
+    """The ids of the state rows seen so far, in an open-addressing hash table of ids (linear
+    probing, at most half full, the rows themselves in ``rows``): 8 to 16 B per state where a
+    dict of row keys takes about 150."""
+
+    def __init__(self, rows: Grow, max_states: int, memory: Memory) -> None:
+        self.rows = rows
+        self.memory = memory
+        self.dtype = index_dtype(max_states)
+        self.table: np.ndarray = np.full(0, -1, dtype=self.dtype)
+        self._rebuild(1024, 0)
+
+    def _hash(self, rows: np.ndarray) -> np.ndarray:
+        h = np.zeros(len(rows), dtype=np.uint64)
+        for word in range(rows.shape[1]):
+            h = (h ^ rows[:, word]) * _MIX
+            h ^= h >> np.uint64(29)
+        return (h & np.uint64(len(self.table) - 1)).astype(np.int64)
+
+    def _rebuild(self, size: int, n: int) -> None:
+        self.memory.grow((size - len(self.table)) * self.table.itemsize)
+        self.table = np.full(size, -1, dtype=self.dtype)
+        if n:
+            self._insert(np.arange(n))
+
+    def _insert(self, ids: np.ndarray) -> None:
+        """Place ids of rows not in the table (no two alike)."""
+        pos = self._hash(self.rows.data[ids])
+        mask = len(self.table) - 1
+        while len(ids):
+            free = self.table[pos] < 0
+            # one id per free position claims it; the others probe on
+            claim = np.flatnonzero(free)
+            _, first = np.unique(pos[claim], return_index=True)
+            won = claim[first]
+            self.table[pos[won]] = ids[won]
+            rest = np.ones(len(ids), dtype=bool)
+            rest[won] = False
+            ids, pos = ids[rest], (pos[rest] + 1) & mask
+
+    def find(self, rows: np.ndarray) -> np.ndarray:
+        """The ids of the rows (-1: not seen)."""
+        ids = np.full(len(rows), -1, dtype=np.int64)
+        pos = self._hash(rows)
+        todo = np.arange(len(rows))
+        mask = len(self.table) - 1
+        data = self.rows.data
+        while len(todo):
+            found = self.table[pos].astype(np.int64)
+            filled = found >= 0
+            same = filled.copy()
+            same[filled] = (data[found[filled]] == rows[todo[filled]]).all(axis=1)
+            ids[todo[same]] = found[same]
+            on = filled & ~same
+            todo, pos = todo[on], (pos[on] + 1) & mask
+        return ids
+
+    def add(self, first: int, n: int) -> None:
+        """Enter the rows ``first .. first + n - 1`` of ``rows`` (new, no two alike)."""
+        if 2 * (first + n) > len(self.table):
+            size = len(self.table)
+            while 2 * (first + n) > size:
+                size *= 2
+            self._rebuild(size, first + n)
+        else:
+            self._insert(np.arange(first, first + n))

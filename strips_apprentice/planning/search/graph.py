@@ -23,11 +23,11 @@ from strips_apprentice.planning.search.arrays import (
     GENERATED,
     MARK,
     PY_BYTES_PER_KEPT_ENTRY,
-    PY_BYTES_PER_STATE,
     TERMINAL,
     Grow,
     Memory,
     Stages,
+    StateTable,
     Store,
 )
 from strips_apprentice.planning.search.models import SearchModel
@@ -111,8 +111,8 @@ class Search:
         self.heuristic_name = heuristic_name
         self.max_states = max_states
         self.memory = memory = Memory(MemoryBudget(max_memory))
-        self.keys: dict[object, int] = {}
         self.rows = Grow(np.uint64, model.n_words, memory=memory)
+        self.keys = StateTable(self.rows, max_states, memory)
         memory.generated = lambda: self.rows.n
         self.goal = Grow(np.bool_, memory=memory)
         self.dist = Grow(np.float64, memory=memory)
@@ -129,35 +129,25 @@ class Search:
                                       np.array([self.horizon]))[0])
 
     # ------------------------------------------------------------------ states and nodes
-    def _key_list(self, rows: np.ndarray) -> list[Any]:
-        if self.model.n_words == 1:
-            return rows[:, 0].tolist()
-        return np.ascontiguousarray(rows).view(
-            np.dtype((np.void, 8 * self.model.n_words))).ravel().tolist()
-
     def state_ids(self, rows: np.ndarray) -> np.ndarray:
-        """Ids of the state rows, registering new ones (goal flag and heuristic distance)."""
-        keys = self._key_list(rows)
-        get = self.keys.get
-        ids = np.fromiter((get(k, -1) for k in keys), dtype=np.int64, count=len(keys))
+        """Ids of the state rows, registering new ones (goal flag and heuristic distance) in
+        the order they first appear."""
+        ids = self.keys.find(rows)
         missing = np.flatnonzero(ids < 0)
         if len(missing):
-            fresh: dict[object, int] = {}
-            first = []
-            for i in missing.tolist():
-                k = keys[i]
-                if k not in fresh:
-                    fresh[k] = self.rows.n + len(fresh)
-                    first.append(i)
-                ids[i] = fresh[k]
-            if self.rows.n + len(fresh) > self.max_states:
+            words = np.ascontiguousarray(rows[missing]).view(
+                np.dtype((np.void, 8 * self.model.n_words))).ravel()
+            _, first, inverse = np.unique(words, return_index=True, return_inverse=True)
+            rank = np.empty(len(first), dtype=np.int64)
+            rank[np.argsort(first, kind="stable")] = np.arange(len(first))
+            if self.rows.n + len(first) > self.max_states:
                 raise GroundingError(
                     f"the search generated more than {self.max_states:,} states; raise "
                     "--max-states or use a better heuristic")
-            self.memory.grow(len(fresh) * PY_BYTES_PER_STATE)
-            self.keys.update(fresh)
-            new_rows = rows[first]
-            self.rows.extend(new_rows)
+            ids[missing] = self.rows.n + rank[inverse.ravel()]
+            new_rows = rows[missing[np.sort(first)]]
+            start = self.rows.extend(new_rows)
+            self.keys.add(start, len(new_rows))
             self.goal.extend(self.model.is_goal(new_rows))
             self.dist.extend(self.heuristic.steps(new_rows))
             self.states.grow_owners(self.rows.n)
