@@ -175,6 +175,24 @@ def test_search_stops_at_its_memory_budget(planner: str) -> None:
     assert np.array_equal(free.solution.values, bounded.solution.values)
 
 
+def test_the_finite_horizon_graph_holds_under_a_kilobyte_per_generated_state(
+        tmp_path: Path) -> None:
+    """Issue 19 item 2, by the memory budget's own count (not the RSS): a node (state, steps
+    to go) keeps only its value, greedy row and flags, its state's rows and entries stored
+    once. Before, every node copied them and had a dict entry and a list of successors:
+    about 600 B per node, some 17 KB per generated state here (28 nodes per state)."""
+    from strips_apprentice.generators import GENERATORS
+
+    problem = tmp_path / "b5.pddl"  # generate blocksworld --size 5
+    problem.write_text(GENERATORS["blocksworld"](5, np.random.default_rng(0)))
+    loaded = load(SHIPPED / "domain.pddl", problem)
+    task = ground(loaded.domain, loaded.require_problem())
+    result = ilao(TaskModel(Successors(task)), 1.0, 40, EPSILON)
+    stats = result.stats
+    assert stats.nodes > 20 * stats.states_generated  # many stages of each state
+    assert stats.held < 1024 * stats.states_generated, stats.held / stats.states_generated
+
+
 # ---------------------------------------------------------------------- any ArrayMDP
 def random_mdp(seed: int, n: int = 16, actions: int = 3) -> ArrayMDP:
     rng = np.random.default_rng(seed)
