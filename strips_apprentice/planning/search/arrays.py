@@ -39,6 +39,12 @@ keeps as Python lists (then all dropped and rebuilt as they are met again)."""
 PY_BYTES_PER_KEPT_ENTRY = 200
 """An entry kept as Python lists, with its share of its rows' lists and tuples (100 to 250 B:
 some 13 MiB for :data:`ENTRIES_KEPT`)."""
+GREEDY_KEPT = 1 << 14
+"""Nodes whose greedy successors an infinite-horizon search keeps as Python lists for its
+traversals (then all dropped): the small layers of the greedy graph, met again and again."""
+PY_BYTES_PER_GREEDY_KEPT = 300
+"""A kept successor list with its dict entry (about 220 B for 4 successors; at most 4.7 MiB
+for :data:`GREEDY_KEPT` lists)."""
 GROWTH = 1.5
 """The factor by which a full array grows: each growth copies, and the budget counts the
 capacity (about 1.2 times what is used on average, 1.5 at most; doubling would hold up to 2)."""
@@ -134,7 +140,7 @@ class Store:
 GENERATED, EXPANDED, TERMINAL, MARK = 1, 2, 4, 8
 """The flag bits of a node: generated (its value set from the heuristic), expanded (its
 successors generated), terminal (a goal, no steps to go, or a dead end) and met by the
-greedy traversal under way."""
+greedy traversal under way (a finite horizon's)."""
 
 
 class Stages:
@@ -324,15 +330,12 @@ class StateTable:
         """Place ids of rows not in the table (no two alike)."""
         pos = self._hash(self.rows.data[ids])
         mask = len(self.table) - 1
+        table = self.table
         while len(ids):
-            free = self.table[pos] < 0
-            # one id per free position claims it; the others probe on
-            claim = np.flatnonzero(free)
-            _, first = np.unique(pos[claim], return_index=True)
-            won = claim[first]
-            self.table[pos[won]] = ids[won]
-            rest = np.ones(len(ids), dtype=bool)
-            rest[won] = False
+            free = table[pos] < 0
+            # one id per free position claims it (the last written); the others probe on
+            table[pos[free]] = ids[free]
+            rest = table[pos] != ids
             ids, pos = ids[rest], (pos[rest] + 1) & mask
 
     def find(self, rows: np.ndarray) -> np.ndarray:
@@ -346,7 +349,10 @@ class StateTable:
             found = self.table[pos].astype(np.int64)
             filled = found >= 0
             same = filled.copy()
-            same[filled] = (data[found[filled]] == rows[todo[filled]]).all(axis=1)
+            if rows.shape[1] == 1:
+                same[filled] = data[found[filled], 0] == rows[todo[filled], 0]
+            else:
+                same[filled] = (data[found[filled]] == rows[todo[filled]]).all(axis=1)
             ids[todo[same]] = found[same]
             on = filled & ~same
             todo, pos = todo[on], (pos[on] + 1) & mask

@@ -21,7 +21,9 @@ from strips_apprentice.planning.search.arrays import (
     ENTRIES_KEPT,
     EXPANDED,
     GENERATED,
+    GREEDY_KEPT,
     MARK,
+    PY_BYTES_PER_GREEDY_KEPT,
     PY_BYTES_PER_KEPT_ENTRY,
     TERMINAL,
     Grow,
@@ -122,6 +124,11 @@ class Search:
         self.stride = self.stages.stride
         self.n_nodes = 0
         self._rows: dict[int, list[Any]] = {}
+        self._greedy_kept: dict[int, tuple[int, list[int]]] = {}
+        # an infinite horizon's traversals mark states with the traversal's number (a Python
+        # walk reads and writes one item as cheaply as that); a finite one's with a flag bit
+        self._met = Grow(np.int32, fill=-1, memory=memory)
+        self.traversal = 0
         self._rows_entries = 0
         self.expanded_states = 0
         self.backups = 0
@@ -135,8 +142,8 @@ class Search:
         ids = self.keys.find(rows)
         missing = np.flatnonzero(ids < 0)
         if len(missing):
-            words = np.ascontiguousarray(rows[missing]).view(
-                np.dtype((np.void, 8 * self.model.n_words))).ravel()
+            words = rows[missing, 0] if self.model.n_words == 1 else np.ascontiguousarray(
+                rows[missing]).view(np.dtype((np.void, 8 * self.model.n_words))).ravel()
             _, first, inverse = np.unique(words, return_index=True, return_inverse=True)
             rank = np.empty(len(first), dtype=np.int64)
             rank[np.argsort(first, kind="stable")] = np.arange(len(first))
@@ -162,6 +169,8 @@ class Search:
             n = self.rows.n
             if n > self.n_nodes:
                 st.cover(states, togo, n)
+                self._met.reserve(n)
+                self._met.n = n
                 added = np.arange(self.n_nodes, n)
                 self._new_nodes(added, np.full(len(added), INFINITE), added)
             return states
@@ -405,7 +414,11 @@ class Search:
         the tips returned are those expanded."""
         st = self.stages
         frontier = np.array([self.root], dtype=np.int64)
-        st.flags[st.slot(self.root)] |= MARK
+        self.traversal += 1
+        if self.finite:
+            st.flags[st.slot(self.root)] |= MARK
+        else:
+            self._met.data[self.root] = self.traversal
         met = [frontier]
         layers: list[np.ndarray] = []
         tips: list[np.ndarray] = []
@@ -427,7 +440,8 @@ class Search:
                 layers.append(live)
             frontier = self._unmet_successors(live)
             met.append(frontier)
-        st.flags[st.slots(np.concatenate(met))] &= ~np.uint8(MARK)
+        if self.finite:
+            st.flags[st.slots(np.concatenate(met))] &= ~np.uint8(MARK)
         return layers, np.concatenate(tips) if tips else np.zeros(0, dtype=np.int64)
 
     def _unmet_successors(self, live: np.ndarray) -> np.ndarray:
@@ -435,14 +449,29 @@ class Search:
         st = self.stages
         if not len(live):
             return live
-        if not self.finite and len(live) <= _SMALL_LAYER:  # a walk over the rows kept as lists
-            offsets = st.best[st.slots(live)].tolist()
+        if not self.finite and len(live) <= _SMALL_LAYER:  # a walk over kept successor lists
+            met, traversal = self._met.data, self.traversal
+            offsets = st.best[live].tolist()  # an infinite horizon's key is its slot
             found: list[int] = []
-            rows_of = self.rows_of
+            kept = self._greedy_kept
+            g = self.states
             for n, row in zip(live.tolist(), offsets, strict=True):
-                if row >= 0:
-                    found.extend(rows_of(n)[row][2])
-            successors = np.unique(np.array(found, dtype=np.int64))
+                got = kept.get(n)
+                if got is None or got[0] != row:
+                    if row < 0:
+                        continue
+                    if len(kept) >= GREEDY_KEPT:
+                        self.memory.grow(-len(kept) * PY_BYTES_PER_GREEDY_KEPT)
+                        kept.clear()
+                    self.memory.grow(PY_BYTES_PER_GREEDY_KEPT)
+                    r = g.row0.data.item(n) + row
+                    got = kept[n] = (row, g.next.data[g.e0.data.item(r):g.e0.data.item(r + 1)]
+                                     .tolist())
+                for m in got[1]:
+                    if met[m] != traversal:
+                        met[m] = traversal
+                        found.append(m)
+            return np.array(found, dtype=np.int64)
         else:  # one gather of the layer's greedy entries
             rows = self.best_rows(live)
             chosen = rows >= 0
@@ -454,6 +483,10 @@ class Search:
                 below = np.repeat(live[chosen] % self.stride - 1, g.entry_counts(rows))
                 successors = successors * self.stride + below
             successors = np.unique(successors)
+        if not self.finite:
+            unmet = self._met.data[successors] != self.traversal
+            self._met.data[successors[unmet]] = self.traversal
+            return successors[unmet]
         slots = st.slots(successors)
         unmet = (st.flags[slots] & MARK) == 0
         st.flags[slots[unmet]] |= MARK
@@ -510,10 +543,10 @@ class Search:
 
 
 _SMALL_LAYER = 48
-"""Greedy-graph layers up to this many nodes are walked in Python over the rows kept as lists,
-larger ones in numpy (a numpy call costs about as much as following 50 kept rows), for an
-infinite horizon; a finite one's nodes (s, t) rarely meet again at the same t, so lists kept
-for them would be built for one use: numpy walks every layer."""
+"""Greedy-graph layers up to this many nodes are walked in Python over kept lists of their
+greedy successors, larger ones in numpy (a numpy call costs about as much as following 50
+lists), for an infinite horizon; a finite one's nodes (s, t) rarely meet again at the same t,
+so lists kept for them would be built for one use: numpy walks every layer."""
 
 
 def check_epsilon(epsilon: float) -> None:
