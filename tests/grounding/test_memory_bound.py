@@ -64,7 +64,8 @@ def test_max_memory_stops_the_search_too(tmp_path: Path) -> None:
          "lao", "--max-memory", "1M"], cwd=ROOT, capture_output=True, text=True, timeout=300,
         check=False)
     assert done.returncode == 1, done.stderr
-    first = done.stderr.splitlines()[0]
+    # the error line, after any progress line (one per 10 s off a terminal: a loaded machine)
+    first = next(line for line in done.stderr.splitlines() if " error: " in line)
     assert re.fullmatch(r".*p6\.pddl:1:1: error: out of memory budget: the search generated "
                         r"[\d,]+ states, about [\d.]+ [KM]iB held, and the next step needs "
                         r"about [\d.]+ (B|KiB|MiB) more, over --max-memory 1\.0 MiB; raise "
