@@ -45,9 +45,10 @@ traversals (then all dropped): the small layers of the greedy graph, met again a
 PY_BYTES_PER_GREEDY_KEPT = 300
 """A kept successor list with its dict entry (about 220 B for 4 successors; at most 4.7 MiB
 for :data:`GREEDY_KEPT` lists)."""
-GROWTH = 1.5
-"""The factor by which a full array grows: each growth copies, and the budget counts the
-capacity (about 1.2 times what is used on average, 1.5 at most; doubling would hold up to 2)."""
+GROWTH = 1.25
+"""The factor by which a full array grows: each growth copies (about 4 copies per item in all,
+2 for doubling), and the budget counts the capacity, at most this many times what is used
+(doubling would hold up to 2)."""
 ARENA_GROWTH = 1.25
 """The same for the arena of :class:`Stages`, most of a finite horizon's bytes: compacted when
 full into one this many times what is live (each compaction copies only the live slots)."""
