@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from strips_apprentice.agent.compact import best_outcome_rows, compact_layout
-from strips_apprentice.agent.environment import LearningEnvironment
+from strips_apprentice.agent.environment import LearningEnvironment, PairSlots
 from strips_apprentice.agent.saved import SavedLearners, load_into, read_learners, save_learners
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import ArrayMDP
@@ -227,21 +227,29 @@ class Agent:
                 name, feats.literal_names(), settings, len(feats.actions) * inputs)
             for name, feats in self.features.items()} if self.learn_preconditions else {}
         # per row of the layout (trap row excluded): state, action
-        self.row_state = np.repeat(lay.row_states, env.n_actions)
-        self.row_action = np.tile(np.arange(env.n_actions), len(lay.row_states))
+        self.row_state, self.row_action = env.row_state, env.row_action
         self.samples = settings.samples or hoeffding_samples(settings.epsilon_t, settings.delta)
         self.outcome_learner = self._outcome_learner() if self.learn_probabilities else None
         self.reward_learner = self._reward_learner() if self.learn_rewards else None
         # attempts that look the same whether or not the action applies (every outcome keeps
         # the state and pays only the step reward): the agent knows their value without learning
-        self.row_noop = env.no_op[self.row_state, self.row_action]
-        self.slot_valid = env.slot_exists[self.row_state, self.row_action]
+        self.row_noop = env.no_op
+        self.slot_valid = env.slot_exists
         self.slot_possible = self._possible_slots() if self.learn_probabilities else None
-        row_schema = self.schema_of_action[self.row_action]
+        pairs = env.aggregate == 0 if env.aggregate is not None else True
+        row_schema = np.where(pairs, self.schema_of_action[self.row_action], -1)
         self.schema_rows = {name: np.flatnonzero(row_schema == i)
                             for i, name in enumerate(self.schemas)}
+        """The rows of each schema's pairs (a sparse layout's aggregates excluded)."""
         self.pre_holds = np.zeros(len(self.row_state), dtype=bool)
         self.pre_known = np.ones(len(self.row_state), dtype=bool)
+        n_s = len(env.states)
+        self._member_actions = {name: (np.full(n_s, -1), np.full(n_s, -1))
+                                for name in self.schemas}
+        self._members_fixed: set[str] = set()
+        self._members: tuple[np.ndarray, np.ndarray] | None = None
+        """Per schema, a sparse layout's lowest member per state that the agent plans as a
+        stay, and as a step into the trap (-1: none): :meth:`_predict_members`."""
         for name in self.schemas:
             self._predict_preconditions(name)
         self.solution: Solution | None = None
@@ -260,7 +268,7 @@ class Agent:
         """The rows of the planned model that are one outcome of an unknown distribution."""
         self.values: np.ndarray | None = None
         self._dirty = True
-        self._groups: dict[tuple[int, int], tuple[np.ndarray, int, int]] = {}
+        self._groups: dict[int, tuple[np.ndarray, int, int]] = {}
         self._dead_end_tries = 0
         self.learned_on: list[dict[str, object]] = []
         """The problems saved learners it started from saw (:meth:`load_learners`)."""
@@ -284,14 +292,21 @@ class Agent:
         """Keys: the parts (one per schema jointly, one per lifted part when factored), or,
         tabular, one per (state, ground action)."""
         env, parts = self.env, self.env.parts
-        self.row_keys = parts.part[self.row_state, self.row_action]  # (R, J)
+        self.row_keys = parts.part  # (R, J)
         part_of_key = np.arange(parts.n_parts)
         if self.settings.granularity == "tabular":
-            part_of_key = parts.part[:, :, 0].reshape(-1)
-            self.row_keys = np.where(self.row_keys >= 0, (self.row_state * env.n_actions
+            if not env.dense:
+                raise ProtocolError(
+                    f"tabular outcome learners keep a parameter per (state, ground action) "
+                    f"pair: {len(env.states):,} states times {env.n_actions:,} actions do not "
+                    "fit a dense layout here; learn per schema (the default granularity)")
+            # a key per (state, action) of the whole problem, goal states' included
+            n_s, n_a = len(env.states), env.n_actions
+            part_of_key = np.full(n_s * n_a, -1, dtype=np.int64)
+            part_of_key[self.row_state * n_a + self.row_action] = parts.part[:, 0]
+            self.row_keys = np.where(self.row_keys >= 0, (self.row_state * n_a
                                                           + self.row_action)[:, None], -1)
-        self.row_branch = (parts.branch[self.row_state, self.row_action] if env.factored
-                           else None)
+        self.row_branch = parts.branch if env.factored else None
         safe = np.maximum(part_of_key, 0)
         return OUTCOME_LEARNERS[self.settings.outcomes](
             np.where(part_of_key >= 0, parts.n_branches[safe], 1), parts.no_change[safe],
@@ -310,8 +325,7 @@ class Agent:
             (parts.n_branches > 1) & (parts.no_change == last)
             & (parts.probability[ids, np.clip(parts.no_change, 0, None)] == 0),
             parts.no_change, -1)
-        part = parts.part[self.row_state, self.row_action]  # (R, J)
-        branch = parts.branch[self.row_state, self.row_action]  # (R, K, J)
+        part, branch = parts.part, parts.branch  # (R, J), (R, K, J)
         virtual = np.any((part[:, None, :] >= 0)
                          & (branch == virtual_branch[np.maximum(part, 0)][:, None, :]), axis=2)
         return np.asarray(self.slot_valid & ~virtual)
@@ -319,40 +333,105 @@ class Agent:
     def _reward_learner(self) -> RewardLearner:
         env, s = self.env, self.settings
         n = len(env.reward_names)
-        self.row_features = env.reward_features[self.row_state, self.row_action]  # (R, K, F)
+        self.row_features = env.reward_features  # (R, K, F)
         # the per-step reward bound is told (as R-max is): it bounds each weight's size
         bound = max(float(np.abs(env.outcome_reward).max(initial=0.0)), abs(env.rmax), 1.0)
         ridge = ridge_for(s.epsilon_r, s.reward_threshold, bound * math.sqrt(max(n, 1)))
         return REWARD_LEARNERS[s.rewards](n, ridge, s.reward_threshold)
 
-    def _key(self, state: int, action: int, j: int) -> int:
+    def _key(self, state: int, action: int, part: int) -> int:
         if self.settings.granularity == "tabular":
             return state * self.env.n_actions + action
-        return int(self.env.parts.part[state, action, j])
+        return part
 
     def _literals(self, name: str, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
         feats = self.features[name]
         return feats.literals(self.extended, self.local_of_action[actions], states)
 
     def _predict_preconditions(self, name: str) -> None:
+        """The predictions on the schema's rows and, sparse, on its members
+        (:meth:`_predict_members`)."""
         rows = self.schema_rows[name]
         if not self.learn_preconditions:
-            self.pre_holds[rows] = self.env.applicable[self.row_state[rows], self.row_action[rows]]
+            self.pre_holds[rows] = self.env.applicable[rows]
+            self._predict_members(name, None)
             return
         learner = self.precondition_learners[name]
-        per_line = len(self.features[name].actions)
-        step = max(1, CHUNK_ROWS // max(per_line, 1))  # states at a time: a bounded matrix
-        for start in range(0, len(self.env.layout.row_states), step):
-            predicted = learner.predict(self._schema_literals(name, slice(start, start + step)))
-            chunk = rows[start * per_line: start * per_line + len(predicted)]
-            self.pre_holds[chunk], self.pre_known[chunk] = predicted.value, predicted.known
+        if self.env.dense:
+            per_line = len(self.features[name].actions)
+            step = max(1, CHUNK_ROWS // max(per_line, 1))  # states at a time: a bounded matrix
+            for start in range(0, len(self.env.layout.row_states), step):
+                predicted = learner.predict(self._schema_literals(
+                    name, self.env.layout.row_states[start:start + step]))
+                chunk = rows[start * per_line: start * per_line + len(predicted)]
+                self.pre_holds[chunk], self.pre_known[chunk] = predicted.value, predicted.known
+        else:
+            for start in range(0, len(rows), CHUNK_ROWS):
+                chunk = rows[start:start + CHUNK_ROWS]
+                predicted = learner.predict(self._literals(name, self.row_state[chunk],
+                                                           self.row_action[chunk]))
+                self.pre_holds[chunk], self.pre_known[chunk] = predicted.value, predicted.known
+        self._predict_members(name, learner)
 
-    def _schema_literals(self, name: str, lines: slice = slice(None)) -> np.ndarray:
-        """The literals of the schema's rows in these non-goal states (``schema_rows`` order:
-        state by state, the schema's actions in id order), gathered a column per (action,
-        feature): no index array per (row, feature)."""
+    def _predict_members(self, name: str, learner: PreconditionLearner | None) -> None:
+        """A sparse layout's members of this schema (its actions where they do not apply),
+        per state: the lowest one planned as a stay and the lowest planned as a step into the
+        trap. A member is a don't-know (the trap) where its learner abstains and the action
+        would change something; else a stay, where the learner says it does not apply, where
+        it changes nothing, and, beyond the dense layout, where the learner says it applies
+        (a learner that is never wrong on "applies", MBP's and KWIK's conjunctions where the
+        truth is a conjunction of the schema's literals, never says so; where it does, the
+        dense layout would plan the action's effects, which the failed attempt then refutes).
+        A learner that never abstains (MBP) or told preconditions: every member a stay, the
+        lowest one the state's lowest member of the schema."""
+        env = self.env
+        if env.dense:
+            return
+        actions = self.features[name].actions
+        stay, trap = self._member_actions[name]
+        self._members = None
+        if not len(actions):
+            return
+        may_abstain = learner is not None and learner.kind != "mbp"
+        if not may_abstain and name in self._members_fixed:
+            return  # every member a stay: the same lowest one whatever is learned
+        self._members_fixed.add(name)
+        for block, member in env.member_blocks(actions, CHUNK_ROWS):
+            unknown = np.zeros_like(member)
+            if may_abstain:
+                assert learner is not None
+                predicted = learner.predict(self._schema_literals(name, block))
+                unknown = ~predicted.known.reshape(member.shape) & member
+                for j in np.flatnonzero(unknown.any(axis=0)):
+                    column = np.flatnonzero(unknown[:, j])
+                    unknown[column, j] &= ~env.member_no_op(block[column], int(actions[j]))
+            for out, mask in ((stay, member & ~unknown), (trap, unknown)):
+                has = mask.any(axis=1)
+                out[block] = -1
+                out[block[has]] = actions[mask[has].argmax(axis=1)]
+
+    def member_actions(self) -> tuple[np.ndarray, np.ndarray]:
+        """(S,) each: a sparse layout's lowest member per state planned as a stay, and as a
+        step into the trap, over all schemas (-1: none)."""
+        if self._members is None:
+            self._members = self._lowest_members()
+        return self._members
+
+    def _lowest_members(self) -> tuple[np.ndarray, np.ndarray]:
+        n_s = len(self.env.states)
+        big = self.env.n_actions
+        stay, trap = np.full(n_s, big), np.full(n_s, big)
+        for name in self.schemas:
+            s, t = self._member_actions[name]
+            np.minimum(stay, np.where(s >= 0, s, big), out=stay)
+            np.minimum(trap, np.where(t >= 0, t, big), out=trap)
+        return np.where(stay < big, stay, -1), np.where(trap < big, trap, -1)
+
+    def _schema_literals(self, name: str, states: np.ndarray) -> np.ndarray:
+        """The literals of the schema's actions in these states (state by state, the schema's
+        actions in id order: a dense layout's ``schema_rows`` order), gathered a column per
+        (action, feature): no index array per (row, feature)."""
         feats = self.features[name]
-        states = self.env.layout.row_states[lines]
         values = self.extended[states][:, feats.source].reshape(
             len(states) * len(feats.actions), feats.n_features)
         return np.concatenate([values, ~values], axis=1)
@@ -363,7 +442,7 @@ class Agent:
         precondition holds: the product of the predicted distributions of the active parts."""
         env = self.env
         if self.outcome_learner is None:
-            return (env.probability[self.row_state[rows], self.row_action[rows]],
+            return (env.probability[rows],
                     np.zeros(len(rows), dtype=bool))
         keys = self.row_keys[rows]
         valid = keys >= 0
@@ -408,6 +487,14 @@ class Agent:
         prob[:-1, k] = np.where(known_false, 1.0, 0.0) + np.where(
             trusted, np.clip(1.0 - probs.sum(axis=1), 0.0, 1.0), 0.0)
         to_trap = ~known_false & ~trusted
+        keys = np.append(self.row_action, 0)
+        """The action each row stands for (-1: no row), for the compact model."""
+        if env.aggregate is not None:  # a sparse layout's members: a stay, a trap or none
+            stay_action, trap_action = self.member_actions()
+            for kind, actions in ((1, stay_action), (2, trap_action)):
+                rows = np.flatnonzero(env.aggregate == kind)
+                keys[rows] = actions[self.row_state[rows]]
+                known_false[rows], trusted[rows], to_trap[rows] = kind == 1, False, kind == 2
         reward = None
         if self.reward_learner is not None:
             reward = lay.reward.copy()
@@ -435,6 +522,7 @@ class Agent:
         prob[:-1][to_trap] = 0.0
         prob[:-1, k + 1] = np.where(to_trap, 1.0, 0.0)
         prob[-1, k + 1] = 1.0
+        self.mixed_keys = keys
         return np.clip(prob, 0.0, 1.0), reward, optimistic
 
     def plan(self) -> Solution:
@@ -443,8 +531,8 @@ class Agent:
             return self.solution
         env = self.env
         self.mixed, self.mixed_reward, self.mixed_optimistic = self._mixed_arrays()
-        compact = best_outcome_rows(compact_layout(env.layout, self.mixed, self.mixed_reward),
-                                    self.mixed_optimistic)
+        compact = best_outcome_rows(compact_layout(env.layout, self.mixed, self.mixed_reward,
+                                                   self.mixed_keys), self.mixed_optimistic)
         self.model = compact.mdp
         self.plan_actions = self.model.row_action  # kept apart: the model may be dropped
         self.optimistic_rows = self.mixed_optimistic[compact.rows]
@@ -483,13 +571,27 @@ class Agent:
         until the episode ends. Instead the agent tries those actions in turn (a fixed
         rotation, no randomness): one that applies is a positive example, which generalises
         its schema's conjunction. The plan and U_A(s0) are unchanged."""
-        start = int(self.env.layout.state_ptr[state])
-        rows = slice(start, start + self.env.n_actions)
+        env = self.env
+        if env.goal[state]:
+            return None
+        lay = env.layout
+        rows = np.arange(lay.state_ptr[state], lay.state_ptr[state + 1])
+        if not env.dense:
+            rows = rows[env.aggregate[rows] == 0]
         changing = ~self.row_noop[rows]
         believed_false = self.pre_known[rows] & ~self.pre_holds[rows]
-        if self.env.goal[state] or not changing.any() or not believed_false[changing].all():
+        if not believed_false[changing].all():
             return None
-        candidates = np.flatnonzero(changing)
+        if not env.dense and self.member_actions()[1][state] >= 0:
+            return None  # a member is a don't-know: not believed false
+        candidates = self.row_action[rows[changing]]
+        if not env.dense:  # and the members that would change something, in action order
+            members = np.setdiff1d(np.arange(env.n_actions), self.row_action[rows])
+            changes = [a for a in members
+                       if not env.member_no_op(np.array([state]), int(a))[0]]
+            candidates = np.union1d(candidates, np.array(changes, dtype=np.int64))
+        if not len(candidates):
+            return None
         self._dead_end_tries += 1
         return int(candidates[self._dead_end_tries % len(candidates)])
 
@@ -505,12 +607,12 @@ class Agent:
         env = self.env
         self.counts.steps += 1
         applied_seen = env.shows_applied(state, action, next_state, reward)
-        truth = bool(env.applicable[state, action])
-        row = int(env.layout.state_ptr[state]) + action  # the layout row of (state, action)
+        pair = env.pair(state, action)
+        truth, row = pair.applicable, pair.row  # row -1: a sparse layout's member
         name = self.schemas[self.schema_of_action[action]]
         # "no change" says something about the precondition only where an outcome of the
         # action would change this state or its reward (the agent knows the effects)
-        informative = applied_seen or not env.no_op[state, action]
+        informative = applied_seen or not pair.no_op
         learner = self.precondition_learners.get(name)
         if learner is not None:
             literals = self._literals(name, np.array([state]), np.array([action]))[0]
@@ -520,21 +622,24 @@ class Agent:
             if informative and learner.observe(literals, applied_seen):
                 self._predict_preconditions(name)
                 self._dirty = True
-        sure = bool(self.pre_known[row] and self.pre_holds[row])
+        if row >= 0:
+            sure = bool(self.pre_known[row] and self.pre_holds[row])
+        else:
+            sure = learner is not None and learner.predict_one(literals) is True
         held = truth if learner is None else applied_seen or (learner.sure_when_true and sure)
-        consistent = env.consistent_outcomes(state, action, next_state, reward)
+        consistent = env.consistent_outcomes(state, action, next_state, reward, pair)
         if self.outcome_learner is not None:
             if truth:
                 self._score_outcomes(row, state, action)
             if held and consistent.any():
-                self._observe_outcomes(row, state, action, consistent)
+                self._observe_outcomes(pair, state, action, consistent)
         if self.reward_learner is not None and reward is not None:
             applied = truth if learner is None else (True if applied_seen else None)
-            self._observe_reward(row, state, action, consistent, applied, reward)
+            self._observe_reward(pair, consistent, applied, reward)
         if self.settings.replan_every_step:
             self._dirty = True
 
-    def _observe_outcomes(self, row: int, state: int, action: int,
+    def _observe_outcomes(self, pair: PairSlots, state: int, action: int,
                           consistent: np.ndarray) -> None:
         learner = self.outcome_learner
         assert learner is not None
@@ -543,19 +648,19 @@ class Agent:
             # first of them carries it, so no observation is ambiguous
             consistent = np.arange(len(consistent)) == int(np.argmax(consistent))
         slots = np.flatnonzero(consistent)
-        for j, part in enumerate(self.env.parts.part[state, action]):
+        for j, part in enumerate(pair.part):
             if part < 0:
                 break
-            branches = slots if self.row_branch is None else self.row_branch[row, slots, j]
+            branches = slots if self.row_branch is None else pair.branch[slots, j]
             mask = np.zeros(learner.counts.shape[1], dtype=bool)
             mask[branches] = True
             if mask.sum() > 1:  # two branches of this part explain it: it teaches it nothing
                 self.counts.ambiguous_outcomes += 1
-            if learner.observe(self._key(state, action, j), mask):
+            if learner.observe(self._key(state, action, int(part)), mask):
                 self._dirty = True
 
-    def _observe_reward(self, row: int, state: int, action: int, consistent: np.ndarray,
-                        applied: bool | None, reward: float) -> None:
+    def _observe_reward(self, pair: PairSlots, consistent: np.ndarray, applied: bool | None,
+                        reward: float) -> None:
         """Learn the reward where the observation tells which features it had: the slots
         consistent with the successor (if the action applied) or a failed attempt (if it may
         not have), all with the same features; else it is ambiguous and skipped."""
@@ -563,7 +668,7 @@ class Agent:
         assert learner is not None
         candidates = []
         if applied is not False:
-            candidates.extend(self.row_features[row, np.flatnonzero(consistent)])
+            candidates.extend(pair.reward_features[np.flatnonzero(consistent)])
         if applied is not True:  # a failed attempt changes nothing
             candidates.append(env.failure_features)
         if not candidates or any(not np.array_equal(c, candidates[0]) for c in candidates):
@@ -593,12 +698,12 @@ class Agent:
             tally.dont_knows += 1
             self.counts.outcome.dont_knows += 1
             return
-        group, size, stay = self._successor_groups(state, action)
+        group, size, stay = self._successor_groups(row, state)
         # one entry per distinct next state; mass outside the slots stays in the state
         predicted = np.bincount(group, weights=probs[0], minlength=size)
-        truth = np.bincount(group, weights=env.probability[state, action], minlength=size)
+        truth = np.bincount(group, weights=env.probability[row], minlength=size)
         predicted[stay] += 1.0 - probs[0].sum()
-        truth[stay] += 1.0 - env.probability[state, action].sum()
+        truth[stay] += 1.0 - env.probability[row].sum()
         if float(np.max(np.abs(predicted - truth))) > self.settings.epsilon_t:
             tally.mistakes += 1
             self.counts.outcome.mistakes += 1
@@ -606,16 +711,14 @@ class Agent:
                 tally.pessimistic += 1
                 self.counts.outcome.pessimistic += 1
 
-    def _successor_groups(self, state: int, action: int) -> tuple[np.ndarray, int, int]:
-        """Per slot of (state, action), the index of its next state among the distinct ones
-        (the state itself included), their number, and the state's own index."""
-        key = (state, action)
-        if key not in self._groups:
-            successors = np.where(self.env.slot_exists[state, action],
-                                  self.env.successor[state, action], state)
+    def _successor_groups(self, row: int, state: int) -> tuple[np.ndarray, int, int]:
+        """Per slot of a layout row (of ``state``), the index of its next state among the
+        distinct ones (the state itself included), their number, and the state's own index."""
+        if row not in self._groups:
+            successors = np.where(self.env.slot_exists[row], self.env.successor[row], state)
             index, group = np.unique(np.append(successors, state), return_inverse=True)
-            self._groups[key] = (group[:-1], len(index), int(group[-1]))
-        return self._groups[key]
+            self._groups[row] = (group[:-1], len(index), int(group[-1]))
+        return self._groups[row]
 
     # ------------------------------------------------------------------ the learned model
     def learned_preconditions(self) -> dict[str, list[str] | None]:

@@ -173,14 +173,16 @@ def trace_warning(teacher_value: float, margin: float, bounds: ValueBounds) -> s
 
 
 def accuracy_warning(probability: np.ndarray, epsilon_t: float,
-                     names: tuple[str, ...] | None = None) -> str | None:
+                     names: tuple[str, ...] | None = None,
+                     actions: np.ndarray | None = None) -> str | None:
     """A warning when epsilon_T exceeds the probability of some outcome of a stochastic action:
     a prediction that the outcome never happens is then within epsilon_T of the truth, so it is
     never counted a mistake (Definition 2), and m samples rarely show it.
 
     ``probability`` has the outcome probabilities on its last axis (0 where an action has fewer
     outcomes; the leftover mass is the "nothing happens" outcome) and the actions on the one
-    before, as in (actions, outcomes) or (states, actions, outcomes); ``names`` name the actions.
+    before, as in (actions, outcomes) or (states, actions, outcomes), unless ``actions`` gives
+    the action of each (rows, outcomes) row; ``names`` name the actions.
     """
     p = np.asarray(probability, dtype=float)
     if p.size == 0:
@@ -199,7 +201,8 @@ def accuracy_warning(probability: np.ndarray, epsilon_t: float,
         return None
     label = ""
     if names is not None and p.ndim >= 2:
-        action = int(stochastic[which]) % p.shape[-2]
+        action = (int(stochastic[which]) % p.shape[-2] if actions is None
+                  else int(actions[stochastic[which]]))
         label = f" (an outcome of {names[action]})" if action < len(names) else ""
     return (f"epsilon_T = {epsilon_t:g} is above the smallest outcome probability "
             f"{p_min:.4g}{label}: a prediction that such an outcome never happens is not "

@@ -51,41 +51,61 @@ class CompactModel:
 
 
 def compact_layout(layout: SlotLayout, probability: np.ndarray,
-                   reward: np.ndarray | None = None) -> CompactModel:
+                   reward: np.ndarray | None = None, keys: np.ndarray | None = None
+                   ) -> CompactModel:
     """The model of these (rows, slots) probabilities on ``layout`` (its rewards unless
-    ``reward`` is given), with the duplicate certain stays and certain trap steps merged."""
+    ``reward`` is given), with the duplicate certain stays and certain trap steps merged.
+
+    ``keys`` (rows,) names the action each row stands for (the layout's ``row_action`` where
+    None), -1 for a row that is not there (a sparse layout's aggregate with no member in its
+    class). Of a state's rows that are the same certain step, one is kept and named by the
+    lowest key among them, the one kept; kept rows are ordered by key within their state (free
+    waits last), which for a dense layout is its own order."""
     reward = layout.reward if reward is None else reward
-    n_rows, k, n_a = len(probability), layout.max_outcomes, layout.n_actions
-    keep = np.ones(n_rows, dtype=bool)
+    keys = layout.row_action if keys is None else keys
+    n_rows, k = len(probability), layout.max_outcomes
+    row_state = layout.row_state
+    keep = keys >= 0
+    keep[-1] = True  # the trap's own row
     free_wait = np.zeros(n_rows, dtype=bool)
     body = n_rows - 1  # the rows of the (state, action) pairs; the last is the trap's own
-    for slot in (k, k + 1) if n_a and body else ():
-        certain = probability[:body, slot] == 1.0
+    for slot in (k, k + 1) if body else ():
+        certain = keep[:body] & (probability[:body, slot] == 1.0)
         amounts = reward[:body, slot]
         values = amounts[certain]
         if not len(values):
             continue
         for amount in values[:1] if np.all(values == values[0]) else np.unique(values):
-            same = (certain & (amounts == amount)).reshape(-1, n_a)  # one line per state
-            first = same.argmax(axis=1)
-            lines = np.flatnonzero(same[np.arange(len(same)), first])
-            same[lines, first[lines]] = False  # the first of each state stays
-            keep[:body] &= ~same.ravel()
+            same = np.flatnonzero(certain & (amounts == amount))  # by state, then position
+            first = np.ones(len(same), dtype=bool)
+            first[1:] = row_state[same[1:]] != row_state[same[:-1]]
+            starts = np.flatnonzero(first)
+            if layout.dense:  # positions are keys: the first of each state has the lowest
+                chosen = same[starts]
+            else:
+                segment = np.cumsum(first) - 1
+                lowest = np.minimum.reduceat(keys[same], starts)
+                at_lowest = np.flatnonzero(keys[same] == lowest[segment])
+                chosen = same[at_lowest[np.unique(segment[at_lowest], return_index=True)[1]]]
+            keep[same] = False
+            keep[chosen] = True  # the one of each state with the lowest key stays
             if slot == k and amount == 0:
-                free_wait[:body] |= certain & (amounts == 0)
+                free_wait[same] = True
     rows = np.flatnonzero(keep)
-    line = np.minimum(rows // max(n_a, 1), len(layout.row_states))  # the trap's row: last line
-    rows = rows[np.lexsort((rows, free_wait[rows], line))]  # free waits last in their state
-    line = np.minimum(rows // max(n_a, 1), len(layout.row_states))
-    state = np.append(layout.row_states, layout.trap)[line]
+    state = row_state[rows]
+    order = (state * 2 + free_wait[rows]) * (layout.n_actions + 1) + keys[rows]
+    if len(order) > 1 and not np.all(order[1:] > order[:-1]):
+        rows = rows[np.argsort(order, kind="stable")]  # free waits last in their state
+        state = row_state[rows]
     p = probability[rows]
     present = p > 0
     row_ptr = np.zeros(len(rows) + 1, dtype=np.int64)
     np.cumsum(present.sum(axis=1), out=row_ptr[1:])
     state_ptr = np.zeros(layout.n_states + 2, dtype=np.int64)
     np.cumsum(np.bincount(state, minlength=layout.n_states + 1), out=state_ptr[1:])
-    mdp = ArrayMDP(state_ptr, layout.row_action[rows], row_ptr, layout.next_state[rows][present],
-                   p[present], reward[rows][present], layout.action_names, 0)
+    mdp = ArrayMDP(state_ptr, keys[rows].astype(np.int32), row_ptr,
+                   layout.next_state[rows][present], p[present], reward[rows][present],
+                   layout.action_names, 0)
     return CompactModel(mdp, rows)
 
 

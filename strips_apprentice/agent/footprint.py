@@ -1,10 +1,12 @@
 """The memory a learning task takes, estimated before it is allocated, so that ``learn``
 refuses a problem over its memory budget (``--max-memory``) instead of being killed.
 
-The learning environment, its layout and the agent's mixed model are dense over every
-reachable (state, ground action) pair: per pair, the outcome slots' successors, probabilities
-and rewards, the layout's rows, and the agent's rows with the transient arrays of building and
-compacting its model (:func:`bytes_per_pair`). That is the whole of it but for a few arrays per
+The learning environment, its layout and the agent's mixed model hold arrays per layout row (a
+dense layout's every reachable (state, ground action) pair, a sparse one's applicable pairs and
+two aggregate rows per state, :class:`~strips_apprentice.agent.environment.SlotLayout`): per
+row, the outcome slots' successors, probabilities and rewards, the layout's row, and the
+agent's row with the transient arrays of building and compacting its model
+(:func:`bytes_per_pair`). That is the whole of it but for a few arrays per
 state; it is checked against the same :class:`~strips_apprentice.grounding.budget.MemoryBudget`
 the reachable MDP was built under.
 """
@@ -32,33 +34,37 @@ def bytes_per_pair(outcomes: int, parts: int, reward_terms: int, reward_features
     return environment + layout + agent
 
 
-def check_learning_memory(budget: MemoryBudget, held: int, n_states: int, n_actions: int,
-                          per_pair: int, so_far: bool = False) -> None:
+def check_learning_memory(budget: MemoryBudget, held: int, n_rows: int, per_row: int, *,
+                          n_states: int, n_actions: int, dense: bool,
+                          so_far: bool = False) -> None:
     """Refuse (a :class:`~strips_apprentice.errors.GroundingError` naming the budget) when the
-    dense learning arrays would not fit beside ``held`` bytes; ``so_far``: the states are those
-    found so far (more may follow)."""
-    pairs = n_states * n_actions
-    needed = pairs * per_pair
+    learning arrays of ``n_rows`` layout rows would not fit beside ``held`` bytes; ``so_far``:
+    the states are those found so far (more may follow)."""
+    needed = n_rows * per_row
     if held + needed <= budget.limit:
         return
-    budget.refuse(held, needed,
-                  f"{'at least ' if so_far else ''}{n_states:,} reachable states times "
-                  f"{n_actions:,} ground actions are {'at least ' if so_far else ''}"
-                  f"{pairs:,} (state, action) pairs, each with its outcome slots in the learning "
+    least = "at least " if so_far else ""
+    what = (f"{least}{n_states:,} reachable states times {n_actions:,} ground actions are "
+            f"{least}{n_rows:,} (state, action) pairs" if dense else
+            f"{least}{n_states:,} reachable states have {least}{n_rows:,} rows (a row per "
+            "(state, action) pair that applies, two for the rest of a state's pairs)")
+    budget.refuse(held, needed, f"{what}, each with its outcome slots in the learning "
                   "environment and the agent's model",
                   "learn on a smaller problem of the domain and carry the learners over "
                   "(--save-learners, --load-learners)")
 
 
-def reachability_watch(budget: MemoryBudget, n_actions: int, per_pair: int,
-                       per_state: int = 0) -> Callable[[int], None]:
+def reachability_watch(budget: MemoryBudget, rows_per_state: int, per_row: int,
+                       per_state: int = 0, dense: bool = False) -> Callable[[int], None]:
     """A ``progress`` callback of the reachable MDP's breadth-first expansion that refuses as
-    soon as the states found so far are too many for the learning arrays (``per_pair`` a lower
-    bound; ``per_state`` the bytes held per state, its row and index entry): a problem far over
-    the budget is refused early, not after its whole expansion."""
+    soon as the states found so far are too many for the learning arrays (``rows_per_state``
+    and ``per_row`` lower bounds; ``per_state`` the bytes held per state, its row, index entry
+    and features): a problem far over the budget is refused early, not after its whole
+    expansion."""
 
     def watch(n_states: int) -> None:
-        check_learning_memory(budget, n_states * per_state, n_states, n_actions, per_pair,
+        check_learning_memory(budget, n_states * per_state, n_states * rows_per_state, per_row,
+                              n_states=n_states, n_actions=rows_per_state, dense=dense,
                               so_far=True)
 
     return watch

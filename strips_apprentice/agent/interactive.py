@@ -329,7 +329,7 @@ class TeachingSession:
     def choose(self, state: int, steps_to_go: int) -> int | None:
         """The person's action in ``state`` (None: they end the demonstration)."""
         env = self.env
-        applicable = [int(a) for a in np.flatnonzero(env.applicable[state])]
+        applicable = [int(a) for a in env.applicable_actions(state)]
         show = self.console.show
         show(f"\nstep {self._demo_steps + 1}, {steps_to_go} to go; state: "
              f"{env.describe(state)}")

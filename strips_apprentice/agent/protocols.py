@@ -262,7 +262,8 @@ def settings_warnings(env: LearningEnvironment, protocol: ProtocolSettings,
     notes = resolve_protocol(protocol, env, teacher_value).warnings(
         teacher_value, env.bounds, env.waiting_value)
     if "probabilities" in env.hidden:
-        note = accuracy_warning(env.probability, agent.epsilon_t, env.layout.action_names)
+        note = accuracy_warning(env.probability, agent.epsilon_t, env.layout.action_names,
+                                env.row_action)
         if note:
             notes.append(note)
     return notes

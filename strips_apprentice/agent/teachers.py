@@ -44,6 +44,11 @@ class Teacher:
                 raise ProtocolError(f"teacher '{spec.name}' names no action schema '{name}'")
         self.twin = self._twins()
         lay = env.layout
+        self.keys = self._keys()
+        """The action each layout row stands for (-1: none), as the teacher plans it: a sparse
+        layout's aggregate stay its lowest member the teacher may use."""
+        self._rule_members: dict[int, int] = {}
+        """A sparse layout's states where a rule names an action that does not apply there."""
         if spec.policy == "optimal":
             self.stages = self._optimal_stages()
         elif spec.policy == "rules":
@@ -68,25 +73,39 @@ class Teacher:
                 twin[i] = by_name.get((pairs[a.schema], a.args), i)
         return twin
 
+    def _schemas(self) -> np.ndarray:
+        return np.array([a.schema for a in self.env.task.actions])
+
+    def _keys(self) -> np.ndarray:
+        env, lay = self.env, self.env.layout
+        if lay.aggregate is None:
+            return lay.row_action
+        keys = lay.row_action.astype(np.int64)
+        actions = np.arange(env.n_actions)
+        if self.spec.actions is not None:
+            actions = actions[np.isin(self._schemas(), list(self.spec.actions))]
+        lowest = env.lowest_member(actions)
+        keys[lay.aggregate == 1] = lowest[lay.row_state[lay.aggregate == 1]]
+        keys[lay.aggregate == 2] = -1  # the members' trap: no such step in the true model
+        return keys
+
     def _planning_reward(self) -> np.ndarray:
         env, lay, spec = self.env, self.env.layout, self.spec
         if not spec.ignore_rewards and spec.actions is None:
             return lay.reward  # the true rewards
         k = env.max_outcomes
         ignored = set(spec.ignore_rewards)
-        rows = lay.row_states
-        schema = np.array([a.schema for a in env.task.actions])
-        effect = env.effect_reward[rows].copy()
+        schema = self._schemas()[np.maximum(self.keys[:-1], 0)]
+        effect = env.effect_reward.copy()
         for name in ignored - {"step", "goal"}:
-            effect[:, schema == name, :] = 0.0
+            effect[schema == name] = 0.0
         step = 0.0 if "step" in ignored else env.step_reward
         goal = 0.0 if "goal" in ignored else env.task.goal_reward
         reward = lay.reward.copy()
-        reward[:-1, :k] = (effect + step + goal * env.reaches_goal[rows]).reshape(-1, k)
+        reward[:-1, :k] = effect + step + goal * env.reaches_goal
         reward[:-1, k] = step
         if spec.actions is not None:
-            allowed = np.isin(schema, list(spec.actions))
-            forbidden = np.tile(~allowed, len(rows))
+            forbidden = ~np.isin(schema, list(spec.actions))
             reward[:-1][forbidden] = FORBIDDEN
         return reward
 
@@ -100,7 +119,8 @@ class Teacher:
         allowed action (a terminal state, or one where none of a restricted teacher's schemas
         applies: it never takes a forbidden action, :meth:`act` refuses there)."""
         env = self.env
-        compact = compact_layout(env.layout, self._true_probabilities(), self._planning_reward())
+        compact = compact_layout(env.layout, self._true_probabilities(), self._planning_reward(),
+                                 self.keys)
         mdp = compact.mdp
         solution = solve(mdp, env.gamma, env.horizon)
         stages = solution.stages if solution.stages is not None else solution.policy[None, :]
@@ -112,8 +132,7 @@ class Teacher:
         is preferred, so this happens only where rewards dwarf it)."""
         if self.spec.actions is None:
             return stages
-        schema = np.array([a.schema for a in self.env.task.actions])
-        forbidden = ~np.isin(schema[self.env.layout.row_action], list(self.spec.actions))
+        forbidden = ~np.isin(self._schemas()[np.maximum(self.keys, 0)], list(self.spec.actions))
         forbidden[-1] = False  # the trap's row
         return np.where((stages >= 0) & forbidden[np.maximum(stages, 0)], -1, stages)
 
@@ -145,7 +164,13 @@ class Teacher:
                 chosen[fire] = by_name[key]
         policy = fallback.copy()
         states = np.flatnonzero((chosen >= 0) & ~env.goal)
-        policy[states] = lay.row_of(states, chosen[states])
+        rows = lay.find(states, chosen[states])
+        members = rows < 0  # a sparse layout's: the rule's action does not apply there
+        if members.any():
+            rows[members] = lay.members_row(states[members])
+            self._rule_members = dict(zip(states[members].tolist(),
+                                          chosen[states[members]].tolist(), strict=True))
+        policy[states] = rows
         return policy
 
     # ------------------------------------------------------------------ the policy
@@ -172,7 +197,7 @@ class Teacher:
         base = self.stages[stage - 1]
         states = np.flatnonzero(base >= 0)
         rows = base[states]
-        actions = lay.row_action[rows]
+        actions = np.maximum(self.keys[rows], 0)
         twins = rows.copy()
         real = states < lay.trap  # the trap's one row has no twin
         twins[real] = lay.row_of(states[real], self.twin[actions[real]])
@@ -250,14 +275,13 @@ class Teacher:
 
     def act(self, state: int, steps_to_go: int, rng: np.random.Generator) -> int:
         """The teacher's ground action in ``state`` (its twin with probability ``noise``)."""
-        lay = self.env.layout
         row = int(self.stage(steps_to_go)[state])
         if row < 0:
             allowed = (f" (it may use only {', '.join(self.spec.actions)})"
                        if self.spec.actions is not None else "")
             raise ProtocolError(f"teacher '{self.spec.name}' has no action in state {state}"
                                 f"{allowed}")
-        action = int(lay.row_action[row])
+        action = self._rule_members.get(state, int(self.keys[row]))
         twin = int(self.twin[action])
         if twin != action and rng.random() < self.spec.noise:
             return twin

@@ -271,7 +271,7 @@ class ReplayTeacher(Teacher):
             np.abs(mdp.reward[entries] - recorded.reward) <= 1e-9 * max(1.0, abs(
                 recorded.reward)))
         if nxt < 0 or not possible.any():
-            applies = bool(env.applicable[state, recorded.action])
+            applies = env.applies(state, recorded.action)
             why = ("its precondition is false there, so nothing can change" if not applies
                    and nxt != state else "no outcome of it makes that change with reward "
                    f"{format_number(recorded.reward)} there")

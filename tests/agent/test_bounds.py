@@ -270,7 +270,7 @@ def test_schema_literals_gathered_by_column_equal_the_row_gather(problem: str) -
                        PDDLGYM / "explodingblocks" / "problem1.pddl"))
     agent = Agent(env, AgentSettings.preset("kwik-mbp"))
     for name, rows in agent.schema_rows.items():
-        fast = agent._schema_literals(name)
+        fast = agent._schema_literals(name, env.layout.row_states)
         assert np.array_equal(fast, agent._literals(name, agent.row_state[rows],
                                                     agent.row_action[rows])), name
 

@@ -30,10 +30,10 @@ def lift_env(loaded: Loaded, factored: bool = False,
 
 def success_probability(agent: Agent, state: int, action: int, success: int) -> float:
     """The agent's predicted probability that ``action`` in ``state`` leads to ``success``."""
-    row = int(agent.env.layout.state_ptr[state]) + action
+    row = agent.env.row(state, action)
     probs, unknown = agent.slot_probabilities(np.array([row]))
     assert not unknown[0], "the learner has m samples: it must predict"
-    return float(probs[0][agent.env.successor[state, action] == success].sum())
+    return float(probs[0][agent.env.successor[row] == success].sum())
 
 
 @pytest.mark.parametrize("agent_name, granularity", AGENT_GRANULARITIES,
@@ -46,8 +46,9 @@ def test_a_rushed_twin_is_learned_at_its_probability(lift_loaded: Loaded, agent_
     s0, rng = env.initial_state, np.random.default_rng(7)
     for name, truth in (("(up-rushed f1 f2)", 0.3), ("(up f1 f2)", 0.8)):
         action = names.index(name)
-        success = int(env.successor[s0, action][env.probability[s0, action] > 0][0])
-        assert success != s0 and env.applicable[s0, action]
+        pair = env.pair(s0, action)
+        success = int(pair.successor[pair.probability > 0][0])
+        assert success != s0 and env.applies(s0, action)
         for _ in range(2 * agent.samples):  # a teacher's attempts, all from s0
             reward, nxt = env.step(s0, action, rng)
             agent.observe(s0, action, nxt, reward)
@@ -62,11 +63,11 @@ def test_a_failed_move_that_pays_its_cost_proves_the_precondition(lift_loaded: L
     s0, up = env.initial_state, names.index("(up-rushed f1 f2)")
     assert env.shows_applied(s0, up, s0, -1.0) and not env.shows_applied(s0, up, s0, 0.0)
     consistent = env.consistent_outcomes(s0, up, s0, -1.0)
-    assert consistent.sum() == 1 and not env.slot_virtual[s0, up][consistent].any()
+    assert consistent.sum() == 1 and not env.pair(s0, up).slot_virtual[consistent].any()
     # a failed attempt (free) is explained by no outcome of an applicable move
     assert not env.consistent_outcomes(s0, up, s0, 0.0).any()
     agent = Agent(env, AgentSettings.preset("mbp"))
-    row = int(env.layout.state_ptr[s0]) + up
+    row = env.row(s0, up)
     assert agent.pre_known[row] and not agent.pre_holds[row]  # MBP: nothing applies yet
     agent.observe(s0, up, s0, -1.0)  # the move failed, but its cost was paid
     assert agent.pre_holds[row]
@@ -79,7 +80,7 @@ def test_with_the_amounts_hidden_the_virtual_branch_still_explains_nothing(
     s0, up = env.initial_state, names.index("(up f1 f2)")
     assert not env.shows_applied(s0, up, s0, -1.0)  # the agent does not know the amounts
     consistent = env.consistent_outcomes(s0, up, s0, -1.0)
-    assert consistent.sum() == 1 and not env.slot_virtual[s0, up][consistent].any()
+    assert consistent.sum() == 1 and not env.pair(s0, up).slot_virtual[consistent].any()
 
 
 def test_outcomes_that_look_alike_are_counted_as_ambiguous(twins_env: LearningEnvironment

@@ -170,8 +170,8 @@ def test_an_applicable_no_op_is_no_negative_example(tmp_path: Path) -> None:
     env = LearningEnvironment(loaded.domain, loaded.problem, 1.0, 5, hidden=("preconditions",))
     agent = Agent(env, SETTINGS)
     mark = [a.name for a in env.task.actions].index("(mark)")
-    marked = int(env.successor[env.initial_state, mark, 0])
-    assert env.applicable[marked, mark] and env.step(marked, mark, np.random.default_rng(0)) == (
+    marked = int(env.pair(env.initial_state, mark).successor[0])
+    assert env.applies(marked, mark) and env.step(marked, mark, np.random.default_rng(0)) == (
         -1.0, marked)  # a real transition: mark applies and changes nothing
     agent.observe(marked, mark, marked)
     learner = agent.precondition_learners["mark"]

@@ -47,13 +47,13 @@ def applicability(env: LearningEnvironment, domain: Domain, problem: Problem) ->
     assert set(by_name) == {(a.schema, a.args) for a in env.task.actions}
     out = np.stack([by_name[(a.schema, a.args)].applicable(rows) for a in env.task.actions],
                    axis=1)
-    out[env.goal] = env.applicable[env.goal]
+    out[env.goal] = env.applicability()[env.goal]
     return out
 
 
 def disagreements(env: LearningEnvironment, exported: np.ndarray) -> dict[str, int]:
     schema = np.array([a.schema for a in env.task.actions])
-    wrong = exported != env.applicable
+    wrong = exported != env.applicability()
     return {s: int(wrong[:, schema == s].sum()) for s in sorted(set(schema))
             if wrong[:, schema == s].any()}
 
@@ -101,8 +101,9 @@ def test_kwik_mbp_export_after_one_trace(blocksworld: tuple[LearningEnvironment,
     exported = applicability(env, domain, problem)
     # one trace is not enough to learn every precondition, but MBP's most specific conjunction
     # never claims more than the truth
-    assert not np.any(exported & ~env.applicable)
-    assert np.any(exported & env.applicable)
+    truth = env.applicability()
+    assert not np.any(exported & ~truth)
+    assert np.any(exported & truth)
     # the probabilities written are the learned estimates, as fractions of the m samples
     assert agent.outcome_learner is not None
     for action in domain.actions:
@@ -146,8 +147,9 @@ def test_exported_lock_models_load_and_solve(agent: str, tmp_path: Path) -> None
     opening = schema == "open"
     if agent != "kwik":
         # one trace: the lock's combination exactly; the flips only where the trace used them
-        assert np.array_equal(exported[:, opening], env.applicable[:, opening])
-        assert not np.any(exported & ~env.applicable)
+        truth = env.applicability()
+        assert np.array_equal(exported[:, opening], truth[:, opening])
+        assert not np.any(exported & ~truth)
     # the learned model opens the lock as fast as the teacher (MBP's flips are learned only
     # where the trace used them, but that path is all the optimum needs; dead ends elsewhere
     # keep paying the step reward, so the planner does not run into them)

@@ -61,7 +61,7 @@ def test_the_grid_is_a_table_of_cells_and_four_moves() -> None:
         env, _ = grid(problem)
         assert len(env.states) == side * side
         assert env.n_actions == 4 * side * side  # static facts leave one binding per move
-        assert (env.applicable.sum(axis=1) == 4).all()  # the four moves of the agent's cell
+        assert (env.applicability().sum(axis=1) == 4).all()  # the four moves of the agent's cell
 
 
 @pytest.mark.slow

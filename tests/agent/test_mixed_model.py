@@ -54,7 +54,7 @@ def test_the_simulator_follows_the_true_model(loaded: Loaded) -> None:
     s0 = env.initial_state
     names = [a.name for a in env.task.actions]
     inapplicable = names.index("(pickup b2 table)")  # b3 is on b2
-    assert not env.applicable[s0, inapplicable]
+    assert not env.applies(s0, inapplicable)
     assert env.step(s0, inapplicable, rng) == (-1.0, s0)  # nothing happens, the step costs
     pickup = names.index("(pickup b1 b4)")
     outcomes = [env.step(s0, pickup, rng)[1] for _ in range(4000)]

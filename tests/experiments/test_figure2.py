@@ -75,7 +75,7 @@ def test_dead_end_actions_rotate_through_the_attempts_that_could_change_the_stat
     rows = slice(int(env.layout.state_ptr[s0]), int(env.layout.state_ptr[s0]) + env.n_actions)
     changing_rows = ~agent.row_noop[rows]
     assert np.all(agent.pre_known[rows][changing_rows] & ~agent.pre_holds[rows][changing_rows])
-    changing = set(np.flatnonzero(~env.no_op[s0]).tolist())
+    changing = {a for a in range(env.n_actions) if not env.pair(s0, a).no_op}
     tried = [agent.act(s0, 100) for _ in range(len(changing))]
     assert set(tried) == changing
     # the plan is unchanged by the option
@@ -88,7 +88,7 @@ def test_no_dead_end_where_an_action_is_believed_to_apply() -> None:
     env, agent = fresh_agent(True)
     s0 = env.initial_state
     start = int(env.layout.state_ptr[s0])
-    applicable = int(np.flatnonzero(env.applicable[s0])[0])
+    applicable = int(env.applicable_actions(s0)[0])
     agent.pre_holds[start + applicable] = True  # believed to apply
     assert agent.dead_end_action(s0) is None
     goal = int(np.flatnonzero(env.goal)[0])

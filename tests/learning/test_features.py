@@ -93,6 +93,7 @@ def test_the_true_precondition_is_expressible(domain: str, problem: str) -> None
     assert loaded.problem is not None
     extended = extended_states(env.task, env.states)
     states = np.arange(len(env.states))
+    truth = env.applicability()
     for action in loaded.domain.actions:
         feats = features[action.name]
         names = feats.literal_names()
@@ -103,7 +104,7 @@ def test_the_true_precondition_is_expressible(domain: str, problem: str) -> None
         for local, action_id in enumerate(feats.actions):
             values = feats.literals(extended, np.full(len(states), local), states)
             holds = values[:, columns].all(axis=1)
-            assert np.array_equal(holds, env.applicable[:, action_id]), (
+            assert np.array_equal(holds, truth[:, action_id]), (
                 action.name, env.task.actions[action_id].name)
 
 
