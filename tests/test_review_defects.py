@@ -18,7 +18,7 @@ from strips_apprentice.agent.teachers import TeacherSpec
 from strips_apprentice.cli import main
 from strips_apprentice.errors import InputFileError, PlanningError, ProtocolError
 from strips_apprentice.language import load_teacher
-from strips_apprentice.planning import solve
+from strips_apprentice.planning import StageChanges, solve
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -98,8 +98,9 @@ def test_a_restricted_teacher_never_takes_a_forbidden_action(
     assert teacher.value() == pytest.approx(-1.0)  # one step of a, then stuck
     # a rejected row is refused, not taken: force the planner's choice to a forbidden row
     b_row = two_steps.layout.row_of(np.array([only_b]), np.array([0]))[0]
-    teacher.stages[:, only_b] = b_row
-    teacher.stages = teacher._without_forbidden(teacher.stages)
+    forced = teacher.stage(1).copy()
+    forced[only_b] = b_row
+    teacher.policy = StageChanges(teacher._without_forbidden(forced))
     with pytest.raises(ProtocolError, match="may use only a"):
         teacher.act(only_b, 5, rng)
 

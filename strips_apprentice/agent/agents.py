@@ -555,7 +555,7 @@ class Agent:
             if tried is not None:
                 return tried
         solution = self.plan()
-        row = int(solution.policy_at(max(steps_to_go, 1))[state])
+        row = solution.row_at(state, max(steps_to_go, 1))
         if row < 0:
             raise ProtocolError(f"the agent has no action in state {state}")
         return int(self.plan_actions[row])

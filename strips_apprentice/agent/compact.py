@@ -27,6 +27,7 @@ rows the same way.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -138,21 +139,32 @@ def best_outcome_rows(compact: CompactModel, optimistic: np.ndarray) -> CompactM
 @dataclass(frozen=True, eq=False)
 class StagePolicy:
     """A non-stationary stochastic policy on a layout, indexed once for exact evaluation in any
-    model of the layout: ``stages[t]`` holds (layout rows, weights) with t + 1 steps to go, the
-    last stage used beyond. Backups run over the rows the policy uses (a few per state), not
-    the whole model."""
+    model of the layout. Each state has at most ``width`` weighted rows per stage (the
+    teacher's: its row and its noisy twin): ``first`` holds them with 1 step to go, as
+    (states, width) positions into ``used`` (-1: none) and weights, and ``changes[t - 1]`` the
+    states whose rows differ with t + 1 steps to go (the last stage used beyond), with their
+    new positions and weights. Backups run over the rows the policy uses (a few per state), not
+    the whole model; a stage costs the bytes of the states it changes."""
 
     used: np.ndarray
-    stages: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]
+    first: tuple[np.ndarray, np.ndarray]
+    changes: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]
     n_states: int
 
     @classmethod
-    def of(cls, layout: SlotLayout, stages: list[tuple[np.ndarray, np.ndarray]]) -> StagePolicy:
-        used = np.unique(np.concatenate([rows for rows, _ in stages]))
+    def of(cls, layout: SlotLayout, first: tuple[np.ndarray, np.ndarray],
+           changes: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]] = ()) -> StagePolicy:
+        """From layout rows: ``first`` ((states, width) rows, -1 where none, and weights) and
+        per later stage (changed states, their (n, width) rows and weights)."""
+        pieces = [first[0][first[0] >= 0]] + [rows[rows >= 0] for _, rows, _ in changes]
+        used = np.unique(np.concatenate(pieces)) if pieces else np.zeros(0, dtype=np.int64)
+
+        def position(rows: np.ndarray) -> np.ndarray:
+            return np.where(rows >= 0, np.searchsorted(used, rows), -1)
+
         n_states = len(layout.state_ptr) - 1
-        row_state = np.repeat(np.arange(n_states), np.diff(layout.state_ptr))
-        return cls(used, tuple((np.searchsorted(used, rows), row_state[rows], w)
-                               for rows, w in stages), n_states)
+        return cls(used, (position(first[0]), first[1]),
+                   tuple((states, position(rows), w) for states, rows, w in changes), n_states)
 
     def values(self, layout: SlotLayout, probability: np.ndarray, gamma: float,
                horizon: int, reward: np.ndarray | None = None,
@@ -175,6 +187,7 @@ class StagePolicy:
         # per slot, a column: a max over a few columns beats a reduction along the rows' axis
         best_next = list(layout.next_state[used[best]].T)
         best_reward = list(np.where(p[best] > 0, rewards[best], -np.inf).T)
+        position, weight = self.first[0].copy(), self.first[1].copy()
         values: np.ndarray = np.zeros(n_states)
         for steps_to_go in range(1, horizon + 1):
             q = expected + gamma * (transition @ values)
@@ -183,6 +196,12 @@ class StagePolicy:
                 for r, nxt in zip(best_reward[1:], best_next[1:], strict=True):
                     np.maximum(top, r + gamma * values[nxt], out=top)
                 q[best] = top
-            position, state, w = self.stages[min(steps_to_go, len(self.stages)) - 1]
-            values = np.bincount(state, weights=w * q[position], minlength=n_states)
+            if 2 <= steps_to_go <= len(self.changes) + 1:
+                states, pos, w = self.changes[steps_to_go - 2]
+                position[states], weight[states] = pos, w
+            q_at = np.where(position >= 0, q[np.maximum(position, 0)], 0.0) if len(q) else \
+                np.zeros(position.shape)
+            values = np.zeros(n_states)
+            for column in range(position.shape[1]):  # in column order: the sums' own order
+                values += weight[:, column] * q_at[:, column]
         return values

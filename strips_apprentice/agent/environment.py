@@ -765,8 +765,9 @@ class LearningEnvironment:
     def consistent_outcomes(self, state: int, action: int, next_state: int,
                             reward: float | None = None,
                             pair: PairSlots | None = None) -> np.ndarray:
-        """(K,) bool: the slots of the pair (``pair``, when already looked up) that explain the observation: they lead to
-        ``next_state`` and, where the amounts are told and ``reward`` was observed, pay it.
+        """(K,) bool: the slots of the pair (``pair``, when already looked up) that explain the
+        observation: they lead to ``next_state`` and, where the amounts are told and ``reward``
+        was observed, pay it.
         Virtual slots ("nothing happens" where no told outcome is that, probability 0) never
         explain an observation: where only one does, the action did not apply (no slot)."""
         pair = self.pair(state, action) if pair is None else pair

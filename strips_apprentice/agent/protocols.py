@@ -51,7 +51,7 @@ from strips_apprentice.agent.compact import StagePolicy
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.agent.teachers import Chooser, Stepper, Teacher
 from strips_apprentice.errors import ProtocolError
-from strips_apprentice.planning import evaluate_policy
+from strips_apprentice.planning import StageChanges, evaluate_policy
 
 PROTOCOL_TABLE: dict[str, str] = {
     "value": "the teacher demonstrates when the agent's expected value falls short of its own "
@@ -275,22 +275,27 @@ def policy_value(agent: Agent) -> float:
     and benchmarks)."""
     solution = agent.plan()
     env, lay = agent.env, agent.env.layout
-    assert agent.model is not None
-    row_action = agent.model.row_action
+    row_action = agent.plan_actions
     true = env.true_mdp.probability.reshape(-1, lay.slots)
 
-    def layout_rows(policy: np.ndarray) -> np.ndarray:
-        states = np.flatnonzero(policy >= 0)
-        return lay.row_of(states, row_action[policy[states]])
+    def layout_rows(states: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        acting = rows >= 0
+        out = np.full(len(states), -1, dtype=np.int64)
+        out[acting] = lay.row_of(states[acting], row_action[rows[acting]])
+        return out
 
     if math.isinf(env.horizon):
         weights = np.zeros(env.true_mdp.n_rows)
-        weights[layout_rows(solution.policy)] = 1.0
+        rows = layout_rows(np.arange(len(solution.policy)), solution.policy)
+        weights[rows[rows >= 0]] = 1.0
         return float(evaluate_policy(env.true_mdp, weights, env.gamma)[env.initial_state])
-    stages = solution.stages if solution.stages is not None else solution.policy[None, :]
-    weighted = [(rows, np.ones(len(rows))) for rows in map(layout_rows, stages)]
-    return float(StagePolicy.of(lay, weighted).values(lay, true, env.gamma, int(env.horizon))[
-        env.initial_state])
+    stages = solution.stage_changes or StageChanges(solution.policy)
+    ones = np.ones((len(stages.first), 1))
+    first = layout_rows(np.arange(len(stages.first)), stages.first)[:, None]
+    changes = [(states, layout_rows(states, rows)[:, None], np.ones((len(states), 1)))
+               for states, rows in zip(stages.states, stages.rows, strict=True)]
+    return float(StagePolicy.of(lay, (first, ones * (first >= 0)), changes).values(
+        lay, true, env.gamma, int(env.horizon))[env.initial_state])
 
 
 def _steps(horizon: float) -> int:

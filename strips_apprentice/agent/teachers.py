@@ -20,7 +20,7 @@ from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding.conditions import ConditionCompiler, typed_bindings
 from strips_apprentice.model import TeacherSpec, TypeRef, type_names
-from strips_apprentice.planning import evaluate_policy, solve
+from strips_apprentice.planning import StageChanges, evaluate_policy, solve
 
 FORBIDDEN = -1e9  # planning reward of a row the teacher may not use
 
@@ -50,17 +50,16 @@ class Teacher:
         self._rule_members: dict[int, int] = {}
         """A sparse layout's states where a rule names an action that does not apply there."""
         if spec.policy == "optimal":
-            self.stages = self._optimal_stages()
+            self.policy = self._optimal_stages()
         elif spec.policy == "rules":
-            self.stages = self._rule_policy()[None, :]
+            self.policy = StageChanges(self._rule_policy())
         else:
             raise ProtocolError(f"unknown teacher policy '{spec.policy}' (optimal or rules)")
+        """The base (noise-free) layout row per state and stage (-1: no action there)."""
         self.n_rows = lay.row_ptr.size - 1
         self._value: float | None = None
         self._value_in: tuple[np.ndarray, float] | None = None
-        self._policy: StagePolicy | None = None  # indexed for U_T, once
-        self._stage_weights: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self._indicator_policy: StagePolicy | None = None  # the goal probability's, once
+        self._policy: StagePolicy | None = None  # indexed for U_T and P_T, once
 
     # ------------------------------------------------------------------ construction
     def _twins(self) -> np.ndarray:
@@ -113,7 +112,7 @@ class Teacher:
         env = self.env
         return env.true_mdp.probability.reshape(-1, env.layout.slots)
 
-    def _optimal_stages(self) -> np.ndarray:
+    def _optimal_stages(self) -> StageChanges:
         """Layout rows per stage of the optimal policy (planned on the model with duplicate
         rows merged, which chooses the same rows); -1 in a state where the teacher has no
         allowed action (a terminal state, or one where none of a restricted teacher's schemas
@@ -121,10 +120,9 @@ class Teacher:
         env = self.env
         compact = compact_layout(env.layout, self._true_probabilities(), self._planning_reward(),
                                  self.keys)
-        mdp = compact.mdp
-        solution = solve(mdp, env.gamma, env.horizon)
-        stages = solution.stages if solution.stages is not None else solution.policy[None, :]
-        return self._without_forbidden(compact.layout_rows(stages))
+        solution = solve(compact.mdp, env.gamma, env.horizon)
+        stages = solution.stage_changes or StageChanges(solution.policy)
+        return stages.mapped(lambda rows: self._without_forbidden(compact.layout_rows(rows)))
 
     def _without_forbidden(self, stages: np.ndarray) -> np.ndarray:
         """-1 where a stage picks a row of a schema the teacher may not use (the FORBIDDEN
@@ -145,7 +143,8 @@ class Teacher:
 
         compiler = ConditionCompiler(task.bit_of, task.static_true, objects_of, task.n_words)
         by_name = {(a.schema, a.args): i for i, a in enumerate(task.actions)}
-        fallback = self._optimal_stages()[-1]
+        optimal = self._optimal_stages()
+        fallback = optimal.at(len(optimal))
         lay = env.layout
         chosen = np.full(len(env.states), -1, dtype=np.int64)
         for rule in self.spec.rules:
@@ -176,35 +175,44 @@ class Teacher:
     # ------------------------------------------------------------------ the policy
     def stage(self, steps_to_go: int) -> np.ndarray:
         """The base (noise-free) row per state with ``steps_to_go`` steps left."""
-        return self.stages[min(max(steps_to_go, 1), len(self.stages)) - 1]
+        return self.policy.at(steps_to_go)
 
     def weights(self, steps_to_go: int) -> np.ndarray:
         """The teacher's stochastic policy at that stage: a weight per row."""
-        rows, w = self._sparse_weights(min(max(steps_to_go, 1), len(self.stages)))
+        base = self.stage(steps_to_go)
+        rows, w = self._noisy(np.arange(len(base)), base)
         out = np.zeros(self.n_rows)
-        np.add.at(out, rows, w)
+        np.add.at(out, rows[rows >= 0], w[rows >= 0])
         return out
 
-    def _sparse_weights(self, stage: int) -> tuple[np.ndarray, np.ndarray]:
-        """(rows, weights) of the stage's stochastic policy: its chosen rows and their twins
-        (computed once per stage)."""
-        if stage not in self._stage_weights:
-            self._stage_weights[stage] = self._compute_weights(stage)
-        return self._stage_weights[stage]
-
-    def _compute_weights(self, stage: int) -> tuple[np.ndarray, np.ndarray]:
+    def _noisy(self, states: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(n, 2) layout rows and weights of the stochastic policy in these states, whose base
+        rows are ``base`` (-1: none): the base row, then its twin (-1 where it has none)."""
         lay = self.env.layout
-        base = self.stages[stage - 1]
-        states = np.flatnonzero(base >= 0)
-        rows = base[states]
-        actions = np.maximum(self.keys[rows], 0)
-        twins = rows.copy()
-        real = states < lay.trap  # the trap's one row has no twin
-        twins[real] = lay.row_of(states[real], self.twin[actions[real]])
-        has_twin = twins != rows
-        return (np.concatenate([rows, twins[has_twin]]),
-                np.concatenate([np.where(has_twin, 1.0 - self.spec.noise, 1.0),
-                                np.full(int(has_twin.sum()), self.spec.noise)]))
+        rows = np.full((len(states), 2), -1, dtype=np.int64)
+        weights = np.zeros((len(states), 2))
+        acting = np.flatnonzero(base >= 0)
+        chosen = base[acting]
+        twins = chosen.copy()
+        real = states[acting] < lay.trap  # the trap's one row has no twin
+        actions = np.maximum(self.keys[chosen[real]], 0)
+        twins[real] = lay.row_of(states[acting][real], self.twin[actions])
+        has_twin = twins != chosen
+        rows[acting, 0] = chosen
+        weights[acting, 0] = np.where(has_twin, 1.0 - self.spec.noise, 1.0)
+        rows[acting, 1] = np.where(has_twin, twins, -1)
+        weights[acting, 1] = np.where(has_twin, self.spec.noise, 0.0)
+        return rows, weights
+
+    def _stage_policy(self) -> StagePolicy:
+        """The stochastic policy over all stages, indexed once for exact evaluation."""
+        if self._policy is None:
+            policy = self.policy
+            first = self._noisy(np.arange(len(policy.first)), policy.first)
+            changes = [(states, *self._noisy(states, rows))
+                       for states, rows in zip(policy.states, policy.rows, strict=True)]
+            self._policy = StagePolicy.of(self.env.layout, first, changes)
+        return self._policy
 
     def value(self) -> float:
         """V_T(s0): the exact expected return of the teacher on the true model."""
@@ -242,12 +250,10 @@ class Teacher:
         optimistic = optimistic if optimistic is not None and optimistic.any() else None
         if math.isinf(env.horizon) and optimistic is None:
             return evaluate_policy(lay.mdp(probability, reward), self.weights(1), env.gamma)
-        if self._policy is None:
-            self._policy = StagePolicy.of(lay, [self._sparse_weights(t)
-                                                for t in range(1, len(self.stages) + 1)])
         horizon = int(env.horizon) if not math.isinf(env.horizon) else (
             math.ceil(math.log(1e-12) / math.log(env.gamma)) if env.gamma > 0 else 1)
-        return self._policy.values(lay, probability, env.gamma, horizon, reward, optimistic)
+        return self._stage_policy().values(lay, probability, env.gamma, horizon, reward,
+                                           optimistic)
 
     def indicator_probability(self, indicator: np.ndarray, steps: int,
                               probability: np.ndarray | None = None) -> float:
@@ -258,13 +264,8 @@ class Teacher:
         :mod:`~strips_apprentice.agent.communications`). An infinite horizon's stationary
         policy is run for ``steps`` steps."""
         probability = self._true_probabilities() if probability is None else probability
-        if self._indicator_policy is None:
-            stages = (range(1, len(self.stages) + 1) if not math.isinf(self.env.horizon)
-                      else range(1, 2))
-            self._indicator_policy = StagePolicy.of(
-                self.env.layout, [self._sparse_weights(t) for t in stages])
-        values = self._indicator_policy.values(self.env.layout, probability, 1.0, steps,
-                                               indicator)
+        values = self._stage_policy().values(self.env.layout, probability, 1.0, steps,
+                                             indicator)
         return float(values[self.env.initial_state])
 
     def demonstrator(self, rng: np.random.Generator) -> tuple[Chooser, Stepper | None]:
@@ -275,7 +276,7 @@ class Teacher:
 
     def act(self, state: int, steps_to_go: int, rng: np.random.Generator) -> int:
         """The teacher's ground action in ``state`` (its twin with probability ``noise``)."""
-        row = int(self.stage(steps_to_go)[state])
+        row = self.policy.row_at(state, steps_to_go)
         if row < 0:
             allowed = (f" (it may use only {', '.join(self.spec.actions)})"
                        if self.spec.actions is not None else "")

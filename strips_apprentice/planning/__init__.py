@@ -6,7 +6,7 @@ Floors, each importing only those below it: :mod:`.backup` (the Bellman kernel, 
 table of planners, heuristics and dead-end rules).
 """
 
-from strips_apprentice.planning.backup import DEFAULT_PENALTY, DeadEnds
+from strips_apprentice.planning.backup import DEFAULT_PENALTY, DeadEnds, StageChanges
 from strips_apprentice.planning.fond import UNSOLVED, strong_cyclic_plan
 from strips_apprentice.planning.planners import (
     DEAD_END_RULES,
@@ -27,6 +27,7 @@ from strips_apprentice.planning.solvers import (
 )
 
 __all__ = ["DEAD_END_RULES", "DEFAULT_PENALTY", "FOND_PLANNERS", "HEURISTICS", "PLANNERS",
-           "UNSOLVED", "DeadEnds", "Rollouts", "Solution", "Step", "backward_induction",
+           "UNSOLVED", "DeadEnds", "Rollouts", "Solution", "StageChanges", "Step",
+           "backward_induction",
            "bellman_backup", "evaluate_policy", "greedy_policy", "simulate", "solve",
            "state_max", "strong_cyclic_plan", "value_iteration"]

@@ -108,9 +108,52 @@ class StageChanges:
     first: np.ndarray
     states: tuple[np.ndarray, ...] = ()
     rows: tuple[np.ndarray, ...] = ()
+    _checkpoints: list[np.ndarray] = field(default_factory=list, repr=False)
+
+    CHECKPOINT = 8
+    """Every so many stages a whole policy is kept, built on first use, for :meth:`at`."""
 
     def __len__(self) -> int:
         return 1 + len(self.states)
+
+    def _checkpoint(self, stage: int) -> tuple[int, np.ndarray]:
+        """The kept policy at or below stage index ``stage`` (0-based): (its index, it)."""
+        if not self._checkpoints:
+            current = self.first.copy()
+            self._checkpoints.append(current.copy())
+            for t, (states, rows) in enumerate(zip(self.states, self.rows, strict=True),
+                                               start=1):
+                current[states] = rows
+                if t % self.CHECKPOINT == 0:
+                    self._checkpoints.append(current.copy())
+        index = min(stage // self.CHECKPOINT, len(self._checkpoints) - 1)
+        return index * self.CHECKPOINT, self._checkpoints[index]
+
+    def at(self, steps_to_go: int) -> np.ndarray:
+        """The policy with ``steps_to_go`` steps left (clipped to the stages kept), from the
+        nearest kept policy below and at most ``CHECKPOINT - 1`` changes."""
+        stage = min(max(steps_to_go, 1), len(self)) - 1
+        base, kept = self._checkpoint(stage)
+        out = kept.copy()
+        for t in range(base, stage):
+            out[self.states[t]] = self.rows[t]
+        return out
+
+    def row_at(self, state: int, steps_to_go: int) -> int:
+        """One state's row with ``steps_to_go`` steps left: :meth:`at` for one state."""
+        stage = min(max(steps_to_go, 1), len(self)) - 1
+        base, kept = self._checkpoint(stage)
+        row = int(kept[state])
+        for t in range(base, stage):
+            states = self.states[t]
+            i = int(np.searchsorted(states, state))
+            if i < len(states) and states[i] == state:
+                row = int(self.rows[t][i])
+        return row
+
+    def mapped(self, rows: Callable[[np.ndarray], np.ndarray]) -> StageChanges:
+        """The same policy with every row mapped (to another model's rows, say)."""
+        return StageChanges(rows(self.first), self.states, tuple(rows(r) for r in self.rows))
 
     @property
     def nbytes(self) -> int:
@@ -158,10 +201,20 @@ class Solution:
         return float(self.values[state])
 
     def policy_at(self, steps_to_go: int) -> np.ndarray:
-        """The deterministic policy to follow with ``steps_to_go`` steps left."""
-        if self.stages is None:
+        """The deterministic policy to follow with ``steps_to_go`` steps left (from the
+        (stages x states) array once it is built, else from the changes)."""
+        if self.stage_changes is None:
             return self.policy
-        return self.stages[min(steps_to_go, len(self.stages)) - 1]
+        if "stages" in self.__dict__:
+            stages = self.__dict__["stages"]
+            return stages[min(steps_to_go, len(stages)) - 1]
+        return self.stage_changes.at(steps_to_go)
+
+    def row_at(self, state: int, steps_to_go: int) -> int:
+        """``policy_at(steps_to_go)[state]`` without building a whole policy."""
+        if self.stage_changes is None or "stages" in self.__dict__:
+            return int(self.policy_at(steps_to_go)[state])
+        return self.stage_changes.row_at(state, steps_to_go)
 
 
 def bellman_backup(mdp: ArrayMDP, values: np.ndarray, gamma: float) -> np.ndarray:

@@ -223,7 +223,8 @@ def test_teacher_values_over_its_own_rows_equal_the_full_evaluation() -> None:
     loaded = load("blocksworld", "p4")
     teacher = Teacher(env, load_teacher(None, loaded))
     optimal = Teacher(env, TeacherSpec("optimal", loaded.domain.name))
-    full = evaluate_policy(env.true_mdp, optimal.stages, 1.0, 100)
+    stages = np.stack([optimal.stage(t) for t in range(1, 101)])
+    full = evaluate_policy(env.true_mdp, stages, 1.0, 100)
     assert np.allclose(optimal.values(), full)
     # U_T, once per model: the same array gives the cached number, a new one a new number
     agent = Agent(env, AgentSettings.preset("mbp"))

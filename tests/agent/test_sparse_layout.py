@@ -23,8 +23,6 @@ from strips_apprentice.agent.compact import compact_layout
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.language import load, load_teacher
 
-
-
 DOMAINS = Path(__file__).resolve().parents[2] / "domains"
 LEARNING_FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "learning"
 
