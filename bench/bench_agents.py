@@ -29,10 +29,11 @@ epsilon of V*, observed steps per second; ``--dead-ends`` adds KWIK-MBP with
 Table 4 (issue 18, learn small, act big): per agent, learners saved after
 ``--transfer-episodes`` episodes on blocksworld p4, then per bigger problem (p5, p6, p8) 5
 episodes from those learners against 5 of a fresh agent (same seed), each in a fresh
-interpreter: set-up seconds (load, learning environment, teacher with V_T, agent, learners
-loaded) and its peak RSS, V_T, epsilon (the default), traces, mean return, whether it is within
-epsilon of V_T, seconds of the episodes, observed steps per second, peak RSS. A problem over the
-memory budget is shown refused, with the time and peak RSS of refusing.
+interpreter: the layout and its rows, set-up seconds (load, learning environment, teacher with
+V_T, agent, learners loaded) and its peak RSS, V_T, epsilon (the default), traces, mean return,
+whether it is within epsilon of V_T, seconds of the episodes, observed steps per second, peak
+RSS; then the same for a fresh KWIK-MBP on ``--scale-files`` (the IPPC-2006 blocksworld p01). A
+problem over the memory budget is shown refused, with the time and peak RSS of refusing.
 
 Not a test: it prints tables.
 
@@ -277,6 +278,9 @@ def issue_table(seeds: int, episodes: int, dead_ends: bool) -> None:
 
 
 TRANSFER_EPISODES_ON_TARGET = 5
+_IPPC = Path(__file__).resolve().parents[2] / "shared" / "corpus" / "ippc" / "ippc2006"
+IPPC_BLOCKS_P01 = f"{_IPPC / 'blocksworld' / 'domain.pddl'}:{_IPPC / 'blocksworld' / 'p01.pddl'}"
+"""Table 4's competition file (103,120 states): the shared corpus beside the checkout."""
 
 
 def transfer_worker(problem: str, agent_name: str, learners: str, seed: int
@@ -284,7 +288,8 @@ def transfer_worker(problem: str, agent_name: str, learners: str, seed: int
     """5 episodes on blocksworld ``problem`` from saved ``learners`` ('-': a fresh agent), the
     defaults of ``learn`` otherwise, in this process."""
     start = time.perf_counter()
-    loaded = load("blocksworld", problem)
+    loaded = (load(*problem.split(":")) if ":" in problem  # a competition file: DOMAIN:PROBLEM
+              else load("blocksworld", problem))
     assert loaded.problem is not None
     gamma, horizon = planning_settings(loaded.problem)
     try:
@@ -304,18 +309,37 @@ def transfer_worker(problem: str, agent_name: str, learners: str, seed: int
                   np.random.default_rng(seed))
     seconds = time.perf_counter() - begin
     mean = float(np.mean([r.return_ for r in records]))
-    return {"states": len(env.states), "setup": setup, "setup_mib": setup_peak, "v_t": v_t,
+    return {"states": len(env.states), "layout": "dense" if env.dense else "sparse",
+            "rows": env.n_rows, "setup": setup, "setup_mib": setup_peak, "v_t": v_t,
             "epsilon": settings.tolerance, "traces": sum(r.trace for r in records),
             "mean": mean, "within": mean >= v_t - settings.tolerance, "seconds": seconds,
             "rate": agent.counts.steps / seconds, "peak_mib": peak_mib()}
 
 
-def transfer_table(problems: list[str], episodes: int, seed: int) -> None:
+def transfer_row(problem: str, name: str, start: str, learners: str, seed: int) -> None:
+    out = subprocess.run([sys.executable, __file__, "--transfer-worker", problem, name,
+                          learners, str(seed)], check=True, capture_output=True,
+                         text=True).stdout
+    r = json.loads(out.strip().splitlines()[-1])
+    label = problem if ":" not in problem else Path(problem.split(":")[1]).stem
+    if "refused" in r:
+        print(f"{label:>7} {name:>8} {start:>9} refused after {r['setup']:.1f} s at "
+              f"{r['setup_mib']:.0f} MiB: {r['refused'][:150]}...")
+        return
+    print(f"{label:>7} {name:>8} {start:>9} {r['states']:>7,} {r['layout']:>6} "
+          f"{r['rows']:>9,} {r['setup']:>7.1f} {r['setup_mib']:>9.0f} {r['v_t']:>6.3g} "
+          f"{r['epsilon']:>5.3g} {r['traces']:>6} {r['mean']:>8.3g} "
+          f"{'yes' if r['within'] else 'no':>6} {r['seconds']:>6.1f} {r['rate']:>7.0f} "
+          f"{r['peak_mib']:>8.0f}")
+
+
+def transfer_table(problems: list[str], episodes: int, seed: int, files: list[str]) -> None:
     import tempfile
 
-    header = (f"{'problem':>7} {'agent':>8} {'start':>9} {'states':>7} {'setup s':>7} "
-              f"{'setup MiB':>9} {'V_T':>6} {'eps':>5} {'traces':>6} {'mean ret':>8} "
-              f"{'in eps':>6} {'run s':>6} {'steps/s':>7} {'peak MiB':>8}")
+    header = (f"{'problem':>7} {'agent':>8} {'start':>9} {'states':>7} {'layout':>6} "
+              f"{'rows':>9} {'setup s':>7} {'setup MiB':>9} {'V_T':>6} {'eps':>5} "
+              f"{'traces':>6} {'mean ret':>8} {'in eps':>6} {'run s':>6} {'steps/s':>7} "
+              f"{'peak MiB':>8}")
     print(header)
     print("-" * len(header))
     loaded = load("blocksworld", "p4")
@@ -324,34 +348,24 @@ def transfer_table(problems: list[str], episodes: int, seed: int) -> None:
     env = LearningEnvironment(loaded.domain, loaded.problem, gamma, horizon)
     teacher = Teacher(env, load_teacher(None, loaded))
     with tempfile.TemporaryDirectory() as folder:
-        files = {}
+        saved = {}
         for name in ("kwik-mbp", "mbp", "kwik"):
             agent = Agent(env, AgentSettings.preset(name))
             run(agent, teacher, ProtocolSettings("value").resolved(env.bounds), episodes,
                 np.random.default_rng(seed))
-            files[name] = str(agent.save_learners(Path(folder) / f"{name}.json"))
+            saved[name] = str(agent.save_learners(Path(folder) / f"{name}.json"))
         for problem in problems:
             for name in ("kwik-mbp", "mbp", "kwik"):
-                for start, learners in (("fresh", "-"), (f"p4 x{episodes}", files[name])):
-                    out = subprocess.run(
-                        [sys.executable, __file__, "--transfer-worker", problem, name,
-                         learners, str(seed)], check=True, capture_output=True,
-                        text=True).stdout
-                    r = json.loads(out.strip().splitlines()[-1])
-                    if "refused" in r:
-                        print(f"{problem:>7} {name:>8} {start:>9} refused after "
-                              f"{r['setup']:.1f} s at {r['setup_mib']:.0f} MiB: "
-                              f"{r['refused'][:150]}...")
-                        continue
-                    print(f"{problem:>7} {name:>8} {start:>9} {r['states']:>7,} "
-                          f"{r['setup']:>7.1f} {r['setup_mib']:>9.0f} {r['v_t']:>6.3g} "
-                          f"{r['epsilon']:>5.3g} {r['traces']:>6} {r['mean']:>8.3g} "
-                          f"{'yes' if r['within'] else 'no':>6} {r['seconds']:>6.1f} "
-                          f"{r['rate']:>7.0f} {r['peak_mib']:>8.0f}")
+                for start, learners in (("fresh", "-"), (f"p4 x{episodes}", saved[name])):
+                    transfer_row(problem, name, start, learners, seed)
+    for file in files:  # competition files: a fresh agent of the defaults
+        transfer_row(file, "kwik-mbp", "fresh", "-", seed)
     print(f"\nlearners saved after {episodes} episodes on p4 (seed {seed}), then "
           f"{TRANSFER_EPISODES_ON_TARGET} episodes per row, the defaults of learn (the shipped "
           "teacher, the value protocol, epsilon 10% of the value range); in eps: the mean "
-          "return within epsilon of V_T(s0).")
+          "return within epsilon of V_T(s0). layout: the learning environment's (dense: a row "
+          "per (state, action) pair; sparse: a row per pair that applies, two per state for "
+          "the rest); the competition files, a fresh agent of the defaults.")
 
 
 def main() -> None:
@@ -380,6 +394,9 @@ def main() -> None:
     parser.add_argument("--transfer-problems", nargs="+", default=["p5", "p6", "p8"])
     parser.add_argument("--transfer-episodes", type=int, default=30,
                         help="episodes on p4 before the learners are saved (Table 4)")
+    parser.add_argument("--scale-files", nargs="*", default=[IPPC_BLOCKS_P01],
+                        help="Table 4's competition files, as DOMAIN:PROBLEM (default: the "
+                             "IPPC-2006 blocksworld p01)")
     parser.add_argument("--wild-episodes", type=int, default=40,
                         help="episodes per agent on the competition files (Table 2)")
     parser.add_argument("--wild-seeds", type=int, default=3,
@@ -405,7 +422,8 @@ def main() -> None:
     if 4 in args.tables:
         if {1, 2, 3} & set(args.tables):
             print()
-        transfer_table(args.transfer_problems, args.transfer_episodes, args.seed)
+        transfer_table(args.transfer_problems, args.transfer_episodes, args.seed,
+                       args.scale_files)
 
 
 def blocks_table(args: argparse.Namespace) -> None:

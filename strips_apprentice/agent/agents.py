@@ -270,6 +270,7 @@ class Agent:
         self._dirty = True
         self._groups: dict[int, tuple[np.ndarray, int, int]] = {}
         self._dead_end_tries = 0
+        self._changing: dict[int, np.ndarray] = {}
         self.learned_on: list[dict[str, object]] = []
         """The problems saved learners it started from saw (:meth:`load_learners`)."""
 
@@ -576,7 +577,7 @@ class Agent:
             return None
         lay = env.layout
         rows = np.arange(lay.state_ptr[state], lay.state_ptr[state + 1])
-        if not env.dense:
+        if env.aggregate is not None:
             rows = rows[env.aggregate[rows] == 0]
         changing = ~self.row_noop[rows]
         believed_false = self.pre_known[rows] & ~self.pre_holds[rows]
@@ -586,14 +587,25 @@ class Agent:
             return None  # a member is a don't-know: not believed false
         candidates = self.row_action[rows[changing]]
         if not env.dense:  # and the members that would change something, in action order
-            members = np.setdiff1d(np.arange(env.n_actions), self.row_action[rows])
-            changes = [a for a in members
-                       if not env.member_no_op(np.array([state]), int(a))[0]]
-            candidates = np.union1d(candidates, np.array(changes, dtype=np.int64))
+            candidates = np.union1d(candidates, self._changing_members(state, rows))
         if not len(candidates):
             return None
         self._dead_end_tries += 1
         return int(candidates[self._dead_end_tries % len(candidates)])
+
+    def _changing_members(self, state: int, rows: np.ndarray) -> np.ndarray:
+        """A sparse layout's members in ``state`` (pair rows ``rows``) that would change
+        something, ascending; kept for the states asked about (the truth of the effects: it
+        never changes)."""
+        if state not in self._changing:
+            if len(self._changing) >= 1 << 14:
+                self._changing.clear()
+            env = self.env
+            members = np.setdiff1d(np.arange(env.n_actions), self.row_action[rows])
+            self._changing[state] = np.array(
+                [a for a in members if not env.member_no_op(np.array([state]), int(a))[0]],
+                dtype=np.int64)
+        return self._changing[state]
 
     # ------------------------------------------------------------------ observation
     def observe(self, state: int, action: int, next_state: int,
@@ -666,7 +678,7 @@ class Agent:
         not have), all with the same features; else it is ambiguous and skipped."""
         learner, env = self.reward_learner, self.env
         assert learner is not None
-        candidates = []
+        candidates: list[np.ndarray] = []
         if applied is not False:
             candidates.extend(pair.reward_features[np.flatnonzero(consistent)])
         if applied is not True:  # a failed attempt changes nothing

@@ -1,15 +1,17 @@
 """The slot-layout models without their duplicate rows: what the planners solve.
 
 A model on the :class:`~strips_apprentice.agent.environment.SlotLayout` has one row per (state,
-ground action), and most of them say the same thing. Every action the model holds inapplicable
+ground action) (or per applicable pair, with aggregate rows for the rest: a sparse layout), and
+most of them say the same thing. Every action the model holds inapplicable
 in a state (or predicts to change nothing) is one certain self-loop (the layout's stay slot)
 paying the step reward; every "don't know" is one certain step into the trap (the trap slot)
 paying the trap's entry reward. On a competition file with hundreds of ground actions that is
 nearly every row. Such rows of one state with the same reward have the same Q-value at every
-stage, so only the first of them is kept; entries of probability 0 are dropped.
+stage, so only one of them is kept, the one of the lowest action (in a dense layout the first);
+entries of probability 0 are dropped.
 
 No value a planner computes changes: each kept row holds the same entries in the same order
-(less exact zeros, which add nothing), so values are bitwise equal. Rows stay in layout order,
+(less exact zeros, which add nothing), so values are bitwise equal. Rows stay in action order,
 but for one: a free wait (certain to stay for reward 0: a failed attempt or "nothing happens"
 where steps cost nothing) comes last in its state. Planners break ties to the first best row, so
 where waiting is worth exactly as much as acting (a goal reachable in time either way, a
@@ -23,6 +25,9 @@ layout's.
 one certain row per possible outcome (the optimistic reading of an unknown distribution over
 known outcomes, :mod:`strips_apprentice.agent.agents`); :meth:`StagePolicy.values` values such
 rows the same way.
+
+Ordering by action, the compact model of a sparse layout is the dense layout's: the same rows,
+named by the same actions, in the same order (tests/agent/test_sparse_layout.py).
 """
 
 from __future__ import annotations

@@ -10,6 +10,14 @@ hidden, actions are all typed bindings of every schema (:func:`~strips_apprentic
 with ``keep_inapplicable``), since the agent does not know which ones can ever apply; when they
 are told, the bindings that static facts rule out are dropped.
 
+**Rows.** Every per-pair array is per row of the :class:`SlotLayout`: the dense layout has a row
+for every (non-goal state, action) pair; the sparse one (``pairs="sparse"``, and ``"auto"``
+beyond :data:`DENSE_PAIRS` pairs or where the dense arrays overrun the memory budget) a row for
+each pair whose action applies and two aggregate rows per state for the others, its *members*,
+whose slots are built only when one is observed (:meth:`LearningEnvironment.pair`). So learning
+takes memory per applicable pair, as solving does (blocksworld p8: 695,417 states, 5.6 M rows
+instead of 200 M pairs); both layouts give the agent and the teacher the same models.
+
 **Slots.** Every (state, action) pair has up to ``max_outcomes`` outcome *slots*, and each slot
 is a combination of *branches* of the action's *parts* (``EffectPart`` of the grounder):
 

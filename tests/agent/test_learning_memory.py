@@ -1,6 +1,7 @@
 """``learn`` honours its memory budget (issue 18): a problem whose learning arrays (dense, or
-sparse where the dense ones do not fit) would not fit is refused before they are allocated, by the budget of --max-memory or, by default, of
-the address space a real RLIMIT_AS leaves; the process is never killed."""
+sparse where the dense ones do not fit) would not fit is refused before they are allocated, by
+the budget of --max-memory or, by default, of the address space a real RLIMIT_AS leaves; the
+process is never killed."""
 
 from __future__ import annotations
 
