@@ -163,10 +163,30 @@ class KWIKConjunction(PreconditionLearner):
         self.failures_needed = failures_needed(delta / max(inputs, 1), min_effect_probability)
         self.failures: dict[Hashable, int] = {}
         self.positive: set[int] = set()  # inputs seen with an effect: applicable for sure
-        self._weights = (np.uint64(1) << np.arange(n_literals, dtype=np.uint64))
+        self._answered: tuple[np.ndarray, bool, dict[int, object]] = (self.live, True, {})
 
     def pack(self, literals: np.ndarray) -> np.ndarray:
-        return (literals.astype(np.uint64) * self._weights).sum(axis=1, dtype=np.uint64)
+        """Each (2n,) literal row as one code, bit i for literal i."""
+        packed = np.packbits(literals, axis=1, bitorder="little")
+        words = np.zeros((len(literals), 8), dtype=np.uint8)
+        words[:, : packed.shape[1]] = packed
+        return words.view("<u8").reshape(-1).astype(np.uint64)
+
+    def _answers_of(self, codes: np.ndarray) -> list[object]:
+        """The answer for each distinct code, remembered while the version space is the same
+        one (predictions over a sparse layout's members meet the same codes chunk after
+        chunk)."""
+        live, never_alive, memo = self._answered
+        if live is not self.live or never_alive != self.never_alive:
+            memo = {}
+            self._answered = (self.live, self.never_alive, memo)
+        out = []
+        for code in codes:
+            key = int(code)
+            if key not in memo:
+                memo[key] = self._answer(code)
+            out.append(memo[key])
+        return out
 
     def _answer(self, code: np.uint64) -> object:
         satisfied = (self.live & ~code) == 0
@@ -178,7 +198,7 @@ class KWIKConjunction(PreconditionLearner):
 
     def predict(self, literals: np.ndarray) -> Predictions:
         codes, inverse = np.unique(self.pack(literals), return_inverse=True)
-        return _answers([self._answer(c) for c in codes], inverse)
+        return _answers(self._answers_of(codes), inverse)
 
     def observe(self, literals: np.ndarray, effect_observed: bool) -> bool:
         code = self.pack(literals[None, :])[0]
