@@ -43,7 +43,7 @@ from strips_apprentice.grounding import (
     ground,
     reachable_mdp,
 )
-from strips_apprentice.grounding.budget import default_max_memory
+from strips_apprentice.grounding.budget import MemoryBudget, default_max_memory
 from strips_apprentice.grounding.grounder import MAX_GROUND_ACTIONS
 from strips_apprentice.grounding.reachability import StateIndex
 from strips_apprentice.grounding.successors import Successors
@@ -305,16 +305,21 @@ def _vi(task: GroundTask, g: float, h: float, epsilon: float, max_states: int,
     start = time.perf_counter()
     if progress is not None:
         progress.phase("reachable states", "{n:,} found")
+    budget = MemoryBudget(max_memory)  # one budget: the default's share taken before either
     with located(loaded):
-        mdp = reachable_mdp(task, max_states=max_states, max_memory=max_memory,
+        mdp = reachable_mdp(task, max_states=max_states, max_memory=budget,
                             progress=progress.count if progress is not None else None)
     reached = time.perf_counter()
     if progress is not None:
         progress.phase("planning", "sweep {n:,}" if math.isinf(h) else "backup {n:,}",
                        None if math.isinf(h) else int(h))
-    return mdp, solve(mdp.mdp, g, h, epsilon, dead_ends=dead_ends,
-                      progress=progress.sweep if progress is not None else None), \
-        reached - start
+    held = mdp.mdp.nbytes + mdp.states.nbytes + (
+        mdp.mdp.goal.nbytes if mdp.mdp.goal is not None else 0)
+    with located(loaded):
+        solution = solve(mdp.mdp, g, h, epsilon, dead_ends=dead_ends,
+                         progress=progress.sweep if progress is not None else None,
+                         budget=budget, held=held)
+    return mdp, solution, reached - start
 
 
 def solve_problem(domain: str | Path | Loaded | Domain,
@@ -396,7 +401,9 @@ def solve_problem(domain: str | Path | Loaded | Domain,
                 raise PlanningError(f"planner '{chosen}' is not a search")
             seeded = {"rng": np.random.default_rng(seed)} if search.seeded else {}
             model = TaskModel(successors if successors is not None else Successors(task),
-                              progress.count if progress is not None else None)
+                              progress.count if progress is not None else None,
+                              choice.search_rounds if choice is not None else None)
+            switch = choice is not None and choice.fallback == "vi"
             try:
                 if route == "goal-bounds":
                     result = maxprob_within(search.search, model, int(h), epsilon, None,
@@ -406,14 +413,24 @@ def solve_problem(domain: str | Path | Loaded | Domain,
                         model, g, h, epsilon, heuristic,
                         dead_end_penalty=dead_ends.penalty if dead_ends is not None else None,
                         max_states=max_states, max_memory=max_memory, **seeded)
-            except PlanningError as error:
-                if choice is None or choice.fallback != "vi":
-                    raise
-                # the goal-probability bounds did not meet: the exact planner decides
+            except (PlanningError, GroundingError) as error:
+                stopped = error.message.split(";")[0]
+                if not switch:
+                    if isinstance(error, PlanningError):
+                        raise
+                    raise GroundingError(f"{error.message}; {_exact_may_fit(chosen, h)}",
+                                         error.location) from None
+                # the goal-probability bounds did not meet, or the search passed its cap or
+                # the budget: the exact planner decides, its enumeration bounded as ever
                 seconds["search"] = time.perf_counter() - searched
-                chosen, reason = "vi", f"{reason}; {error.message.split(';')[0]}: switched to vi"
-                mdp, solution, seconds["reachability"] = _vi(
-                    task, g, h, epsilon, max_states, dead_ends, loaded, max_memory, progress)
+                chosen, reason = "vi", f"{reason}; {stopped}: switched to vi"
+                try:
+                    mdp, solution, seconds["reachability"] = _vi(
+                        task, g, h, epsilon, max_states, dead_ends, loaded, max_memory,
+                        progress)
+                except GroundingError as vi_error:
+                    raise GroundingError(f"auto: {stopped}; then value iteration: "
+                                         f"{vi_error.message}", vi_error.location) from None
         if mdp is None or solution is None:
             solution, stats = result.solution, result.stats
             if dead_ends is not None:
@@ -426,6 +443,13 @@ def solve_problem(domain: str | Path | Loaded | Domain,
     seconds["total"] = time.perf_counter() - start
     return SolveReport(loaded, mdp, solution, g, h, seconds, chosen, stats,
                        planner_reason=reason)
+
+
+def _exact_may_fit(planner: str, horizon: float) -> str:
+    """Where a named search stopped at a limit: the exact planner may still fit."""
+    exact = "value iteration" if math.isinf(horizon) else "backward induction"
+    return (f"{planner} stopped there; {exact} (--planner vi) takes fewer bytes a state than "
+            "the search's graph (each reachable state once, in flat arrays) and may fit")
 
 
 def _choose(task: GroundTask, model: TaskModel, g: float, h: float, max_states: int,

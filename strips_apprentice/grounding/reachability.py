@@ -280,15 +280,16 @@ def _pointers(sizes: list[np.ndarray]) -> np.ndarray:
 
 
 def reachable_mdp(task: GroundTask, max_states: int = DEFAULT_MAX_STATES, *,
-                  max_memory: int | None = None,
+                  max_memory: int | MemoryBudget | None = None,
                   progress: Callable[[int], None] | None = None) -> GroundMDP:
     """Breadth-first expansion from ``task.initial_state`` into an :class:`ArrayMDP`.
 
     ``max_memory`` is the budget in bytes (None: :func:`~strips_apprentice.grounding.budget.
-    default_max_memory`); ``progress(n_states)`` is called after every chunk with the number of
-    states found so far.
+    default_max_memory`), or a :class:`MemoryBudget` the caller shares with what it does next
+    (the planner's arrays); ``progress(n_states)`` is called after every chunk with the number
+    of states found so far.
     """
-    budget = MemoryBudget(max_memory)
+    budget = max_memory if isinstance(max_memory, MemoryBudget) else MemoryBudget(max_memory)
     successors = Successors(task)
     index = StateIndex(task.n_words)
     index.add(task.initial_state[None, :])

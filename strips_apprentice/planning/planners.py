@@ -131,23 +131,33 @@ class Choice:
     goal-probability search's policy, valued by its probability of the goal within the
     horizon, a lower bound) or ``"refuse"``; ``vi_states``: where ``route`` is ``"vi"``, the
     enumeration's cap past which ``fallback`` is taken at once (None: the caller's
-    ``--max-states``, no fallback); ``reason``: one sentence for the header and the JSON."""
+    ``--max-states``, no fallback); ``search_rounds``: where ``route`` is ``"search"``, the
+    rounds of expansion past which (or past the budget) ``fallback`` is taken at once (None: no
+    cap but the budget); ``reason``: one sentence for the header and the JSON."""
 
     planner: str
     route: str
     reason: str
     vi_states: int | None = None
     fallback: str | None = None
+    search_rounds: int | None = None
 
 
 AUTO_VI_STATES = 250_000
-"""Reachable states ``auto`` enumerates before it switches to a search, where a search is
-sound: value iteration on that many states takes seconds, and below it a search gains seconds
-where it is ahead and can lose minutes where it is behind (shipped blocksworld p7 as an SSP,
-65,990 states: ``vi`` 14.6 s, ``lao`` over 200 s under load 13). The price is where it is ahead:
-IPPC-2006 blocksworld p01 with a step cost (103,120 states) is enumerated, ``vi`` 3.5-8.5x slower
-than ``lao`` there (bench_planner, load 14). The probe sees no difference between the two: both grow
-about x2 per layer; telling them apart needs a search budget that falls back to ``vi``."""
+"""Reachable states ``auto`` enumerates, where a finite horizon has the goal as its only reward,
+before it switches to the goal-probability search's bounds: backward induction on that many
+states takes seconds."""
+
+AUTO_SEARCH_ROUNDS = 2_000
+"""Rounds of expansion (calls that grow the explicit graph: one per ILAO* iteration with tips)
+that ``auto``'s search may take before it gives up on the search and enumerates for value
+iteration. The probe cannot tell a search that pays from one that does not: IPPC-2006
+blocksworld p01-p03 with a step cost and the shipped blocksworld p7 as an SSP both grow about x2
+per layer, yet ILAO* solves the first in 654-1,117 rounds (5,501 states expanded of 103,120
+reachable: about 4x faster than ``vi``), while on the second it expands one state per round,
+38,550 of 65,990 in 43,244 rounds (30 s; ``vi`` 0.55 s). The triangle tireworld p03 and p04 take
+125 and 358 rounds. At about 1.2 ms a round on the blocks world, the cap costs a search that does
+not pay some 2.5 s before ``vi`` (bench/NOTES-issue19.md, section 7)."""
 
 
 def _size(e: Estimate) -> str:
@@ -161,13 +171,16 @@ def _size(e: Estimate) -> str:
 def choose_planner(e: Estimate) -> Choice:
     """``auto``'s choice, from the estimate alone (nothing enumerated yet):
 
-    1. the probe saw every reachable state: ``vi`` (exact and cheap);
+    1. the probe saw every reachable state, or its layers shrink (the space closes) within
+       what ``vi`` may hold: ``vi`` (exact and cheap);
     2. an SSP whose only reward is the goal's (a goal probability): the goal-probability search
        from s0 (:func:`~strips_apprentice.planning.search.maxprob_search`, through ``lao``),
        ``vi`` where its bounds do not meet; an SSP with free
        steps: ``vi`` (a search is unsound there: zero-reward cycles);
-    3. a discount or an SSP whose every step costs: ``vi`` up to :data:`AUTO_VI_STATES` states,
-       then at once ``lao`` (ILAO* from s0 expands only what its greedy policy reaches);
+    3. a discount or an SSP whose every step costs (the infinite horizon from s0 is a search
+       problem): ``lao`` (ILAO* from s0 expands only what its greedy policy reaches) for at
+       most :data:`AUTO_SEARCH_ROUNDS` rounds of expansion and within the budget, then at once
+       ``vi`` on the reachable MDP (its enumeration checking the budget and ``--max-states``);
     4. a finite horizon with the goal the only reward and gamma = 1 (a probability of the goal
        within H steps): ``vi`` up to :data:`AUTO_VI_STATES`, then the goal-probability search's
        policy valued within the horizon, with the bound on any policy's value (``goal-bounds``:
@@ -180,10 +193,13 @@ def choose_planner(e: Estimate) -> Choice:
     size = _size(e)
     budget = min(float(e.max_memory), e.max_states * e.bytes_per_state)
     cap = int(min(AUTO_VI_STATES, e.max_states, budget / e.bytes_per_state))
+    finite = not math.isinf(e.horizon)
+    kind = "backward induction" if finite else "value iteration"
     if e.exhausted:
-        kind = "backward induction" if not math.isinf(e.horizon) else "value iteration"
         return Choice("vi", "vi", f"{size}: exact {kind}")
-    if math.isinf(e.horizon):
+    if e.growth < 1 and e.vi_bytes <= budget:
+        return Choice("vi", "vi", f"{size}, so the reachable space closes: exact {kind}")
+    if not finite:
         if e.gamma == 1 and e.goal_only:
             return Choice("lao", "search", f"{size}; the goal the only reward (a goal "
                                            "probability): the step-cost search from s0 and its "
@@ -191,10 +207,12 @@ def choose_planner(e: Estimate) -> Choice:
         if e.gamma == 1 and not e.step_costs:
             return Choice("vi", "vi", f"{size}; an SSP with free steps (a search is unsound "
                                       "there): value iteration on the reachable MDP")
-        kind = "a discounted infinite horizon" if e.gamma < 1 else "an SSP whose every step costs"
-        return Choice("vi", "vi", f"{size}; {kind}: value iteration up to {cap:,} reachable "
-                                  "states, past them ILAO* from s0 (it expands only what its "
-                                  "greedy policy reaches)", cap, "search")
+        what = "a discounted infinite horizon" if e.gamma < 1 else "an SSP whose every step costs"
+        return Choice("lao", "search",
+                      f"{size}; {what}: ILAO* from s0 (it expands only what its greedy policy "
+                      f"reaches) for at most {AUTO_SEARCH_ROUNDS:,} rounds of expansion within "
+                      "the budget, past them value iteration on the reachable MDP",
+                      fallback="vi", search_rounds=AUTO_SEARCH_ROUNDS)
     if e.goal_only and e.gamma == 1:
         return Choice("vi", "vi",
                       f"{size}; the goal the only reward and gamma 1: backward induction up to "

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from strips_apprentice.errors import PlanningError
+from strips_apprentice.grounding.budget import MemoryBudget, format_size
 from strips_apprentice.grounding.mdp import ArrayMDP
 from strips_apprentice.planning.backup import (
     DeadEnds,
@@ -42,7 +43,42 @@ if TYPE_CHECKING:
 
 __all__ = ["DeadEnds", "GroupedBackup", "Progress", "Solution", "StageChanges",
            "backward_induction", "bellman_backup", "evaluate_policy", "greedy_policy",
-           "solve", "state_max", "value_iteration"]
+           "solve", "solver_bytes", "state_max", "value_iteration"]
+
+SOLVER_BYTES_PER_ROW = 16
+"""Bytes an exact planner allocates per row beside the MDP: the expected reward and Q of each
+row (float64). With :data:`SOLVER_BYTES_PER_STATE`, against the peak that tracemalloc measured
+over the MDP (scipy imported before): shipped blocksworld p7 (65,990 states, 373,154 rows) 8.1 MB
+for backward induction with its stages (estimate 10.2 MB), 7.0 MB for SSP value iteration; p8
+(695,417 states, 4,189,502 rows) 83 MB (estimate 112 MB); p6 (7,057 states) 1.6 MB (estimate
+1.0 MB: some 0.6 MB that do not grow with the problem)."""
+SOLVER_BYTES_PER_STATE = 64
+"""Per state: the values before and after a sweep, the residual's temporaries, the grouping of
+states by action count and the policy."""
+MAXPROB_BYTES_PER_ENTRY = 128
+"""Per transition, the MAXPROB rule's two auxiliary MDPs (the goal-entry rewards, the
+conditioned copy and their index temporaries): 91 MB measured on p7's 746,308 transitions."""
+
+def solver_bytes(mdp: ArrayMDP, horizon: float, dead_ends: DeadEnds | None = None) -> int:
+    """Bytes :func:`solve` allocates beside the MDP at its peak, before a finite horizon's
+    stage policies (which :func:`backward_induction` counts as they grow)."""
+    need = SOLVER_BYTES_PER_ROW * mdp.n_rows + SOLVER_BYTES_PER_STATE * mdp.n_states
+    if math.isinf(horizon) and dead_ends is not None and dead_ends.rule == "maxprob":
+        need += MAXPROB_BYTES_PER_ENTRY * mdp.n_entries
+    return need
+
+
+def _solver_name(gamma: float, horizon: float) -> str:
+    if not math.isinf(horizon):
+        return "backward induction"
+    return "SSP value iteration" if gamma >= 1 else "value iteration"
+
+
+def _check_budget(budget: MemoryBudget, held: int, needed: int, found: str,
+                  other: str = "") -> None:
+    if held + needed > budget.limit:
+        budget.refuse(held, needed, found, other)
+
 
 def value_iteration(mdp: ArrayMDP, gamma: float, epsilon: float = 1e-6,
                     max_iterations: int = 1_000_000,
@@ -87,7 +123,8 @@ def value_iteration(mdp: ArrayMDP, gamma: float, epsilon: float = 1e-6,
 
 def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
                        keep_stages: bool = True,
-                       progress: Progress | None = None) -> Solution:
+                       progress: Progress | None = None,
+                       budget: MemoryBudget | None = None, held: int = 0) -> Solution:
     """Finite-horizon optimal values ``V_H`` by ``H`` backups from ``V_0 = 0`` (0 <= gamma <= 1);
     ``progress(iteration, residual)`` after every backup (residual = max |V_k - V_k-1|).
 
@@ -95,6 +132,10 @@ def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
     steps to go), as :class:`StageChanges`. Once a backup leaves the values unchanged every later
     stage is the same, so the induction stops there (``iterations`` tells how many backups were
     made).
+
+    ``budget``: before every backup, ``held`` bytes (the caller's, the MDP and the working arrays
+    included) and the stages kept so far, with the next stage's policy, must fit; else a
+    :class:`~strips_apprentice.errors.GroundingError` says after how many backups it stopped.
     """
     if horizon < 0 or int(horizon) != horizon:
         raise PlanningError(f"the horizon must be a whole number >= 0, not {horizon}")
@@ -108,17 +149,25 @@ def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
     iterations = 0
     sweep = GroupedBackup(mdp)
     previous = values
+    kept = 0  # bytes of the stage policies kept
     for _ in range(int(horizon)):
+        if budget is not None and keep_stages:
+            _check_budget(budget, held + kept, 4 * mdp.n_states,
+                          f"backward induction stopped after {iterations} of {int(horizon)} "
+                          f"backups on the reachable MDP of {mdp.n_states:,} states, its stage "
+                          f"policies holding {format_size(kept)}", "try a shorter horizon")
         stage = np.full(mdp.n_states, -1, dtype=np.int32) if keep_stages else None
         new = sweep.backup(values, gamma, stage)
         iterations += 1
         if stage is not None:
             if last is None:
                 first = stage
+                kept += stage.nbytes
             else:
                 moved = np.flatnonzero(stage != last).astype(np.int32)
                 changed.append(moved)
                 rows.append(stage[moved])
+                kept += 2 * moved.nbytes
             last = stage
         converged = np.array_equal(new, values)
         if progress is not None:
@@ -140,18 +189,31 @@ def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
 def solve(mdp: ArrayMDP, gamma: float, horizon: float = math.inf, epsilon: float = 1e-6,
           initial_values: np.ndarray | None = None,
           dead_ends: DeadEnds | None = None,
-          progress: Progress | None = None) -> Solution:
+          progress: Progress | None = None,
+          budget: MemoryBudget | None = None, held: int = 0) -> Solution:
     """Backward induction for a finite horizon (a whole number: 2.5 is refused, not rounded),
     value iteration for an infinite one: discounted for gamma < 1, the stochastic shortest path
     under ``dead_ends`` for gamma = 1 (:mod:`strips_apprentice.planning.ssp`).
-    ``progress(iteration, residual)`` follows the sweeps."""
+    ``progress(iteration, residual)`` follows the sweeps.
+
+    ``budget``: the planner's own arrays (:func:`solver_bytes`, then backward induction's
+    stages as they grow) must fit in it beside the ``held`` bytes (the caller's: the MDP, its
+    states); else a :class:`~strips_apprentice.errors.GroundingError` says where it stopped,
+    before anything is allocated."""
+    if budget is not None:
+        need = solver_bytes(mdp, horizon, dead_ends)
+        _check_budget(budget, held, need,
+                      f"{_solver_name(gamma, horizon)} stopped before its first backup, with "
+                      f"the reachable MDP of {mdp.n_states:,} states and {mdp.n_entries:,} "
+                      "transitions built")
+        held += need
     if math.isinf(horizon):
         if gamma >= 1:
             return ssp_value_iteration(mdp, epsilon, dead_ends, progress=progress)
         return value_iteration(mdp, gamma, epsilon, initial_values=initial_values,
                                progress=progress)
     return backward_induction(mdp, horizon, gamma,  # type: ignore[arg-type]  # checks it
-                              progress=progress)
+                              progress=progress, budget=budget, held=held)
 
 
 # ---------------------------------------------------------------------- policy evaluation

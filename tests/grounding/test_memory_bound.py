@@ -4,6 +4,7 @@ real address-space limit (``RLIMIT_AS``), so a failure cannot take the suite dow
 
 from __future__ import annotations
 
+import os
 import re
 import resource
 import subprocess
@@ -18,6 +19,8 @@ from strips_apprentice.generators import GENERATORS
 from strips_apprentice.grounding import ground, reachable_mdp
 from strips_apprentice.grounding.budget import MemoryBudget, default_max_memory, parse_size
 from strips_apprentice.language import load
+from strips_apprentice.planning import backward_induction, solve
+from strips_apprentice.planning.solvers import solver_bytes
 
 ROOT = Path(__file__).resolve().parents[2]
 MIB = 1 << 20
@@ -68,8 +71,10 @@ def test_max_memory_stops_the_search_too(tmp_path: Path) -> None:
     assert re.fullmatch(r".*p6\.pddl:1:1: error: out of memory budget: the search generated "
                         r"[\d,]+ states, about [\d.]+ [KM]iB held, and the next step needs "
                         r"about [\d.]+ (B|KiB|MiB) more, over --max-memory 1\.0 MiB; raise "
-                        r"--max-memory, try another heuristic or solve a smaller problem",
-                        first), first
+                        r"--max-memory, try another heuristic or solve a smaller problem; lao "
+                        r"stopped there; backward induction \(--planner vi\) takes fewer bytes a "
+                        r"state than the search's graph \(each reachable state once, in flat "
+                        r"arrays\) and may fit", first), first
 
 
 def test_max_states_is_counted_inside_a_layer(tmp_path: Path) -> None:
@@ -120,3 +125,60 @@ def test_the_budget_and_sizes() -> None:
     MemoryBudget(100).check(40, 60, 10, 0)
     with pytest.raises(GroundingError, match="10 reachable states found within 1 step of"):
         MemoryBudget(100).check(40, 61, 10, 0)
+
+
+def test_value_iteration_checks_the_budget_for_its_own_arrays() -> None:
+    # before: past the enumeration, the planner's arrays were not counted: under this address
+    # space the MAXPROB rule's auxiliary MDPs (5x the MDP) raised MemoryError, "error: out of
+    # memory in solve", neither located nor saying where it stopped
+    done = subprocess.run(
+        [sys.executable, "-m", "strips_apprentice", "solve", "blocksworld", "p7", "--horizon",
+         "inf", "--planner", "vi", "--dead-ends", "maxprob", "--max-memory", "60M"],
+        cwd=ROOT, capture_output=True, text=True, timeout=300, check=False,
+        preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_AS, (1 << 30, 1 << 30)))
+    assert done.returncode == 1, done.stderr
+    assert "Traceback" not in done.stderr
+    first = done.stderr.splitlines()[0]
+    assert re.fullmatch(r".*p7\.pddl:1:1: error: out of memory budget: SSP value iteration "
+                        r"stopped before its first backup, with the reachable MDP of 65,990 "
+                        r"states and 746,308 transitions built, about [\d.]+ MiB held, and the "
+                        r"next step needs about [\d.]+ MiB more, over --max-memory 60\.0 MiB; "
+                        r"raise --max-memory or solve a smaller problem", first), first
+
+
+def test_the_default_budget_covers_the_planners_arrays() -> None:
+    # the same under the default budget, half of what this address space leaves: the
+    # enumeration fits (about 35 MiB), the planner's arrays then do not (about 100 MiB more)
+    done = subprocess.run(
+        [sys.executable, "-m", "strips_apprentice", "solve", "blocksworld", "p7", "--horizon",
+         "inf", "--planner", "vi", "--dead-ends", "maxprob"],
+        cwd=ROOT, capture_output=True, text=True, timeout=300, check=False,
+        env={**os.environ, "OPENBLAS_NUM_THREADS": "1"},  # its threads' address space
+        preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_AS, (300 * MIB, 300 * MIB)))
+    assert done.returncode == 1, done.stderr
+    assert "Traceback" not in done.stderr and "out of memory in" not in done.stderr
+    first = done.stderr.splitlines()[0]
+    assert first.startswith("domains/blocksworld/p7.pddl:1:1: error: out of memory budget: ")
+    assert "the default --max-memory" in first
+
+
+def test_backward_induction_says_after_how_many_backups_it_stopped() -> None:
+    loaded = load("blocksworld", "p6")
+    task = ground(loaded.domain, loaded.require_problem())
+    mdp = reachable_mdp(task).mdp
+    full = backward_induction(mdp, 100)
+    assert full.stages is not None and full.iterations > 10
+    # room for the first stage's policy (4 bytes a state) and a little of the next ones'
+    budget = MemoryBudget(4 * mdp.n_states + 4 * mdp.n_states + 1)
+    with pytest.raises(GroundingError, match=(
+            r"out of memory budget: backward induction stopped after (\d+) of 100 backups on "
+            r"the reachable MDP of 7,057 states, its stage policies holding [\d.]+ KiB, .*; "
+            "raise --max-memory, try a shorter horizon or solve a smaller problem")) as caught:
+        backward_induction(mdp, 100, budget=budget)
+    after = re.search(r"after (\d+) of", caught.value.message)
+    assert after is not None and 1 <= int(after.group(1)) < full.iterations
+    # the same through solve(), which counts its arrays first
+    with pytest.raises(GroundingError, match="backward induction stopped before its first"):
+        solve(mdp, 1.0, 100, budget=MemoryBudget(solver_bytes(mdp, 100) - 1))
+    fits = solve(mdp, 1.0, 100, budget=MemoryBudget(solver_bytes(mdp, 100) + (1 << 20)))
+    assert np.array_equal(fits.values, full.values)

@@ -17,7 +17,12 @@ from strips_apprentice.generators import GENERATORS
 from strips_apprentice.grounding import ground
 from strips_apprentice.grounding.successors import Successors
 from strips_apprentice.language import load
-from strips_apprentice.planning.planners import AUTO_VI_STATES, Estimate, choose_planner
+from strips_apprentice.planning.planners import (
+    AUTO_SEARCH_ROUNDS,
+    AUTO_VI_STATES,
+    Estimate,
+    choose_planner,
+)
 from strips_apprentice.planning.search import TaskModel
 from strips_apprentice.solving import estimate, planning_settings, solve_problem
 
@@ -81,20 +86,24 @@ def test_a_goal_only_finite_horizon_is_the_goal_probability_within_the_horizon()
     assert (goal.planner, goal.route, goal.fallback) == ("lao", "search", "vi")
 
 
-def test_an_ssp_with_a_step_cost_beyond_the_probe_is_enumerated_then_searched() -> None:
-    # IPPC-2006 blocksworld p01 with (:step-reward -1), as measured by the probe
+def test_an_ssp_with_a_step_cost_beyond_the_probe_is_searched_then_enumerated() -> None:
+    # IPPC-2006 blocksworld p01 with (:step-reward -1), as measured by the probe: ILAO* (4x
+    # faster than vi there), value iteration only past its rounds or the budget
     e = measured(ground_actions=330, states_seen=5369, layers=7, last_layers=(590, 1427, 3030),
                  bytes_per_state=485.0, horizon=math.inf, step_costs=True, goal_only=False)
     choice = choose_planner(e)
-    assert (choice.planner, choice.vi_states, choice.fallback) == ("vi", AUTO_VI_STATES,
-                                                                   "search")
+    assert (choice.planner, choice.route, choice.fallback, choice.search_rounds) == (
+        "lao", "search", "vi", AUTO_SEARCH_ROUNDS)
     assert "SSP" in choice.reason and "ILAO*" in choice.reason
+    assert f"at most {AUTO_SEARCH_ROUNDS:,} rounds" in choice.reason
     free = choose_planner(Estimate(**{**e.__dict__, "step_costs": False}))
     assert free.fallback is None and "unsound" in free.reason  # zero-cost cycles: no search
     discounted = choose_planner(Estimate(**{**e.__dict__, "gamma": 0.9}))
-    assert discounted.fallback == "search"
-    tight = choose_planner(Estimate(**{**e.__dict__, "max_memory": 1 << 20}))
-    assert tight.vi_states == (1 << 20) // 485  # the cap within the budget
+    assert (discounted.route, discounted.fallback) == ("search", "vi")
+    assert "discounted" in discounted.reason
+    # layers that shrink: the space closes, value iteration at once
+    closing = choose_planner(Estimate(**{**e.__dict__, "last_layers": (3030, 1427, 590)}))
+    assert (closing.route, closing.fallback) == ("vi", None) and "closes" in closing.reason
 
 
 @pytest.mark.filterwarnings("ignore:.*a step reward used without declaring")  # the fixture's
@@ -106,7 +115,8 @@ def test_the_ippc_cases_probed() -> None:
     p01 = probe(str(blocks / "domain-step-reward.pddl"), str(blocks / "p01.pddl"),
                 horizon=math.inf, gamma=1.0)
     assert p01.step_costs and not p01.exhausted
-    assert choose_planner(p01).fallback == "search"
+    choice = choose_planner(p01)
+    assert (choice.planner, choice.route, choice.fallback) == ("lao", "search", "vi")
 
 
 def test_a_space_the_probe_exhausts_is_solved_exactly() -> None:

@@ -230,19 +230,31 @@ def test_value_bound_is_the_best_trajectory_of_its_kind(gamma: float, togo: floa
         value_bound(np.array([1.0]), math.inf, 1.0, RewardBounds(1.0, 1.0))
 
 
-def test_auto_searches_beyond_its_enumeration_cap(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_auto_enumerates_where_its_search_passes_its_rounds(
+        monkeypatch: pytest.MonkeyPatch) -> None:
     from strips_apprentice import solving
     from strips_apprentice.planning import planners
 
     monkeypatch.setattr(solving, "PROBE_STATES", 20)
-    monkeypatch.setattr(planners, "AUTO_VI_STATES", 50)
-    small = solving.solve_problem("blocksworld", "p3", horizon=math.inf)  # 22 states
-    large = solving.solve_problem("blocksworld", "p4", horizon=math.inf)  # 125 states
-    assert (small.planner, large.planner) == ("vi", "lao")
-    assert small.search is None and large.search is not None
-    assert "past 50 states (or the budget): switched" in large.planner_reason
-    assert large.value == pytest.approx(-10.0, abs=1e-5)
-    assert large.first_action == "(pickup b1 b4)"
+    searched = solving.solve_problem("blocksworld", "p4", horizon=math.inf)  # 125 states
+    assert searched.planner == "lao" and searched.search is not None
+    # past the budget, likewise; where vi's enumeration does not fit either, both say where
+    # they stopped, located at the problem
+    with pytest.raises(GroundingError, match=(
+            r"p4\.pddl:1:1: error: auto: out of memory budget: the search generated [\d,]+ "
+            r"states, .*; then value iteration: out of memory budget: [\d,]+ reachable states "
+            r"found within \d+ steps of the initial state, .* over --max-memory 32\.0 KiB; "
+            "raise --max-memory")):
+        solving.solve_problem("blocksworld", "p4", horizon=math.inf, max_memory=32 << 10)
+    monkeypatch.setattr(planners, "AUTO_SEARCH_ROUNDS", 5)
+    switched = solving.solve_problem("blocksworld", "p4", horizon=math.inf)
+    assert switched.planner == "vi" and switched.search is None
+    assert switched.ground_mdp.mdp.n_states == 125  # the whole reachable MDP
+    assert ("the search expanded 5 states in 5 rounds of expansion, its cap: switched to vi"
+            in switched.planner_reason)
+    for report in (searched, switched):
+        assert report.value == pytest.approx(-10.0, abs=1e-5)
+        assert report.first_action == "(pickup b1 b4)"
 
 
 # ---------------------------------------------------------------------- goal probability

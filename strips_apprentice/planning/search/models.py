@@ -16,7 +16,7 @@ from typing import Protocol
 
 import numpy as np
 
-from strips_apprentice.errors import PlanningError
+from strips_apprentice.errors import GroundingError, PlanningError
 from strips_apprentice.grounding.mdp import ArrayMDP
 from strips_apprentice.grounding.successors import Expansion, Successors
 from strips_apprentice.planning.backup import ranges, row_entries
@@ -77,14 +77,19 @@ def heuristic_name(heuristic: Heuristic | str) -> str:
 
 class TaskModel:
     """A ground task searched through :class:`Successors`; ``hmax``, ``blind`` and the
-    goal-count guide; ``progress`` follows the states expanded."""
+    goal-count guide; ``progress`` follows the states expanded; past ``max_rounds`` calls of
+    :meth:`expand` (rounds of expansion: one per ILAO* iteration that meets tips, one per state
+    LRTDP meets) the next one is refused, with the count."""
 
     def __init__(self, successors: Successors,
-                 progress: Callable[[int], None] | None = None) -> None:
+                 progress: Callable[[int], None] | None = None,
+                 max_rounds: int | None = None) -> None:
         self.successors = successors
         self.progress = progress
         """Called with the states expanded so far after every expansion (a progress line)."""
         self.expanded = 0
+        self.rounds = 0
+        self.max_rounds = max_rounds
         task = successors.task
         self.n_words = task.n_words
         self.initial_state = task.initial_state
@@ -108,7 +113,11 @@ class TaskModel:
         return self.successors.is_goal(rows)
 
     def expand(self, rows: np.ndarray) -> Expansion:
+        if self.max_rounds is not None and self.rounds >= self.max_rounds:
+            raise GroundingError(f"the search expanded {self.expanded:,} states in "
+                                 f"{self.rounds:,} rounds of expansion, its cap")
         expansion = self.successors.expand(rows)
+        self.rounds += 1
         self.expanded += len(rows)
         if self.progress is not None:
             self.progress(self.expanded)
