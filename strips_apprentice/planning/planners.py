@@ -163,6 +163,9 @@ not pay some 2.5 s before ``vi`` (bench/NOTES-issue19.md, section 7)."""
 def _size(e: Estimate) -> str:
     if e.exhausted:
         return f"all {e.states_seen:,} reachable states seen by the probe"
+    if e.growth < 1:
+        return (f"more than {e.states_seen:,} reachable states after {e.layers} layers, "
+                f"shrinking x{e.growth:.2g} per layer (about {e.states:.2g} in all at that rate)")
     return (f"more than {e.states_seen:,} reachable states after {e.layers} layers, growing "
             f"x{e.growth:.2g} per layer (at least {e.states:.2g} within "
             f"{LOOKAHEAD_LAYERS} more at that rate)")
