@@ -63,6 +63,16 @@ def available_memory() -> int:
     return available
 
 
+def address_space_left() -> int | None:
+    """Bytes of address space left under ``RLIMIT_AS`` (None where no limit is set). Freed
+    heap pages stay mapped (``malloc_trim`` gives back their memory, not their addresses), so
+    after a large enumeration this can be far less than the budget left."""
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft == resource.RLIM_INFINITY:
+        return None
+    return max(soft - _vm_size_bytes(), 0)
+
+
 def default_max_memory() -> int:
     """The default budget: :data:`DEFAULT_SHARE` of :func:`available_memory` (1 GiB if unknown)."""
     available = available_memory()
@@ -129,6 +139,20 @@ class MemoryBudget:
         self.refuse(held, needed, f"{n_states:,} reachable state{'s' * (n_states != 1)} found "
                                   f"within {depth + 1} step{'s' * (depth != 0)} of the initial "
                                   "state")
+
+    def check_room(self, held: int, needed: int, found: str, other: str = "") -> None:
+        """The budget (:meth:`refuse` past it), then the address space left under
+        ``RLIMIT_AS``: a budget given by hand can be larger than what a ``ulimit -v`` leaves."""
+        if held + needed > self.limit:
+            self.refuse(held, needed, found, other)
+        left = address_space_left()
+        if left is not None and needed > left:
+            soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+            raise GroundingError(
+                f"out of address space: {found}, about {format_size(held)} held, and the next "
+                f"step needs about {format_size(needed)} more, over the {format_size(left)} "
+                f"left under the address-space limit (ulimit -v, {format_size(soft)}); raise "
+                "the limit or solve a smaller problem")
 
     def refuse(self, held: int, needed: int, found: str, other: str = "") -> NoReturn:
         """The error of a step that would take more than the budget: ``found`` says how far the

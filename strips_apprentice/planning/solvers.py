@@ -74,10 +74,6 @@ def _solver_name(gamma: float, horizon: float) -> str:
     return "SSP value iteration" if gamma >= 1 else "value iteration"
 
 
-def _check_budget(budget: MemoryBudget, held: int, needed: int, found: str,
-                  other: str = "") -> None:
-    if held + needed > budget.limit:
-        budget.refuse(held, needed, found, other)
 
 
 def value_iteration(mdp: ArrayMDP, gamma: float, epsilon: float = 1e-6,
@@ -152,10 +148,11 @@ def backward_induction(mdp: ArrayMDP, horizon: int, gamma: float = 1.0,
     kept = 0  # bytes of the stage policies kept
     for _ in range(int(horizon)):
         if budget is not None and keep_stages:
-            _check_budget(budget, held + kept, 4 * mdp.n_states,
-                          f"backward induction stopped after {iterations} of {int(horizon)} "
-                          f"backups on the reachable MDP of {mdp.n_states:,} states, its stage "
-                          f"policies holding {format_size(kept)}", "try a shorter horizon")
+            budget.check_room(held + kept, 4 * mdp.n_states,
+                              f"backward induction stopped after {iterations} of "
+                              f"{int(horizon)} backups on the reachable MDP of "
+                              f"{mdp.n_states:,} states, its stage policies holding "
+                              f"{format_size(kept)}", "try a shorter horizon")
         stage = np.full(mdp.n_states, -1, dtype=np.int32) if keep_stages else None
         new = sweep.backup(values, gamma, stage)
         iterations += 1
@@ -202,10 +199,10 @@ def solve(mdp: ArrayMDP, gamma: float, horizon: float = math.inf, epsilon: float
     before anything is allocated."""
     if budget is not None:
         need = solver_bytes(mdp, horizon, dead_ends)
-        _check_budget(budget, held, need,
-                      f"{_solver_name(gamma, horizon)} stopped before its first backup, with "
-                      f"the reachable MDP of {mdp.n_states:,} states and {mdp.n_entries:,} "
-                      "transitions built")
+        budget.check_room(held, need,
+                          f"{_solver_name(gamma, horizon)} stopped before its first backup, "
+                          f"with the reachable MDP of {mdp.n_states:,} states and "
+                          f"{mdp.n_entries:,} transitions built")
         held += need
     if math.isinf(horizon):
         if gamma >= 1:

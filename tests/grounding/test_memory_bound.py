@@ -146,20 +146,27 @@ def test_value_iteration_checks_the_budget_for_its_own_arrays() -> None:
                         r"raise --max-memory or solve a smaller problem", first), first
 
 
-def test_the_default_budget_covers_the_planners_arrays() -> None:
-    # the same under the default budget, half of what this address space leaves: the
-    # enumeration fits (about 35 MiB), the planner's arrays then do not (about 100 MiB more)
+@pytest.mark.parametrize(("flags", "refusal"), [
+    ((), "out of memory budget: SSP value iteration stopped before its first backup"),
+    (("--max-memory", "2G"), "out of address space: SSP value iteration stopped before its "
+                             "first backup"),
+], ids=["default budget", "budget over the address space"])
+def test_the_planners_arrays_are_checked_against_the_address_space(
+        flags: tuple[str, ...], refusal: str) -> None:
+    # under 300 MiB of address space the enumeration fits (about 35 MiB), the planner's arrays
+    # then do not (about 100 MiB more): within the default budget (half of what is left), and
+    # within what is left where --max-memory is larger than that
     done = subprocess.run(
         [sys.executable, "-m", "strips_apprentice", "solve", "blocksworld", "p7", "--horizon",
-         "inf", "--planner", "vi", "--dead-ends", "maxprob"],
+         "inf", "--planner", "vi", "--dead-ends", "maxprob", *flags],
         cwd=ROOT, capture_output=True, text=True, timeout=300, check=False,
         env={**os.environ, "OPENBLAS_NUM_THREADS": "1"},  # its threads' address space
         preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_AS, (300 * MIB, 300 * MIB)))
     assert done.returncode == 1, done.stderr
     assert "Traceback" not in done.stderr and "out of memory in" not in done.stderr
     first = done.stderr.splitlines()[0]
-    assert first.startswith("domains/blocksworld/p7.pddl:1:1: error: out of memory budget: ")
-    assert "the default --max-memory" in first
+    assert first.startswith(f"domains/blocksworld/p7.pddl:1:1: error: {refusal}"), first
+    assert ("the default --max-memory" in first) == (not flags)
 
 
 def test_backward_induction_says_after_how_many_backups_it_stopped() -> None:

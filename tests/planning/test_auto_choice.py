@@ -119,6 +119,18 @@ def test_the_ippc_cases_probed() -> None:
     assert (choice.planner, choice.route, choice.fallback) == ("lao", "search", "vi")
 
 
+@pytest.mark.filterwarnings("ignore:.*a step reward used without declaring")  # the fixture's
+def test_the_ippc_2006_ssp_is_searched_to_the_end() -> None:
+    # the case: ILAO* about 4x faster than vi there; it finishes within its rounds
+    blocks = IPPC / "ippc2006" / "blocksworld"
+    report = solve_problem(blocks / "domain-step-reward.pddl", blocks / "p01.pddl", gamma=1.0,
+                           horizon=math.inf)
+    assert report.planner == "lao" and report.search is not None
+    assert "switched" not in report.planner_reason
+    assert report.search.states_expanded < report.search.states_generated < 103_120
+    assert report.value == pytest.approx(-19.444444, abs=1e-5)
+
+
 def test_a_space_the_probe_exhausts_is_solved_exactly() -> None:
     e = probe("blocksworld", "p3")
     assert e.exhausted and e.states == e.states_seen == 22
