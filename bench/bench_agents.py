@@ -7,7 +7,7 @@ learners, the ``optimal-hunting`` teacher), prints per agent: episodes, observed
 agent's and the teacher's), replans per episode, agent steps per second; then the same run with
 a replan at every step (the same seed, so the same decisions) and the speed ratio.
 
-Table 2: per file (the IPPC-2008 triangle tireworld p02, pddlgym's exploding blocks problem3,
+Table 2: per file (the IPPC-2008 triangle tireworld p02 and p03, pddlgym's exploding blocks problem3,
 and the goal-probability tireworld of the tests, whose tyre change is stochastic: all in
 tests/fixtures), agent and seed, in a fresh interpreter each (so the peak RSS is that run's):
 set-up seconds (load, learning environment, teacher with V_T, agent) and the peak RSS after
@@ -90,6 +90,8 @@ def measure(env: LearningEnvironment, teacher: Teacher, agent_name: str, episode
 FIXTURES = Path(__file__).resolve().parent.parent / "tests" / "fixtures"
 WILD = {
     "triangle-tireworld p02 (IPPC-2008)": (FIXTURES / "ippc/ippc2008/triangle-tireworld/p02.pddl",
+                                           None),
+    "triangle-tireworld p03 (IPPC-2008)": (FIXTURES / "ippc/ippc2008/triangle-tireworld/p03.pddl",
                                            None),
     "explodingblocks problem3 (pddlgym)": (FIXTURES / "pddlgym/explodingblocks/domain.pddl",
                                            FIXTURES / "pddlgym/explodingblocks/problem3.pddl"),

@@ -267,6 +267,8 @@ class Agent:
         self.optimistic_rows = np.zeros(0, dtype=bool)
         """The rows of the planned model that are one outcome of an unknown distribution."""
         self.values: np.ndarray | None = None
+        self.plan_value: tuple[Solution, float] | None = None
+        """V_A(s0) of a plan (:func:`~strips_apprentice.agent.protocols.policy_value`)."""
         self._dirty = True
         self._groups: dict[int, tuple[np.ndarray, int, int]] = {}
         self._dead_end_tries = 0
@@ -603,7 +605,8 @@ class Agent:
             env = self.env
             members = np.setdiff1d(np.arange(env.n_actions), self.row_action[rows])
             self._changing[state] = np.array(
-                [a for a in members if not env.member_no_op(np.array([state]), int(a))[0]],
+                [a for a in members
+                 if not env.member_no_op(np.array([state]), int(a), keep=False)[0]],
                 dtype=np.int64)
         return self._changing[state]
 

@@ -322,6 +322,7 @@ class LearningEnvironment:
         n_s = len(self.states)
         self._held = reachable.mdp.nbytes + self.states.nbytes + n_s * per_state
         self._index = StateIndex.of_rows(self.states)
+        self._no_op_bits: dict[int, np.ndarray] = {}
         dense_pairs = int((~self.goal).sum()) * n_a
         self.dense = pairs == "dense" or (
             pairs == "auto" and dense_pairs <= DENSE_PAIRS
@@ -727,15 +728,27 @@ class LearningEnvironment:
                 out[block[has]] = actions[member[has].argmax(axis=1)]
         return out
 
-    def member_no_op(self, states: np.ndarray, action: int) -> np.ndarray:
+    def member_no_op(self, states: np.ndarray, action: int, keep: bool = True) -> np.ndarray:
         """Whether the action changes nothing in these states (indices), applied or not: its
         every outcome keeps the state and fires no reward term. An action whose joint
-        outcomes are too many to list is taken to change something."""
+        outcomes are too many to list is taken to change something. ``keep``: computed once
+        for every state and kept as bits (an eighth of a byte per state); else for these
+        states only."""
+        states = np.asarray(states, dtype=np.int64)
+        if not keep and action not in self._no_op_bits:
+            return self._no_op(self.states[states], action)
+        bits = self._no_op_bits.get(action)
+        if bits is None:
+            same = np.concatenate([self._no_op(self.states[start:start + (1 << 16)], action)
+                                   for start in range(0, len(self.states), 1 << 16)])
+            bits = self._no_op_bits[action] = np.packbits(same, bitorder="little")
+        return ((bits[states >> 3] >> (states & 7).astype(np.uint8)) & 1).astype(bool)
+
+    def _no_op(self, rows: np.ndarray, action: int) -> np.ndarray:
         outcomes = self.task.actions[action].outcomes
-        rows = self.states[states]
         if outcomes is None:
-            return np.zeros(len(states), dtype=bool)
-        same = np.ones(len(states), dtype=bool)
+            return np.zeros(len(rows), dtype=bool)
+        same = np.ones(len(rows), dtype=bool)
         for outcome in outcomes:
             nxt, _ = outcome.apply(rows)
             same &= np.all(nxt == rows, axis=1)

@@ -51,7 +51,7 @@ from strips_apprentice.agent.compact import StagePolicy
 from strips_apprentice.agent.environment import LearningEnvironment
 from strips_apprentice.agent.teachers import Chooser, Stepper, Teacher
 from strips_apprentice.errors import ProtocolError
-from strips_apprentice.planning import StageChanges, evaluate_policy
+from strips_apprentice.planning import Solution, StageChanges, evaluate_policy
 
 PROTOCOL_TABLE: dict[str, str] = {
     "value": "the teacher demonstrates when the agent's expected value falls short of its own "
@@ -272,8 +272,16 @@ def settings_warnings(env: LearningEnvironment, protocol: ProtocolSettings,
 def policy_value(agent: Agent) -> float:
     """V_A(s0): the agent's current plan (the policy U_A(s0) values) valued exactly on the true
     model (what neither the agent nor the teacher of Algorithm 1 knows; for experiments, tests
-    and benchmarks)."""
+    and benchmarks), once per plan."""
     solution = agent.plan()
+    if agent.plan_value is not None and agent.plan_value[0] is solution:
+        return agent.plan_value[1]
+    value = _policy_value(agent, solution)
+    agent.plan_value = (solution, value)
+    return value
+
+
+def _policy_value(agent: Agent, solution: Solution) -> float:
     env, lay = agent.env, agent.env.layout
     row_action = agent.plan_actions
     true = env.true_mdp.probability.reshape(-1, lay.slots)
