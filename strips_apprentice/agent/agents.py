@@ -39,7 +39,8 @@ from pathlib import Path
 import numpy as np
 
 from strips_apprentice.agent.compact import best_outcome_rows, compact_layout
-from strips_apprentice.agent.environment import LearningEnvironment, PairSlots
+from strips_apprentice.agent.environment import LearningEnvironment
+from strips_apprentice.agent.layout import PairSlots
 from strips_apprentice.agent.saved import SavedLearners, load_into, read_learners, save_learners
 from strips_apprentice.errors import ProtocolError
 from strips_apprentice.grounding import ArrayMDP

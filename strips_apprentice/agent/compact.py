@@ -1,6 +1,6 @@
 """The slot-layout models without their duplicate rows: what the planners solve.
 
-A model on the :class:`~strips_apprentice.agent.environment.SlotLayout` has one row per (state,
+A model on the :class:`~strips_apprentice.agent.layout.SlotLayout` has one row per (state,
 ground action) (or per applicable pair, with aggregate rows for the rest: a sparse layout), and
 most of them say the same thing. Every action the model holds inapplicable
 in a state (or predicts to change nothing) is one certain self-loop (the layout's stay slot)
@@ -41,7 +41,7 @@ import numpy as np
 from strips_apprentice.grounding import ArrayMDP
 
 if TYPE_CHECKING:
-    from strips_apprentice.agent.environment import SlotLayout
+    from strips_apprentice.agent.layout import SlotLayout
 
 
 @dataclass(frozen=True, eq=False)
