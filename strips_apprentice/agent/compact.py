@@ -192,10 +192,14 @@ class StagePolicy:
         # per slot, a column: a max over a few columns beats a reduction along the rows' axis
         best_next = list(layout.next_state[used[best]].T)
         best_reward = list(np.where(p[best] > 0, rewards[best], -np.inf).T)
-        position, weight = self.first[0].copy(), self.first[1].copy()
+        # position -1 (no row) reads the 0 appended to q: one gather per stage
+        none = len(used)
+        position = np.where(self.first[0] >= 0, self.first[0], none)
+        weight = self.first[1].copy()
+        q = np.zeros(none + 1)
         values: np.ndarray = np.zeros(n_states)
         for steps_to_go in range(1, horizon + 1):
-            q = expected + gamma * (transition @ values)
+            q[:none] = expected + gamma * (transition @ values)
             if len(best):
                 top = best_reward[0] + gamma * values[best_next[0]]
                 for r, nxt in zip(best_reward[1:], best_next[1:], strict=True):
@@ -203,10 +207,9 @@ class StagePolicy:
                 q[best] = top
             if 2 <= steps_to_go <= len(self.changes) + 1:
                 states, pos, w = self.changes[steps_to_go - 2]
-                position[states], weight[states] = pos, w
-            q_at = np.where(position >= 0, q[np.maximum(position, 0)], 0.0) if len(q) else \
-                np.zeros(position.shape)
-            values = np.zeros(n_states)
-            for column in range(position.shape[1]):  # in column order: the sums' own order
-                values += weight[:, column] * q_at[:, column]
+                position[states], weight[states] = np.where(pos >= 0, pos, none), w
+            weighted = weight * q[position]
+            values = weighted[:, 0].copy()  # the columns added in order: the sums' own order
+            for column in range(1, weighted.shape[1]):
+                values += weighted[:, column]
         return values
