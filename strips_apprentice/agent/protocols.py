@@ -262,8 +262,9 @@ def settings_warnings(env: LearningEnvironment, protocol: ProtocolSettings,
     notes = resolve_protocol(protocol, env, teacher_value).warnings(
         teacher_value, env.bounds, env.waiting_value)
     if "probabilities" in env.hidden:
-        note = accuracy_warning(env.probability, agent.epsilon_t, env.layout.action_names,
-                                env.row_action)
+        parts = env.parts  # per schema (or lifted part): the distributions to learn
+        note = accuracy_warning(parts.probability, agent.epsilon_t, parts.names,
+                                np.arange(parts.n_parts))
         if note:
             notes.append(note)
     return notes

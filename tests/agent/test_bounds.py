@@ -190,7 +190,7 @@ def test_warnings_name_settings_that_say_nothing() -> None:
     assert accuracy_warning(np.ones((2, 1)), 0.5) is None  # nothing stochastic
     notes = settings_warnings(river, ProtocolSettings("value", epsilon=2.0),
                               AgentSettings(epsilon_t=0.3), v_t)
-    assert len(notes) == 2 and "0.2 (an outcome of (swim-island))" in notes[1]
+    assert len(notes) == 2 and "0.2 (an outcome of swim-island)" in notes[1]
 
 
 def test_compact_models_plan_as_the_full_layout_does() -> None:
