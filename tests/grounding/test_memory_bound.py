@@ -46,8 +46,9 @@ def solve_limited(problem: Path, address_space: int, *flags: str) -> subprocess.
 def assert_clean_stop(done: subprocess.CompletedProcess, problem: Path, flag: str) -> None:
     assert done.returncode == 1, done.stderr
     assert "Traceback" not in done.stderr
-    first = done.stderr.splitlines()[0]
-    assert first.startswith(f"{problem}:1:1: error: "), first  # located as the problem file
+    # the error's line (progress lines may come first where the stop takes over 10 s)
+    first = next((line for line in done.stderr.splitlines() if " error: " in line), "")
+    assert first.startswith(f"{problem}:1:1: error: "), done.stderr  # located as the file
     assert flag in first
     assert " reachable states " in first or " reachable states (" in first
 
