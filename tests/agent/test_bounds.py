@@ -190,7 +190,7 @@ def test_warnings_name_settings_that_say_nothing() -> None:
     assert accuracy_warning(np.ones((2, 1)), 0.5) is None  # nothing stochastic
     notes = settings_warnings(river, ProtocolSettings("value", epsilon=2.0),
                               AgentSettings(epsilon_t=0.3), v_t)
-    assert len(notes) == 2 and "0.2 (an outcome of (swim-island))" in notes[1]
+    assert len(notes) == 2 and "0.2 (an outcome of swim-island)" in notes[1]
 
 
 def test_compact_models_plan_as_the_full_layout_does() -> None:
@@ -223,7 +223,8 @@ def test_teacher_values_over_its_own_rows_equal_the_full_evaluation() -> None:
     loaded = load("blocksworld", "p4")
     teacher = Teacher(env, load_teacher(None, loaded))
     optimal = Teacher(env, TeacherSpec("optimal", loaded.domain.name))
-    full = evaluate_policy(env.true_mdp, optimal.stages, 1.0, 100)
+    stages = np.stack([optimal.stage(t) for t in range(1, 101)])
+    full = evaluate_policy(env.true_mdp, stages, 1.0, 100)
     assert np.allclose(optimal.values(), full)
     # U_T, once per model: the same array gives the cached number, a new one a new number
     agent = Agent(env, AgentSettings.preset("mbp"))
@@ -270,7 +271,7 @@ def test_schema_literals_gathered_by_column_equal_the_row_gather(problem: str) -
                        PDDLGYM / "explodingblocks" / "problem1.pddl"))
     agent = Agent(env, AgentSettings.preset("kwik-mbp"))
     for name, rows in agent.schema_rows.items():
-        fast = agent._schema_literals(name)
+        fast = agent._schema_literals(name, env.layout.row_states)
         assert np.array_equal(fast, agent._literals(name, agent.row_state[rows],
                                                     agent.row_action[rows])), name
 
