@@ -91,6 +91,7 @@ def test_json_document(capsys: pytest.CaptureFixture[str]) -> None:
     assert [e["trace"] for e in episodes] == [True, True, True]  # MBP keeps asking
 
 
+@pytest.mark.slow  # over 10 s
 def test_json_for_other_settings(capsys: pytest.CaptureFixture[str]) -> None:
     data = run_json(capsys, "learn", "gridworld", "p3", "--hidden", "probabilities",
                     "--granularity", "tabular", "--samples", "5", "--episodes", "5",

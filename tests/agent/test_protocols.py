@@ -128,6 +128,7 @@ def test_autonomous_never_gives_a_trace(blocks: tuple[LearningEnvironment, Teach
     assert [r.expected_utility for r in alone] == [-100.0] * 3
 
 
+@pytest.mark.slow  # over 10 s
 def test_no_communication_traces_follow_the_returns(grid: tuple[LearningEnvironment, Teacher]
                                                     ) -> None:
     env, teacher = grid

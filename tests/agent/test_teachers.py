@@ -237,6 +237,7 @@ def test_a_rules_teacher_follows_its_rule_where_it_fires(tmp_path: Path, loaded:
     assert fired > 0
 
 
+@pytest.mark.slow  # over 10 s
 def test_discounted_infinite_horizon_teacher_matches_simulation() -> None:
     loaded = load("gridworld", "p3")
     assert loaded.problem is not None
