@@ -112,6 +112,7 @@ class _Parts:
 
     def __init__(self, factored: bool) -> None:
         self.factored = factored
+        self.open = True  # parts are registered while the rows are built
         self.ids: dict[tuple[int, int], int] = {}
         self.info: list[tuple[int, int, int, int, bool, tuple[float, ...], str, bool]] = []
 
@@ -119,6 +120,8 @@ class _Parts:
         lifted, probabilities, no_change, deterministic, virtual = part
         key = (schema, lifted)
         if key not in self.ids:
+            if not self.open:
+                return -1  # closed: a part no row has gets no learner
             self.ids[key] = len(self.info)
             self.info.append((schema, lifted, len(probabilities), no_change, deterministic,
                               probabilities, f"{schema_name}#{lifted}" if self.factored
@@ -289,6 +292,7 @@ class LearningEnvironment:
             branch = np.broadcast_to(np.arange(k, dtype=np.int16)[None, :, None],
                                      (n_r, k, 1))
         self.parts = self._part_structure(part, branch)
+        self._part_ids.open = False  # a member's part no row has is unknown to the agent
         self.slot_virtual = self._virtual(part, branch, self.slot_exists)
         """(rows, K): slots that take a virtual "nothing happens" branch: the agent, told the
         outcomes, knows the true model never lands there."""
@@ -511,20 +515,12 @@ class LearningEnvironment:
         part = np.full((1, self._j_max), -1, dtype=np.int32)
         branch = np.zeros((1, k, self._j_max), dtype=np.int16)
         schema = [a.name for a in self.task.domain.actions].index(ground_action.schema)
-        known_parts = dict(self._part_ids.ids)
         for _, slots, active in self._groups(ground_action, np.array([state])):
             if len(slots) > k or len(active) > self._j_max:
                 continue  # a shape no row has: nothing the agent's arrays could hold
             self._fill(np.zeros(1, dtype=np.int64), np.array([state]), schema,
                        ground_action.schema, slots, active, part, branch, successor, exists,
                        probability, effect, terms)
-        # parts first met here have no learner: they are unknown to the agent
-        new = [i for key, i in self._part_ids.ids.items() if key not in known_parts]
-        if new:
-            part[np.isin(part, new)] = -1
-            for key in [key for key in self._part_ids.ids if key not in known_parts]:
-                del self._part_ids.ids[key]
-            del self._part_ids.info[len(known_parts):]
         if not self.factored:
             branch = np.broadcast_to(np.arange(k, dtype=np.int16)[None, :, None], (1, k, 1))
         reaches = np.zeros((1, k), dtype=bool)
