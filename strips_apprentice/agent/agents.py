@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from strips_apprentice.agent.compact import best_outcome_rows, compact_layout
-from strips_apprentice.agent.environment import LearningEnvironment
+from strips_apprentice.agent.environment import LearningEnvironment, lowest_of
 from strips_apprentice.agent.layout import PairSlots
 from strips_apprentice.agent.saved import SavedLearners, load_into, read_learners, save_learners
 from strips_apprentice.errors import ProtocolError
@@ -409,10 +409,8 @@ class Agent:
                 for j in np.flatnonzero(unknown.any(axis=0)):
                     column = np.flatnonzero(unknown[:, j])
                     unknown[column, j] &= ~env.member_no_op(block[column], int(actions[j]))
-            for out, mask in ((stay, member & ~unknown), (trap, unknown)):
-                has = mask.any(axis=1)
-                out[block] = -1
-                out[block[has]] = actions[mask[has].argmax(axis=1)]
+            stay[block] = lowest_of(member & ~unknown, actions)
+            trap[block] = lowest_of(unknown, actions)
 
     def member_actions(self) -> tuple[np.ndarray, np.ndarray]:
         """(S,) each: a sparse layout's lowest member per state planned as a stay, and as a
@@ -479,7 +477,9 @@ class Agent:
         flags it, and it is planned as its best outcome)."""
         return self._mixed_arrays()[:2]
 
-    def _mixed_arrays(self) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    def _mixed_arrays(self) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, np.ndarray]:
+        """:meth:`mixed_arrays`, the rows planned as their best outcome, and the action each
+        row stands for (-1: no row; a sparse layout's aggregates name their lowest member)."""
         env, lay = self.env, self.env.layout
         k = env.max_outcomes
         n = len(self.row_state)
@@ -492,7 +492,6 @@ class Agent:
             trusted, np.clip(1.0 - probs.sum(axis=1), 0.0, 1.0), 0.0)
         to_trap = ~known_false & ~trusted
         keys = np.append(self.row_action, 0)
-        """The action each row stands for (-1: no row), for the compact model."""
         if env.aggregate is not None:  # a sparse layout's members: a stay, a trap or none
             stay_action, trap_action = self.member_actions()
             for kind, actions in ((1, stay_action), (2, trap_action)):
@@ -526,17 +525,16 @@ class Agent:
         prob[:-1][to_trap] = 0.0
         prob[:-1, k + 1] = np.where(to_trap, 1.0, 0.0)
         prob[-1, k + 1] = 1.0
-        self.mixed_keys = keys
-        return np.clip(prob, 0.0, 1.0), reward, optimistic
+        return np.clip(prob, 0.0, 1.0), reward, optimistic, keys
 
     def plan(self) -> Solution:
         """Solve the current mixed model (only when a prediction changed since the last plan)."""
         if not self._dirty and self.solution is not None:
             return self.solution
         env = self.env
-        self.mixed, self.mixed_reward, self.mixed_optimistic = self._mixed_arrays()
+        self.mixed, self.mixed_reward, self.mixed_optimistic, keys = self._mixed_arrays()
         compact = best_outcome_rows(compact_layout(env.layout, self.mixed, self.mixed_reward,
-                                                   self.mixed_keys), self.mixed_optimistic)
+                                                   keys), self.mixed_optimistic)
         self.model = compact.mdp
         self.plan_actions = self.model.row_action  # kept apart: the model may be dropped
         self.optimistic_rows = self.mixed_optimistic[compact.rows]

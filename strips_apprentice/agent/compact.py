@@ -146,7 +146,8 @@ class StagePolicy:
     """A non-stationary stochastic policy on a layout, indexed once for exact evaluation in any
     model of the layout. Each state has at most ``width`` weighted rows per stage (the
     teacher's: its row and its noisy twin): ``first`` holds them with 1 step to go, as
-    (states, width) positions into ``used`` (-1: none) and weights, and ``changes[t - 1]`` the
+    (states, width) positions into ``used`` (``len(used)``: none, a 0 the backups append) and
+    weights, and ``changes[t - 1]`` the
     states whose rows differ with t + 1 steps to go (the last stage used beyond), with their
     new positions and weights. Backups run over the rows the policy uses (a few per state), not
     the whole model; a stage costs the bytes of the states it changes."""
@@ -165,7 +166,7 @@ class StagePolicy:
         used = np.unique(np.concatenate(pieces)) if pieces else np.zeros(0, dtype=np.int64)
 
         def position(rows: np.ndarray) -> np.ndarray:
-            return np.where(rows >= 0, np.searchsorted(used, rows), -1)
+            return np.where(rows >= 0, np.searchsorted(used, rows), len(used))
 
         n_states = len(layout.state_ptr) - 1
         return cls(used, (position(first[0]), first[1]),
@@ -192,10 +193,9 @@ class StagePolicy:
         # per slot, a column: a max over a few columns beats a reduction along the rows' axis
         best_next = list(layout.next_state[used[best]].T)
         best_reward = list(np.where(p[best] > 0, rewards[best], -np.inf).T)
-        # position -1 (no row) reads the 0 appended to q: one gather per stage
+        # position len(used) (no row) reads the 0 appended to q: one gather per stage
         none = len(used)
-        position = np.where(self.first[0] >= 0, self.first[0], none)
-        weight = self.first[1].copy()
+        position, weight = self.first[0].copy(), self.first[1].copy()
         q = np.zeros(none + 1)
         values: np.ndarray = np.zeros(n_states)
         for steps_to_go in range(1, horizon + 1):
@@ -207,7 +207,7 @@ class StagePolicy:
                 q[best] = top
             if 2 <= steps_to_go <= len(self.changes) + 1:
                 states, pos, w = self.changes[steps_to_go - 2]
-                position[states], weight[states] = np.where(pos >= 0, pos, none), w
+                position[states], weight[states] = pos, w
             weighted = weight * q[position]
             values = weighted[:, 0].copy()  # the columns added in order: the sums' own order
             for column in range(1, weighted.shape[1]):

@@ -107,6 +107,14 @@ DENSE_PAIRS = 2_000_000
 the shipped 6-block problem (1.2 M) is dense, the 7-block one (14.8 M) sparse."""
 
 
+def lowest_of(mask: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    """Per row of a (rows, actions) mask, the lowest of the (ascending) ``actions`` it holds;
+    -1 where it holds none."""
+    has = mask.any(axis=1)
+    return np.where(has, actions[mask.argmax(axis=1)], -1) if len(actions) else \
+        np.full(len(mask), -1)
+
+
 class _Parts:
     """The part ids met while building slots, and what each part is."""
 
@@ -571,8 +579,7 @@ class LearningEnvironment:
         out = np.full(len(self.states), -1, dtype=np.int64)
         if len(actions):
             for block, member in self.member_blocks(actions):
-                has = member.any(axis=1)
-                out[block[has]] = actions[member[has].argmax(axis=1)]
+                out[block] = lowest_of(member, actions)
         return out
 
     def member_no_op(self, states: np.ndarray, action: int, keep: bool = True) -> np.ndarray:

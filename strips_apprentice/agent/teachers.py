@@ -47,6 +47,9 @@ class Teacher:
         self.keys = self._keys()
         """The action each layout row stands for (-1: none), as the teacher plans it: a sparse
         layout's aggregate stay its lowest member the teacher may use."""
+        self._forbidden = None if spec.actions is None else ~np.isin(
+            self._schemas()[np.maximum(self.keys, 0)], list(spec.actions))
+        """The layout rows of schemas a restricted teacher may not use (the trap's included)."""
         self._rule_members: dict[int, int] = {}
         """A sparse layout's states where a rule names an action that does not apply there."""
         if spec.policy == "optimal":
@@ -103,9 +106,8 @@ class Teacher:
         reward = lay.reward.copy()
         reward[:-1, :k] = effect + step + goal * env.reaches_goal
         reward[:-1, k] = step
-        if spec.actions is not None:
-            forbidden = ~np.isin(schema, list(spec.actions))
-            reward[:-1][forbidden] = FORBIDDEN
+        if self._forbidden is not None:
+            reward[:-1][self._forbidden[:-1]] = FORBIDDEN
         return reward
 
     def _true_probabilities(self) -> np.ndarray:
@@ -128,11 +130,10 @@ class Teacher:
         """-1 where a stage picks a row of a schema the teacher may not use (the FORBIDDEN
         reward makes that the planner's last resort: an allowed attempt that changes nothing
         is preferred, so this happens only where rewards dwarf it)."""
-        if self.spec.actions is None:
+        if self._forbidden is None:
             return stages
-        forbidden = ~np.isin(self._schemas()[np.maximum(self.keys, 0)], list(self.spec.actions))
-        forbidden[-1] = False  # the trap's row
-        return np.where((stages >= 0) & forbidden[np.maximum(stages, 0)], -1, stages)
+        forbidden = self._forbidden[np.maximum(stages, 0)] & (stages != len(self._forbidden) - 1)
+        return np.where((stages >= 0) & forbidden, -1, stages)  # the trap's row is allowed
 
     def _rule_policy(self) -> np.ndarray:
         env = self.env
