@@ -1,15 +1,17 @@
 """The slot-layout models without their duplicate rows: what the planners solve.
 
-A model on the :class:`~strips_apprentice.agent.environment.SlotLayout` has one row per (state,
-ground action), and most of them say the same thing. Every action the model holds inapplicable
+A model on the :class:`~strips_apprentice.agent.layout.SlotLayout` has one row per (state,
+ground action) (or per applicable pair, with aggregate rows for the rest: a sparse layout), and
+most of them say the same thing. Every action the model holds inapplicable
 in a state (or predicts to change nothing) is one certain self-loop (the layout's stay slot)
 paying the step reward; every "don't know" is one certain step into the trap (the trap slot)
 paying the trap's entry reward. On a competition file with hundreds of ground actions that is
 nearly every row. Such rows of one state with the same reward have the same Q-value at every
-stage, so only the first of them is kept; entries of probability 0 are dropped.
+stage, so only one of them is kept, the one of the lowest action (in a dense layout the first);
+entries of probability 0 are dropped.
 
 No value a planner computes changes: each kept row holds the same entries in the same order
-(less exact zeros, which add nothing), so values are bitwise equal. Rows stay in layout order,
+(less exact zeros, which add nothing), so values are bitwise equal. Rows stay in action order,
 but for one: a free wait (certain to stay for reward 0: a failed attempt or "nothing happens"
 where steps cost nothing) comes last in its state. Planners break ties to the first best row, so
 where waiting is worth exactly as much as acting (a goal reachable in time either way, a
@@ -23,10 +25,14 @@ layout's.
 one certain row per possible outcome (the optimistic reading of an unknown distribution over
 known outcomes, :mod:`strips_apprentice.agent.agents`); :meth:`StagePolicy.values` values such
 rows the same way.
+
+Ordering by action, the compact model of a sparse layout is the dense layout's: the same rows,
+named by the same actions, in the same order (tests/agent/test_sparse_layout.py).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -35,7 +41,7 @@ import numpy as np
 from strips_apprentice.grounding import ArrayMDP
 
 if TYPE_CHECKING:
-    from strips_apprentice.agent.environment import SlotLayout
+    from strips_apprentice.agent.layout import SlotLayout
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,41 +57,61 @@ class CompactModel:
 
 
 def compact_layout(layout: SlotLayout, probability: np.ndarray,
-                   reward: np.ndarray | None = None) -> CompactModel:
+                   reward: np.ndarray | None = None, keys: np.ndarray | None = None
+                   ) -> CompactModel:
     """The model of these (rows, slots) probabilities on ``layout`` (its rewards unless
-    ``reward`` is given), with the duplicate certain stays and certain trap steps merged."""
+    ``reward`` is given), with the duplicate certain stays and certain trap steps merged.
+
+    ``keys`` (rows,) names the action each row stands for (the layout's ``row_action`` where
+    None), -1 for a row that is not there (a sparse layout's aggregate with no member in its
+    class). Of a state's rows that are the same certain step, one is kept and named by the
+    lowest key among them, the one kept; kept rows are ordered by key within their state (free
+    waits last), which for a dense layout is its own order."""
     reward = layout.reward if reward is None else reward
-    n_rows, k, n_a = len(probability), layout.max_outcomes, layout.n_actions
-    keep = np.ones(n_rows, dtype=bool)
+    keys = layout.row_action if keys is None else keys
+    n_rows, k = len(probability), layout.max_outcomes
+    row_state = layout.row_state
+    keep = keys >= 0
+    keep[-1] = True  # the trap's own row
     free_wait = np.zeros(n_rows, dtype=bool)
     body = n_rows - 1  # the rows of the (state, action) pairs; the last is the trap's own
-    for slot in (k, k + 1) if n_a and body else ():
-        certain = probability[:body, slot] == 1.0
+    for slot in (k, k + 1) if body else ():
+        certain = keep[:body] & (probability[:body, slot] == 1.0)
         amounts = reward[:body, slot]
         values = amounts[certain]
         if not len(values):
             continue
         for amount in values[:1] if np.all(values == values[0]) else np.unique(values):
-            same = (certain & (amounts == amount)).reshape(-1, n_a)  # one line per state
-            first = same.argmax(axis=1)
-            lines = np.flatnonzero(same[np.arange(len(same)), first])
-            same[lines, first[lines]] = False  # the first of each state stays
-            keep[:body] &= ~same.ravel()
+            same = np.flatnonzero(certain & (amounts == amount))  # by state, then position
+            first = np.ones(len(same), dtype=bool)
+            first[1:] = row_state[same[1:]] != row_state[same[:-1]]
+            starts = np.flatnonzero(first)
+            if layout.dense:  # positions are keys: the first of each state has the lowest
+                chosen = same[starts]
+            else:
+                segment = np.cumsum(first) - 1
+                lowest = np.minimum.reduceat(keys[same], starts)
+                at_lowest = np.flatnonzero(keys[same] == lowest[segment])
+                chosen = same[at_lowest[np.unique(segment[at_lowest], return_index=True)[1]]]
+            keep[same] = False
+            keep[chosen] = True  # the one of each state with the lowest key stays
             if slot == k and amount == 0:
-                free_wait[:body] |= certain & (amounts == 0)
+                free_wait[same] = True
     rows = np.flatnonzero(keep)
-    line = np.minimum(rows // max(n_a, 1), len(layout.row_states))  # the trap's row: last line
-    rows = rows[np.lexsort((rows, free_wait[rows], line))]  # free waits last in their state
-    line = np.minimum(rows // max(n_a, 1), len(layout.row_states))
-    state = np.append(layout.row_states, layout.trap)[line]
+    state = row_state[rows]
+    order = (state * 2 + free_wait[rows]) * (layout.n_actions + 1) + keys[rows]
+    if len(order) > 1 and not np.all(order[1:] > order[:-1]):
+        rows = rows[np.argsort(order, kind="stable")]  # free waits last in their state
+        state = row_state[rows]
     p = probability[rows]
     present = p > 0
     row_ptr = np.zeros(len(rows) + 1, dtype=np.int64)
     np.cumsum(present.sum(axis=1), out=row_ptr[1:])
     state_ptr = np.zeros(layout.n_states + 2, dtype=np.int64)
     np.cumsum(np.bincount(state, minlength=layout.n_states + 1), out=state_ptr[1:])
-    mdp = ArrayMDP(state_ptr, layout.row_action[rows], row_ptr, layout.next_state[rows][present],
-                   p[present], reward[rows][present], layout.action_names, 0)
+    mdp = ArrayMDP(state_ptr, keys[rows].astype(np.int32), row_ptr,
+                   layout.next_state[rows][present], p[present], reward[rows][present],
+                   layout.action_names, 0)
     return CompactModel(mdp, rows)
 
 
@@ -118,21 +144,33 @@ def best_outcome_rows(compact: CompactModel, optimistic: np.ndarray) -> CompactM
 @dataclass(frozen=True, eq=False)
 class StagePolicy:
     """A non-stationary stochastic policy on a layout, indexed once for exact evaluation in any
-    model of the layout: ``stages[t]`` holds (layout rows, weights) with t + 1 steps to go, the
-    last stage used beyond. Backups run over the rows the policy uses (a few per state), not
-    the whole model."""
+    model of the layout. Each state has at most ``width`` weighted rows per stage (the
+    teacher's: its row and its noisy twin): ``first`` holds them with 1 step to go, as
+    (states, width) positions into ``used`` (``len(used)``: none, a 0 the backups append) and
+    weights, and ``changes[t - 1]`` the
+    states whose rows differ with t + 1 steps to go (the last stage used beyond), with their
+    new positions and weights. Backups run over the rows the policy uses (a few per state), not
+    the whole model; a stage costs the bytes of the states it changes."""
 
     used: np.ndarray
-    stages: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]
+    first: tuple[np.ndarray, np.ndarray]
+    changes: tuple[tuple[np.ndarray, np.ndarray, np.ndarray], ...]
     n_states: int
 
     @classmethod
-    def of(cls, layout: SlotLayout, stages: list[tuple[np.ndarray, np.ndarray]]) -> StagePolicy:
-        used = np.unique(np.concatenate([rows for rows, _ in stages]))
+    def of(cls, layout: SlotLayout, first: tuple[np.ndarray, np.ndarray],
+           changes: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]] = ()) -> StagePolicy:
+        """From layout rows: ``first`` ((states, width) rows, -1 where none, and weights) and
+        per later stage (changed states, their (n, width) rows and weights)."""
+        pieces = [first[0][first[0] >= 0]] + [rows[rows >= 0] for _, rows, _ in changes]
+        used = np.unique(np.concatenate(pieces)) if pieces else np.zeros(0, dtype=np.int64)
+
+        def position(rows: np.ndarray) -> np.ndarray:
+            return np.where(rows >= 0, np.searchsorted(used, rows), len(used))
+
         n_states = len(layout.state_ptr) - 1
-        row_state = np.repeat(np.arange(n_states), np.diff(layout.state_ptr))
-        return cls(used, tuple((np.searchsorted(used, rows), row_state[rows], w)
-                               for rows, w in stages), n_states)
+        return cls(used, (position(first[0]), first[1]),
+                   tuple((states, position(rows), w) for states, rows, w in changes), n_states)
 
     def values(self, layout: SlotLayout, probability: np.ndarray, gamma: float,
                horizon: int, reward: np.ndarray | None = None,
@@ -155,14 +193,23 @@ class StagePolicy:
         # per slot, a column: a max over a few columns beats a reduction along the rows' axis
         best_next = list(layout.next_state[used[best]].T)
         best_reward = list(np.where(p[best] > 0, rewards[best], -np.inf).T)
+        # position len(used) (no row) reads the 0 appended to q: one gather per stage
+        none = len(used)
+        position, weight = self.first[0].copy(), self.first[1].copy()
+        q = np.zeros(none + 1)
         values: np.ndarray = np.zeros(n_states)
         for steps_to_go in range(1, horizon + 1):
-            q = expected + gamma * (transition @ values)
+            q[:none] = expected + gamma * (transition @ values)
             if len(best):
                 top = best_reward[0] + gamma * values[best_next[0]]
                 for r, nxt in zip(best_reward[1:], best_next[1:], strict=True):
                     np.maximum(top, r + gamma * values[nxt], out=top)
                 q[best] = top
-            position, state, w = self.stages[min(steps_to_go, len(self.stages)) - 1]
-            values = np.bincount(state, weights=w * q[position], minlength=n_states)
+            if 2 <= steps_to_go <= len(self.changes) + 1:
+                states, pos, w = self.changes[steps_to_go - 2]
+                position[states], weight[states] = pos, w
+            weighted = weight * q[position]
+            values = weighted[:, 0].copy()  # the columns added in order: the sums' own order
+            for column in range(1, weighted.shape[1]):
+                values += weighted[:, column]
         return values
