@@ -422,6 +422,8 @@ class Search:
         met = [frontier]
         layers: list[np.ndarray] = []
         tips: list[np.ndarray] = []
+        if not self.finite and not expand:
+            frontier = self._walk(layers, tips)
         while len(frontier):
             flags = st.flags[st.slots(frontier)]
             open_ = (flags & TERMINAL) == 0
@@ -444,6 +446,53 @@ class Search:
             st.flags[st.slots(np.concatenate(met))] &= ~np.uint8(MARK)
         return layers, np.concatenate(tips) if tips else np.zeros(0, dtype=np.int64)
 
+    def _walk(self, layers: list[np.ndarray], tips: list[np.ndarray]) -> np.ndarray:
+        """:meth:`greedy_graph` of an infinite horizon (no expansion) in Python, layer by layer
+        from the root while the layers are small (a greedy graph of a few nodes per layer is
+        walked thousands of times, and numpy calls on a few nodes cost more than the work):
+        appends the layers and tips walked; returns the frontier left for the array path (the
+        successors of the first layer of more than :data:`_SMALL_LAYER` nodes, or none)."""
+        flags, met, traversal = self.stages.flags, self._met.data, self.traversal
+        frontier = [self.root]
+        while frontier:
+            live, fresh = [], []
+            for n in frontier:
+                f = flags.item(n)
+                if not f & TERMINAL:
+                    (live if f & EXPANDED else fresh).append(n)
+            if fresh:
+                tips.append(np.array(fresh, dtype=np.int64))
+            if live:
+                layers.append(np.array(live, dtype=np.int64))
+            if len(live) > _SMALL_LAYER:
+                return self._unmet_successors(layers[-1])
+            frontier = []
+            for n in live:
+                for m in self._greedy_next(n):
+                    if met.item(m) != traversal:
+                        met[m] = traversal
+                        frontier.append(m)
+        return np.zeros(0, dtype=np.int64)
+
+    def _greedy_next(self, node: int) -> list[int]:
+        """The successors of an infinite-horizon node's greedy row (none without one), kept
+        as a list while the row stays its greedy row (at most :data:`GREEDY_KEPT` lists)."""
+        row = self.stages.best.item(node)
+        kept = self._greedy_kept
+        got = kept.get(node)
+        if got is None or got[0] != row:
+            if row < 0:
+                return []
+            if len(kept) >= GREEDY_KEPT:
+                self.memory.grow(-len(kept) * PY_BYTES_PER_GREEDY_KEPT)
+                kept.clear()
+            self.memory.grow(PY_BYTES_PER_GREEDY_KEPT)
+            g = self.states
+            r = g.row0.data.item(node) + row
+            got = kept[node] = (row, g.next.data[g.e0.data.item(r):g.e0.data.item(r + 1)]
+                                .tolist())
+        return got[1]
+
     def _unmet_successors(self, live: np.ndarray) -> np.ndarray:
         """The successors of the nodes' greedy rows not yet met by this traversal, now met."""
         st = self.stages
@@ -451,38 +500,23 @@ class Search:
             return live
         if not self.finite and len(live) <= _SMALL_LAYER:  # a walk over kept successor lists
             met, traversal = self._met.data, self.traversal
-            offsets = st.best[live].tolist()  # an infinite horizon's key is its slot
             found: list[int] = []
-            kept = self._greedy_kept
-            g = self.states
-            for n, row in zip(live.tolist(), offsets, strict=True):
-                got = kept.get(n)
-                if got is None or got[0] != row:
-                    if row < 0:
-                        continue
-                    if len(kept) >= GREEDY_KEPT:
-                        self.memory.grow(-len(kept) * PY_BYTES_PER_GREEDY_KEPT)
-                        kept.clear()
-                    self.memory.grow(PY_BYTES_PER_GREEDY_KEPT)
-                    r = g.row0.data.item(n) + row
-                    got = kept[n] = (row, g.next.data[g.e0.data.item(r):g.e0.data.item(r + 1)]
-                                     .tolist())
-                for m in got[1]:
-                    if met[m] != traversal:
+            for n in live.tolist():
+                for m in self._greedy_next(n):
+                    if met.item(m) != traversal:
                         met[m] = traversal
                         found.append(m)
             return np.array(found, dtype=np.int64)
-        else:  # one gather of the layer's greedy entries
-            rows = self.best_rows(live)
-            chosen = rows >= 0
-            rows = rows[chosen]
-            g = self.states
-            entries = ranges(g.e0.data[rows], g.entry_counts(rows))
-            successors = g.next.data[entries].astype(np.int64)
-            if self.finite:
-                below = np.repeat(live[chosen] % self.stride - 1, g.entry_counts(rows))
-                successors = successors * self.stride + below
-            successors = np.unique(successors)
+        rows = self.best_rows(live)  # one gather of the layer's greedy entries
+        chosen = rows >= 0
+        rows = rows[chosen]
+        g = self.states
+        entries = ranges(g.e0.data[rows], g.entry_counts(rows))
+        successors = g.next.data[entries].astype(np.int64)
+        if self.finite:
+            below = np.repeat(live[chosen] % self.stride - 1, g.entry_counts(rows))
+            successors = successors * self.stride + below
+        successors = np.unique(successors)
         if not self.finite:
             unmet = self._met.data[successors] != self.traversal
             self._met.data[successors[unmet]] = self.traversal
