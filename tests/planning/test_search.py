@@ -159,20 +159,38 @@ def test_lrtdp_is_reproducible_from_its_seed() -> None:
 @pytest.mark.parametrize("planner", ["lao", "lrtdp"])
 def test_search_stops_at_its_memory_budget(planner: str) -> None:
     """The search's arrays and its Python objects are counted against ``max_memory`` before
-    they grow: a budget too small stops it with the count reached; one large enough changes
-    nothing."""
+    they grow: a budget too small (32 KiB; ILAO*'s whole graph here holds about 57 KiB)
+    stops it with the count reached; one large enough changes nothing."""
     model = TaskModel(Successors(task_of("shipped-p5")))
     search = PLANNERS[planner]
     with pytest.raises(GroundingError, match=r"out of memory budget: the search generated "
                                              r"[\d,]+ states, about .* held, .* over "
-                                             r"--max-memory 64\.0 KiB; raise --max-memory, "
+                                             r"--max-memory 32\.0 KiB; raise --max-memory, "
                                              r"try another heuristic or solve a smaller problem"):
-        search(model, 1.0, 10.0, EPSILON, rng=np.random.default_rng(0), max_memory=64 << 10)
+        search(model, 1.0, 10.0, EPSILON, rng=np.random.default_rng(0), max_memory=32 << 10)
     free, bounded = (search(model, 1.0, 10.0, EPSILON, rng=np.random.default_rng(0),
                             max_memory=budget) for budget in (None, 1 << 30))
     assert dataclasses.replace(free.stats, seconds=0) == \
         dataclasses.replace(bounded.stats, seconds=0)
     assert np.array_equal(free.solution.values, bounded.solution.values)
+
+
+def test_the_finite_horizon_graph_holds_under_a_kilobyte_per_generated_state(
+        tmp_path: Path) -> None:
+    """Issue 19 item 2, by the memory budget's own count (not the RSS): a node (state, steps
+    to go) keeps only its value, greedy row and flags, its state's rows and entries stored
+    once. Before, every node copied them and had a dict entry and a list of successors:
+    about 600 B per node, some 17 KB per generated state here (28 nodes per state)."""
+    from strips_apprentice.generators import GENERATORS
+
+    problem = tmp_path / "b5.pddl"  # generate blocksworld --size 5
+    problem.write_text(GENERATORS["blocksworld"](5, np.random.default_rng(0)))
+    loaded = load(SHIPPED / "domain.pddl", problem)
+    task = ground(loaded.domain, loaded.require_problem())
+    result = ilao(TaskModel(Successors(task)), 1.0, 40, EPSILON)
+    stats = result.stats
+    assert stats.nodes > 20 * stats.states_generated  # many stages of each state
+    assert stats.held < 1024 * stats.states_generated, stats.held / stats.states_generated
 
 
 # ---------------------------------------------------------------------- any ArrayMDP
