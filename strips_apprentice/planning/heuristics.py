@@ -177,6 +177,10 @@ class HMax:
         self._unreachable = goal is False
         self._goal = mask(set() if isinstance(goal, bool) else goal.pos_bits - derived, n_words)
         self._is_goal = task.is_goal
+        # the preconditions, adds and goal split by word, one contiguous array per word
+        self._by_word = ([np.ascontiguousarray(self._pre[:, k]) for k in range(n_words)],
+                         [np.ascontiguousarray(self._add[:, k]) for k in range(n_words)],
+                         [np.uint64(self._goal[k]) for k in range(n_words)])
 
     def steps(self, rows: np.ndarray) -> np.ndarray:
         out = np.full(len(rows), math.inf)
@@ -192,19 +196,42 @@ class HMax:
         return out
 
     def _layers(self, reached: np.ndarray) -> np.ndarray:
+        """The h_max layers of the rows, one (states x actions) pass per word and layer.
+
+        An action once applicable in a state stays so (the relaxed reached set only grows),
+        and its adds are in that state's reached set from the next layer on: so an action
+        applicable in every state still under way leaves the arrays (on IPPC-2008 triangle
+        tireworld p04's batches, 7x less work; a single state keeps only the actions not yet
+        applicable)."""
+        pre, add, goal = self._by_word
+        n_words = len(goal)
         out = np.full(len(reached), math.inf)
+        if not n_words:  # no atoms: the goal (empty) is reached in the first layer
+            out[:] = 1.0
+            return out
         active = np.arange(len(reached))
+        words = [reached[:, k] for k in range(n_words)]
         layer = 0
-        while len(active):
+        while True:
             layer += 1
-            applicable = ((reached[:, None, :] & self._pre) == self._pre).all(axis=2)
-            grown = reached | np.bitwise_or.reduce(
-                np.where(applicable[:, :, None], self._add, np.uint64(0)), axis=1)
-            done = ((grown & self._goal) == self._goal).all(axis=1)
+            applicable = (words[0][:, None] & pre[0]) == pre[0]
+            for k in range(1, n_words):
+                applicable &= (words[k][:, None] & pre[k]) == pre[k]
+            grown = [words[k] | np.bitwise_or.reduce(
+                np.where(applicable, add[k], np.uint64(0)), axis=1) for k in range(n_words)]
+            done = (grown[0] & goal[0]) == goal[0]
+            moving = grown[0] != words[0]
+            for k in range(1, n_words):
+                done &= (grown[k] & goal[k]) == goal[k]
+                moving |= grown[k] != words[k]
             out[active[done]] = layer
-            moving = ~done & (grown != reached).any(axis=1)
-            active, reached = active[moving], grown[moving]
-        return out
+            moving &= ~done
+            if not moving.any():
+                return out
+            pending = ~applicable[moving].all(axis=0)
+            if not pending.all():
+                pre, add = [w[pending] for w in pre], [w[pending] for w in add]
+            active, words = active[moving], [w[moving] for w in grown]
 
 
 class GoalCount:

@@ -233,6 +233,45 @@ def test_hmax_is_a_lower_bound_on_the_steps_to_the_goal() -> None:
     assert steps.max() >= 2  # informative, not blind
 
 
+def _hmax_by_sets(task: GroundTask, row: np.ndarray) -> float:
+    """h_max of one state row by its definition, on Python integers as atom sets: the first
+    layer of the relaxed reachability from the state in which the positive goal atoms hold."""
+    def bits(words: np.ndarray) -> int:
+        return sum(int(w) << (64 * k) for k, w in enumerate(words))
+
+    h = HMax(task)
+    if task.is_goal(row[None, :])[0]:
+        return 0.0
+    actions = [(bits(p), bits(a)) for p, a in zip(h._pre, h._add, strict=True)]
+    goal, reached, layer = bits(h._goal), bits(row), 0
+    while True:
+        layer += 1
+        grown = reached
+        for pre, add in actions:
+            if pre & reached == pre:
+                grown |= add
+        if grown & goal == goal:
+            return float(layer)
+        if grown == reached:
+            return math.inf
+        reached = grown
+
+
+@pytest.mark.parametrize("name", ["shipped-p4", "tire-p02", "zenotravel-p01"])
+def test_hmax_matches_its_definition_on_every_reachable_state(name: str) -> None:
+    # batches in which actions leave the arrays at different layers, and single states
+    task = task_of(name)
+    rows = reachable_mdp(task).states
+    expected = [_hmax_by_sets(task, row) for row in rows]
+    h = HMax(task)
+    assert h.steps(rows).tolist() == expected
+    assert [h.steps(row[None, :])[0] for row in rows[:50]] == expected[:50]
+    rng = np.random.default_rng(0)  # states no action reaches: random atom sets
+    noise = rows[rng.integers(len(rows), size=200)] ^ rng.integers(
+        0, 2**63, size=(200, rows.shape[1]), dtype=np.uint64) & rows.max(axis=0)
+    assert h.steps(noise).tolist() == [_hmax_by_sets(task, row) for row in noise]
+
+
 @pytest.mark.parametrize("gamma, togo", [(1.0, 10.0), (0.9, math.inf), (0.5, 3.0)])
 def test_value_bound_is_the_best_trajectory_of_its_kind(gamma: float, togo: float) -> None:
     # a path of exactly L steps, each paying -1, then the goal reward 5 on the last one
