@@ -3,37 +3,50 @@
 Thin: parses arguments, calls the library, prints. Errors go to stderr; exit status 1 on bad
 input, 2 on bad usage; a traceback only with ``--debug``. :mod:`.options` holds the argument
 types and the option groups; each command family has its module (:mod:`.solve`, :mod:`.learn`,
-:mod:`.teach`, :mod:`.check`, :mod:`.experiment`).
+:mod:`.teach`, :mod:`.check`, :mod:`.experiment`), imported only when its command runs: ``solve``
+imports neither the agent and learning layers nor the experiments (issue 19's start-up).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from strips_apprentice.cli.check import add_check, add_generate, cmd_check, cmd_generate
-from strips_apprentice.cli.experiment import add_experiment, add_plot, cmd_experiment, cmd_plot
-from strips_apprentice.cli.learn import add_learn, cmd_learn
-from strips_apprentice.cli.options import UsageError, add_shared
-from strips_apprentice.cli.solve import add_solve, cmd_solve
-from strips_apprentice.cli.teach import add_teach, cmd_teach
+from strips_apprentice.cli.options import COMMAND_HELP, UsageError, add_shared
 from strips_apprentice.errors import LanguageWarning, StripsApprenticeError
 from strips_apprentice.language import DEFAULT_MAX_FILE_SIZE, max_file_size
 from strips_apprentice.resources import shipped_domains
 
 __all__ = ["COMMANDS", "UsageError", "build_parser", "main", "program_name"]
 
-COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
-    "solve": cmd_solve, "learn": cmd_learn, "check": cmd_check, "generate": cmd_generate,
-    "teach": cmd_teach, "experiment": cmd_experiment, "plot": cmd_plot}
-"""Each command's function, called with the parsed arguments; it returns the exit status."""
+_MODULES = {"solve": "solve", "learn": "learn", "teach": "teach", "check": "check",
+            "generate": "check", "experiment": "experiment", "plot": "experiment"}
+"""Each command, in the order of the help, and the module of :mod:`strips_apprentice.cli` that
+defines its ``add_COMMAND`` (its parser) and ``cmd_COMMAND`` (its run)."""
 
-_PARSERS = (add_solve, add_learn, add_teach, add_check, add_generate, add_experiment, add_plot)
-"""Each command's parser, in the order of the help."""
+
+def _defined(command: str, kind: str) -> Any:
+    """``add_COMMAND`` or ``cmd_COMMAND``, its module imported on first use."""
+    module = importlib.import_module(f"strips_apprentice.cli.{_MODULES[command]}")
+    return getattr(module, f"{kind}_{command}")
+
+
+def _runner(command: str) -> Callable[[argparse.Namespace], int]:
+    def run(args: argparse.Namespace) -> int:
+        result: int = _defined(command, "cmd")(args)
+        return result
+    run.__name__ = run.__qualname__ = f"cmd_{command}"
+    return run
+
+
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
+    command: _runner(command) for command in _MODULES}
+"""Each command's function, called with the parsed arguments; it returns the exit status."""
 
 
 def _version() -> str:
@@ -51,7 +64,10 @@ def program_name(argv0: str | None = None) -> str:
     return name
 
 
-def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
+def build_parser(prog: str | None = None, only: str | None = None) -> argparse.ArgumentParser:
+    """The program's parser. With ``only`` (a command's name) that command's options alone are
+    built, and the others are bare entries that give the program's help its list: the parser of
+    one command needs its module, and ``learn``'s and ``teach``'s import the agent layer."""
     shipped = ", ".join(shipped_domains()) or "none"
     parser = argparse.ArgumentParser(
         prog=prog or program_name(),
@@ -60,10 +76,20 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for add in _PARSERS:
-        add(commands)
+    for command in _MODULES:
+        if only is None or command == only:
+            _defined(command, "add")(commands)
+        else:
+            commands.add_parser(command, help=COMMAND_HELP[command])
     add_shared(commands)
     return parser
+
+
+def _command_named(argv: Sequence[str]) -> str | None:
+    """The command ``argv`` names: its first word that is not an option (the program's own
+    options, ``--debug``, ``--version`` and ``--help``, take no value), if it is a command."""
+    word = next((a for a in argv if not a.startswith("-")), None)
+    return word if word in _MODULES else None
 
 
 def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
@@ -76,7 +102,8 @@ def _show_warning(message: Warning | str, category: type[Warning], filename: str
 
 def main(argv: Sequence[str] | None = None) -> int:
     # the program's name as invoked when run as a program; the module's when called with argv
-    parser = build_parser(None if argv is None else "python -m strips_apprentice")
+    parser = build_parser(None if argv is None else "python -m strips_apprentice",
+                          only=_command_named(sys.argv[1:] if argv is None else argv))
     args = parser.parse_args(argv)
     args.prog = parser.prog
     shown = warnings.showwarning

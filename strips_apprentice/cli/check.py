@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from strips_apprentice.cli.options import UsageError, count, positive, seed_type
+from strips_apprentice.cli.options import COMMAND_HELP, UsageError, count, positive, seed_type
 from strips_apprentice.errors import StripsApprenticeError
 from strips_apprentice.generators import GENERATORS, MINIMUM_SIZE, generate_problem
 from strips_apprentice.language import load_each
@@ -17,7 +17,7 @@ from strips_apprentice.language import load_each
 
 def add_check(commands: Any) -> None:
     check = commands.add_parser(
-        "check", help="validate a domain (and problem) without solving",
+        "check", help=COMMAND_HELP["check"],
         description="Parse and check DOMAIN, and every problem of PROBLEM (or of DOMAIN's own "
                     "file when it holds problems too), without grounding: each error is "
                     "reported with its file, line and column. Exit status 1 when any fails.")
@@ -29,7 +29,7 @@ def add_check(commands: Any) -> None:
 
 def add_generate(commands: Any) -> None:
     generate = commands.add_parser(
-        "generate", help="write a new problem for a shipped domain",
+        "generate", help=COMMAND_HELP["generate"],
         description="Write a problem of the given size (the combination lock and the Wumpus "
                     "world: a domain and its problem in one file). The same seed writes the "
                     "same bytes.")

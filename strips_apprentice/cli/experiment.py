@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from strips_apprentice.cli.options import UsageError, count, positive
+from strips_apprentice.cli.options import COMMAND_HELP, UsageError, count, positive
 from strips_apprentice.files import write_atomically
 
 # strips_apprentice.experiments is imported in the commands, not here: it brings sqlite3,
@@ -18,7 +18,7 @@ from strips_apprentice.files import write_atomically
 
 def add_experiment(commands: Any) -> None:
     experiment = commands.add_parser(
-        "experiment", help="run experiment files: seeded trials in parallel, into SQLite",
+        "experiment", help=COMMAND_HELP["experiment"],
         description="Run every trial of the experiment FILEs not yet in DIR/results.sqlite "
                     "(a run stopped at any moment resumes), then plot them. FILE may be the "
                     "name of a shipped study, such as figure2.")
@@ -44,7 +44,7 @@ def add_experiment(commands: Any) -> None:
 
 
 def add_plot(commands: Any) -> None:
-    plot = commands.add_parser("plot", help="redraw the figure of a results folder",
+    plot = commands.add_parser("plot", help=COMMAND_HELP["plot"],
                                description="Draw the Figure 2 plot matrix of the results in "
                                            "DIR/results.sqlite.")
     plot.add_argument("out", type=Path, metavar="DIR",

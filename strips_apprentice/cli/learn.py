@@ -30,6 +30,7 @@ from strips_apprentice.agent import (
 )
 from strips_apprentice.agent.protocols import AUTO, MAX_EPISODE_STEPS
 from strips_apprentice.cli.options import (
+    COMMAND_HELP,
     UsageError,
     add_discounting,
     add_learner,
@@ -54,7 +55,7 @@ from strips_apprentice.solving import planning_settings
 
 def add_learn(commands: Any) -> None:
     learn = commands.add_parser(
-        "learn", help="run a learning agent with a teacher (the apprenticeship protocol)",
+        "learn", help=COMMAND_HELP["learn"],
         description="Run a model-learning agent on DOMAIN/PROBLEM: it is told the outcomes' "
                     "effects and the rewards, and learns what is hidden (preconditions and "
                     "outcome probabilities by default).")

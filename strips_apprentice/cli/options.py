@@ -1,5 +1,9 @@
 """The argparse types and the option groups of the commands, each written once: the problem,
-discounting, the learner, the limits and the output."""
+discounting, the learner, the limits and the output.
+
+Light on purpose: every command imports it, so the agent and learning layers are imported only
+where the learner's options are built (:func:`add_learner`, :func:`hidden_type`), by ``learn``
+and ``teach``, never by ``solve``."""
 
 from __future__ import annotations
 
@@ -7,17 +11,20 @@ import argparse
 import math
 from typing import Any
 
-from strips_apprentice.agent import (
-    AGENTS,
-    COMMAND_LINE_EXPLORE_DEAD_ENDS,
-    DEFAULT_HIDDEN,
-    HIDDEN,
-    PRECONDITION_LEARNERS,
-    UNKNOWN_OUTCOMES,
-)
 from strips_apprentice.grounding import DEFAULT_MAX_STATES, DEFAULT_SHARE, parse_size
 from strips_apprentice.language import DEFAULT_MAX_FILE_SIZE, Loaded, shorten
-from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
+
+COMMAND_HELP = {
+    "solve": "ground a problem and solve it exactly",
+    "learn": "run a learning agent with a teacher (the apprenticeship protocol)",
+    "teach": "be the teacher: demonstrate to a learning agent, recorded",
+    "check": "validate a domain (and problem) without solving",
+    "generate": "write a new problem for a shipped domain",
+    "experiment": "run experiment files: seeded trials in parallel, into SQLite",
+    "plot": "redraw the figure of a results folder",
+}
+"""Each command's line in the program's help, here so that the help lists every command without
+importing the modules of the others (:func:`strips_apprentice.cli.build_parser`)."""
 
 
 class UsageError(Exception):
@@ -129,6 +136,8 @@ def seed_type(text: str) -> int:
 
 
 def hidden_type(text: str) -> tuple[str, ...]:
+    from strips_apprentice.agent import HIDDEN
+
     parts = tuple(h.strip() for h in text.split(",") if h.strip())
     unknown = [h for h in parts if h not in HIDDEN]
     if unknown:
@@ -148,6 +157,15 @@ def add_discounting(command: argparse.ArgumentParser) -> None:
 
 def add_learner(command: argparse.ArgumentParser, rewards: bool) -> None:
     """The student: its preset and the learners that override the preset's."""
+    from strips_apprentice.agent import (
+        AGENTS,
+        COMMAND_LINE_EXPLORE_DEAD_ENDS,
+        DEFAULT_HIDDEN,
+        PRECONDITION_LEARNERS,
+        UNKNOWN_OUTCOMES,
+    )
+    from strips_apprentice.learning import GRANULARITIES, OUTCOME_LEARNERS, REWARD_LEARNERS
+
     command.add_argument("--agent", choices=sorted(AGENTS), default="kwik-mbp",
                          help="kwik, mbp, kwik-mbp (default; the blocks-world mix of Figure 2) "
                               "or kwik-mbp-dbn (MBP factored transitions with KWIK rewards; the "

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from strips_apprentice.cli.options import (
+    COMMAND_HELP,
     UsageError,
     add_discounting,
     add_limits,
@@ -47,7 +48,7 @@ from strips_apprentice.solving import (
 
 def add_solve(commands: Any) -> None:
     solve = commands.add_parser(
-        "solve", help="ground a problem and solve it exactly",
+        "solve", help=COMMAND_HELP["solve"],
         description="Ground DOMAIN/PROBLEM, build the reachable MDP and solve it exactly.")
     solve.add_argument("domain", metavar="DOMAIN",
                        help="domain file, or the name of a shipped domain; a file holding both "

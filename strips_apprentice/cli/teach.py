@@ -20,6 +20,7 @@ from strips_apprentice.agent import (
     learning_run,
 )
 from strips_apprentice.cli.options import (
+    COMMAND_HELP,
     UsageError,
     add_discounting,
     add_learner,
@@ -39,7 +40,7 @@ from strips_apprentice.model import FALSE
 
 def add_teach(commands: Any) -> None:
     teach = commands.add_parser(
-        "teach", help="be the teacher: demonstrate to a learning agent, recorded",
+        "teach", help=COMMAND_HELP["teach"],
         description="Teach a learning agent yourself. Before each episode the student reports "
                     "what it expects and what it does not know; you decide whether to "
                     "demonstrate, picking actions from a numbered list. Every demonstration is "

@@ -1,0 +1,93 @@
+"""Start-up (issue 19): ``solve`` imports only the layers it uses, and the program's parser built
+for one command reads and helps exactly as the whole one."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from strips_apprentice.cli import build_parser
+
+ROOT = Path(__file__).resolve().parents[1]
+
+NOT_FOR_SOLVE = ("strips_apprentice.agent", "strips_apprentice.learning",
+                 "strips_apprentice.experiments", "strips_apprentice.gym", "matplotlib",
+                 "networkx", "dask", "gymnasium", "tomllib", "sqlite3")
+"""Modules ``solve`` does without: the layers above planning, and what only they need."""
+
+
+def imported_by(script: str, *argv: str) -> dict[str, object]:
+    """Run ``script`` in a fresh interpreter (with ``argv`` as its arguments); it prints one
+    JSON line last."""
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(script), *argv], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120, check=False)
+    assert done.returncode == 0, done.stderr
+    result: dict[str, object] = json.loads(done.stdout.splitlines()[-1])
+    return result
+
+
+SOLVE_IN_PROCESS = """
+    import contextlib, io, json, sys
+    from strips_apprentice.cli import main
+    argv = sys.argv[1:]
+    with contextlib.redirect_stdout(io.StringIO()) as out:
+        if argv[0] == "--as-script":  # the installed script: main() reads sys.argv
+            sys.argv = ["strips-apprentice", *argv[1:]]
+            status = main()
+        else:
+            status = main(argv)
+    print(json.dumps({"status": status, "report": json.loads(out.getvalue()),
+                      "modules": sorted(sys.modules)}))
+"""
+
+
+@pytest.mark.parametrize("argv", [
+    ("solve", "blocksworld", "p3", "--format", "json"),
+    ("--as-script", "solve", "blocksworld", "p3", "--format", "json"),
+    ("solve", "blocksworld", "p3", "--horizon", "inf", "--gamma", "0.9", "--planner", "lao",
+     "--format", "json"),
+], ids=("main(argv)", "main() as the script", "lao"))
+def test_solve_does_not_import_the_agent_learning_or_experiments_layers(
+        argv: tuple[str, ...]) -> None:
+    result = imported_by(SOLVE_IN_PROCESS, *argv)
+    report = result["report"]
+    assert result["status"] == 0 and isinstance(report, dict)
+    assert report["problem"] == "blocksworld-3" and report["first_action"]
+    modules = result["modules"]
+    assert isinstance(modules, list)
+    unwanted = [m for m in modules if m.split(".")[0] in NOT_FOR_SOLVE
+                or any(m == u or m.startswith(u + ".") for u in NOT_FOR_SOLVE)]
+    assert unwanted == []
+    assert "strips_apprentice.cli.solve" in modules  # it did run solve
+    assert "strips_apprentice.cli.learn" not in modules
+
+
+def test_learn_still_imports_what_it_needs() -> None:
+    script = """
+        import json, sys
+        from strips_apprentice.cli import build_parser
+        build_parser(only="learn").parse_args(["learn", "blocksworld", "p3", "--agent", "mbp"])
+        print(json.dumps({"modules": sorted(sys.modules)}))
+    """
+    modules = imported_by(script)["modules"]
+    assert isinstance(modules, list) and "strips_apprentice.agent" in modules
+
+
+@pytest.mark.parametrize("command", ["solve", "learn", "teach", "check", "generate",
+                                     "experiment", "plot"])
+def test_the_parser_of_one_command_helps_and_reads_as_the_whole_one(command: str) -> None:
+    whole = build_parser("prog")
+    alone = build_parser("prog", only=command)
+    assert alone.format_help() == whole.format_help()  # the program's help lists every command
+
+    def sub(parser: object) -> object:
+        (action,) = [a for a in parser._actions  # type: ignore[attr-defined]
+                     if a.__class__.__name__ == "_SubParsersAction"]
+        return action.choices[command]
+
+    assert sub(alone).format_help() == sub(whole).format_help()  # type: ignore[attr-defined]
