@@ -20,15 +20,18 @@ import sys
 import threading
 import time
 from types import TracebackType
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
-from tqdm import tqdm
+if TYPE_CHECKING:  # tqdm is imported where a bar is drawn: its import (importlib.metadata, a
+    from tqdm import tqdm  # tenth of a second) is no part of a command that shows none
 
 
 def progress_bar(total: int, unit: str, description: str | None = None,
                  enabled: bool | None = None) -> tqdm:
     """A bar over ``total`` ``unit``s; ``enabled`` None shows it when stderr is a terminal.
     Use it as a context manager and call ``update(n)``; print beside it with ``bar.write``."""
+    from tqdm import tqdm
+
     if enabled is None:
         enabled = sys.stderr.isatty()
     return tqdm(total=total, unit=unit, desc=description, file=sys.stderr,
@@ -114,6 +117,8 @@ class Phases:
             log.name, log.counter, log.n, log.residual = name, counter, None, math.nan
         if not self.enabled:
             return
+        from tqdm import tqdm
+
         # no clock without a counter: tqdm redraws only when the count changes
         form = "{desc} ..." if counter is None else (
             "{desc}: " + counter + (" of {total:,}" if total else "") + "{postfix} ({elapsed})")

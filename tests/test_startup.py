@@ -17,8 +17,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 NOT_FOR_SOLVE = ("strips_apprentice.agent", "strips_apprentice.learning",
                  "strips_apprentice.experiments", "strips_apprentice.gym", "matplotlib",
-                 "networkx", "dask", "gymnasium", "tomllib", "sqlite3")
-"""Modules ``solve`` does without: the layers above planning, and what only they need."""
+                 "networkx", "dask", "gymnasium", "tomllib", "sqlite3", "tqdm")
+"""Modules ``solve`` does without: the layers above planning, what only they need, and tqdm off
+a terminal (no bar is drawn)."""
 
 
 def imported_by(script: str, *argv: str) -> dict[str, object]:
