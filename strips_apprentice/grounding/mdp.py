@@ -22,7 +22,8 @@ learned or written by hand (:meth:`ArrayMDP.from_table`).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+import sys
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import TYPE_CHECKING, Any
@@ -33,6 +34,67 @@ from strips_apprentice.errors import PlanningError
 
 if TYPE_CHECKING:
     import scipy.sparse as sp
+
+MATVEC_WORK = 20_000_000
+"""Entries (summed over the products) that :class:`MatVec` computes with numpy before it takes
+scipy.sparse: numpy's sum costs some 5-10 ns an entry more than scipy's CSR mat-vec, so this
+much numpy work costs about what scipy.sparse's import does (0.2-0.3 s of CPU)."""
+
+MATVEC_ENTRIES = 1 << 18
+"""The most entries :class:`MatVec` sums with numpy, which holds :data:`MATVEC_BYTES_PER_ENTRY`
+more than scipy (at most 6 MiB); its :data:`MATVEC_WORK` is then some 76 products."""
+
+MATVEC_BYTES_PER_ENTRY = 24
+"""Bytes per entry of numpy's product: the row of each entry (intp), the gathered values and
+their products (float64)."""
+
+
+def scipy_imported() -> bool:
+    """Whether scipy.sparse is imported already (then :class:`MatVec` takes it at once)."""
+    return sys.modules.get("scipy.sparse") is not None
+
+
+def numpy_matvec(n_entries: int) -> bool:
+    """Whether :class:`MatVec` starts with numpy on a matrix of ``n_entries``."""
+    return n_entries <= MATVEC_ENTRIES
+
+
+class MatVec:
+    """``T @ x`` for a CSR matrix ``T`` given by its arrays, without importing scipy where the
+    work is small (issue 19's start-up: scipy.sparse takes 0.2-0.3 s of CPU to import, more than
+    solving a small problem).
+
+    Each product is, at first, numpy's sum over every row of ``data * x[indices]`` in the stored
+    order from 0.0 (``np.bincount`` with weights), which is bitwise scipy's CSR mat-vec (that
+    very sum, in that order); once :data:`MATVEC_WORK` entries are summed, or where the matrix
+    has over :data:`MATVEC_ENTRIES`, or where scipy.sparse is imported already, the products are
+    scipy's, on the matrix ``matrix()`` builds (called once). Where the work is large it loses
+    at most about the import's time, and where it is small it saves that time."""
+
+    def __init__(self, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray,
+                 matrix: Callable[[], Any]) -> None:
+        self._data, self._indices, self._build = data, indices, matrix
+        self.n_rows = len(indptr) - 1
+        self._left = MATVEC_WORK if numpy_matvec(len(data)) else -1
+        self._rows = (np.repeat(np.arange(self.n_rows, dtype=np.intp), np.diff(indptr))
+                      if self._left >= 0 and not scipy_imported() else None)
+        self._matrix: Any = None
+
+    @property
+    def matrix(self) -> Any:
+        """The scipy.sparse matrix (built, and scipy imported, on first use)."""
+        if self._matrix is None:
+            self._matrix, self._rows = self._build(), None
+        return self._matrix
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        n = len(self._data)
+        if self._rows is None or self._left < n or scipy_imported():
+            result: np.ndarray = self.matrix @ x
+            return result
+        self._left -= n
+        return np.bincount(self._rows, weights=self._data * x[self._indices],
+                           minlength=self.n_rows)
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,6 +169,13 @@ class ArrayMDP:
         return sp.csr_matrix(
             (self.probability.copy(), self.next_state.copy(), self.row_ptr.copy()),
             shape=(self.n_rows, self.n_states))
+
+    @cached_property
+    def matvec(self) -> MatVec:
+        """``T @ V`` as a function of V (:class:`MatVec`: numpy where the MDP is small, else
+        :attr:`transition_matrix`), bitwise ``transition_matrix @ V``."""
+        return MatVec(self.probability, self.next_state, self.row_ptr,
+                      lambda: self.transition_matrix)
 
     @cached_property
     def row_starts(self) -> np.ndarray:

@@ -26,7 +26,7 @@ import numpy as np
 
 from strips_apprentice.errors import PlanningError
 from strips_apprentice.grounding.budget import release_freed_memory
-from strips_apprentice.grounding.mdp import ArrayMDP, row_expected_reward
+from strips_apprentice.grounding.mdp import ArrayMDP, MatVec, row_expected_reward
 
 DEFAULT_PENALTY = 500.0
 """mdp-lib's ``dead_end_cost``."""
@@ -219,7 +219,7 @@ class Solution:
 
 def bellman_backup(mdp: ArrayMDP, values: np.ndarray, gamma: float) -> np.ndarray:
     """Q(s, a) for every row, given V."""
-    return mdp.expected_reward + gamma * (mdp.transition_matrix @ values)
+    return mdp.expected_reward + gamma * mdp.matvec(values)
 
 
 def state_max(mdp: ArrayMDP, q: np.ndarray) -> np.ndarray:
@@ -255,7 +255,8 @@ class GroupedBackup:
 
     The transition matrix is the MDP's own arrays seen as CSR (shared, not copied, where their
     dtypes already agree: int32 pointers and next states), and the expected rewards one value
-    per row. A backup is one CSR mat-vec in the MDP's row order, then, for the n states with
+    per row. A backup is one CSR mat-vec in the MDP's row order (:class:`MatVec`: numpy's while
+    the work is small, scipy's after; bitwise the same), then, for the n states with
     ``c`` actions, ``c`` gathers of their k-th rows (a stride through the rows, no permuted copy
     of the matrix) and ``c - 1`` element-wise maxima over length-n arrays: far cheaper than a
     segment maximum over rows of varying length (``np.maximum.reduceat``). Each row's arithmetic
@@ -264,16 +265,21 @@ class GroupedBackup:
     """
 
     def __init__(self, mdp: ArrayMDP) -> None:
-        import scipy.sparse as sp  # imported when first needed: a fast start for the CLI
-
         self.n_states, self.n_rows = mdp.n_states, mdp.n_rows
         index: type[np.signedinteger[Any]] = (
             np.int32 if max(mdp.n_rows, mdp.n_entries, mdp.n_states) < 2**31 else np.int64)
-        # scipy only reads these arrays in a mat-vec (nothing here canonicalises the matrix)
-        self.matrix = sp.csr_matrix(
-            (mdp.probability, mdp.next_state.astype(index, copy=False),
-             mdp.row_ptr.astype(index, copy=False)),
-            shape=(mdp.n_rows, mdp.n_states), copy=False)
+        next_state = mdp.next_state.astype(index, copy=False)
+        row_ptr = mdp.row_ptr.astype(index, copy=False)
+
+        def matrix() -> Any:
+            import scipy.sparse as sp  # imported when the work pays it (MatVec): a fast start
+
+            # scipy only reads these arrays in a mat-vec (nothing here canonicalises the matrix)
+            return sp.csr_matrix((mdp.probability, next_state, row_ptr),
+                                 shape=(mdp.n_rows, mdp.n_states), copy=False)
+
+        self.matvec = MatVec(mdp.probability, next_state, row_ptr, matrix)
+        """``T @ V`` (numpy where the work is small, else scipy's CSR mat-vec: bitwise one)."""
         counts = np.diff(mdp.state_ptr)
         # states by (block of rows, action count): a block's Q values stay in cache while its
         # groups are gathered (a gather through the whole Q array per group was 2x slower)
@@ -294,9 +300,14 @@ class GroupedBackup:
         self.reward = row_expected_reward(mdp, compact=True)
         release_freed_memory()  # the set-up's temporaries, before the sweeps allocate theirs
 
+    @property
+    def matrix(self) -> Any:
+        """T as a scipy.sparse CSR matrix over the MDP's own arrays (scipy imported here)."""
+        return self.matvec.matrix
+
     def q(self, values: np.ndarray, gamma: float) -> np.ndarray:
         """Q(s, a) for every row, in the MDP's row order (as :func:`bellman_backup`)."""
-        q = self.matrix @ values
+        q = self.matvec(values)
         if gamma != 1:  # times 1 changes no bit: one pass over the rows saved
             q *= gamma
         q += self.reward

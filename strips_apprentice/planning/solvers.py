@@ -24,7 +24,7 @@ import numpy as np
 
 from strips_apprentice.errors import PlanningError
 from strips_apprentice.grounding.budget import MemoryBudget, format_size
-from strips_apprentice.grounding.mdp import ArrayMDP
+from strips_apprentice.grounding.mdp import MATVEC_BYTES_PER_ENTRY, ArrayMDP, numpy_matvec
 from strips_apprentice.planning.backup import (
     DeadEnds,
     GroupedBackup,
@@ -63,6 +63,8 @@ def solver_bytes(mdp: ArrayMDP, horizon: float, dead_ends: DeadEnds | None = Non
     """Bytes :func:`solve` allocates beside the MDP at its peak, before a finite horizon's
     stage policies (which :func:`backward_induction` counts as they grow)."""
     need = SOLVER_BYTES_PER_ROW * mdp.n_rows + SOLVER_BYTES_PER_STATE * mdp.n_states
+    if numpy_matvec(mdp.n_entries):  # a small MDP's first products are numpy's (MatVec)
+        need += MATVEC_BYTES_PER_ENTRY * mdp.n_entries
     if math.isinf(horizon) and dead_ends is not None and dead_ends.rule == "maxprob":
         need += MAXPROB_BYTES_PER_ENTRY * mdp.n_entries
     return need
