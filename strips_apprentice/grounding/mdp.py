@@ -40,9 +40,14 @@ MATVEC_WORK = 20_000_000
 scipy.sparse: numpy's sum costs some 5-10 ns an entry more than scipy's CSR mat-vec, so this
 much numpy work costs about what scipy.sparse's import does (0.2-0.3 s of CPU)."""
 
-MATVEC_ENTRIES = 1 << 18
+MATVEC_ENTRIES = 1 << 16
 """The most entries :class:`MatVec` sums with numpy, which holds :data:`MATVEC_BYTES_PER_ENTRY`
-more than scipy (at most 6 MiB); its :data:`MATVEC_WORK` is then some 76 products."""
+more than scipy (at most 1.5 MiB); its :data:`MATVEC_WORK` is then some 300 products. Above
+it, scipy is imported where the matrix is made, as before :class:`MatVec`: importing it in the
+middle of the sweeps of a larger MDP (IPPC-2008 exploding blocksworld p01 as an SSP: 148,000
+entries, 507 sweeps) left glibc's heap trimming and growing back at every sweep, 200,000 page
+faults and half a second of system time more (a matter of the heap's layout, not of the
+sums)."""
 
 MATVEC_BYTES_PER_ENTRY = 24
 """Bytes per entry of numpy's product: the row of each entry (intp), the gathered values and
@@ -66,19 +71,23 @@ class MatVec:
 
     Each product is, at first, numpy's sum over every row of ``data * x[indices]`` in the stored
     order from 0.0 (``np.bincount`` with weights), which is bitwise scipy's CSR mat-vec (that
-    very sum, in that order); once :data:`MATVEC_WORK` entries are summed, or where the matrix
-    has over :data:`MATVEC_ENTRIES`, or where scipy.sparse is imported already, the products are
-    scipy's, on the matrix ``matrix()`` builds (called once). Where the work is large it loses
-    at most about the import's time, and where it is small it saves that time."""
+    very sum, in that order); once :data:`MATVEC_WORK` entries are summed, or where scipy.sparse
+    is imported already, the products are scipy's, on the matrix ``matrix()`` builds (called
+    once). Where the matrix has over :data:`MATVEC_ENTRIES`, ``matrix()`` is called at once.
+    Where the work is large it loses at most about the import's time, and where it is small it
+    saves that time."""
 
     def __init__(self, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray,
                  matrix: Callable[[], Any]) -> None:
         self._data, self._indices, self._build = data, indices, matrix
         self.n_rows = len(indptr) - 1
-        self._left = MATVEC_WORK if numpy_matvec(len(data)) else -1
-        self._rows = (np.repeat(np.arange(self.n_rows, dtype=np.intp), np.diff(indptr))
-                      if self._left >= 0 and not scipy_imported() else None)
         self._matrix: Any = None
+        self._rows: np.ndarray | None = None
+        self._left = MATVEC_WORK
+        if not numpy_matvec(len(data)) or scipy_imported():
+            self._matrix = matrix()  # here, where the caller makes its other arrays
+        else:
+            self._rows = np.repeat(np.arange(self.n_rows, dtype=np.intp), np.diff(indptr))
 
     @property
     def matrix(self) -> Any:
@@ -89,7 +98,7 @@ class MatVec:
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         n = len(self._data)
-        if self._rows is None or self._left < n or scipy_imported():
+        if self._rows is None or self._left < n or scipy_imported():  # scipy's from now on
             result: np.ndarray = self.matrix @ x
             return result
         self._left -= n

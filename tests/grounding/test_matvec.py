@@ -88,7 +88,7 @@ def test_scipy_takes_over_once_the_work_would_have_paid_its_import(
 
 
 @pytest.mark.usefixtures("scipy_not_imported")
-def test_a_large_matrix_is_scipys_from_the_first_product(
+def test_a_large_matrix_is_scipys_from_the_start(
         monkeypatch: pytest.MonkeyPatch) -> None:
     data, indices, indptr, n_cols = csr_arrays(3)
     monkeypatch.setattr(mdp_module, "MATVEC_ENTRIES", len(data) - 1)
@@ -96,7 +96,8 @@ def test_a_large_matrix_is_scipys_from_the_first_product(
     built: list[int] = []
     matrix = sp.csr_matrix((data, indices, indptr), shape=(len(indptr) - 1, n_cols))
     matvec = MatVec(data, indices, indptr, lambda: built.append(1) or matrix)
-    matvec(np.ones(n_cols))
+    assert built == [1]  # at once, where the caller makes its arrays
+    assert np.array_equal(matvec(np.ones(n_cols)), matrix @ np.ones(n_cols))
     assert built == [1]
 
 
