@@ -10,8 +10,6 @@ are estimated, not measured, and solving it needs about half as much again.
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
 import os
 import re
 import resource
@@ -108,11 +106,14 @@ def format_size(n_bytes: float) -> str:
 
 @cache
 def _malloc_trim() -> object | None:
-    try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
-        return libc.malloc_trim
-    except (OSError, AttributeError):  # not glibc: nothing to trim
-        return None
+    import ctypes  # here, not with the module (ctypes.util's find_library ran ldconfig)
+
+    for library in ("libc.so.6", None):  # glibc by name, else the process's own symbols
+        try:
+            return ctypes.CDLL(library).malloc_trim
+        except (OSError, AttributeError):
+            continue
+    return None  # not glibc: nothing to trim
 
 
 def release_freed_memory() -> None:
