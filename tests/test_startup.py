@@ -47,22 +47,24 @@ SOLVE_IN_PROCESS = """
 """
 
 
-@pytest.mark.parametrize("argv", [
-    ("solve", "blocksworld", "p3", "--format", "json"),
-    ("--as-script", "solve", "blocksworld", "p3", "--format", "json"),
-    ("solve", "blocksworld", "p3", "--horizon", "inf", "--gamma", "0.9", "--planner", "lao",
-     "--format", "json"),
-], ids=("main(argv)", "main() as the script", "lao"))
+@pytest.mark.parametrize(("argv", "without"), [
+    (("solve", "blocksworld", "p3", "--format", "json"), ("scipy",)),
+    (("--as-script", "solve", "blocksworld", "p3", "--format", "json"), ("scipy",)),
+    (("solve", "blocksworld", "p3", "--horizon", "inf", "--gamma", "0.9", "--planner", "lrtdp",
+      "--format", "json"), ("scipy",)),
+    (("solve", "blocksworld", "p3", "--horizon", "inf", "--gamma", "0.9", "--planner", "lao",
+      "--format", "json"), ()),  # ILAO*'s restricted value iteration still builds a scipy CSR
+], ids=("main(argv)", "main() as the script", "lrtdp", "lao"))
 def test_solve_does_not_import_the_agent_learning_or_experiments_layers(
-        argv: tuple[str, ...]) -> None:
+        argv: tuple[str, ...], without: tuple[str, ...]) -> None:
     result = imported_by(SOLVE_IN_PROCESS, *argv)
     report = result["report"]
     assert result["status"] == 0 and isinstance(report, dict)
     assert report["problem"] == "blocksworld-3" and report["first_action"]
     modules = result["modules"]
     assert isinstance(modules, list)
-    unwanted = [m for m in modules if m.split(".")[0] in NOT_FOR_SOLVE
-                or any(m == u or m.startswith(u + ".") for u in NOT_FOR_SOLVE)]
+    unwanted = [m for m in modules if any(m == u or m.startswith(u + ".")
+                                          for u in NOT_FOR_SOLVE + without)]
     assert unwanted == []
     assert "strips_apprentice.cli.solve" in modules  # it did run solve
     assert "strips_apprentice.cli.learn" not in modules
