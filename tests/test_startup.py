@@ -53,7 +53,7 @@ SOLVE_IN_PROCESS = """
     (("solve", "blocksworld", "p3", "--horizon", "inf", "--gamma", "0.9", "--planner", "lrtdp",
       "--format", "json"), ("scipy",)),
     (("solve", "blocksworld", "p3", "--horizon", "inf", "--gamma", "0.9", "--planner", "lao",
-      "--format", "json"), ()),  # ILAO*'s restricted value iteration still builds a scipy CSR
+      "--format", "json"), ("scipy",)),
 ], ids=("main(argv)", "main() as the script", "lrtdp", "lao"))
 def test_solve_does_not_import_the_agent_learning_or_experiments_layers(
         argv: tuple[str, ...], without: tuple[str, ...]) -> None:

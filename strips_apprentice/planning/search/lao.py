@@ -8,6 +8,7 @@ import time
 import numpy as np
 
 from strips_apprentice.errors import PlanningError
+from strips_apprentice.grounding.mdp import MatVec
 from strips_apprentice.planning.backup import stopping_threshold
 from strips_apprentice.planning.heuristics import Heuristic
 from strips_apprentice.planning.search.graph import Search, SearchResult, check_epsilon, first_best
@@ -104,15 +105,20 @@ def _solve_within(s: Search, nodes: np.ndarray, threshold: float,
     fixed = np.bincount(entry_row, weights=prob * (g.reward.data[entries]
                                                    + s.gamma * outside_value),
                         minlength=len(rows))
-    import scipy.sparse as sp  # imported when first needed: a fast start for the CLI
+    data, columns = np.where(inside, prob, 0.0), np.maximum(local[nxt], 0)
+    pointers = np.concatenate(([0], np.cumsum(ne)))
 
-    matrix = sp.csr_matrix((np.where(inside, prob, 0.0), (entry_row, np.maximum(local[nxt], 0))),
-                           shape=(len(rows), len(nodes)))
+    def csr() -> object:
+        import scipy.sparse as sp  # imported where the work pays it (MatVec)
+
+        return sp.csr_matrix((data, columns, pointers), shape=(len(rows), len(nodes)))
+
+    product = MatVec(data, columns, pointers, csr)
     starts = np.cumsum(counts) - counts
     values = st.value[slots].copy()
     residual = math.inf
     for sweep in range(max_sweeps):
-        q = fixed + s.gamma * (matrix @ values)
+        q = fixed + s.gamma * product(values)
         new = np.maximum.reduceat(q, starts)
         if s.penalty is not None:
             new = np.maximum(new, -s.penalty)
