@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import importlib
 import math
 import warnings
 from pathlib import Path
@@ -49,6 +50,9 @@ FILES = {
     "zenotravel-p01": (IPPC / "ippc2006" / "zenotravel" / "domain.pddl",
                        IPPC / "ippc2006" / "zenotravel" / "p01.pddl"),
 }
+LATE_DEAD_ENDS = {"fragile-p8": (ROOT / "tests" / "fixtures" / "search" / "fragile-corridor.pddl",
+                                 None)}
+"""Dead ends without rows whose heuristic value is not 0 (tests/fixtures/search)."""
 CRITERIA = {"finite": (1.0, 10.0), "discounted": (0.9, math.inf), "ssp": (1.0, math.inf)}
 
 
@@ -62,7 +66,7 @@ PLANNERS = {"lao": _ilao, "lrtdp": lrtdp}
 
 @functools.cache
 def task_of(name: str) -> GroundTask:
-    domain, problem = FILES[name]
+    domain, problem = {**FILES, **LATE_DEAD_ENDS}[name]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LanguageWarning)  # tireworld repeats an init atom
         loaded = load(domain, problem) if problem else load(domain)
@@ -154,6 +158,82 @@ def test_lrtdp_is_reproducible_from_its_seed() -> None:
     a, b = (lrtdp(model, 0.9, math.inf, 1e-6, rng=np.random.default_rng(3)) for _ in range(2))
     assert dataclasses.replace(a.stats, seconds=0) == dataclasses.replace(b.stats, seconds=0)
     assert np.array_equal(a.solution.values, b.solution.values)
+
+
+def greedy_values(result: SearchResult) -> dict[bytes, float]:
+    """V of every state of the returned policy's graph from s0, by state row."""
+    mdp, policy, values = result.mdp, result.solution.policy, result.solution.values
+    reached, frontier = {0}, [0]
+    while frontier:
+        state = frontier.pop()
+        if policy[state] >= 0:
+            for entry in mdp.entries_of(int(policy[state])):
+                nxt = int(mdp.next_state[entry])
+                if nxt not in reached:
+                    reached.add(nxt)
+                    frontier.append(nxt)
+    return {result.states[s].tobytes() + bytes([int(result.node_togo[s]) & 255]):
+            float(values[s]) for s in reached}
+
+
+@pytest.mark.parametrize(("name", "criterion"), [
+    ("fragile-p8", "discounted"),  # dead ends without rows, h > 0: marked when LRTDP meets them
+    ("fragile-p8", "finite"),
+    ("tire-p02", "discounted"),  # dead ends without rows, h = 0
+    ("tire-p02", "finite"),
+    ("tire-p02-step-reward", "ssp"),  # dead ends self-loop on the step cost
+    ("shipped-p5", "ssp"),
+])
+def test_lrtdp_batches_change_no_trial(name: str, criterion: str,
+                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    """Expanding other tips with the node a trial meets (fewer calls, more states) leaves the
+    trials as they were with one state per call, seed for seed: the same number of trials,
+    V(s0) and the values on the policy's graph bit for bit. A dead end found in a batch is
+    marked only when LRTDP meets it (before, it would still have been unexpanded)."""
+    from strips_apprentice.planning.search import graph
+    lrtdp_module = importlib.import_module("strips_apprentice.planning.search.lrtdp")
+    gamma, horizon = CRITERIA[criterion]
+    marked: list[int] = []
+    mark = graph.Search.mark_dead_one
+    monkeypatch.setattr(graph.Search, "mark_dead_one",
+                        lambda self, node: (marked.append(node), mark(self, node))[1])
+
+    def run(batch: int) -> tuple[SearchResult, TaskModel]:
+        monkeypatch.setattr(lrtdp_module, "BATCH", batch)
+        model = TaskModel(Successors(task_of(name)))
+        return lrtdp(model, gamma, horizon, 1e-8, rng=np.random.default_rng(5),
+                     dead_end_penalty=500.0 if criterion == "ssp" else None), model
+
+    (one, one_model), (batched, batched_model) = run(1), run(64)
+    assert batched.stats.iterations == one.stats.iterations
+    assert batched.solution.value(0) == one.solution.value(0)
+    assert greedy_values(batched) == greedy_values(one)
+    assert batched_model.rounds < one_model.rounds  # fewer calls
+    assert batched.stats.states_expanded >= one.stats.states_expanded
+    if name in ("fragile-p8", "tire-p02"):
+        assert marked  # some batch held a dead end that a trial met later
+
+
+@pytest.mark.slow
+def test_lrtdp_agrees_with_ilao_on_triangle_tireworld_p03_with_dead_ends(
+        tmp_path: Path) -> None:
+    """IPPC-2008 triangle tireworld p03 as an SSP (a cost of 1 per step, dead-end penalty 500):
+    LRTDP's batched expansions find ILAO*'s V(s0), and the same seed gives the same result."""
+    text = (TIRE / "p03.pddl").read_text()
+    at = text.lower().index("(:action")
+    problem = tmp_path / "p03-step-reward.pddl"
+    problem.write_text(text[:at] + "(:step-reward -1)\n  " + text[at:])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        loaded = load(problem)
+    task = ground(loaded.domain, loaded.require_problem())
+    best = ilao(TaskModel(Successors(task)), 1.0, math.inf, 1e-6, dead_end_penalty=500.0)
+    runs = [lrtdp(TaskModel(Successors(task)), 1.0, math.inf, 1e-6, dead_end_penalty=500.0,
+                  rng=np.random.default_rng(0)) for _ in range(2)]
+    assert runs[0].solution.value(0) == pytest.approx(best.solution.value(0), abs=1e-5)
+    assert dataclasses.replace(runs[0].stats, seconds=0) == \
+        dataclasses.replace(runs[1].stats, seconds=0)
+    assert np.array_equal(runs[0].solution.values, runs[1].solution.values)
 
 
 @pytest.mark.parametrize("planner", ["lao", "lrtdp"])

@@ -236,8 +236,10 @@ class Search:
         self.stages.widen_best(int(self.states.nrows.data[states].max()))
         self.expanded_states += len(states)
 
-    def expand(self, nodes: np.ndarray) -> None:
-        """Generate the successors of the (unexpanded, non-terminal) nodes."""
+    def expand(self, nodes: np.ndarray, mark_dead: bool = True) -> None:
+        """Generate the successors of the (unexpanded, non-terminal) nodes. Without
+        ``mark_dead`` the dead ends among them keep their values and stay non-terminal until
+        :meth:`mark_dead_one` (LRTDP's batches: a node is marked when its trial meets it)."""
         states = self.state_of(nodes)
         self._expand_states(states)
         g = self.states
@@ -253,10 +255,22 @@ class Search:
         st = self.stages
         slots = st.slots(nodes)
         st.flags[slots] |= EXPANDED
-        # a dead end without rows is terminal: it earns nothing more, whatever h said
-        dead = slots[g.nrows.data[states] == 0]
-        st.value[dead] = 0.0
-        st.flags[dead] |= TERMINAL
+        if mark_dead:
+            # a dead end without rows is terminal: it earns nothing more, whatever h said
+            dead = slots[g.nrows.data[states] == 0]
+            st.value[dead] = 0.0
+            st.flags[dead] |= TERMINAL
+
+    def without_rows(self, nodes: np.ndarray) -> np.ndarray:
+        """Whether each expanded node is a dead end (its state has no rows)."""
+        return self.states.nrows.data[self.state_of(nodes)] == 0
+
+    def mark_dead_one(self, node: int) -> None:
+        """What :meth:`expand` does to a dead end: value 0, terminal."""
+        st = self.stages
+        slot = st.slot(node)
+        st.value[slot] = 0.0
+        st.flags[slot] |= TERMINAL
 
     def entries(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                   np.ndarray, np.ndarray, np.ndarray,
@@ -377,6 +391,15 @@ class Search:
         """Make the row of offset ``row`` the node's greedy row."""
         st = self.stages
         st.best[st.slot(node)] = row
+
+    def row_successors(self, nodes: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """The successor keys of the rows (absolute, one per node) of expanded nodes."""
+        g = self.states
+        counts = g.entry_counts(rows)
+        successors = g.next.data[ranges(g.e0.data[rows], counts)].astype(np.int64)
+        if self.finite:
+            successors = successors * self.stride + np.repeat(nodes % self.stride - 1, counts)
+        return successors
 
     def greedy_successors(self, node: int) -> list[int]:
         """The keys of the successors of the node's greedy row."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -46,6 +47,8 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
         while visited:
             if not labels.check_solved(visited.pop()):
                 break
+    for node in labels.pending:  # marked as a single expansion would have: value 0, terminal
+        s.mark_dead_one(node)
     residual = 0.0
     layers, _ = s.greedy_graph()
     if layers:
@@ -55,6 +58,15 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
     return s.result("lrtdp", trials, residual, threshold, time.perf_counter() - start)
 
 
+BATCH = 64
+"""States expanded in one call at most (:meth:`_Labels.expand_with`): a call for one state
+costs about 500 us (IPPC-2006 blocksworld p01), and each state more in it some 60 us."""
+FRINGE_LOOK = 128
+"""Nodes of the fringe looked at per expansion, newest first (:meth:`_Labels.expand_with`)."""
+FRINGE_KEPT = 1 << 14
+"""Nodes the fringe keeps (the oldest dropped first)."""
+
+
 class _Labels:
     """The trials and the solved labels of LRTDP over the explicit graph ``s``."""
 
@@ -62,17 +74,62 @@ class _Labels:
         self.s = s
         self.threshold = threshold
         self.solved: set[int] = set()
+        self.pending: set[int] = set()
+        """Dead ends expanded in a batch and not yet marked terminal (:meth:`prepare`)."""
+        self.fringe: list[int] = []
+        """Greedy successors of the nodes expanded so far, in the order found (some expanded
+        since): the candidates to fill a batch, newest first."""
 
-    def prepare(self, node: int) -> bool:
-        """Expand if needed; True if the node is terminal."""
+    def prepare(self, node: int, company: Callable[[], list[int]] = list) -> bool:
+        """Expand if needed, with the unexpanded nodes among ``company()`` in the same call
+        (:meth:`expand_with`); True if the node is terminal."""
         s = self.s
         flags = s.flags_one(node)
         if flags & TERMINAL:
             return True
         if not flags & EXPANDED:
-            s.expand(np.array([node]))
-            flags = s.flags_one(node)
-        return bool(flags & TERMINAL)
+            self.expand_with(node, company())
+        if node in self.pending:
+            self.pending.discard(node)
+            s.mark_dead_one(node)
+            return True
+        return False
+
+    def expand_with(self, node: int, company: list[int]) -> None:
+        """Expand the node and, in the same call, up to :data:`BATCH` - 1 other unexpanded
+        non-terminal nodes: first those of ``company`` (nodes LRTDP is about to meet), then
+        the newest of ``fringe`` (nodes later trials may meet). One call for many states
+        costs little more than one for a single state (the per-call numpy overhead of the
+        successors, h_max and the graph's bookkeeping), and a trial meets its new nodes one
+        after another: batches cut the calls, not the states met.
+
+        Expanding changes no value, so the trials are those of one expansion per node met,
+        seed for seed, provided a dead end found in a batch keeps its heuristic value and stays
+        non-terminal (``pending``) until a trial or a CheckSolved meets it, as it would have
+        been until then unexpanded. The greedy rows given to the batch (to find the fringe)
+        are set again by LRTDP's own backup of a node before anything reads them."""
+        s = self.s
+        fringe = self.fringe
+        take = fringe[-FRINGE_LOOK:]
+        del fringe[-FRINGE_LOOK:]
+        others = np.array([*company, *reversed(take)], dtype=np.int64)
+        others = others[(others != node) & ~s.is_expanded(others) & ~s.is_terminal(others)]
+        _, first = np.unique(others, return_index=True)
+        others = others[np.sort(first)]
+        if len(others) >= BATCH:  # the rest of the fringe's part back, in its order
+            fringe.extend(others[BATCH - 1:][::-1].tolist())
+        batch = np.concatenate(([node], others[:BATCH - 1]))
+        s.expand(batch, mark_dead=False)
+        dead = s.without_rows(batch)
+        if dead.any():
+            self.pending.update(batch[dead].tolist())
+        live = batch[~dead]
+        if len(live):
+            _, rows = s.backup(live)
+            s.set_best(live, rows)
+            fringe.extend(s.row_successors(live, rows).tolist())
+        if len(fringe) > FRINGE_KEPT:
+            del fringe[:len(fringe) - FRINGE_KEPT]
 
     def residual_of(self, node: int) -> float:
         """The node's residual; its greedy row is refreshed (CheckSolved follows it)."""
@@ -90,7 +147,7 @@ class _Labels:
         while node not in solved and node not in on_trial:  # a cycle ends the trial too
             visited.append(node)
             on_trial.add(node)
-            if self.prepare(node):
+            if self.prepare(node, lambda: self.path_successors(visited)):
                 break
             s.update_one(node)
             probs, _, nexts = s.rows_of(node)[s.best_one(node)]
@@ -105,6 +162,12 @@ class _Labels:
             node = nexts[pick]
         return visited
 
+    def path_successors(self, path: list[int]) -> list[int]:
+        """The greedy successors of the nodes of a trial's path (the last one just met),
+        deepest first: the outcomes later trials through the same nodes draw."""
+        successors = self.s.greedy_successors
+        return [m for n in reversed(path[:-1]) for m in successors(n)]
+
     def check_solved(self, node: int) -> bool:
         """CheckSolved (Bonet and Geffner 2003): label the node's greedy graph solved if every
         node of it has residual within the threshold, else back its nodes up in reverse."""
@@ -114,7 +177,7 @@ class _Labels:
         while open_:
             n = open_.pop()
             closed.append(n)
-            if self.prepare(n):
+            if self.prepare(n, lambda: open_):  # every node still open is prepared below
                 continue
             if self.residual_of(n) > self.threshold:
                 ok = False
