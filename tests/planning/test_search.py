@@ -112,7 +112,7 @@ def has_cost(name: str) -> bool:
 
 @pytest.mark.parametrize("planner", PLANNERS)
 @pytest.mark.parametrize("criterion", CRITERIA)
-@pytest.mark.parametrize("name", FILES)
+@pytest.mark.parametrize("name", [*FILES, *LATE_DEAD_ENDS])
 def test_search_agrees_with_value_iteration(name: str, criterion: str, planner: str) -> None:
     gamma, horizon = CRITERIA[criterion]
     model = TaskModel(Successors(task_of(name)))

@@ -177,7 +177,12 @@ class _Labels:
         while open_:
             n = open_.pop()
             closed.append(n)
+            before = s.value_one(n)
             if self.prepare(n, lambda: open_):  # every node still open is prepared below
+                # a dead end met just now drops from h to 0: the residuals computed from h
+                # (its predecessors' here) are stale, so it fails like a residual would
+                if abs(s.value_one(n) - before) > self.threshold:
+                    ok = False
                 continue
             if self.residual_of(n) > self.threshold:
                 ok = False
