@@ -26,14 +26,16 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
     ``rng``, each followed by CheckSolved on its nodes in reverse; a node is labeled solved when
     every node of its greedy graph has residual below the threshold. Stops when the root is
     solved. A trial also ends where it meets a node it already visited (a dead end's self-loop
-    would otherwise never end it); the labels alone decide convergence."""
+    would otherwise never end it); the labels alone decide convergence. ``rng`` is read in
+    blocks (:class:`_Draws`): the trials are those of one draw at a time, and the generator
+    ends advanced past the draws used, to the end of the last block."""
     check_epsilon(epsilon)
     distance = heuristic_of(model, heuristic)
     if is_maxprob(model, gamma, horizon):
         return maxprob_search(lrtdp, model, epsilon, dead_end_penalty, max_states, rng,
                               max_memory)
     start = time.perf_counter()
-    rng = rng if rng is not None else np.random.default_rng(0)
+    draws = _Draws(rng if rng is not None else np.random.default_rng(0))
     s = Search(model, gamma, horizon, distance, dead_end_penalty, max_states, max_memory,
                heuristic_name=heuristic_name(heuristic))
     threshold = stopping_threshold(gamma, horizon, epsilon)
@@ -43,7 +45,7 @@ def lrtdp(model: SearchModel, gamma: float, horizon: float = math.inf, epsilon: 
         trials += 1
         if trials > max_iterations:
             raise PlanningError(f"LRTDP did not converge in {max_iterations} trials")
-        visited = labels.trial(rng)
+        visited = labels.trial(draws)
         while visited:
             if not labels.check_solved(visited.pop()):
                 break
@@ -65,6 +67,28 @@ FRINGE_LOOK = 128
 """Nodes of the fringe looked at per expansion, newest first (:meth:`_Labels.expand_with`)."""
 FRINGE_KEPT = 1 << 14
 """Nodes the fringe keeps (the oldest dropped first)."""
+
+
+DRAW_BLOCK = 4096
+"""Uniform draws LRTDP takes from its generator at a time (:class:`_Draws`)."""
+
+
+class _Draws:
+    """``rng.random()`` draws taken :data:`DRAW_BLOCK` at a time: the same numbers in the same
+    order (the bit generator's stream is the same whether read one or many at a time), a tenth
+    of the cost. The generator ends advanced to the end of the last block taken."""
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+        self.block: list[float] = []
+        self.at = 0
+
+    def next(self) -> float:
+        if self.at == len(self.block):
+            self.block, self.at = self.rng.random(DRAW_BLOCK).tolist(), 0
+        self.at += 1
+        return self.block[self.at - 1]
+
 
 
 class _Labels:
@@ -138,7 +162,7 @@ class _Labels:
         s.set_best_one(node, row)
         return abs(value - s.value_one(node))
 
-    def trial(self, rng: np.random.Generator) -> list[int]:
+    def trial(self, draws: _Draws) -> list[int]:
         """One greedy trial from the root, each node backed up on the way; the nodes visited."""
         s, solved = self.s, self.solved
         visited: list[int] = []
@@ -152,7 +176,7 @@ class _Labels:
             s.update_one(node)
             probs, _, nexts = s.rows_of(node)[s.best_one(node)]
             # the first outcome whose cumulative probability passes the draw
-            u, total = rng.random() * sum(probs), 0.0
+            u, total = draws.next() * sum(probs), 0.0
             pick = len(probs) - 1
             for i, p in enumerate(probs):
                 total += p
