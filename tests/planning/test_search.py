@@ -449,3 +449,34 @@ def test_a_task_model_reports_the_states_expanded_as_the_search_goes() -> None:
     result = ilao(model, 1.0, math.inf)
     assert seen and seen == sorted(seen) and len(set(seen)) == len(seen)  # growing
     assert seen[-1] == result.stats.states_expanded
+
+
+@pytest.mark.parametrize("words", [1, 3])
+def test_the_state_table_finds_the_same_ids_one_by_one_and_batched(
+        words: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The search's hash table of state ids answers a few rows in Python (probing one at a
+    time, the hash mod 2**64) and many in numpy: both find every row entered, and no other,
+    whichever way the rows went in (growing the table on the way)."""
+    from strips_apprentice.grounding.budget import MemoryBudget
+    from strips_apprentice.planning.search import arrays
+
+    rng = np.random.default_rng(words)
+    memory = arrays.Memory(MemoryBudget(None))
+    rows = arrays.Grow(np.uint64, words, memory=memory)
+    table = arrays.StateTable(rows, 1 << 20, memory)
+    pool = np.unique(rng.integers(0, 1 << 63, size=(4000, words), dtype=np.uint64)
+                     * np.uint64(3), axis=0)  # the top bit set in some words
+    rng.shuffle(pool)
+    entered = 0
+    for size in [*rng.integers(1, 40, size=60), 300, 700]:  # both insertion paths
+        start = rows.extend(pool[entered:entered + size])
+        table.add(start, int(size))
+        entered += int(size)
+    queries = pool[rng.permutation(min(len(pool), entered + 500))]
+    few = np.concatenate([table.find(queries[i:i + 7]) for i in range(0, len(queries), 7)])
+    monkeypatch.setattr(arrays, "FEW_ROWS", 0)
+    batched = table.find(queries)
+    assert np.array_equal(few, batched)
+    known = batched >= 0
+    assert known.sum() == entered
+    assert np.array_equal(rows.data[batched[known]], queries[known])

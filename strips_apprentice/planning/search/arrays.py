@@ -300,6 +300,9 @@ class Stages:
 
 
 _MIX = np.uint64(0x9E3779B97F4A7C15)
+_MIX_INT, _WORD = int(_MIX), (1 << 64) - 1
+FEW_ROWS = 32
+"""Rows up to which :class:`StateTable` finds and inserts in Python, not numpy."""
 
 
 class StateTable:
@@ -341,6 +344,8 @@ class StateTable:
 
     def find(self, rows: np.ndarray) -> np.ndarray:
         """The ids of the rows (-1: not seen)."""
+        if len(rows) <= FEW_ROWS:
+            return self._find_few(rows)
         ids = np.full(len(rows), -1, dtype=np.int64)
         pos = self._hash(rows)
         todo = np.arange(len(rows))
@@ -359,6 +364,30 @@ class StateTable:
             todo, pos = todo[on], (pos[on] + 1) & mask
         return ids
 
+    def _find_few(self, rows: np.ndarray) -> np.ndarray:
+        """:meth:`find` in Python, for a few rows (LRTDP's expansions: a dozen numpy calls on a
+        few rows cost more than probing them one by one): the same hash, mod 2**64."""
+        mask = len(self.table) - 1
+        slot = self.table.item
+        data = self.rows.data
+        one = rows.shape[1] == 1
+        item = data.item
+        ids = []
+        for words in rows.tolist():
+            h = 0
+            for w in words:
+                h = ((h ^ w) * _MIX_INT) & _WORD
+                h ^= h >> 29
+            pos = h & mask
+            while True:
+                found = slot(pos)
+                if found < 0 or (item(found, 0) == words[0] if one
+                                 else data[found].tolist() == words):
+                    break
+                pos = (pos + 1) & mask
+            ids.append(found)
+        return np.array(ids, dtype=np.int64)
+
     def add(self, first: int, n: int) -> None:
         """Enter the rows ``first .. first + n - 1`` of ``rows`` (new, no two alike)."""
         if 2 * (first + n) > len(self.table):
@@ -366,5 +395,23 @@ class StateTable:
             while 2 * (first + n) > size:
                 size *= 2
             self._rebuild(size, first + n)
+        elif n <= FEW_ROWS:
+            self._insert_few(first, n)
         else:
             self._insert(np.arange(first, first + n))
+
+    def _insert_few(self, first: int, n: int) -> None:
+        """:meth:`_insert` in Python, one id after another (a probe sequence may then differ
+        from the batched insertion's, never what :meth:`find` returns)."""
+        mask = len(self.table) - 1
+        table = self.table
+        slot = table.item
+        for i, words in enumerate(self.rows.data[first:first + n].tolist(), start=first):
+            h = 0
+            for w in words:
+                h = ((h ^ w) * _MIX_INT) & _WORD
+                h ^= h >> 29
+            pos = h & mask
+            while slot(pos) >= 0:
+                pos = (pos + 1) & mask
+            table[pos] = i

@@ -20,6 +20,7 @@ from strips_apprentice.planning.heuristics import Heuristic, value_bound
 from strips_apprentice.planning.search.arrays import (
     ENTRIES_KEPT,
     EXPANDED,
+    FEW_ROWS,
     GENERATED,
     GREEDY_KEPT,
     MARK,
@@ -124,6 +125,7 @@ class Search:
         self.stride = self.stages.stride
         self.n_nodes = 0
         self._rows: dict[int, list[Any]] = {}
+        self._bound_of: dict[float, float] = {}
         self._greedy_kept: dict[int, tuple[int, list[int]]] = {}
         # an infinite horizon's traversals mark states with the traversal's number (a Python
         # walk reads and writes one item as cheaply as that); a finite one's with a flag bit
@@ -185,6 +187,9 @@ class Search:
         return keys
 
     def _new_nodes(self, states: np.ndarray, togo: np.ndarray, slots: np.ndarray) -> None:
+        if not self.finite and len(states) <= FEW_ROWS:
+            self._new_states_few(states)
+            return
         st = self.stages
         steps_left = np.where(togo == INFINITE, math.inf, togo).astype(np.float64)
         st.value[slots] = value_bound(self.dist.data[states], steps_left, self.gamma,
@@ -192,6 +197,23 @@ class Search:
         terminal = self.goal.data[states] | (togo == 0)
         st.flags[slots] = np.where(terminal, GENERATED | TERMINAL, GENERATED)
         st.best[slots] = -1
+        self.n_nodes += len(states)
+
+    def _new_states_few(self, states: np.ndarray) -> None:
+        """:meth:`_new_nodes` of a few states of an infinite horizon (a node is its state),
+        their values looked up by distance: :func:`value_bound` is the same function of the
+        distance for all of them, computed once for each distance met."""
+        st = self.stages
+        bound = self._bound_of
+        dist = self.dist.data[states].tolist()
+        missing = sorted({d for d in dist if d not in bound})
+        if missing:
+            bound.update(zip(missing, value_bound(np.array(missing), math.inf, self.gamma,
+                                                  self.model.bounds, self.penalty).tolist(),
+                             strict=True))
+        st.value[states] = [bound[d] for d in dist]
+        st.flags[states] = np.where(self.goal.data[states], GENERATED | TERMINAL, GENERATED)
+        st.best[states] = -1
         self.n_nodes += len(states)
 
     def state_of(self, keys: np.ndarray) -> np.ndarray:
@@ -205,6 +227,10 @@ class Search:
     def is_expanded(self, nodes: np.ndarray) -> np.ndarray:
         st = self.stages
         return (st.flags[st.slots(nodes)] & EXPANDED) != 0
+
+    def flags_of(self, nodes: np.ndarray) -> np.ndarray:
+        st = self.stages
+        return st.flags[st.slots(nodes)]
 
     def flags_one(self, node: int) -> int:
         st = self.stages

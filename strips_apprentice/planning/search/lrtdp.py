@@ -136,10 +136,11 @@ class _Labels:
         fringe = self.fringe
         take = fringe[-FRINGE_LOOK:]
         del fringe[-FRINGE_LOOK:]
-        others = np.array([*company, *reversed(take)], dtype=np.int64)
-        others = others[(others != node) & ~s.is_expanded(others) & ~s.is_terminal(others)]
-        _, first = np.unique(others, return_index=True)
-        others = others[np.sort(first)]
+        met = dict.fromkeys(company)
+        met.update(dict.fromkeys(reversed(take)))
+        met.pop(node, None)
+        others = np.fromiter(met, dtype=np.int64, count=len(met))
+        others = others[(s.flags_of(others) & (EXPANDED | TERMINAL)) == 0]
         if len(others) >= BATCH:  # the rest of the fringe's part back, in its order
             fringe.extend(others[BATCH - 1:][::-1].tolist())
         batch = np.concatenate(([node], others[:BATCH - 1]))
