@@ -387,17 +387,28 @@ class Search:
         a few entries cost more than the sums themselves. The same sums in the same order as
         the array backup (rows of up to 8 entries, where numpy's pairwise sum is sequential).
         Returns the value and the best row's offset in the node's rows."""
-        rows = self.rows_of(node)
-        successors = self._successor_slots(node)
         value = self.stages.value.item
         gamma = self.gamma
         best, best_row = -math.inf, -1
-        for i, ((probs, rewards, _), nexts) in enumerate(zip(rows, successors)):  # noqa: B905
-            q = 0.0
-            for p, r, n in zip(probs, rewards, nexts):  # noqa: B905 - the same length
-                q += p * (r + gamma * value(n))
-            if q > best:  # the first best row, as argmax
-                best, best_row = q, i
+        if not self.finite:  # an infinite horizon's successor keys are their slots
+            kept = self._rows.get(node)
+            i = 0
+            for probs, rewards, nexts in kept[0] if kept is not None else self.rows_of(node):
+                q = 0.0
+                for p, r, n in zip(probs, rewards, nexts):  # noqa: B905 - the same length
+                    q += p * (r + gamma * value(n))
+                if q > best:  # the first best row, as argmax
+                    best, best_row = q, i
+                i += 1
+        else:
+            rows = self.rows_of(node)
+            successors = self._successor_slots(node)
+            for i, ((probs, rewards, _), slots) in enumerate(zip(rows, successors)):  # noqa: B905
+                q = 0.0
+                for p, r, n in zip(probs, rewards, slots):  # noqa: B905 - the same length
+                    q += p * (r + gamma * value(n))
+                if q > best:
+                    best, best_row = q, i
         if self.penalty is not None:
             best = max(best, -self.penalty)
         self.backups += 1
