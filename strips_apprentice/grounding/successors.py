@@ -88,6 +88,8 @@ class Successors:
                                dtype=bool)
         self._keyed = _KeyedActions(self._live, pres, self.n_words)
         self._plain_table: _PlainActions | None = None
+        self._row_table: _OneByOne | None = None
+        self._row_table_built = False
         self.outcome_bound = np.array([_outcome_bound(a) for a in task.actions], dtype=np.int64)
         """At most this many outcome entries per row of each action (for sizing before
         allocating)."""
@@ -141,10 +143,24 @@ class Successors:
         return [(int(self._live[j[c]]), idx)
                 for c, idx in zip(np.r_[0, cuts].tolist(), np.split(r, cuts), strict=True)]
 
+    @property
+    def _one_by_one(self) -> _OneByOne | None:
+        """Built on first use, where every live action is plain and decided by its necessary
+        literals and no axiom derives atoms; else None."""
+        if not self._row_table_built:
+            self._row_table_built = True
+            plain = self._plain
+            simple = (self.task.axioms is None and bool(self._exact.all())
+                      and bool((plain.column_of >= 0).all()))
+            self._row_table = _OneByOne(self) if simple else None
+        return self._row_table
+
     def expand(self, rows: np.ndarray) -> Expansion:
         """The outcome distribution of every applicable action in every row of ``rows``
         (none of which should be a goal state: goal states are absorbing)."""
         rows = np.ascontiguousarray(rows, dtype=np.uint64).reshape(-1, self.n_words)
+        if len(rows) <= FEW_ROWS and (few := self._one_by_one) is not None:
+            return few.expand(rows)
         task = self.task
         srcs, acts, counts, nexts, probs, rewards = [], [], [], [], [], []
         r, j = self._pairs(rows)
@@ -332,6 +348,105 @@ class _PlainActions:
                 self.add[a, o] = change.add
                 self.probability[a, o] = outcome.probability
                 self.reward[a, o] = change.reward
+
+
+FEW_ROWS = 8
+"""Rows up to which :meth:`Successors.expand` goes one row at a time in Python
+(:class:`_OneByOne`), where it may: 25 us for one row of IPPC-2006 blocksworld p01 and 57 for
+three, against 107 and 131 us for the numpy path (triangle tireworld p03: 26 and 35 against 58
+and 63); LRTDP expands a few rows at a time."""
+
+
+class _OneByOne:
+    """:meth:`Successors.expand` of a few rows in Python, for tasks whose live actions are all
+    plain (:class:`_PlainActions`) and decided by their necessary literals: a row as one
+    Python int (its words side by side), the actions filed under its true key atoms
+    (:class:`_KeyedActions`) tested on it, then their outcomes from the plain tables. The same
+    rows, entries and numbers as the numpy path (rows by state then action; the rewards summed
+    by the same numpy expressions)."""
+
+    def __init__(self, successors: Successors) -> None:
+        keyed, plain = successors._keyed, successors._plain
+        self.successors = successors
+        self.n_words = successors.n_words
+        by_key = keyed.by_key.tolist()
+        self.by_bit: dict[int, list[int]] = {
+            bit: by_key[start:start + count] for bit, start, count in zip(
+                keyed.key_bits.tolist(), keyed.key_start.tolist(), keyed.key_count.tolist(),
+                strict=True)}
+        self.everywhere = keyed.everywhere.tolist()
+        self.pos = [_joined(p) for p in keyed.pos.tolist()]
+        self.neg = [_joined(n) for n in keyed.neg.tolist()]
+        live = successors._live.tolist()
+        self.action = live
+        self.outcomes: list[list[tuple[int, int, float, float]]] = []
+        keep, add = plain.keep.tolist(), plain.add.tolist()
+        probability, reward = plain.probability.tolist(), plain.reward.tolist()
+        for j in range(len(live)):
+            k = int(plain.column_of[j])
+            self.outcomes.append([(_joined(keep[k][o]), _joined(add[k][o]), p, reward[k][o])
+                                  for o, p in enumerate(probability[k]) if p > 0])
+
+    def expand(self, rows: np.ndarray) -> Expansion:
+        successors = self.successors
+        task = successors.task
+        by_bit, everywhere, pos, neg = self.by_bit, self.everywhere, self.pos, self.neg
+        row_state: list[int] = []
+        row_action: list[int] = []
+        row_ptr = [0]
+        next_rows: list[int] = []
+        probability: list[float] = []
+        reward: list[float] = []
+        for i, words in enumerate(rows.tolist()):
+            x = _joined(words)
+            candidates = list(everywhere)
+            rest = x
+            while rest:
+                low = rest & -rest
+                found = by_bit.get(low.bit_length() - 1)
+                if found is not None:
+                    candidates.extend(found)
+                rest ^= low
+            candidates.sort()
+            before = len(row_action)
+            for j in candidates:
+                p = pos[j]
+                if x & p == p and not x & neg[j]:
+                    for keep, add, q, r in self.outcomes[j]:
+                        next_rows.append((x & keep) | add)
+                        probability.append(q)
+                        reward.append(r)
+                    row_state.append(i)
+                    row_action.append(self.action[j])
+                    row_ptr.append(len(next_rows))
+            if len(row_action) == before and task.step_reward:  # a dead end's charged self-loop
+                next_rows.append(x)
+                probability.append(1.0)
+                reward.append(0.0)
+                row_state.append(i)
+                row_action.append(successors.stuck)
+                row_ptr.append(len(next_rows))
+        n = self.n_words
+        nxt = np.array([[(v >> (64 * w)) & _WORD for w in range(n)] for v in next_rows],
+                       dtype=np.uint64).reshape(-1, n)
+        rewards = np.array(reward, dtype=np.float64) + task.step_reward
+        if task.goal_reward:
+            rewards += task.goal_reward * task.is_goal(nxt)
+        return Expansion(np.array(row_state, dtype=np.int64),
+                         np.array(row_action, dtype=np.int32),
+                         np.array(row_ptr, dtype=np.int64), nxt,
+                         np.array(probability, dtype=np.float64), rewards)
+
+
+_WORD = (1 << 64) - 1
+
+
+def _joined(words: list[int]) -> int:
+    """A row's words as one int, word w at bits 64 w and up (bit b of the row is bit b)."""
+    out = 0
+    for w, word in enumerate(words):
+        out |= word << (64 * w)
+    return out
 
 
 def _plain(action: GroundAction) -> bool:

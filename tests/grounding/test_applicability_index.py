@@ -108,3 +108,40 @@ def test_a_large_grid_tests_only_the_moves_from_the_agents_cell(tmp_path: Path) 
     rows = task.initial_state[None, :]
     assert succ._keyed.cost(rows) < len(succ._live)  # far below one call per action
     assert [a for a, _ in succ.applicable(rows)] == [a for a, _ in each_action(task, rows)]
+
+
+@pytest.mark.parametrize("name", ["blocksworld-p5", "gridworld-p4", "tire-p02",
+                                  "tire-p02-step-reward", "exploding", "mixed"])
+def test_a_few_rows_expand_one_by_one_as_the_batch_does(
+        name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A few rows go through Python one at a time (tasks of plain actions decided by their
+    necessary literals: not the mixed one's disjunction), more through numpy: the same rows,
+    entries, numbers and dtypes, on reachable states and random rows (dead ends among them:
+    the step cost's self-loop where the domain charges one)."""
+    from strips_apprentice.grounding import successors
+
+    if name == "tire-p02-step-reward":
+        loaded = load(FIXTURES / "ippc" / "ippc2008" / "triangle-tireworld"
+                      / "p02-step-reward.pddl")
+        assert loaded.problem is not None
+        task = ground(loaded.domain, loaded.problem)
+    else:
+        task = task_of(name, tmp_path)
+    states = reachable_mdp(task).states
+    rng = np.random.default_rng(1)
+    noise = rng.integers(0, 2**63, size=(40, task.n_words), dtype=np.uint64)
+    rows = np.concatenate((states[:400], noise))
+    rows = rows[~task.is_goal(rows)]
+    succ = Successors(task)
+    assert (succ._one_by_one is None) == (name == "mixed")
+    for start in range(0, len(rows), 5):
+        part = rows[start:start + 5]
+        monkeypatch.setattr(successors, "FEW_ROWS", 8)
+        few = succ.expand(part)
+        monkeypatch.setattr(successors, "FEW_ROWS", 0)
+        batched = succ.expand(part)
+        for field in ("row_state", "row_action", "row_ptr", "next_rows", "probability",
+                      "reward"):
+            a, b = getattr(few, field), getattr(batched, field)
+            assert a.dtype == b.dtype and a.shape == b.shape, field
+            assert np.array_equal(a, b), field
