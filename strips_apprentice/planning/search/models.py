@@ -78,8 +78,8 @@ def heuristic_name(heuristic: Heuristic | str) -> str:
 class TaskModel:
     """A ground task searched through :class:`Successors`; ``hmax``, ``blind`` and the
     goal-count guide; ``progress`` follows the states expanded; past ``max_rounds`` calls of
-    :meth:`expand` (rounds of expansion: one per ILAO* iteration that meets tips, one per state
-    LRTDP meets) the next one is refused, with the count."""
+    :meth:`expand` (rounds of expansion: one per ILAO* iteration that meets tips, one per batch
+    LRTDP expands, when it meets an unexpanded node) the next one is refused, with the count."""
 
     def __init__(self, successors: Successors,
                  progress: Callable[[int], None] | None = None,
