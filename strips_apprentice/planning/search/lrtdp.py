@@ -90,7 +90,6 @@ class _Draws:
         return self.block[self.at - 1]
 
 
-
 class _Labels:
     """The trials and the solved labels of LRTDP over the explicit graph ``s``."""
 
@@ -141,7 +140,7 @@ class _Labels:
         met.pop(node, None)
         others = np.fromiter(met, dtype=np.int64, count=len(met))
         others = others[(s.flags_of(others) & (EXPANDED | TERMINAL)) == 0]
-        if len(others) >= BATCH:  # the rest of the fringe's part back, in its order
+        if len(others) >= BATCH:  # those left out back on the fringe, the first newest
             fringe.extend(others[BATCH - 1:][::-1].tolist())
         batch = np.concatenate(([node], others[:BATCH - 1]))
         s.expand(batch, mark_dead=False)
