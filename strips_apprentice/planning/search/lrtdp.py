@@ -67,6 +67,9 @@ FRINGE_LOOK = 128
 """Nodes of the fringe looked at per expansion, newest first (:meth:`_Labels.expand_with`)."""
 FRINGE_KEPT = 1 << 14
 """Nodes the fringe keeps (the oldest dropped first)."""
+SMALL_BATCH = 8
+"""Batches up to this many nodes get their greedy rows (for the fringe) from single-node
+backups in Python, larger ones from the array backup."""
 
 
 DRAW_BLOCK = 4096
@@ -148,7 +151,12 @@ class _Labels:
         if dead.any():
             self.pending.update(batch[dead].tolist())
         live = batch[~dead]
-        if len(live):
+        if len(live) <= SMALL_BATCH:  # one by one in Python: a dozen numpy calls saved
+            for n in live.tolist():
+                _, row = s.backup_one(n)
+                s.set_best_one(n, row)
+                fringe.extend(s.rows_of(n)[row][2])
+        else:
             _, rows = s.backup(live)
             s.set_best(live, rows)
             fringe.extend(s.row_successors(live, rows).tolist())
