@@ -20,6 +20,7 @@ from strips_apprentice.planning.heuristics import Heuristic, value_bound
 from strips_apprentice.planning.search.arrays import (
     ENTRIES_KEPT,
     EXPANDED,
+    FEW_ROWS,
     GENERATED,
     GREEDY_KEPT,
     MARK,
@@ -124,6 +125,7 @@ class Search:
         self.stride = self.stages.stride
         self.n_nodes = 0
         self._rows: dict[int, list[Any]] = {}
+        self._bound_of: dict[float, float] = {}
         self._greedy_kept: dict[int, tuple[int, list[int]]] = {}
         # an infinite horizon's traversals mark states with the traversal's number (a Python
         # walk reads and writes one item as cheaply as that); a finite one's with a flag bit
@@ -185,6 +187,9 @@ class Search:
         return keys
 
     def _new_nodes(self, states: np.ndarray, togo: np.ndarray, slots: np.ndarray) -> None:
+        if not self.finite and len(states) <= FEW_ROWS:
+            self._new_states_few(states)
+            return
         st = self.stages
         steps_left = np.where(togo == INFINITE, math.inf, togo).astype(np.float64)
         st.value[slots] = value_bound(self.dist.data[states], steps_left, self.gamma,
@@ -192,6 +197,23 @@ class Search:
         terminal = self.goal.data[states] | (togo == 0)
         st.flags[slots] = np.where(terminal, GENERATED | TERMINAL, GENERATED)
         st.best[slots] = -1
+        self.n_nodes += len(states)
+
+    def _new_states_few(self, states: np.ndarray) -> None:
+        """:meth:`_new_nodes` of a few states of an infinite horizon (a node is its state),
+        their values looked up by distance: :func:`value_bound` is the same function of the
+        distance for all of them, computed once for each distance met."""
+        st = self.stages
+        bound = self._bound_of
+        dist = self.dist.data[states].tolist()
+        missing = sorted({d for d in dist if d not in bound})
+        if missing:
+            bound.update(zip(missing, value_bound(np.array(missing), math.inf, self.gamma,
+                                                  self.model.bounds, self.penalty).tolist(),
+                             strict=True))
+        st.value[states] = [bound[d] for d in dist]
+        st.flags[states] = np.where(self.goal.data[states], GENERATED | TERMINAL, GENERATED)
+        st.best[states] = -1
         self.n_nodes += len(states)
 
     def state_of(self, keys: np.ndarray) -> np.ndarray:
@@ -205,6 +227,10 @@ class Search:
     def is_expanded(self, nodes: np.ndarray) -> np.ndarray:
         st = self.stages
         return (st.flags[st.slots(nodes)] & EXPANDED) != 0
+
+    def flags_of(self, nodes: np.ndarray) -> np.ndarray:
+        st = self.stages
+        return st.flags[st.slots(nodes)]
 
     def flags_one(self, node: int) -> int:
         st = self.stages
@@ -236,8 +262,10 @@ class Search:
         self.stages.widen_best(int(self.states.nrows.data[states].max()))
         self.expanded_states += len(states)
 
-    def expand(self, nodes: np.ndarray) -> None:
-        """Generate the successors of the (unexpanded, non-terminal) nodes."""
+    def expand(self, nodes: np.ndarray, mark_dead: bool = True) -> None:
+        """Generate the successors of the (unexpanded, non-terminal) nodes. Without
+        ``mark_dead`` the dead ends among them keep their values and stay non-terminal until
+        :meth:`mark_dead_one` (LRTDP's batches: a node is marked when its trial meets it)."""
         states = self.state_of(nodes)
         self._expand_states(states)
         g = self.states
@@ -253,10 +281,22 @@ class Search:
         st = self.stages
         slots = st.slots(nodes)
         st.flags[slots] |= EXPANDED
-        # a dead end without rows is terminal: it earns nothing more, whatever h said
-        dead = slots[g.nrows.data[states] == 0]
-        st.value[dead] = 0.0
-        st.flags[dead] |= TERMINAL
+        if mark_dead:
+            # a dead end without rows is terminal: it earns nothing more, whatever h said
+            dead = slots[g.nrows.data[states] == 0]
+            st.value[dead] = 0.0
+            st.flags[dead] |= TERMINAL
+
+    def without_rows(self, nodes: np.ndarray) -> np.ndarray:
+        """Whether each expanded node is a dead end (its state has no rows)."""
+        return self.states.nrows.data[self.state_of(nodes)] == 0
+
+    def mark_dead_one(self, node: int) -> None:
+        """What :meth:`expand` does to a dead end: value 0, terminal."""
+        st = self.stages
+        slot = st.slot(node)
+        st.value[slot] = 0.0
+        st.flags[slot] |= TERMINAL
 
     def entries(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                   np.ndarray, np.ndarray, np.ndarray,
@@ -347,17 +387,28 @@ class Search:
         a few entries cost more than the sums themselves. The same sums in the same order as
         the array backup (rows of up to 8 entries, where numpy's pairwise sum is sequential).
         Returns the value and the best row's offset in the node's rows."""
-        rows = self.rows_of(node)
-        successors = self._successor_slots(node)
         value = self.stages.value.item
         gamma = self.gamma
         best, best_row = -math.inf, -1
-        for i, ((probs, rewards, _), nexts) in enumerate(zip(rows, successors)):  # noqa: B905
-            q = 0.0
-            for p, r, n in zip(probs, rewards, nexts):  # noqa: B905 - the same length
-                q += p * (r + gamma * value(n))
-            if q > best:  # the first best row, as argmax
-                best, best_row = q, i
+        if not self.finite:  # an infinite horizon's successor keys are their slots
+            kept = self._rows.get(node)
+            i = 0
+            for probs, rewards, nexts in kept[0] if kept is not None else self.rows_of(node):
+                q = 0.0
+                for p, r, n in zip(probs, rewards, nexts):  # noqa: B905 - the same length
+                    q += p * (r + gamma * value(n))
+                if q > best:  # the first best row, as argmax
+                    best, best_row = q, i
+                i += 1
+        else:
+            rows = self.rows_of(node)
+            successors = self._successor_slots(node)
+            for i, ((probs, rewards, _), slots) in enumerate(zip(rows, successors)):  # noqa: B905
+                q = 0.0
+                for p, r, n in zip(probs, rewards, slots):  # noqa: B905 - the same length
+                    q += p * (r + gamma * value(n))
+                if q > best:
+                    best, best_row = q, i
         if self.penalty is not None:
             best = max(best, -self.penalty)
         self.backups += 1
@@ -377,6 +428,15 @@ class Search:
         """Make the row of offset ``row`` the node's greedy row."""
         st = self.stages
         st.best[st.slot(node)] = row
+
+    def row_successors(self, nodes: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """The successor keys of the rows (absolute, one per node) of expanded nodes."""
+        g = self.states
+        counts = g.entry_counts(rows)
+        successors = g.next.data[ranges(g.e0.data[rows], counts)].astype(np.int64)
+        if self.finite:
+            successors = successors * self.stride + np.repeat(nodes % self.stride - 1, counts)
+        return successors
 
     def greedy_successors(self, node: int) -> list[int]:
         """The keys of the successors of the node's greedy row."""
