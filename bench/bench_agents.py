@@ -7,8 +7,8 @@ learners, the ``optimal-hunting`` teacher), prints per agent: episodes, observed
 agent's and the teacher's), replans per episode, agent steps per second; then the same run with
 a replan at every step (the same seed, so the same decisions) and the speed ratio.
 
-Table 2: per file (the IPPC-2008 triangle tireworld p02 and p03, pddlgym's exploding blocks problem3,
-and the goal-probability tireworld of the tests, whose tyre change is stochastic: all in
+Table 2: per file (the IPPC-2008 triangle tireworld p02 and p03, pddlgym's exploding blocks
+problem3, and the goal-probability tireworld of the tests, whose tyre change is stochastic: all in
 tests/fixtures), agent and seed, in a fresh interpreter each (so the peak RSS is that run's):
 set-up seconds (load, learning environment, teacher with V_T, agent) and the peak RSS after
 it, V_T and the default epsilon, the first episode whose plan is worth V_T - epsilon on the true

@@ -515,7 +515,8 @@ class Search:
         flags, met, traversal = self.stages.flags, self._met.data, self.traversal
         frontier = [self.root]
         while frontier:
-            live, fresh = [], []
+            live: list[int] = []
+            fresh: list[int] = []
             for n in frontier:
                 f = flags.item(n)
                 if not f & TERMINAL:
