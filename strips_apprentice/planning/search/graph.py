@@ -311,14 +311,23 @@ class Search:
         else:
             states = slots = nodes
         counts = g.nrows.data[states]
+        rows, ne, entries, nxt = self._entries_of(states, togo if self.finite else None, counts)
+        return slots, states, counts, rows, ne, entries, nxt
+
+    def _entries_of(self, states: np.ndarray, togo: np.ndarray | None, counts: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The first ``counts`` rows of each of the states, each row's entry count, the rows'
+        entries and each entry's successor slot (the node one step less to go than ``togo``,
+        for a finite horizon)."""
+        st, g = self.stages, self.states
         rows = ranges(g.row0.data[states], counts)
         ne = g.entry_counts(rows)
         entries = ranges(g.e0.data[rows], ne)
         nxt = g.next.data[entries]
-        if self.finite:
+        if togo is not None:
             below = np.repeat(np.repeat(togo - 1, counts), ne)
             nxt = st.base.data[nxt] + (below - st.lo.data[nxt])
-        return slots, states, counts, rows, ne, entries, nxt
+        return rows, ne, entries, nxt
 
     # ------------------------------------------------------------------ backups
     def _backup(self, nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
@@ -608,13 +617,8 @@ class Search:
         flags = st.flags[slots]
         expanded = (flags & EXPANDED) != 0
         counts = np.where(expanded, g.nrows.data[states], 0).astype(np.int64)
-        rows = ranges(np.where(expanded, g.row0.data[states], 0), counts)
-        ne = g.entry_counts(rows)
-        entries = ranges(g.e0.data[rows], ne)
-        nxt = g.next.data[entries]
-        if self.finite:
-            below = np.repeat(np.repeat(togo - 1, counts), ne)
-            nxt = st.base.data[nxt] + (below - st.lo.data[nxt])
+        rows, ne, entries, nxt = self._entries_of(states, togo if self.finite else None,
+                                                    counts)
         mdp = ArrayMDP(np.concatenate(([0], np.cumsum(counts))).astype(np.int64),
                        g.action.data[rows].astype(np.int32),
                        np.concatenate(([0], np.cumsum(ne))).astype(np.int64),
