@@ -81,10 +81,8 @@ def optimum(name: str, criterion: str) -> float:
     return solve(mdp, gamma, horizon, EPSILON).value(0)
 
 
-def policy_value(result: SearchResult, gamma: float, horizon: float) -> float:
-    """V_pi(s0) of the returned policy, exactly, on the part of the explicit graph it reaches
-    from s0 (all expanded: the graph is closed under pi). Off that part the greedy rows of an
-    SSP need not be proper, so it is cut out first."""
+def policy_graph(result: SearchResult) -> set[int]:
+    """The nodes of the returned policy's graph from s0."""
     mdp, policy = result.mdp, result.solution.policy
     reached, frontier = {0}, [0]
     while frontier:
@@ -95,6 +93,15 @@ def policy_value(result: SearchResult, gamma: float, horizon: float) -> float:
                 if nxt not in reached:
                     reached.add(nxt)
                     frontier.append(nxt)
+    return reached
+
+
+def policy_value(result: SearchResult, gamma: float, horizon: float) -> float:
+    """V_pi(s0) of the returned policy, exactly, on the part of the explicit graph it reaches
+    from s0 (all expanded: the graph is closed under pi). Off that part the greedy rows of an
+    SSP need not be proper, so it is cut out first."""
+    mdp, policy = result.mdp, result.solution.policy
+    reached = policy_graph(result)
     order = sorted(reached)
     index = {s: i for i, s in enumerate(order)}
     table = {index[s]: {0: [(float(mdp.probability[e]), index[int(mdp.next_state[e])],
@@ -162,16 +169,8 @@ def test_lrtdp_is_reproducible_from_its_seed() -> None:
 
 def greedy_values(result: SearchResult) -> dict[bytes, float]:
     """V of every state of the returned policy's graph from s0, by state row."""
-    mdp, policy, values = result.mdp, result.solution.policy, result.solution.values
-    reached, frontier = {0}, [0]
-    while frontier:
-        state = frontier.pop()
-        if policy[state] >= 0:
-            for entry in mdp.entries_of(int(policy[state])):
-                nxt = int(mdp.next_state[entry])
-                if nxt not in reached:
-                    reached.add(nxt)
-                    frontier.append(nxt)
+    values = result.solution.values
+    reached = policy_graph(result)
     return {result.states[s].tobytes() + bytes([int(result.node_togo[s]) & 255]):
             float(values[s]) for s in reached}
 
