@@ -121,8 +121,10 @@ def test_a_few_rows_expand_one_by_one_as_the_batch_does(
     from strips_apprentice.grounding import successors
 
     if name == "tire-p02-step-reward":
-        loaded = load(FIXTURES / "ippc" / "ippc2008" / "triangle-tireworld"
-                      / "p02-step-reward.pddl")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", LanguageWarning)  # tireworld repeats an init atom
+            loaded = load(FIXTURES / "ippc" / "ippc2008" / "triangle-tireworld"
+                          / "p02-step-reward.pddl")
         assert loaded.problem is not None
         task = ground(loaded.domain, loaded.problem)
     else:
