@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import os
 import sys
@@ -15,6 +14,11 @@ import lark
 from lark import Lark
 
 from strips_apprentice.resources import grammar_path
+
+try:
+    import fcntl
+except ImportError:  # not POSIX (Windows): no lock, so no cache file
+    fcntl = None  # type: ignore[assignment]
 
 START_SYMBOLS = ("domain_file", "problem_file", "pddl_file", "teacher_file", "trace_file")
 
@@ -81,6 +85,8 @@ def _lark(text: str, grammar: str, transformer: Any) -> Lark:
 
 def _locked(handle: int) -> bool:
     """Take an exclusive lock of ``handle`` within :data:`LOCK_SECONDS`; whether it was."""
+    if fcntl is None:
+        return False
     deadline = time.monotonic() + LOCK_SECONDS
     while True:
         try:

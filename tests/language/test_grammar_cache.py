@@ -104,6 +104,14 @@ def test_no_cache_where_the_folder_cannot_be_made(tmp_path: Path,
     assert new_parser().parse(TEXT, start="domain_file") is not None
 
 
+def test_no_cache_without_file_locks(cache_home: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # where fcntl cannot be imported (not POSIX): the parser is built, no file written
+    monkeypatch.setattr(grammar, "fcntl", None)
+    builds = built_afresh(monkeypatch)
+    assert new_parser().parse(TEXT, start="domain_file") is not None
+    assert builds == [1] and not cache_file(cache_home).exists()
+
+
 def test_no_cache_where_the_folder_cannot_be_written(
         cache_home: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     cache_home.mkdir(mode=0o700)
