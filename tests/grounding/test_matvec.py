@@ -39,6 +39,20 @@ def csr_arrays(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     return data, indices, indptr, n_cols
 
 
+def counted_matvec(seed: int) -> tuple[MatVec, sp.csr_matrix, list[int], int]:
+    """A MatVec of :func:`csr_arrays`' matrix, that matrix, a list that gains an item each time
+    MatVec asks for the matrix, and the column count."""
+    data, indices, indptr, n_cols = csr_arrays(seed)
+    matrix = sp.csr_matrix((data, indices, indptr), shape=(len(indptr) - 1, n_cols))
+    built: list[int] = []
+
+    def build() -> sp.csr_matrix:
+        built.append(1)
+        return matrix
+
+    return MatVec(data, indices, indptr, build), matrix, built, n_cols
+
+
 @pytest.fixture
 def scipy_not_imported(monkeypatch: pytest.MonkeyPatch) -> None:
     """As in a fresh process that has not imported scipy.sparse (this one has)."""
@@ -48,15 +62,7 @@ def scipy_not_imported(monkeypatch: pytest.MonkeyPatch) -> None:
 @pytest.mark.usefixtures("scipy_not_imported")
 @pytest.mark.parametrize("seed", range(40))
 def test_numpys_product_is_bitwise_scipys(seed: int) -> None:
-    data, indices, indptr, n_cols = csr_arrays(seed)
-    matrix = sp.csr_matrix((data, indices, indptr), shape=(len(indptr) - 1, n_cols))
-    built: list[int] = []
-
-    def build() -> sp.csr_matrix:
-        built.append(1)
-        return matrix
-
-    matvec = MatVec(data, indices, indptr, build)
+    matvec, matrix, built, n_cols = counted_matvec(seed)
     rng = np.random.default_rng(1000 + seed)
     with np.errstate(over="ignore", invalid="ignore"):
         for x in (rng.standard_normal(n_cols) * 10.0 ** rng.integers(-30, 30, n_cols),
@@ -71,16 +77,8 @@ def test_numpys_product_is_bitwise_scipys(seed: int) -> None:
 @pytest.mark.usefixtures("scipy_not_imported")
 def test_scipy_takes_over_once_the_work_would_have_paid_its_import(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    data, indices, indptr, n_cols = csr_arrays(7)
-    monkeypatch.setattr(mdp_module, "MATVEC_WORK", 3 * len(data))
-    matrix = sp.csr_matrix((data, indices, indptr), shape=(len(indptr) - 1, n_cols))
-    built: list[int] = []
-
-    def build() -> sp.csr_matrix:
-        built.append(1)
-        return matrix
-
-    matvec = MatVec(data, indices, indptr, build)
+    monkeypatch.setattr(mdp_module, "MATVEC_WORK", 3 * len(csr_arrays(7)[0]))
+    matvec, matrix, built, n_cols = counted_matvec(7)
     x = np.random.default_rng(0).random(n_cols)
     results = [matvec(x) for _ in range(6)]
     assert len(built) == 1  # built once, at the fourth product
@@ -90,22 +88,17 @@ def test_scipy_takes_over_once_the_work_would_have_paid_its_import(
 @pytest.mark.usefixtures("scipy_not_imported")
 def test_a_large_matrix_is_scipys_from_the_start(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    data, indices, indptr, n_cols = csr_arrays(3)
-    monkeypatch.setattr(mdp_module, "MATVEC_ENTRIES", len(data) - 1)
-    assert not numpy_matvec(len(data))
-    built: list[int] = []
-    matrix = sp.csr_matrix((data, indices, indptr), shape=(len(indptr) - 1, n_cols))
-    matvec = MatVec(data, indices, indptr, lambda: built.append(1) or matrix)
+    entries = len(csr_arrays(3)[0])
+    monkeypatch.setattr(mdp_module, "MATVEC_ENTRIES", entries - 1)
+    assert not numpy_matvec(entries)
+    matvec, matrix, built, n_cols = counted_matvec(3)
     assert built == [1]  # at once, where the caller makes its arrays
     assert np.array_equal(matvec(np.ones(n_cols)), matrix @ np.ones(n_cols))
     assert built == [1]
 
 
 def test_with_scipy_imported_the_products_are_scipys() -> None:
-    data, indices, indptr, n_cols = csr_arrays(5)
-    built: list[int] = []
-    matrix = sp.csr_matrix((data, indices, indptr), shape=(len(indptr) - 1, n_cols))
-    matvec = MatVec(data, indices, indptr, lambda: built.append(1) or matrix)
+    matvec, matrix, built, n_cols = counted_matvec(5)
     matvec(np.ones(n_cols))
     assert built == [1]
 
