@@ -17,6 +17,7 @@ conjunctions, the STRIPS case; the others then by :meth:`GroundAction.applicable
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import Counter
 from dataclasses import dataclass
@@ -88,8 +89,6 @@ class Successors:
                                dtype=bool)
         self._keyed = _KeyedActions(self._live, pres, self.n_words)
         self._plain_table: _PlainActions | None = None
-        self._row_table: _OneByOne | None = None
-        self._row_table_built = False
         self.outcome_bound = np.array([_outcome_bound(a) for a in task.actions], dtype=np.int64)
         """At most this many outcome entries per row of each action (for sizing before
         allocating)."""
@@ -143,17 +142,13 @@ class Successors:
         return [(int(self._live[j[c]]), idx)
                 for c, idx in zip(np.r_[0, cuts].tolist(), np.split(r, cuts), strict=True)]
 
-    @property
+    @functools.cached_property
     def _one_by_one(self) -> _OneByOne | None:
         """Built on first use, where every live action is plain and decided by its necessary
         literals and no axiom derives atoms; else None."""
-        if not self._row_table_built:
-            self._row_table_built = True
-            plain = self._plain
-            simple = (self.task.axioms is None and bool(self._exact.all())
-                      and bool((plain.column_of >= 0).all()))
-            self._row_table = _OneByOne(self) if simple else None
-        return self._row_table
+        simple = (self.task.axioms is None and bool(self._exact.all())
+                  and bool((self._plain.column_of >= 0).all()))
+        return _OneByOne(self) if simple else None
 
     def expand(self, rows: np.ndarray) -> Expansion:
         """The outcome distribution of every applicable action in every row of ``rows``
