@@ -221,12 +221,10 @@ class Search:
 
     def is_terminal(self, nodes: np.ndarray) -> np.ndarray:
         """Goal nodes, nodes with no steps to go, and expanded nodes without rows."""
-        st = self.stages
-        return (st.flags[st.slots(nodes)] & TERMINAL) != 0
+        return (self.flags_of(nodes) & TERMINAL) != 0
 
     def is_expanded(self, nodes: np.ndarray) -> np.ndarray:
-        st = self.stages
-        return (st.flags[st.slots(nodes)] & EXPANDED) != 0
+        return (self.flags_of(nodes) & EXPANDED) != 0
 
     def flags_of(self, nodes: np.ndarray) -> np.ndarray:
         st = self.stages
