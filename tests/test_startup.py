@@ -70,6 +70,19 @@ def test_solve_does_not_import_the_agent_learning_or_experiments_layers(
     assert "strips_apprentice.cli.learn" not in modules
 
 
+def test_solve_in_a_fresh_process_where_the_initial_state_is_the_goal() -> None:
+    """No state-action pair at all: the backups' products are numpy's (no scipy imported),
+    where np.bincount of nothing gave int64 (a crash in ``q += reward``, found by solving
+    every corpus file with no options)."""
+    zeno = ROOT / "tests" / "fixtures" / "ippc" / "ippc2006" / "zenotravel"
+    result = imported_by(SOLVE_IN_PROCESS, "solve", str(zeno / "domain.pddl"),
+                         str(zeno / "p01.pddl"), "--format", "json")
+    report = result["report"]
+    assert result["status"] == 0 and isinstance(report, dict)
+    assert report["value"] == 0 and report["first_action"] is None
+    assert "scipy.sparse" not in result["modules"]  # type: ignore[operator]
+
+
 def test_learn_still_imports_what_it_needs() -> None:
     script = """
         import json, sys

@@ -102,8 +102,10 @@ class MatVec:
             result: np.ndarray = self.matrix @ x
             return result
         self._left -= n
-        return np.bincount(self._rows, weights=self._data * x[self._indices],
+        sums = np.bincount(self._rows, weights=self._data * x[self._indices],
                            minlength=self.n_rows)
+        # numpy counts (int64) where there is nothing to weigh: 0.0, as scipy's product
+        return sums if n else sums.astype(np.float64)
 
 
 @dataclass(frozen=True, eq=False)

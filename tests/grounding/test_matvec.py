@@ -75,6 +75,19 @@ def test_numpys_product_is_bitwise_scipys(seed: int) -> None:
 
 
 @pytest.mark.usefixtures("scipy_not_imported")
+@pytest.mark.parametrize("n_rows", [0, 1, 3])
+def test_a_matrix_without_entries_gives_float_zeros(n_rows: int) -> None:
+    """np.bincount of no items counts (int64) even with weights; the product is 0.0 as
+    scipy's (an MDP whose only state is its goal: IPPC-2006 zenotravel p01)."""
+    indptr = np.zeros(n_rows + 1, dtype=np.int32)
+    data, indices = np.zeros(0), np.zeros(0, dtype=np.int32)
+    matrix = sp.csr_matrix((data, indices, indptr), shape=(n_rows, 2))
+    ours = MatVec(data, indices, indptr, lambda: matrix)(np.ones(2))
+    assert ours.dtype == np.float64 and np.array_equal(ours, matrix @ np.ones(2))
+    ours += 0.5  # what the backups do with it
+
+
+@pytest.mark.usefixtures("scipy_not_imported")
 def test_scipy_takes_over_once_the_work_would_have_paid_its_import(
         monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(mdp_module, "MATVEC_WORK", 3 * len(csr_arrays(7)[0]))
