@@ -478,7 +478,8 @@ class Search:
         (expanded non-terminal nodes only) and the unexpanded non-terminal nodes met (tips).
         With ``expand`` > 0 the tips met are expanded and backed up on the way, and the
         traversal goes on through their greedy rows for ``expand - 1`` more layers of tips:
-        the tips returned are those expanded."""
+        the tips returned are those expanded. Without ``expand``, an infinite horizon's first
+        small layers come as one array (:meth:`_walk`): the same nodes in the same order."""
         st = self.stages
         frontier = np.array([self.root], dtype=np.int64)
         self.traversal += 1
@@ -518,29 +519,36 @@ class Search:
         from the root while the layers are small (a greedy graph of a few nodes per layer is
         walked thousands of times, and numpy calls on a few nodes cost more than the work):
         appends the layers and tips walked; returns the frontier left for the array path (the
-        successors of the first layer of more than :data:`_SMALL_LAYER` nodes, or none)."""
+        successors of the first layer of more than :data:`_SMALL_LAYER` nodes, or none). The
+        layers walked are appended as one array, in breadth-first order (the callers of an
+        infinite horizon take the layers together; a greedy graph that is a long chain would
+        otherwise make two arrays a node)."""
         flags, met, traversal = self.stages.flags, self._met.data, self.traversal
         frontier = [self.root]
+        walked: list[int] = []
+        fresh: list[int] = []
+        rest = np.zeros(0, dtype=np.int64)
         while frontier:
             live: list[int] = []
-            fresh: list[int] = []
             for n in frontier:
                 f = flags.item(n)
                 if not f & TERMINAL:
                     (live if f & EXPANDED else fresh).append(n)
-            if fresh:
-                tips.append(np.array(fresh, dtype=np.int64))
-            if live:
-                layers.append(np.array(live, dtype=np.int64))
+            walked.extend(live)
             if len(live) > _SMALL_LAYER:
-                return self._unmet_successors(layers[-1])
+                rest = self._unmet_successors(np.array(live, dtype=np.int64))
+                break
             frontier = []
             for n in live:
                 for m in self._greedy_next(n):
                     if met.item(m) != traversal:
                         met[m] = traversal
                         frontier.append(m)
-        return np.zeros(0, dtype=np.int64)
+        if fresh:
+            tips.append(np.array(fresh, dtype=np.int64))
+        if walked:
+            layers.append(np.array(walked, dtype=np.int64))
+        return rest
 
     def _greedy_next(self, node: int) -> list[int]:
         """The successors of an infinite-horizon node's greedy row (none without one), kept
