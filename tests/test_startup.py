@@ -21,6 +21,10 @@ NOT_FOR_SOLVE = ("strips_apprentice.agent", "strips_apprentice.learning",
 """Modules ``solve`` does without: the layers above planning, what only they need, and tqdm off
 a terminal (no bar is drawn)."""
 
+NOT_DRAWN = ("numpy.ma", "numpy.random")
+"""What a solve that draws nothing does without: ``numpy.random`` (10 ms; JSON with no
+``--simulate``) and ``numpy.ma`` (13 ms, which ``np.unique``'s first call imports)."""
+
 
 def imported_by(script: str, *argv: str) -> dict[str, object]:
     """Run ``script`` in a fresh interpreter (with ``argv`` as its arguments); it prints one
@@ -48,12 +52,12 @@ SOLVE_IN_PROCESS = """
 
 
 @pytest.mark.parametrize(("argv", "without"), [
-    (("solve", "blocksworld", "p3", "--format", "json"), ("scipy",)),
-    (("--as-script", "solve", "blocksworld", "p3", "--format", "json"), ("scipy",)),
+    (("solve", "blocksworld", "p3", "--format", "json"), ("scipy", *NOT_DRAWN)),
+    (("--as-script", "solve", "blocksworld", "p3", "--format", "json"), ("scipy", *NOT_DRAWN)),
     (("solve", "blocksworld", "p3", "--horizon", "inf", "--gamma", "0.9", "--planner", "lrtdp",
-      "--format", "json"), ("scipy",)),
+      "--format", "json"), ("scipy", "numpy.ma")),  # LRTDP's trials draw
     (("solve", "blocksworld", "p3", "--horizon", "inf", "--gamma", "0.9", "--planner", "lao",
-      "--format", "json"), ("scipy",)),
+      "--format", "json"), ("scipy", *NOT_DRAWN)),
 ], ids=("main(argv)", "main() as the script", "lrtdp", "lao"))
 def test_solve_does_not_import_the_agent_learning_or_experiments_layers(
         argv: tuple[str, ...], without: tuple[str, ...]) -> None:

@@ -131,8 +131,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
             write_atomically(args.export_graph, "\n".join(nx.generate_graphml(graph)) + "\n")
         if args.simulate:
             phases.phase("simulating")
-        rng = np.random.default_rng(args.seed or 0)
-        rollouts = report.simulate(args.simulate, rng) if args.simulate else None
+        rollouts = (report.simulate(args.simulate, np.random.default_rng(args.seed or 0))
+                    if args.simulate else None)  # numpy.random (10 ms) only where it draws
     unused = _unused_solve_options(args, report)
     for note in unused:
         print(f"warning: {note}", file=sys.stderr)

@@ -86,6 +86,21 @@ def ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
     return (starts - ends + counts).repeat(counts) + np.arange(total)
 
 
+def sorted_unique(values: np.ndarray) -> np.ndarray:
+    """``np.unique(values)``, the sorted distinct values of an array (flattened), by numpy's own
+    sort-and-compare path: the same values and dtype, without ``np.unique``'s first call
+    importing ``numpy.ma`` (10-15 ms of the start-up, to ask whether the array is masked).
+    Integers: numpy hashes them, then sorts, the same result; floats: numpy sorts them as here,
+    and where NaNs are present (its ``equal_nan`` rule) this is ``np.unique`` itself."""
+    aux = np.sort(values, axis=None)
+    if aux.dtype.kind in "cfmM" and len(aux) and np.isnan(aux[-1]):
+        return np.unique(values)
+    keep = np.empty(len(aux), dtype=bool)
+    keep[:1] = True
+    np.not_equal(aux[1:], aux[:-1], out=keep[1:])
+    return aux[keep]
+
+
 def row_entries(row_ptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(the entries of ``rows`` of a CSR ``row_ptr``, concatenated in order; each row's
     entry count)."""

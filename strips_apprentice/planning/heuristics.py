@@ -32,6 +32,7 @@ from strips_apprentice.errors import PlanningError
 from strips_apprentice.grounding.conditions import mask
 from strips_apprentice.grounding.mdp import ArrayMDP
 from strips_apprentice.grounding.task import GroundTask
+from strips_apprentice.planning.backup import sorted_unique
 
 
 class Heuristic(Protocol):
@@ -86,7 +87,7 @@ class ExactDistance:
         level = 0
         while frontier.any():
             level += 1
-            sources = np.unique(entry_state[frontier[mdp.next_state]])
+            sources = sorted_unique(entry_state[frontier[mdp.next_state]])
             sources = sources[np.isinf(dist[sources])]
             dist[sources] = level
             frontier = np.zeros(mdp.n_states, dtype=bool)

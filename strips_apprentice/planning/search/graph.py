@@ -15,7 +15,7 @@ import numpy as np
 from strips_apprentice.errors import GroundingError, PlanningError
 from strips_apprentice.grounding.budget import MemoryBudget
 from strips_apprentice.grounding.mdp import ArrayMDP
-from strips_apprentice.planning.backup import Solution, bellman_backup, ranges
+from strips_apprentice.planning.backup import Solution, bellman_backup, ranges, sorted_unique
 from strips_apprentice.planning.heuristics import Heuristic, value_bound
 from strips_apprentice.planning.search.arrays import (
     ENTRIES_KEPT,
@@ -177,7 +177,7 @@ class Search:
                 self._new_nodes(added, np.full(len(added), INFINITE), added)
             return states
         keys = states * self.stride + togo
-        unique = np.unique(keys)
+        unique = sorted_unique(keys)
         s, t = np.divmod(unique, self.stride)
         st.cover(s, t, self.rows.n)
         slots = st.slots(unique)
@@ -249,7 +249,7 @@ class Search:
 
     # ------------------------------------------------------------------ expansion
     def _expand_states(self, states: np.ndarray) -> None:
-        states = np.unique(states)
+        states = sorted_unique(states)
         states = states[self.states.row0.data[states] < 0]
         if not len(states):
             return
@@ -584,7 +584,7 @@ class Search:
         if self.finite:
             below = np.repeat(live[chosen] % self.stride - 1, g.entry_counts(rows))
             successors = successors * self.stride + below
-        successors = np.unique(successors)
+        successors = sorted_unique(successors)
         if not self.finite:
             unmet = self._met.data[successors] != self.traversal
             self._met.data[successors[unmet]] = self.traversal

@@ -19,7 +19,7 @@ import numpy as np
 from strips_apprentice.errors import GroundingError, PlanningError
 from strips_apprentice.grounding.mdp import ArrayMDP
 from strips_apprentice.grounding.successors import Expansion, Successors
-from strips_apprentice.planning.backup import ranges, row_entries
+from strips_apprentice.planning.backup import ranges, row_entries, sorted_unique
 from strips_apprentice.planning.heuristics import (
     Blind,
     ExactDistance,
@@ -139,7 +139,7 @@ class ArrayModel:
         goal = mdp.reward[entering].max(initial=-math.inf)
         self.bounds = RewardBounds(0.0 if math.isinf(step) else float(step),
                                    0.0 if math.isinf(goal) else float(goal))
-        entry_rewards = np.unique(mdp.reward[entering])
+        entry_rewards = sorted_unique(mdp.reward[entering])
         self.goal_reward = float(entry_rewards[0]) if len(entry_rewards) == 1 else 0.0
         self.goal_reward_only = self.goal_reward > 0 and not mdp.reward[~entering].any()
         exact = functools.cache(lambda: ExactDistance(mdp))
