@@ -17,9 +17,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 NOT_FOR_SOLVE = ("strips_apprentice.agent", "strips_apprentice.learning",
                  "strips_apprentice.experiments", "strips_apprentice.gym", "matplotlib",
-                 "networkx", "dask", "gymnasium", "tomllib", "sqlite3", "tqdm")
-"""Modules ``solve`` does without: the layers above planning, what only they need, and tqdm off
-a terminal (no bar is drawn)."""
+                 "networkx", "dask", "gymnasium", "tomllib", "sqlite3", "tqdm", "lark")
+"""Modules ``solve`` does without: the layers above planning, what only they need, tqdm off a
+terminal (no bar is drawn), and lark itself (the parser is lark's stand-alone one, generated
+into ``language/ppddl_parser.py``)."""
 
 NOT_DRAWN = ("numpy.ma", "numpy.random")
 """What a solve that draws nothing does without: ``numpy.random`` (10 ms; JSON with no

@@ -8,14 +8,6 @@ import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from lark import Token
-from lark.exceptions import (
-    UnexpectedCharacters,
-    UnexpectedEOF,
-    UnexpectedInput,
-    UnexpectedToken,
-)
-
 from strips_apprentice.errors import (
     InputFileError,
     ModelError,
@@ -28,6 +20,13 @@ from strips_apprentice.language.checker import check_domain, check_problem, chec
 from strips_apprentice.language.file_size import check_size
 from strips_apprentice.language.grammar import parser
 from strips_apprentice.language.lowering import lower
+from strips_apprentice.language.ppddl_parser import (
+    Token,
+    UnexpectedCharacters,
+    UnexpectedEOF,
+    UnexpectedInput,
+    UnexpectedToken,
+)
 from strips_apprentice.language.source import Source, shorten
 from strips_apprentice.language.suggest import suggest
 from strips_apprentice.language.transformer import build

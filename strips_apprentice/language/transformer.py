@@ -17,12 +17,10 @@ from dataclasses import replace
 from fractions import Fraction
 from typing import Any
 
-from lark import Token, Tree
-from lark.tree import Meta
-
 from strips_apprentice.errors import LanguageWarning, ModelError
 from strips_apprentice.language.file_size import check_size
 from strips_apprentice.language.grammar import parser
+from strips_apprentice.language.ppddl_parser import Meta, Token, Tree
 from strips_apprentice.language.requirements import REQUIREMENTS
 from strips_apprentice.language.source import Source, shorten
 from strips_apprentice.language.suggest import suggest
