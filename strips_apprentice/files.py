@@ -21,7 +21,6 @@ from __future__ import annotations
 import os
 import stat
 import sys
-import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -102,6 +101,8 @@ def output_file(path: str | Path, binary: bool = False) -> Iterator[IO[Any]]:
         raise InputFileError(f"{shown}: is read-only (mode {stat.S_IMODE(status.st_mode):o}): "
                              "not replaced; make it writable or write elsewhere")
     mode = 0o666 & ~_umask() if status is None else stat.S_IMODE(status.st_mode)
+    import tempfile  # where a file is written: it imports shutil, random, bz2, lzma (5 ms)
+
     try:
         fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{target.name}.", suffix=".tmp")
     except OSError as error:

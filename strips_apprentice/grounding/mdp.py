@@ -108,6 +108,9 @@ class MatVec:
 
 @dataclass(frozen=True, eq=False)
 class ArrayMDP:
+    """An MDP as the arrays of the module's layout; ``goal`` marks the goal states where the
+    MDP's maker knows them (a terminal state need not be a goal)."""
+
     state_ptr: np.ndarray
     row_action: np.ndarray
     row_ptr: np.ndarray

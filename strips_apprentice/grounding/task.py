@@ -317,6 +317,9 @@ def _apply_all(outcomes: Sequence[Outcome], states: np.ndarray) -> tuple[np.ndar
 
 @dataclass(frozen=True, eq=False)
 class GroundTask:
+    """A lifted domain and problem, ground (see the module): ``bit_of[atom]`` is the bit of a
+    fluent atom in a state row; the atoms in ``static_true`` hold in every state."""
+
     domain: Domain
     problem: Problem
     objects: tuple[str, ...]

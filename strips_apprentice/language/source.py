@@ -22,6 +22,8 @@ def shorten(text: str, width: int = 40) -> str:
 
 @dataclass(frozen=True)
 class Source:
+    """The text of one input (``path`` as messages name it) and its lines."""
+
     path: str
     text: str
     # split at '\n' only, as lark counts lines: str.splitlines() also splits at '\f', '\r', '\x1c',

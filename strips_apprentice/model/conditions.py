@@ -39,24 +39,32 @@ class Equals:
 
 @dataclass(frozen=True, slots=True)
 class Not:
+    """``(not body)``."""
+
     body: Condition
     span: Span | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
 class And:
+    """``(and part...)``; no parts: true."""
+
     parts: tuple[Condition, ...]
     span: Span | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
 class Or:
+    """``(or part...)``; no parts: false."""
+
     parts: tuple[Condition, ...]
     span: Span | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True, slots=True)
 class Imply:
+    """``(imply antecedent consequent)``."""
+
     antecedent: Condition
     consequent: Condition
     span: Span | None = field(default=None, compare=False, repr=False)
@@ -73,6 +81,8 @@ class Exists:
 
 @dataclass(frozen=True, slots=True)
 class Forall:
+    """``(forall (?v - type ...) body)``; parameters are (variable, type) pairs."""
+
     parameters: tuple[tuple[str, TypeRef], ...]
     body: Condition
     span: Span | None = field(default=None, compare=False, repr=False)

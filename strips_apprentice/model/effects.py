@@ -42,6 +42,8 @@ class RewardEffect:
 
 @dataclass(frozen=True, slots=True)
 class AndEffect:
+    """``(and part...)``: every part at once; no parts: no change."""
+
     parts: tuple[Effect, ...]
     span: Span | None = field(default=None, compare=False, repr=False)
 

@@ -21,6 +21,8 @@ COST_FLUENT = "total-cost"
 
 @dataclass(frozen=True, slots=True)
 class Number:
+    """A numeric constant, kept exact."""
+
     value: Fraction
     span: Span | None = field(default=None, compare=False, repr=False)
 

@@ -28,6 +28,8 @@ class TypedName:
 
 @dataclass(frozen=True, slots=True)
 class PredicateSignature:
+    """A predicate ``(name ?x - t ...)`` of ``(:predicates ...)``."""
+
     name: str
     parameters: tuple[TypedName, ...] = ()
     span: Span | None = field(default=None, compare=False, repr=False)

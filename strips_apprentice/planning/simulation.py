@@ -18,6 +18,9 @@ from strips_apprentice.planning.backup import Solution
 
 @dataclass(frozen=True, eq=False)
 class Step:
+    """One step of a recorded run: in ``state``, ``action`` (its name) paid ``reward`` and led to
+    ``next_state``."""
+
     state: int
     action: str
     reward: float
