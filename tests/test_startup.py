@@ -18,11 +18,11 @@ ROOT = Path(__file__).resolve().parents[1]
 NOT_FOR_SOLVE = ("strips_apprentice.agent", "strips_apprentice.learning",
                  "strips_apprentice.experiments", "strips_apprentice.gym", "matplotlib",
                  "networkx", "dask", "gymnasium", "tomllib", "sqlite3", "tqdm", "lark",
-                 "difflib", "tempfile")
+                 "logging", "difflib", "tempfile")
 """Modules ``solve`` does without: the layers above planning, what only they need, tqdm off a
 terminal (no bar is drawn), lark itself (the parser is lark's stand-alone one, generated into
-``language/ppddl_parser.py``), difflib where no name is misspelt and tempfile where no file is
-written."""
+``language/ppddl_parser.py``, its logger one that imports no logging), difflib where no name is
+misspelt and tempfile where no file is written."""
 
 NOT_DRAWN = ("numpy.ma", "numpy.random")
 """What a solve that draws nothing does without: ``numpy.random`` (10 ms; JSON with no

@@ -1,6 +1,11 @@
 """Writing :mod:`strips_apprentice.language.ppddl_parser` from ``grammars/ppddl.lark`` with
 lark's stand-alone tool: ``python -m strips_apprentice.language.generate_parser`` (needs lark;
-nothing imports this module to parse)."""
+nothing imports this module to parse).
+
+One change is made to the tool's output (:func:`without_logging`): lark's logger, which the
+generated code sets to ``CRITICAL`` and never logs at, becomes an object that drops its
+messages, so that reading a file does not import :mod:`logging` (4-6 ms with ``threading``,
+``traceback`` and ``string``)."""
 
 from __future__ import annotations
 
@@ -36,6 +41,42 @@ def recorded_digest(module_text: str) -> str | None:
     return first[start + len("(sha256 "): first.find(")", start)] if start >= 0 else None
 
 
+_LOGGING_IMPORT = "import logging\n"
+_LOGGER = ('logger: logging.Logger = logging.getLogger("lark")\n'
+           "logger.addHandler(logging.StreamHandler())\n")
+_LOGGER_LEVEL = "logger.setLevel(logging.CRITICAL)\n"
+_QUIET_LOGGER = '''class _QuietLogger:
+    """strips_apprentice (language/generate_parser.py): lark's logger, set to CRITICAL, which
+    none of the messages below reach, without importing the logging module."""
+
+    def _drop(self, *args, **kwargs):
+        pass
+
+    debug = info = warning = error = exception = _drop
+
+
+logger = _QuietLogger()
+'''
+
+
+def without_logging(text: str) -> str:
+    """The stand-alone tool's output with lark's logger a :data:`_QuietLogger <_QUIET_LOGGER>`:
+    the logger is made, given a handler and set to ``CRITICAL`` by the three lines replaced,
+    and is only ever called at lower levels (``debug``, ``info``, ``warning``, ``exception``).
+    Refused (``ValueError``) where the output does not hold those lines once each (a lark
+    whose output differs: look again)."""
+    for line in (_LOGGING_IMPORT, _LOGGER, _LOGGER_LEVEL):
+        if text.count(line) != 1:
+            raise ValueError(f"lark's stand-alone output has {text.count(line)} of {line!r}, "
+                             "not one: see generate_parser.without_logging")
+    text = text.replace(_LOGGING_IMPORT, "").replace(_LOGGER_LEVEL, "")
+    text = text.replace(_LOGGER, _QUIET_LOGGER)
+    if "logging." in text:
+        raise ValueError("lark's stand-alone output uses logging elsewhere: see "
+                         "generate_parser.without_logging")
+    return text
+
+
 def generated_text() -> str:
     """The parser module of the shipped grammar, as lark's stand-alone tool writes it with the
     parser's options (LALR(1), contextual lexer, positions propagated, no placeholders, the
@@ -48,7 +89,7 @@ def generated_text() -> str:
     done = subprocess.run([sys.executable, "-m", "lark.tools.standalone", *options, str(path)],
                           capture_output=True, text=True, encoding="utf-8", check=True)
     digest = grammar_digest(path.read_text(encoding="utf-8"))
-    return _HEADER.format(digest=digest) + done.stdout
+    return _HEADER.format(digest=digest) + without_logging(done.stdout)
 
 
 def main() -> None:

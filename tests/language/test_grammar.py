@@ -70,6 +70,17 @@ def test_it_fails_where_larks_own_parser_fails(text: str, start: str,
     assert outcome(parser().parse, text, start) == outcome(larks_own.parse, text, start)
 
 
+def test_the_logger_is_replaced_only_where_lark_writes_the_three_lines_once() -> None:
+    lines = ("import logging\n", 'logger: logging.Logger = logging.getLogger("lark")\n'
+             "logger.addHandler(logging.StreamHandler())\n", "logger.setLevel(logging.CRITICAL)\n")
+    text = "import sys\n" + "".join(lines) + "x = 1\n"
+    assert "logging" not in generate_parser.without_logging(text).replace("logging module", "")
+    with pytest.raises(ValueError, match="not one"):
+        generate_parser.without_logging(text.replace(lines[2], ""))
+    with pytest.raises(ValueError, match="elsewhere"):
+        generate_parser.without_logging(text + "logging.warning('x')\n")
+
+
 def test_the_generator_writes_a_parser_of_the_grammar(tmp_path: Path) -> None:
     text = generate_parser.generated_text()
     grammar = grammar_path().read_text(encoding="utf-8")
