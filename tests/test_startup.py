@@ -101,3 +101,42 @@ def test_the_parser_of_one_command_helps_and_reads_as_the_whole_one(command: str
         return action.choices[command]
 
     assert sub(alone).format_help() == sub(whole).format_help()  # type: ignore[attr-defined]
+
+
+BLAS_AT_NUMPY_IMPORT = """
+    import contextlib, io, json, os, runpy, sys
+    seen = []
+
+    class Finder:  # the environment as numpy's import finds it
+        def find_spec(self, name, path=None, target=None):
+            if name == "numpy" and not seen:
+                seen.append(os.environ.get("OPENBLAS_NUM_THREADS"))
+
+    sys.meta_path.insert(0, Finder())
+    sys.argv = ["strips-apprentice", "solve", "blocksworld", "p3", "--format", "json"]
+    with contextlib.redirect_stdout(io.StringIO()):
+        if os.environ.get("AS_LIBRARY"):
+            from strips_apprentice.cli import main
+            status = main(sys.argv[1:])
+        else:
+            try:
+                runpy.run_module("strips_apprentice", run_name="__main__", alter_sys=True)
+            except SystemExit as stop:
+                status = stop.code
+    print(json.dumps({"status": status, "blas": seen[0]}))
+"""
+
+
+@pytest.mark.parametrize(("given", "as_library", "expected"), [
+    (None, False, "1"), ("2", False, "2"), (None, True, None)],
+    ids=("the program", "the environment's count kept", "a library call"))
+def test_the_program_starts_numpy_with_one_blas_thread_unless_told(
+        given: str | None, as_library: bool, expected: str | None,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    if given is not None:
+        monkeypatch.setenv("OPENBLAS_NUM_THREADS", given)
+    if as_library:
+        monkeypatch.setenv("AS_LIBRARY", "1")
+    result = imported_by(BLAS_AT_NUMPY_IMPORT)
+    assert result == {"status": 0, "blas": expected}
