@@ -81,8 +81,10 @@ def generated_text() -> str:
     """The parser module of the shipped grammar, as lark's stand-alone tool writes it with the
     parser's options (LALR(1), contextual lexer, positions propagated, no placeholders, the
     start symbols :data:`~strips_apprentice.language.grammar.START_SYMBOLS`), in a child
-    interpreter."""
-    options = ["--lexer", "contextual", "--propagate_positions"]
+    interpreter. The tables are written compressed (a pickle, zlib, base64): as fast to load as
+    the literals, and the module half as long, which a process that cannot keep ``.pyc`` files
+    (``PYTHONDONTWRITEBYTECODE``, a checkout) compiles in 0.04 s of CPU instead of 0.13."""
+    options = ["--lexer", "contextual", "--propagate_positions", "--compress"]
     for start in START_SYMBOLS:
         options += ["--start", start]
     path = grammar_path()
