@@ -1,4 +1,5 @@
-"""The language: grammar (compiled once), parse tree -> model, semantic checks, writer."""
+"""The language: the parser (generated from the grammar), parse tree -> model, semantic checks,
+writer."""
 
 from strips_apprentice.language.file_size import DEFAULT_MAX_FILE_SIZE, max_file_size
 from strips_apprentice.language.loader import (
