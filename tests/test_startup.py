@@ -17,9 +17,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 NOT_FOR_SOLVE = ("strips_apprentice.agent", "strips_apprentice.learning",
                  "strips_apprentice.experiments", "strips_apprentice.gym", "matplotlib",
-                 "networkx", "dask", "gymnasium", "tomllib", "sqlite3", "tqdm")
-"""Modules ``solve`` does without: the layers above planning, what only they need, and tqdm off
-a terminal (no bar is drawn)."""
+                 "networkx", "dask", "gymnasium", "tomllib", "sqlite3", "tqdm", "lark",
+                 "logging", "difflib", "tempfile")
+"""Modules ``solve`` does without: the layers above planning, what only they need, tqdm off a
+terminal (no bar is drawn), lark itself (the parser is lark's stand-alone one, generated into
+``language/ppddl_parser.py``, its logger one that imports no logging), difflib where no name is
+misspelt and tempfile where no file is written."""
+
+NOT_DRAWN = ("numpy.ma", "numpy.random")
+"""What a solve that draws nothing does without: ``numpy.random`` (10 ms; JSON with no
+``--simulate``) and ``numpy.ma`` (13 ms, which ``np.unique``'s first call imports)."""
 
 
 def imported_by(script: str, *argv: str) -> dict[str, object]:
@@ -48,12 +55,12 @@ SOLVE_IN_PROCESS = """
 
 
 @pytest.mark.parametrize(("argv", "without"), [
-    (("solve", "blocksworld", "p3", "--format", "json"), ("scipy",)),
-    (("--as-script", "solve", "blocksworld", "p3", "--format", "json"), ("scipy",)),
+    (("solve", "blocksworld", "p3", "--format", "json"), ("scipy", *NOT_DRAWN)),
+    (("--as-script", "solve", "blocksworld", "p3", "--format", "json"), ("scipy", *NOT_DRAWN)),
     (("solve", "blocksworld", "p3", "--horizon", "inf", "--gamma", "0.9", "--planner", "lrtdp",
-      "--format", "json"), ("scipy",)),
+      "--format", "json"), ("scipy", "numpy.ma")),  # LRTDP's trials draw
     (("solve", "blocksworld", "p3", "--horizon", "inf", "--gamma", "0.9", "--planner", "lao",
-      "--format", "json"), ("scipy",)),
+      "--format", "json"), ("scipy", *NOT_DRAWN)),
 ], ids=("main(argv)", "main() as the script", "lrtdp", "lao"))
 def test_solve_does_not_import_the_agent_learning_or_experiments_layers(
         argv: tuple[str, ...], without: tuple[str, ...]) -> None:
@@ -107,3 +114,42 @@ def test_the_parser_of_one_command_helps_and_reads_as_the_whole_one(command: str
         return action.choices[command]
 
     assert sub(alone).format_help() == sub(whole).format_help()  # type: ignore[attr-defined]
+
+
+BLAS_AT_NUMPY_IMPORT = """
+    import contextlib, io, json, os, runpy, sys
+    seen = []
+
+    class Finder:  # the environment as numpy's import finds it
+        def find_spec(self, name, path=None, target=None):
+            if name == "numpy" and not seen:
+                seen.append(os.environ.get("OPENBLAS_NUM_THREADS"))
+
+    sys.meta_path.insert(0, Finder())
+    sys.argv = ["strips-apprentice", "solve", "blocksworld", "p3", "--format", "json"]
+    with contextlib.redirect_stdout(io.StringIO()):
+        if os.environ.get("AS_LIBRARY"):
+            from strips_apprentice.cli import main
+            status = main(sys.argv[1:])
+        else:
+            try:
+                runpy.run_module("strips_apprentice", run_name="__main__", alter_sys=True)
+            except SystemExit as stop:
+                status = stop.code
+    print(json.dumps({"status": status, "blas": seen[0]}))
+"""
+
+
+@pytest.mark.parametrize(("given", "as_library", "expected"), [
+    (None, False, "1"), ("2", False, "2"), (None, True, None)],
+    ids=("the program", "the environment's count kept", "a library call"))
+def test_the_program_starts_numpy_with_one_blas_thread_unless_told(
+        given: str | None, as_library: bool, expected: str | None,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    if given is not None:
+        monkeypatch.setenv("OPENBLAS_NUM_THREADS", given)
+    if as_library:
+        monkeypatch.setenv("AS_LIBRARY", "1")
+    result = imported_by(BLAS_AT_NUMPY_IMPORT)
+    assert result == {"status": 0, "blas": expected}
