@@ -16,6 +16,10 @@ from strips_apprentice.learning.features import extended_states, schema_features
 from strips_apprentice.model import And, Atom, Condition, Equals, Not
 
 SHIPPED = [("blocksworld", "p4"), ("combination-lock", "p8"), ("gridworld", "p3")]
+CASES = [pytest.param(d, p, id=d, marks=[pytest.mark.slow] if d == "gridworld" else [])
+         for d, p in SHIPPED]
+"""Gridworld's environment grounds every move of 4 cells (26,244 actions: the preconditions
+are hidden) and takes about 13 s to build: the slow tier's."""
 
 
 @functools.cache
@@ -50,7 +54,7 @@ def test_pickup_literals_include_its_precondition(blocksworld_env: LearningEnvir
     assert len(set(names)) == len(names)
 
 
-@pytest.mark.parametrize(("domain", "problem"), SHIPPED, ids=[d for d, _ in SHIPPED])
+@pytest.mark.parametrize(("domain", "problem"), CASES)
 def test_every_feature_is_well_typed(domain: str, problem: str) -> None:
     loaded, _, features = shipped(domain, problem)
     d = loaded.domain
@@ -87,7 +91,7 @@ def literal_name(literal: Condition) -> str:
     return str(literal)
 
 
-@pytest.mark.parametrize(("domain", "problem"), SHIPPED, ids=[d for d, _ in SHIPPED])
+@pytest.mark.parametrize(("domain", "problem"), CASES)
 def test_the_true_precondition_is_expressible(domain: str, problem: str) -> None:
     loaded, env, features = shipped(domain, problem)
     assert loaded.problem is not None
