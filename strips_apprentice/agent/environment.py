@@ -40,6 +40,7 @@ rewards' structure but not their amounts sees these features and learns the weig
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Iterator
@@ -135,6 +136,38 @@ class _Parts:
                               probabilities, f"{schema_name}#{lifted}" if self.factored
                               else schema_name, virtual))
         return self.ids[key]
+
+
+class _Lookups:
+    """Successor ids looked up in batches: a lookup costs about 90 us however few rows it has,
+    and :meth:`LearningEnvironment._build_slots` makes one per (ground action, slot): 104,976 for
+    gridworld p3's 26,244 actions (its preconditions hidden). Up to :data:`LOOKUP_ROWS` keys are
+    held, then looked up at once and written to ``successor[rows, slot]``."""
+
+    def __init__(self, index: StateIndex, successor: np.ndarray) -> None:
+        self.index, self.successor = index, successor
+        self.pending: list[tuple[np.ndarray, int, np.ndarray]] = []
+        self.rows = 0
+
+    def add(self, rows: np.ndarray, slot: int, keys: np.ndarray) -> None:
+        self.pending.append((rows, slot, keys))
+        self.rows += len(rows)
+        if self.rows >= LOOKUP_ROWS:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self.pending:
+            return
+        ids = self.index.lookup(np.concatenate([keys for _, _, keys in self.pending]))
+        at = 0
+        for rows, slot, _ in self.pending:
+            self.successor[rows, slot] = ids[at:at + len(rows)]
+            at += len(rows)
+        self.pending, self.rows = [], 0
+
+
+LOOKUP_ROWS = 1 << 18
+"""Keys :class:`_Lookups` holds before it looks them up."""
 
 
 class LearningEnvironment:
@@ -287,15 +320,17 @@ class LearningEnvironment:
         self._part_ids = _Parts(self.factored)
         part = np.full((n_r, self._j_max), -1, dtype=np.int32)
         branch = None if not self.factored else np.zeros((n_r, k, self._j_max), dtype=np.int16)
+        lookups = _Lookups(self._index, self.successor)
         for j, (action, groups) in enumerate(zip(actions, per_action, strict=True)):
             schema = schema_index[action.schema]
             states, targets = self._action_targets(j)
             for members, slots, active in groups:
                 keep = targets[members] >= 0
                 self._fill(targets[members][keep], states[members][keep], schema,
-                           action.schema, slots, active, part, branch, self.successor,
+                           action.schema, slots, active, part, branch, lookups,
                            self.slot_exists, self.probability, self.effect_reward,
                            self.term_counts)
+        lookups.flush()
         if branch is None:  # jointly, the branch of slot o is o
             branch = np.broadcast_to(np.arange(k, dtype=np.int16)[None, :, None],
                                      (n_r, k, 1))
@@ -310,25 +345,34 @@ class LearningEnvironment:
         (-1: none). Dense, every state, so that the factored parts are the same whatever the
         layout (a goal state's pattern included)."""
         if self.dense:
-            n_a = len(self.task.actions)
-            start = np.cumsum(np.where(self.goal, 0, n_a)) - np.where(self.goal, 0, n_a)
-            return (np.arange(len(self.states)),
-                    np.where(self.goal, -1, start + j).astype(np.int64))
+            first = self._first_rows
+            return np.arange(len(self.states)), np.where(first >= 0, first + j, -1)
         rows = self._action_rows[j]
         return self.row_state[rows], rows
 
+    @functools.cached_property
+    def _first_rows(self) -> np.ndarray:
+        """A dense layout's first row of each state (its action 0's), -1 at a goal state."""
+        n_a = len(self.task.actions)
+        per_state = np.where(self.goal, 0, n_a)
+        return np.where(self.goal, -1, np.cumsum(per_state) - per_state).astype(np.int64)
+
     def _fill(self, rows: np.ndarray, state_ids: np.ndarray, schema: int, schema_name: str,
               slots: list, active: list, part: np.ndarray, branch: np.ndarray | None,
-              successor: np.ndarray, exists: np.ndarray, probability: np.ndarray,
+              successor: np.ndarray | _Lookups, exists: np.ndarray, probability: np.ndarray,
               effect_reward: np.ndarray, term_counts: np.ndarray) -> None:
         """Write one group's slots (the same active parts in all its rows, of these states)
-        into the arrays."""
+        into the arrays; the successors' ids into ``successor``, or, through ``_Lookups``,
+        looked up many groups at a time."""
         ids = [self._part_ids.id_of(schema, schema_name, p) for p in active]
         part[rows[:, None], np.arange(len(ids))[None, :]] = ids
         states = self.states[state_ids]
         for o, (p, outcome, branches) in enumerate(slots):
             nxt, rew = outcome.apply(states)
-            successor[rows, o] = self._index.lookup(state_keys(nxt))
+            if isinstance(successor, _Lookups):
+                successor.add(rows, o, state_keys(nxt))
+            else:
+                successor[rows, o] = self._index.lookup(state_keys(nxt))
             exists[rows, o] = True
             probability[rows, o] = p
             effect_reward[rows, o] = rew

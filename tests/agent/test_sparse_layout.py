@@ -110,3 +110,32 @@ def test_tabular_outcomes_need_the_dense_layout() -> None:
                                 DOMAINS / "blocksworld" / "p3.pddl", False, False)
     with pytest.raises(ProtocolError, match="tabular outcome learners"):
         Agent(sparse, AgentSettings.preset("kwik-mbp", granularity="tabular"))
+
+
+@pytest.mark.parametrize("pairs", ["dense", "sparse"])
+def test_successors_looked_up_in_batches_are_each_slots_own(
+        pairs: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The environment looks its successors up many (action, slot) groups at a time
+    (``_Lookups``, flushed every few keys here so that several batches are made); each row's
+    slot o holds the state that the action's outcome o (its branches, as the joint slots order
+    them) leads to from the row's state, looked up alone (a sparse layout's pair rows)."""
+    from strips_apprentice.agent import environment
+    from strips_apprentice.grounding.reachability import state_keys
+
+    monkeypatch.setattr(environment, "LOOKUP_ROWS", 7)
+    loaded = load(LEARNING_FIXTURES / "gripper" / "domain.pddl",
+                  LEARNING_FIXTURES / "gripper" / "p2.pddl")
+    assert loaded.problem is not None
+    env = LearningEnvironment(loaded.domain, loaded.problem, 1.0, 40.0, pairs=pairs)
+    checked = 0
+    pair_rows = (range(len(env.row_state)) if env.aggregate is None
+                 else np.flatnonzero(env.aggregate == 0).tolist())  # not a sparse aggregate
+    for row in pair_rows:
+        state, action = int(env.row_state[row]), int(env.row_action[row])
+        branches, _ = environment._branches(env.task.actions[action].outcomes)
+        for o, outcome in enumerate(branches):
+            nxt, _ = outcome.apply(env.states[[state]])
+            expected = int(env._index.lookup(state_keys(nxt))[0])
+            assert env.successor[row, o] == expected, (row, o)
+            checked += expected >= 0
+    assert checked > 100
