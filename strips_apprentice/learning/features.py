@@ -79,8 +79,54 @@ def schema_features(task: GroundTask) -> dict[str, SchemaFeatures]:
     """The features of every schema of ``task`` (grounded with ``keep_inapplicable``).
 
     Extended state vector layout: the fluent atoms' bits, then a constant false, then a constant
-    true (see :func:`extended_states`).
-    """
+    true (see :func:`extended_states`). Each template's column is computed for all the schema's
+    ground actions at once, from integer codes of their atoms (:class:`_AtomCodes`); where the
+    codes would not fit 63 bits, atom by atom (:func:`schema_features_by_atoms`, the same
+    arrays)."""
+    codes = _AtomCodes.of(task)
+    if codes is None:
+        return schema_features_by_atoms(task)
+    n_atoms = len(task.atoms)
+    false_index, true_index = n_atoms, n_atoms + 1
+    ids_of: dict[str, list[int]] = {}
+    for i, g in enumerate(task.actions):
+        ids_of.setdefault(g.schema, []).append(i)
+    result: dict[str, SchemaFeatures] = {}
+    for action in task.domain.actions:
+        templates = schema_templates(task.domain, action)
+        ids = ids_of.get(action.name, [])
+        args = np.array([[codes.name(a) for a in task.actions[i].args] for i in ids],
+                        dtype=np.int64).reshape(len(ids), len(action.parameters))
+        source = _sources(codes, templates, [p.name for p in action.parameters], args,
+                          false_index, true_index)
+        result[action.name] = SchemaFeatures(action.name, templates, np.asarray(ids), source)
+    return result
+
+
+def _sources(codes: _AtomCodes, templates: tuple[Template, ...], params: list[str],
+             args: np.ndarray, false_index: int, true_index: int) -> np.ndarray:
+    """(ground actions, templates): each template's index into the extended state vector, for
+    ground actions whose arguments' numbers are the rows of ``args``."""
+    position = {name: k for k, name in enumerate(params)}
+
+    def column(term: str) -> np.ndarray:  # a parameter's arguments, or a constant throughout
+        k = position.get(term)
+        return args[:, k] if k is not None else np.full(len(args), codes.name(term))
+
+    source = np.full((len(args), len(templates)), false_index, dtype=np.int64)
+    for col, template in enumerate(templates):
+        if isinstance(template, Equals):
+            same = column(template.left) == column(template.right)
+            source[:, col] = np.where(same, true_index, false_index)
+        else:
+            source[:, col] = codes.source(template.predicate, [column(a) for a in template.args],
+                                          false_index, len(args))
+    return source
+
+
+def schema_features_by_atoms(task: GroundTask) -> dict[str, SchemaFeatures]:
+    """:func:`schema_features` one ground atom at a time (each template substituted with each
+    ground action's arguments and looked up)."""
     n_atoms = len(task.atoms)
     false_index, true_index = n_atoms, n_atoms + 1
     result: dict[str, SchemaFeatures] = {}
@@ -105,6 +151,78 @@ def schema_features(task: GroundTask) -> dict[str, SchemaFeatures]:
                     source[row, col] = true_index
         result[action.name] = SchemaFeatures(action.name, templates, np.asarray(ids), source)
     return result
+
+
+class _AtomCodes:
+    """Ground atoms as integers: ``(p a1 .. ak)`` is ``((p B + a1) B + ..) B + aA`` with p the
+    predicate's number, the ai the names' numbers and A the largest arity, the slots past k
+    filled with a number no name has (so that atoms of different arities never share a code;
+    B: two more than the names known), and a sorted table of the codes of the fluent atoms
+    (their bits) and the static true ones (the extended vector's constant true)."""
+
+    def __init__(self, names: dict[str, int], predicates: dict[str, int], arity: int,
+                 keys: np.ndarray, values: np.ndarray) -> None:
+        self._names, self._predicates, self._arity = names, predicates, arity
+        self._base, self._filler = len(names) + 2, len(names) + 1
+        self._keys, self._values = keys, values
+
+    @classmethod
+    def of(cls, task: GroundTask) -> _AtomCodes | None:
+        """The codes of the task's atoms, or None where they would not fit 63 bits."""
+        names: dict[str, int] = {}
+        predicates: dict[str, int] = {}
+        atoms = [(atom, bit) for atom, bit in task.bit_of.items()] + [
+            (atom, len(task.atoms) + 1) for atom in task.static_true
+            if atom not in task.bit_of]
+        arity = 0
+        for atom, _ in atoms:
+            predicates.setdefault(atom.predicate, len(predicates))
+            arity = max(arity, len(atom.args))
+            for a in atom.args:
+                names.setdefault(a, len(names))
+        for g in task.actions:
+            for a in g.args:
+                names.setdefault(a, len(names))
+        for c in task.domain.constants:
+            names.setdefault(c.name, len(names))
+        for predicate in task.domain.predicates:
+            predicates.setdefault(predicate.name, len(predicates))
+            arity = max(arity, len(predicate.parameters))
+        if (len(predicates) + 1) * (len(names) + 2) ** arity >= 1 << 62:
+            return None
+        codes = cls(names, predicates, arity, np.zeros(0, dtype=np.int64),
+                    np.zeros(0, dtype=np.int64))
+        keys = np.array([codes._code(a.predicate, [names[t] for t in a.args]) for a, _ in atoms],
+                        dtype=np.int64)
+        order = np.argsort(keys, kind="stable")
+        codes._keys = keys[order]
+        codes._values = np.array([v for _, v in atoms], dtype=np.int64)[order]
+        return codes
+
+    def _code(self, predicate: str, args: list[int]) -> int:
+        code = self._predicates[predicate]
+        for a in [*args, *[self._filler] * (self._arity - len(args))]:
+            code = code * self._base + a
+        return code
+
+    def name(self, term: str) -> int:
+        """A name's number. Every argument of a ground action and every constant has its own;
+        another term (none reaches here) would get the one number no name has."""
+        return self._names.get(term, len(self._names))
+
+    def source(self, predicate: str, columns: list[np.ndarray], missing: int,
+               n: int) -> np.ndarray:
+        """For the n rows of the argument columns, the atom's bit, the constant true's index
+        where it is static and true, else ``missing``."""
+        if not len(self._keys):
+            return np.full(n, missing, dtype=np.int64)
+        code = np.full(n, self._predicates[predicate], dtype=np.int64)
+        for c in columns:
+            code = code * self._base + c
+        for _ in range(self._arity - len(columns)):
+            code = code * self._base + self._filler
+        at = np.minimum(np.searchsorted(self._keys, code), len(self._keys) - 1)
+        return np.where(self._keys[at] == code, self._values[at], missing)
 
 
 def extended_states(task: GroundTask, rows: np.ndarray) -> np.ndarray:

@@ -5,6 +5,8 @@ learner could ever find it."""
 from __future__ import annotations
 
 import functools
+import warnings
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -12,6 +14,8 @@ import pytest
 
 from strips_apprentice import load
 from strips_apprentice.agent import LearningEnvironment, Teacher
+from strips_apprentice.grounding import ground
+from strips_apprentice.learning import features
 from strips_apprentice.learning.features import extended_states, schema_features
 from strips_apprentice.model import And, Atom, Condition, Equals, Not
 
@@ -127,3 +131,45 @@ def test_literal_values_read_the_state(blocksworld_env: LearningEnvironment) -> 
         assert values[on] == (f"(on {x} {source})" in atoms)
         assert values[same] == (x == source)
         assert values[feats.n_features + same] == (x != source)
+
+
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
+FEATURE_CASES = [
+    ("blocksworld", "p4"), ("combination-lock", "p8"), ("wumpus", "p5"), ("sysadmin", "p4"),
+    ("ferry", "p5"),
+    (FIXTURES / "learning" / "lift" / "domain.pddl", FIXTURES / "learning" / "lift" / "p3.pddl"),
+    (FIXTURES / "ippc" / "ippc2006" / "zenotravel" / "domain.pddl",
+     FIXTURES / "ippc" / "ippc2006" / "zenotravel" / "p01.pddl"),
+    (FIXTURES / "corpus" / "pddlgym" / "hanoi" / "domain.pddl",
+     FIXTURES / "corpus" / "pddlgym" / "hanoi" / "problem0.pddl"),
+    (FIXTURES / "corpus" / "ipc" / "gripper" / "domain.pddl",
+     FIXTURES / "corpus" / "ipc" / "gripper" / "task01.pddl"),
+]
+"""Domains with types, constants, static atoms and several arities (gridworld's 26,244 moves
+take 4 s atom by atom: it is left out; the atom-by-atom loop is the reference here)."""
+
+
+@pytest.mark.parametrize(("domain", "problem"), FEATURE_CASES,
+                         ids=[Path(str(p)).stem if "/" in str(p) else f"{d}-{p}"
+                              for d, p in FEATURE_CASES])
+def test_features_by_codes_are_those_found_atom_by_atom(domain: object, problem: object,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """The atoms' integer codes (all of a schema's ground actions a column at a time) give
+    each feature the index the atom-by-atom substitution gives (types, constants, static
+    atoms, equalities, atoms of several arities), and so does the fallback where the codes
+    would not fit."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        loaded = load(domain, problem)  # type: ignore[arg-type]
+    assert loaded.problem is not None
+    task = ground(loaded.domain, loaded.problem, keep_inapplicable=True)
+    fast, slow = schema_features(task), features.schema_features_by_atoms(task)
+    assert fast.keys() == slow.keys()
+    for name in fast:
+        assert fast[name].templates == slow[name].templates
+        assert np.array_equal(fast[name].actions, slow[name].actions)
+        assert np.array_equal(fast[name].source, slow[name].source), name
+    assert any((f.source < len(task.atoms)).any() for f in fast.values())  # fluents were read
+    monkeypatch.setattr(features._AtomCodes, "of", classmethod(lambda cls, task: None))
+    again = schema_features(task)
+    assert all(np.array_equal(again[n].source, slow[n].source) for n in slow)
