@@ -26,7 +26,10 @@ from .conftest import comparable, write_tiny
 
 psutil = pytest.importorskip("psutil")  # installed with distributed (the test extra)
 ROOT = Path(__file__).resolve().parents[2]
-TRIALS = 30  # 60 trials of about 30 ms: long enough to be killed midway
+TRIALS = 100
+"""200 trials of 10-30 ms on 2 workers, a few seconds: long enough to be killed midway. 30
+were once enough; the learning set-up became faster and a CI run (a busy machine) saw all 60
+trials end before the test had seen 3 of them."""
 
 
 def command(path: Path, out: Path) -> list[str]:
@@ -61,6 +64,7 @@ def test_sigkill_midway_then_the_same_command_ends_with_the_uninterrupted_record
         while finished(database) < 3 and time.monotonic() < deadline and \
                 process.poll() is None:
             time.sleep(0.005)
+        assert process.poll() is None, "the run ended before it could be killed"
         workers = psutil.Process(process.pid).children()
         os.kill(process.pid, signal.SIGKILL)
         process.wait()
@@ -107,6 +111,7 @@ def test_sigint_stops_with_a_message_and_exit_130_and_the_run_resumes(tmp_path: 
         while finished(out / "results.sqlite") < 3 and time.monotonic() < deadline and \
                 process.poll() is None:
             time.sleep(0.005)
+        assert process.poll() is None, "the run ended before it could be interrupted"
         process.send_signal(signal.SIGINT)  # Ctrl-C, to the runner alone
         _, stderr = process.communicate(timeout=60)
     finally:
