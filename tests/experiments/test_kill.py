@@ -26,10 +26,15 @@ from .conftest import comparable, write_tiny
 
 psutil = pytest.importorskip("psutil")  # installed with distributed (the test extra)
 ROOT = Path(__file__).resolve().parents[2]
-TRIALS = 100
-"""200 trials of 10-30 ms on 2 workers, a few seconds: long enough to be killed midway. 30
-were once enough; the learning set-up became faster and a CI run (a busy machine) saw all 60
-trials end before the test had seen 3 of them."""
+TRIALS = 30  # 60 trials of about 30 ms: long enough to be killed midway
+
+
+def _interruptible() -> None:
+    """In the child before it runs: Ctrl-C at its default. A suite started in the background
+    by a shell without job control (``nohup cmd &``, a CI runner) inherits SIGINT ignored,
+    and a Python started so keeps ignoring it, as a background job should; the test is of the
+    program's answer to Ctrl-C, so it gives the program a terminal's disposition."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def command(path: Path, out: Path) -> list[str]:
@@ -105,7 +110,7 @@ def test_sigint_stops_with_a_message_and_exit_130_and_the_run_resumes(tmp_path: 
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     process = subprocess.Popen(command(path, out), cwd=tmp_path, env=env,
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                               start_new_session=True)
+                               start_new_session=True, preexec_fn=_interruptible)
     try:
         deadline = time.monotonic() + 60
         while finished(out / "results.sqlite") < 3 and time.monotonic() < deadline and \
