@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -161,10 +162,14 @@ class _AtomCodes:
     (their bits) and the static true ones (the extended vector's constant true)."""
 
     def __init__(self, names: dict[str, int], predicates: dict[str, int], arity: int,
-                 keys: np.ndarray, values: np.ndarray) -> None:
+                 atoms: list[tuple[Atom, int]]) -> None:
         self._names, self._predicates, self._arity = names, predicates, arity
         self._base, self._filler = len(names) + 2, len(names) + 1
-        self._keys, self._values = keys, values
+        keys = np.array([self._encode(a.predicate, [names[t] for t in a.args]) for a, _ in atoms],
+                        dtype=np.int64)
+        order = np.argsort(keys, kind="stable")
+        self._keys = keys[order]
+        self._values = np.array([v for _, v in atoms], dtype=np.int64)[order]
 
     @classmethod
     def of(cls, task: GroundTask) -> _AtomCodes | None:
@@ -190,17 +195,12 @@ class _AtomCodes:
             arity = max(arity, len(predicate.parameters))
         if (len(predicates) + 1) * (len(names) + 2) ** arity >= 1 << 62:
             return None
-        codes = cls(names, predicates, arity, np.zeros(0, dtype=np.int64),
-                    np.zeros(0, dtype=np.int64))
-        keys = np.array([codes._code(a.predicate, [names[t] for t in a.args]) for a, _ in atoms],
-                        dtype=np.int64)
-        order = np.argsort(keys, kind="stable")
-        codes._keys = keys[order]
-        codes._values = np.array([v for _, v in atoms], dtype=np.int64)[order]
-        return codes
+        return cls(names, predicates, arity, atoms)
 
-    def _code(self, predicate: str, args: list[int]) -> int:
-        code = self._predicates[predicate]
+    def _encode(self, predicate: str, args: list[Any]) -> Any:
+        """The code of ``(predicate args...)``: of one atom where the args are numbers, of a
+        column of atoms where they are arrays (the same arithmetic)."""
+        code: Any = self._predicates[predicate]
         for a in [*args, *[self._filler] * (self._arity - len(args))]:
             code = code * self._base + a
         return code
@@ -216,11 +216,7 @@ class _AtomCodes:
         where it is static and true, else ``missing``."""
         if not len(self._keys):
             return np.full(n, missing, dtype=np.int64)
-        code = np.full(n, self._predicates[predicate], dtype=np.int64)
-        for c in columns:
-            code = code * self._base + c
-        for _ in range(self._arity - len(columns)):
-            code = code * self._base + self._filler
+        code = np.broadcast_to(np.asarray(self._encode(predicate, columns), dtype=np.int64), n)
         at = np.minimum(np.searchsorted(self._keys, code), len(self._keys) - 1)
         return np.where(self._keys[at] == code, self._values[at], missing)
 
