@@ -359,20 +359,17 @@ class LearningEnvironment:
 
     def _fill(self, rows: np.ndarray, state_ids: np.ndarray, schema: int, schema_name: str,
               slots: list, active: list, part: np.ndarray, branch: np.ndarray | None,
-              successor: np.ndarray | _Lookups, exists: np.ndarray, probability: np.ndarray,
+              successor: _Lookups, exists: np.ndarray, probability: np.ndarray,
               effect_reward: np.ndarray, term_counts: np.ndarray) -> None:
         """Write one group's slots (the same active parts in all its rows, of these states)
-        into the arrays; the successors' ids into ``successor``, or, through ``_Lookups``,
-        looked up many groups at a time."""
+        into the arrays; the successors' ids through ``successor``, which looks them up many
+        groups at a time (its caller flushes it)."""
         ids = [self._part_ids.id_of(schema, schema_name, p) for p in active]
         part[rows[:, None], np.arange(len(ids))[None, :]] = ids
         states = self.states[state_ids]
         for o, (p, outcome, branches) in enumerate(slots):
             nxt, rew = outcome.apply(states)
-            if isinstance(successor, _Lookups):
-                successor.add(rows, o, state_keys(nxt))
-            else:
-                successor[rows, o] = self._index.lookup(state_keys(nxt))
+            successor.add(rows, o, state_keys(nxt))
             exists[rows, o] = True
             probability[rows, o] = p
             effect_reward[rows, o] = rew
@@ -567,12 +564,14 @@ class LearningEnvironment:
         part = np.full((1, self._j_max), -1, dtype=np.int32)
         branch = np.zeros((1, k, self._j_max), dtype=np.int16)
         schema = [a.name for a in self.task.domain.actions].index(ground_action.schema)
+        lookups = _Lookups(self._index, successor)
         for _, slots, active in self._groups(ground_action, np.array([state])):
             if len(slots) > k or len(active) > self._j_max:
                 continue  # a shape no row has: nothing the agent's arrays could hold
             self._fill(np.zeros(1, dtype=np.int64), np.array([state]), schema,
-                       ground_action.schema, slots, active, part, branch, successor, exists,
+                       ground_action.schema, slots, active, part, branch, lookups, exists,
                        probability, effect, terms)
+        lookups.flush()
         if not self.factored:
             branch = np.broadcast_to(np.arange(k, dtype=np.int16)[None, :, None], (1, k, 1))
         reaches = np.zeros((1, k), dtype=bool)

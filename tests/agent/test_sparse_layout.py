@@ -139,3 +139,23 @@ def test_successors_looked_up_in_batches_are_each_slots_own(
             assert env.successor[row, o] == expected, (row, o)
             checked += expected >= 0
     assert checked > 100
+
+
+def test_a_members_slots_are_its_dense_rows() -> None:
+    """A sparse layout builds a member's slots (an action where it does not apply) when asked,
+    one pair at a time; they are the dense layout's row of the same pair."""
+    loaded, dense, sparse = environments(LEARNING_FIXTURES / "gripper" / "domain.pddl",
+                                         LEARNING_FIXTURES / "gripper" / "p2.pddl", False, False)
+    members = 0
+    for state in np.flatnonzero(~sparse.goal).tolist():
+        for action in range(sparse.n_actions):
+            pair = sparse.pair(state, action)
+            if pair.row >= 0:
+                continue
+            members += 1
+            row = dense.row(state, action)
+            k = dense.max_outcomes
+            assert np.array_equal(pair.successor[:k], dense.successor[row]), (state, action)
+            assert np.array_equal(pair.slot_exists[:k], dense.slot_exists[row])
+            assert np.array_equal(pair.probability[:k], dense.probability[row])
+    assert members > 100
