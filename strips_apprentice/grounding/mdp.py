@@ -104,8 +104,8 @@ class MatVec:
         self._left -= n
         sums = np.bincount(self._rows, weights=self._data * x[self._indices],
                            minlength=self.n_rows)
-        # numpy counts (int64) where there is nothing to weigh: 0.0, as scipy's product
-        return sums if n else sums.astype(np.float64)
+        # float64 (no copy) also where there is nothing to weigh: numpy then counts, in int64
+        return sums.astype(np.float64, copy=False)
 
 
 @dataclass(frozen=True, eq=False)
