@@ -523,7 +523,7 @@ class Search:
         layers walked are appended as one array, in breadth-first order (the callers of an
         infinite horizon take the layers together; a greedy graph that is a long chain would
         otherwise make two arrays a node)."""
-        flags, met, traversal = self.stages.flags, self._met.data, self.traversal
+        flags = self.stages.flags
         frontier = [self.root]
         walked: list[int] = []
         fresh: list[int] = []
@@ -538,12 +538,7 @@ class Search:
             if len(live) > _SMALL_LAYER:
                 rest = self._unmet_successors(np.array(live, dtype=np.int64))
                 break
-            frontier = []
-            for n in live:
-                for m in self._greedy_next(n):
-                    if met.item(m) != traversal:
-                        met[m] = traversal
-                        frontier.append(m)
+            frontier = self._unmet_of(live)
         if fresh:
             tips.append(np.array(fresh, dtype=np.int64))
         if walked:
@@ -569,20 +564,25 @@ class Search:
                                 .tolist())
         return got[1]
 
+    def _unmet_of(self, live: list[int]) -> list[int]:
+        """:meth:`_unmet_successors` of a few infinite-horizon nodes, in Python over their kept
+        successor lists (:meth:`_greedy_next`)."""
+        met, traversal = self._met.data, self.traversal
+        found: list[int] = []
+        for n in live:
+            for m in self._greedy_next(n):
+                if met.item(m) != traversal:
+                    met[m] = traversal
+                    found.append(m)
+        return found
+
     def _unmet_successors(self, live: np.ndarray) -> np.ndarray:
         """The successors of the nodes' greedy rows not yet met by this traversal, now met."""
         st = self.stages
         if not len(live):
             return live
         if not self.finite and len(live) <= _SMALL_LAYER:  # a walk over kept successor lists
-            met, traversal = self._met.data, self.traversal
-            found: list[int] = []
-            for n in live.tolist():
-                for m in self._greedy_next(n):
-                    if met.item(m) != traversal:
-                        met[m] = traversal
-                        found.append(m)
-            return np.array(found, dtype=np.int64)
+            return np.array(self._unmet_of(live.tolist()), dtype=np.int64)
         rows = self.best_rows(live)  # one gather of the layer's greedy entries
         chosen = rows >= 0
         rows = rows[chosen]
