@@ -153,9 +153,8 @@ class _Labels:
         live = batch[~dead]
         if len(live) <= SMALL_BATCH:  # one by one in Python: a dozen numpy calls saved
             for n in live.tolist():
-                _, row = s.backup_one(n)
-                s.set_best_one(n, row)
-                fringe.extend(s.rows_of(n)[row][2])
+                s.set_best_one(n, s.backup_one(n)[1])
+                fringe.extend(s.greedy_successors(n))
         else:
             _, rows = s.backup(live)
             s.set_best(live, rows)
