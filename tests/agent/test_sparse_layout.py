@@ -112,9 +112,8 @@ def test_tabular_outcomes_need_the_dense_layout() -> None:
         Agent(sparse, AgentSettings.preset("kwik-mbp", granularity="tabular"))
 
 
-@pytest.mark.parametrize("pairs", ["dense", "sparse"])
 def test_successors_looked_up_in_batches_are_each_slots_own(
-        pairs: str, monkeypatch: pytest.MonkeyPatch) -> None:
+        monkeypatch: pytest.MonkeyPatch) -> None:
     """The environment looks its successors up many (action, slot) groups at a time
     (``_Lookups``, flushed every few keys here so that several batches are made); each row's
     slot o holds the state that the action's outcome o (its branches, as the joint slots order
@@ -123,29 +122,28 @@ def test_successors_looked_up_in_batches_are_each_slots_own(
     from strips_apprentice.grounding.reachability import state_keys
 
     monkeypatch.setattr(environment, "LOOKUP_ROWS", 7)
-    loaded = load(LEARNING_FIXTURES / "gripper" / "domain.pddl",
-                  LEARNING_FIXTURES / "gripper" / "p2.pddl")
-    assert loaded.problem is not None
-    env = LearningEnvironment(loaded.domain, loaded.problem, 1.0, 40.0, pairs=pairs)
-    checked = 0
-    pair_rows = (range(len(env.row_state)) if env.aggregate is None
-                 else np.flatnonzero(env.aggregate == 0).tolist())  # not a sparse aggregate
-    for row in pair_rows:
-        state, action = int(env.row_state[row]), int(env.row_action[row])
-        branches, _ = environment._branches(env.task.actions[action].outcomes)
-        for o, outcome in enumerate(branches):
-            nxt, _ = outcome.apply(env.states[[state]])
-            expected = int(env._index.lookup(state_keys(nxt))[0])
-            assert env.successor[row, o] == expected, (row, o)
-            checked += expected >= 0
-    assert checked > 100
+    _, dense, sparse = environments(LEARNING_FIXTURES / "gripper" / "domain.pddl",
+                                    LEARNING_FIXTURES / "gripper" / "p2.pddl", False, False)
+    for env in (dense, sparse):
+        checked = 0
+        pair_rows = (range(len(env.row_state)) if env.aggregate is None
+                     else np.flatnonzero(env.aggregate == 0).tolist())  # not an aggregate
+        for row in pair_rows:
+            state, action = int(env.row_state[row]), int(env.row_action[row])
+            branches, _ = environment._branches(env.task.actions[action].outcomes)
+            for o, outcome in enumerate(branches):
+                nxt, _ = outcome.apply(env.states[[state]])
+                expected = int(env._index.lookup(state_keys(nxt))[0])
+                assert env.successor[row, o] == expected, (env.dense, row, o)
+                checked += expected >= 0
+        assert checked > 100
 
 
 def test_a_members_slots_are_its_dense_rows() -> None:
     """A sparse layout builds a member's slots (an action where it does not apply) when asked,
     one pair at a time; they are the dense layout's row of the same pair."""
-    loaded, dense, sparse = environments(LEARNING_FIXTURES / "gripper" / "domain.pddl",
-                                         LEARNING_FIXTURES / "gripper" / "p2.pddl", False, False)
+    _, dense, sparse = environments(LEARNING_FIXTURES / "gripper" / "domain.pddl",
+                                    LEARNING_FIXTURES / "gripper" / "p2.pddl", False, False)
     members = 0
     for state in np.flatnonzero(~sparse.goal).tolist():
         for action in range(sparse.n_actions):
